@@ -1,0 +1,1 @@
+//! Runtime fixed-point formats (issue 4). Placeholder until the fixed-point work lands.

@@ -1,0 +1,119 @@
+//! The arithmetic the units are written against.
+//!
+//! Every unit and every closed form is generic over [`Real`], so the float golden model
+//! (`f64`) and the bit-accurate hardware model (runtime fixed-point formats, see
+//! [`fixed`]) are the same code instantiated twice. Forward-mode [`dual`] numbers over any
+//! `Real` give exact derivatives of the same code (field gradients, `df/dt` along a ray).
+//!
+//! Conventions a `Real` must honour:
+//! - a binary operation's result takes the format of its left operand (for `f64`, trivially);
+//! - [`Real::lit`] makes a constant in the format of `self`, so generic code never names a
+//!   width;
+//! - `shr`/`shl` are exact scalings by powers of two before the destination's rounding.
+
+pub mod dual;
+pub mod fixed;
+pub mod vec3;
+
+pub use dual::Dual;
+pub use vec3::V3;
+
+use std::fmt::Debug;
+use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
+
+/// A number the pipeline's datapaths compute with.
+pub trait Real:
+    Copy
+    + Debug
+    + PartialOrd
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
+    + AddAssign
+    + SubAssign
+    + MulAssign
+{
+    /// A constant `x` in the same format as `self` (rounded as that format rounds).
+    fn lit(self, x: f64) -> Self;
+    /// The value as a float, for reports and comparisons (exact for `f64` and fixed point).
+    fn to_f64(self) -> f64;
+    /// `self · 2^-n`, exact before the destination format's rounding.
+    fn shr(self, n: u32) -> Self;
+    /// `self · 2^n`, exact before the destination format's overflow handling.
+    fn shl(self, n: u32) -> Self;
+    /// Absolute value.
+    fn abs(self) -> Self;
+    /// Square root; a function unit in hardware. Negative input gives 0.
+    fn sqrt(self) -> Self;
+    /// `1 / self`; a function unit in hardware.
+    fn recip(self) -> Self;
+    /// Four-quadrant arctangent of `self / x`, in `(-π, π]`; a function unit in hardware.
+    fn atan2(self, x: Self) -> Self;
+
+    /// Zero in the format of `self`.
+    #[inline]
+    fn zero_like(self) -> Self {
+        self.lit(0.0)
+    }
+    /// `max(self, o)`; on equality `self`.
+    #[inline]
+    fn max(self, o: Self) -> Self {
+        if o > self { o } else { self }
+    }
+    /// `min(self, o)`; on equality `self`.
+    #[inline]
+    fn min(self, o: Self) -> Self {
+        if o < self { o } else { self }
+    }
+    /// Arctangent, `atan2(self, 1)`.
+    #[inline]
+    fn atan(self) -> Self {
+        self.atan2(self.lit(1.0))
+    }
+    /// `self²`.
+    #[inline]
+    fn sq(self) -> Self {
+        self * self
+    }
+}
+
+impl Real for f64 {
+    #[inline]
+    fn lit(self, x: f64) -> Self {
+        x
+    }
+    #[inline]
+    fn to_f64(self) -> f64 {
+        self
+    }
+    #[inline]
+    fn shr(self, n: u32) -> Self {
+        self * f64::powi(2.0, -(n as i32))
+    }
+    #[inline]
+    fn shl(self, n: u32) -> Self {
+        self * f64::powi(2.0, n as i32)
+    }
+    #[inline]
+    fn abs(self) -> Self {
+        f64::abs(self)
+    }
+    #[inline]
+    fn sqrt(self) -> Self {
+        if self > 0.0 { f64::sqrt(self) } else { 0.0 }
+    }
+    #[inline]
+    fn recip(self) -> Self {
+        1.0 / self
+    }
+    #[inline]
+    fn atan2(self, x: Self) -> Self {
+        f64::atan2(self, x)
+    }
+    #[inline]
+    fn atan(self) -> Self {
+        f64::atan(self)
+    }
+}

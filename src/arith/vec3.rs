@@ -1,0 +1,94 @@
+//! A 3-vector over any [`Real`], for datapaths (world geometry uses `glam::DVec3`).
+
+use super::Real;
+use glam::DVec3;
+use std::ops::{Add, Mul, Neg, Sub};
+
+/// A 3-vector whose components are datapath numbers.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct V3<R> {
+    pub x: R,
+    pub y: R,
+    pub z: R,
+}
+
+impl<R: Real> V3<R> {
+    /// A vector from its components.
+    #[inline]
+    pub fn new(x: R, y: R, z: R) -> Self {
+        Self { x, y, z }
+    }
+    /// A world-space vector as a constant in the format of `like`.
+    #[inline]
+    pub fn lit(like: R, v: DVec3) -> Self {
+        Self::new(like.lit(v.x), like.lit(v.y), like.lit(v.z))
+    }
+    /// Dot product.
+    #[inline]
+    pub fn dot(self, o: Self) -> R {
+        self.x * o.x + self.y * o.y + self.z * o.z
+    }
+    /// Cross product.
+    #[inline]
+    pub fn cross(self, o: Self) -> Self {
+        Self::new(
+            self.y * o.z - self.z * o.y,
+            self.z * o.x - self.x * o.z,
+            self.x * o.y - self.y * o.x,
+        )
+    }
+    /// Squared length.
+    #[inline]
+    pub fn length_squared(self) -> R {
+        self.dot(self)
+    }
+    /// Scale by a scalar.
+    #[inline]
+    pub fn scale(self, k: R) -> Self {
+        Self::new(self.x * k, self.y * k, self.z * k)
+    }
+    /// Components as floats.
+    #[inline]
+    pub fn to_dvec3(self) -> DVec3 {
+        DVec3::new(self.x.to_f64(), self.y.to_f64(), self.z.to_f64())
+    }
+}
+
+impl From<DVec3> for V3<f64> {
+    #[inline]
+    fn from(v: DVec3) -> Self {
+        Self::new(v.x, v.y, v.z)
+    }
+}
+
+impl<R: Real> Add for V3<R> {
+    type Output = Self;
+    #[inline]
+    fn add(self, o: Self) -> Self {
+        Self::new(self.x + o.x, self.y + o.y, self.z + o.z)
+    }
+}
+
+impl<R: Real> Sub for V3<R> {
+    type Output = Self;
+    #[inline]
+    fn sub(self, o: Self) -> Self {
+        Self::new(self.x - o.x, self.y - o.y, self.z - o.z)
+    }
+}
+
+impl<R: Real> Neg for V3<R> {
+    type Output = Self;
+    #[inline]
+    fn neg(self) -> Self {
+        Self::new(-self.x, -self.y, -self.z)
+    }
+}
+
+impl<R: Real> Mul<R> for V3<R> {
+    type Output = Self;
+    #[inline]
+    fn mul(self, k: R) -> Self {
+        self.scale(k)
+    }
+}

@@ -1,0 +1,44 @@
+//! Argument parsing and dispatch; one file per subcommand.
+
+mod check;
+mod field;
+
+use clap::{Parser, Subcommand};
+
+/// Simulate a convolution-surface renderer chip: golden, bit-accurate and timing models.
+#[derive(Parser, Debug)]
+#[command(name = "convpipe", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Print the exact field and gradient of a scene at a point, as JSON.
+    Field(field::Args),
+    /// Validate a scene and sample every shell for conservativeness.
+    Check(check::Args),
+}
+
+/// Run the command line; returns the process exit code.
+pub fn main() -> i32 {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let _ = e.print();
+            return if e.use_stderr() { 2 } else { 0 };
+        }
+    };
+    let result = match cli.command {
+        Command::Field(a) => field::run(a),
+        Command::Check(a) => check::run(a),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("convpipe: {e}");
+            e.exit_code()
+        }
+    }
+}

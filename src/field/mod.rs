@@ -1,0 +1,228 @@
+//! The field: the Cauchy kernel convolved with each primitive kind (ALGORITHM.md §1).
+//!
+//! Each kind's closed form lives in its own file, written once, generic over
+//! [`Real`]: `f64` for the golden model, fixed point for the hardware model, and dual
+//! numbers of either for exact gradients and `df/dt` along a ray.
+
+pub mod arc;
+pub mod plane;
+pub mod point;
+pub mod segment;
+pub mod triangle;
+pub mod weight;
+
+use crate::arith::{Dual, Real, V3};
+use glam::DVec3;
+
+/// The primitive kinds of the scene format.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Kind {
+    Point,
+    Segment,
+    Arc,
+    Triangle,
+    Plane,
+}
+
+impl Kind {
+    /// All kinds, in the order reports list them.
+    pub const ALL: [Kind; 5] = [
+        Kind::Point,
+        Kind::Segment,
+        Kind::Arc,
+        Kind::Triangle,
+        Kind::Plane,
+    ];
+
+    /// The name used in scene files and reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            Kind::Point => "point",
+            Kind::Segment => "segment",
+            Kind::Arc => "arc",
+            Kind::Triangle => "triangle",
+            Kind::Plane => "plane",
+        }
+    }
+}
+
+/// A primitive's skeleton, world space, already reduced: a zero-length segment is a
+/// point, a zero-angle (or zero-radius) arc a point, a collinear triangle its longest edge.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Skeleton {
+    Point {
+        center: DVec3,
+    },
+    Segment {
+        a: DVec3,
+        b: DVec3,
+    },
+    /// `center + cos φ · start + sin φ · (normal × start)`, `φ ∈ [0, angle]`.
+    Arc {
+        center: DVec3,
+        /// Unit normal.
+        normal: DVec3,
+        /// From the centre to the first end; its length is the arc's radius.
+        start: DVec3,
+        /// Radians, in `(0, 2π]`.
+        angle: f64,
+    },
+    Triangle {
+        vertices: [DVec3; 3],
+    },
+    Plane {
+        point: DVec3,
+        /// Unit normal.
+        normal: DVec3,
+    },
+}
+
+impl Skeleton {
+    /// The kind this skeleton evaluates as.
+    pub fn kind(&self) -> Kind {
+        match self {
+            Skeleton::Point { .. } => Kind::Point,
+            Skeleton::Segment { .. } => Kind::Segment,
+            Skeleton::Arc { .. } => Kind::Arc,
+            Skeleton::Triangle { .. } => Kind::Triangle,
+            Skeleton::Plane { .. } => Kind::Plane,
+        }
+    }
+}
+
+/// Own radius `R`, roundness `B` and colour: the paper's extended material.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Material {
+    /// `R > 0`: distance from skeleton to the surface of the primitive alone.
+    pub radius: f64,
+    /// `B > 0`: softness of the blend relative to `R`.
+    pub roundness: f64,
+    /// Linear RGB in `[0, 1]`.
+    pub color: [f64; 3],
+}
+
+/// Why a primitive cannot be made sense of. The scene loader adds the file and field path.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum PrimitiveError {
+    #[error("{field}: {message}")]
+    Invalid {
+        /// The offending field, relative to the primitive (`radius`, `normal`, …).
+        field: &'static str,
+        /// What is wrong, in words a user acts on.
+        message: String,
+    },
+}
+
+/// A primitive ready to evaluate: reduced skeleton, material, kernel width `s` and weight `w`
+/// (§1.1), and the constants its closed form needs, precomputed once.
+#[derive(Clone, Debug)]
+pub struct Primitive {
+    /// The kind written in the scene file (reports name it; `skeleton.kind()` may differ).
+    pub declared: Kind,
+    /// The reduced skeleton.
+    pub skeleton: Skeleton,
+    /// R, B and colour.
+    pub material: Material,
+    /// Kernel width `s = 1 / (B R)`.
+    pub s: f64,
+    /// Weight `w` with `w · F(q) = T` at the reference point.
+    pub w: f64,
+    /// Precomputed frame of the closed form.
+    eval: Eval,
+}
+
+/// Per-kind constants of the closed form, in the frame it is evaluated in.
+#[derive(Clone, Debug)]
+pub(crate) enum Eval {
+    Point(point::Point),
+    Segment(segment::Segment),
+    Arc(arc::Arc),
+    Triangle(triangle::Triangle),
+    Plane(plane::Plane),
+}
+
+impl Primitive {
+    /// Validate, reduce degenerate skeletons, and set `s` and `w` for threshold `T`.
+    pub fn new(
+        declared: Kind,
+        skeleton: Skeleton,
+        material: Material,
+        threshold: f64,
+    ) -> Result<Self, PrimitiveError> {
+        weight::build(declared, skeleton, material, threshold)
+    }
+
+    /// Assemble from parts (used by [`weight::build`]).
+    pub(crate) fn from_parts(
+        declared: Kind,
+        skeleton: Skeleton,
+        material: Material,
+        s: f64,
+        w: f64,
+        eval: Eval,
+    ) -> Self {
+        Self {
+            declared,
+            skeleton,
+            material,
+            s,
+            w,
+            eval,
+        }
+    }
+
+    /// The kind the closed form evaluates as.
+    pub fn kind(&self) -> Kind {
+        self.skeleton.kind()
+    }
+
+    /// Unit-density integral `F(p; s)` of the kernel over the skeleton.
+    #[inline]
+    pub fn unit_field<R: Real>(&self, p: V3<R>) -> R {
+        let s = p.x.lit(self.s);
+        match &self.eval {
+            Eval::Point(e) => e.field(p, s),
+            Eval::Segment(e) => e.field(p, s),
+            Eval::Arc(e) => e.field(p, s),
+            Eval::Triangle(e) => e.field(p, s),
+            Eval::Plane(e) => e.field(p, s),
+        }
+    }
+
+    /// The primitive's field `f_i = w · F`.
+    #[inline]
+    pub fn field<R: Real>(&self, p: V3<R>) -> R {
+        let w = p.x.lit(self.w);
+        w * self.unit_field(p)
+    }
+
+    /// `f_i` and its exact gradient at a float point.
+    pub fn field_grad(&self, p: DVec3) -> (f64, DVec3) {
+        let q = V3::new(
+            Dual::<f64, 3>::var(p.x, 0),
+            Dual::<f64, 3>::var(p.y, 1),
+            Dual::<f64, 3>::var(p.z, 2),
+        );
+        let f = self.field(q);
+        (f.v, DVec3::from_array(f.d))
+    }
+
+    /// `f_i` and `df_i/dt` at `o + t d` (float).
+    pub fn field_dt(&self, o: DVec3, d: DVec3, t: f64) -> (f64, f64) {
+        let t = Dual::<f64, 1>::var(t, 0);
+        let q = V3::new(
+            t * t.lit(d.x) + t.lit(o.x),
+            t * t.lit(d.y) + t.lit(o.y),
+            t * t.lit(d.z) + t.lit(o.z),
+        );
+        let f = self.field(q);
+        (f.v, f.d[0])
+    }
+
+    /// Distance `d` from the skeleton beyond which `f_i < eps` (ALGORITHM.md §2: sphere,
+    /// capsule, offset triangle, tube, slab). `None` when `f_i < eps` everywhere.
+    pub fn support_distance(&self, eps: f64) -> Option<f64> {
+        weight::support_distance(self, eps)
+    }
+}

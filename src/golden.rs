@@ -1,0 +1,1 @@
+//! The golden renderer (placeholder).

@@ -1,0 +1,7 @@
+//! The `convpipe` command line: a thin layer over the library.
+
+mod cli;
+
+fn main() {
+    std::process::exit(cli::main());
+}

@@ -1,0 +1,106 @@
+//! Scenes: the TOML file format ([`file`]), its validation with field paths in errors, and
+//! the validated model every other module reads.
+
+pub mod file;
+
+use crate::field::Primitive;
+use crate::shell::FreeForm;
+use glam::DVec3;
+use std::path::{Path, PathBuf};
+
+/// How the camera projects.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Projection {
+    Perspective,
+    Orthographic,
+}
+
+/// The `[camera]` table, validated.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CameraSpec {
+    pub projection: Projection,
+    pub eye: DVec3,
+    pub target: DVec3,
+    pub up: DVec3,
+    /// Vertical field of view, degrees (perspective).
+    pub fov_y_deg: f64,
+    /// Half the view's height in scene units (orthographic).
+    pub half_height: f64,
+    /// Near and far bound the depth along `forward`; `0 < near < far`.
+    pub near: f64,
+    pub far: f64,
+}
+
+/// The `[image]` table, validated.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ImageSpec {
+    /// `>= 1`, any size.
+    pub width: u32,
+    pub height: u32,
+    /// Linear RGB of pixels whose ray misses.
+    pub background: [f64; 3],
+}
+
+/// The `[light]` table, validated.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Light {
+    /// Unit vector towards the light.
+    pub direction: DVec3,
+    /// Ambient term in `[0, 1]`.
+    pub ambient: f64,
+}
+
+/// A `[[shell]]` of the file: one free form replacing the automatic shells of its primitives.
+#[derive(Clone, Debug)]
+pub struct ExplicitShell {
+    /// Indices into `Scene::primitives`.
+    pub primitives: Vec<usize>,
+    /// World-space free form, inside where `>= 0`.
+    pub form: FreeForm,
+}
+
+/// A validated scene.
+#[derive(Clone, Debug)]
+pub struct Scene {
+    /// The file's `name`, or its stem.
+    pub name: String,
+    /// The file it came from (for messages and reports).
+    pub source: PathBuf,
+    /// Iso-level `T > 0`.
+    pub threshold: f64,
+    /// `ε / T`, in `(0, 1)`.
+    pub shell_cutoff: f64,
+    pub camera: CameraSpec,
+    pub image: ImageSpec,
+    pub light: Light,
+    pub primitives: Vec<Primitive>,
+    pub shells: Vec<ExplicitShell>,
+}
+
+impl Scene {
+    /// Read and validate a scene file.
+    pub fn load(path: &Path) -> Result<Scene, crate::Error> {
+        file::load(path)
+    }
+
+    /// Parse and validate scene text; `source` names it in errors.
+    pub fn parse(text: &str, source: &Path) -> Result<Scene, crate::Error> {
+        file::parse(text, source)
+    }
+
+    /// The same scene at another image size.
+    pub fn with_size(mut self, width: u32, height: u32) -> Scene {
+        self.image.width = width;
+        self.image.height = height;
+        self
+    }
+
+    /// The total field of all primitives and its gradient at `p` (exact, no shells).
+    pub fn field_grad(&self, p: DVec3) -> (f64, DVec3) {
+        self.primitives.iter().fold((0.0, DVec3::ZERO), |acc, q| {
+            let (f, g) = q.field_grad(p);
+            (acc.0 + f, acc.1 + g)
+        })
+    }
+}

@@ -1,0 +1,63 @@
+//! Shells: quadrics and free forms (ALGORITHM.md §2), automatic conservative shells per
+//! primitive kind, explicit shells from the scene file, and their projection to NDC.
+
+pub mod auto;
+pub mod quadric;
+
+pub use quadric::{FreeForm, Quadric};
+
+use crate::scene::Scene;
+
+/// Where a shell came from, which decides what it promises.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ShellOrigin {
+    /// Built for one primitive: contains `{ f_i >= shell_cutoff · T }`, so the field it cuts
+    /// off is at most ε.
+    Auto,
+    /// `[[shell]]` number `k` of the scene file: contains the surface `{ f >= T }` of its
+    /// primitives; what it cuts off is the user's choice.
+    Explicit(usize),
+}
+
+/// A free form bounding a set of primitives: outside it they contribute nothing.
+#[derive(Clone, Debug)]
+pub struct Shell {
+    /// The bounding free form, world space, inside where `>= 0`.
+    pub form: FreeForm,
+    /// Indices into `Scene::primitives` of the primitives it bounds.
+    pub primitives: Vec<usize>,
+    /// Automatic or explicit.
+    pub origin: ShellOrigin,
+}
+
+/// All shells of a scene: the explicit ones, then one automatic shell for each primitive
+/// no explicit shell lists. Primitives whose ε-support is empty get no shell at all (they
+/// can never reach the threshold alone and contribute less than ε everywhere).
+pub fn scene_shells(scene: &Scene) -> Vec<Shell> {
+    let mut covered = vec![false; scene.primitives.len()];
+    let mut shells = Vec::new();
+    for (k, e) in scene.shells.iter().enumerate() {
+        for &i in &e.primitives {
+            covered[i] = true;
+        }
+        shells.push(Shell {
+            form: e.form.clone(),
+            primitives: e.primitives.clone(),
+            origin: ShellOrigin::Explicit(k),
+        });
+    }
+    let eps = scene.shell_cutoff * scene.threshold;
+    for (i, p) in scene.primitives.iter().enumerate() {
+        if covered[i] {
+            continue;
+        }
+        if let Some(form) = auto::shell_for(p, eps) {
+            shells.push(Shell {
+                form,
+                primitives: vec![i],
+                origin: ShellOrigin::Auto,
+            });
+        }
+    }
+    shells
+}
