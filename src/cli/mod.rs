@@ -1,7 +1,9 @@
 //! Argument parsing and dispatch; one file per subcommand.
 
 mod check;
+mod compare;
 mod field;
+mod render;
 
 use clap::{Parser, Subcommand};
 
@@ -19,6 +21,10 @@ enum Command {
     Field(field::Args),
     /// Validate a scene and sample every shell for conservativeness.
     Check(check::Args),
+    /// Render a scene with one model to PNG (and optionally depth, stats, cost maps).
+    Render(render::Args),
+    /// Render a scene with two models and print how far apart they are.
+    Compare(compare::Args),
 }
 
 /// Run the command line; returns the process exit code.
@@ -33,6 +39,8 @@ pub fn main() -> i32 {
     let result = match cli.command {
         Command::Field(a) => field::run(a),
         Command::Check(a) => check::run(a),
+        Command::Render(a) => render::run(a),
+        Command::Compare(a) => compare::run(a),
     };
     match result {
         Ok(code) => code,

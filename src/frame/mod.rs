@@ -75,3 +75,49 @@ impl Frame {
         &mut self.pixels[j as usize * self.width as usize + i as usize]
     }
 }
+
+/// Work counters of one render, for `--stats`. Every model fills the common fields; the
+/// model-specific ones go in `extra` (names are stable: reports and tests read them).
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+pub struct RenderStats {
+    /// `golden`, `reference`, `hw`, …
+    pub model: String,
+    /// Quadtree tiles visited (tiles reached, including those culled there).
+    pub tiles_visited: u64,
+    /// Envelope tests (one per live shell per tile or depth cell tested).
+    pub envelope_tests: u64,
+    /// Binary-depth steps (depth cells transformed).
+    pub depth_steps: u64,
+    /// Primitive field evaluations (one primitive at one point, value and derivative).
+    pub field_evals: u64,
+    /// Pixels whose ray hit the surface.
+    pub pixels_hit: u64,
+    /// Wall-clock time of the render, milliseconds.
+    pub wall_ms: f64,
+    /// Model-specific counters.
+    pub extra: std::collections::BTreeMap<String, u64>,
+}
+
+/// Shade a hit: Lambert plus ambient from the scene's light, colour blended by the
+/// primitives' field contributions `(index, f_i)` at the hit point.
+pub fn shade(scene: &crate::scene::Scene, normal: DVec3, weights: &[(usize, f64)]) -> [f32; 3] {
+    let mut rgb = [0.0f64; 3];
+    let mut total = 0.0;
+    for &(i, f) in weights {
+        let f = f.max(0.0);
+        let c = scene.primitives[i].material.color;
+        for k in 0..3 {
+            rgb[k] += f * c[k];
+        }
+        total += f;
+    }
+    if total > 0.0 {
+        rgb = rgb.map(|c| c / total);
+    } else {
+        rgb = [0.7; 3];
+    }
+    let l = &scene.light;
+    let lambert = normal.dot(l.direction).max(0.0);
+    let k = l.ambient + (1.0 - l.ambient) * lambert;
+    rgb.map(|c| (c * k).clamp(0.0, 1.0) as f32)
+}
