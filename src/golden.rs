@@ -1,8 +1,10 @@
-//! The float golden model: the five units in `f64`, driven over the quadtree and the
-//! depth trees. (Placeholder: the API others call.)
+//! The float golden model: the five units in `f64`, driven by [`crate::traversal`].
 
 use crate::frame::{Frame, RenderStats};
 use crate::scene::Scene;
+use crate::traversal::{Datapaths, Setup, Traversal};
+
+pub use crate::units::root_solver::Options as RootOptions;
 
 /// Which envelope test the envelope tester and binary-depth unit use (ALGORITHM.md §3.3).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -21,8 +23,8 @@ pub struct Options {
     pub envelope: EnvelopeTest,
     /// Binary-depth levels per pixel.
     pub depth_levels: u32,
-    /// Sub-intervals each primitive's depth interval is split into (the paper: 2).
-    pub subintervals: u32,
+    /// Root solver parameters.
+    pub root: RootOptions,
 }
 
 impl Default for Options {
@@ -30,19 +32,26 @@ impl Default for Options {
         Self {
             envelope: EnvelopeTest::Tight,
             depth_levels: 12,
-            subintervals: 2,
+            root: RootOptions::default(),
         }
     }
 }
 
 /// Render `scene` at its image size with the golden model.
-pub fn render(scene: &Scene, _opts: &Options) -> (Frame, RenderStats) {
-    let f = Frame::new(scene.image.width, scene.image.height, scene.image.background);
-    (
-        f,
-        RenderStats {
-            model: "golden".into(),
-            ..Default::default()
+pub fn render(scene: &Scene, opts: &Options) -> Result<(Frame, RenderStats), crate::Error> {
+    let start = std::time::Instant::now();
+    let shells = crate::shell::scene_shells(scene);
+    let setup = Setup::new(scene, &shells)?;
+    let t = Traversal::new(
+        scene,
+        &setup,
+        opts,
+        Datapaths {
+            coef: 0.0f64,
+            field: 0.0f64,
         },
-    )
+    );
+    let (frame, counters) = t.render();
+    let ms = start.elapsed().as_secs_f64() * 1e3;
+    Ok((frame, counters.to_stats("golden", ms)))
 }

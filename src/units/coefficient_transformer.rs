@@ -1,0 +1,79 @@
+//! Coefficient transformer: the quadtree step (eq. 9) and the binary depth step (§3.2).
+//!
+//! Both substitute a half of the box for the whole, `x = (x' + i)/2`, so every new
+//! coefficient is a shift and an add of the old ones: no multiplier in this unit.
+
+use crate::arith::Real;
+use crate::shell::quadric::idx::*;
+
+/// Coefficients of a quadric over the normalised box `[-1, 1]³`, in the paper's order.
+pub type Coefs<R> = [R; 10];
+
+/// `x` or `-x` by a sign `±1`.
+#[inline]
+fn signed<R: Real>(x: R, sign: i8) -> R {
+    if sign > 0 { x } else { -x }
+}
+
+/// Eq. (9): the coefficients of screen child `(i, j)`, `i, j = ±1` (`i = -1` the left half,
+/// `j = +1` the upper half), over its own normalised box.
+#[inline]
+pub fn quad_child<R: Real>(a: &Coefs<R>, i: i8, j: i8) -> Coefs<R> {
+    let mut c = *a;
+    c[A11] = a[A11].shr(2);
+    c[A22] = a[A22].shr(2);
+    c[A12] = a[A12].shr(2);
+    c[A13] = a[A13].shr(1);
+    c[A23] = a[A23].shr(1);
+    c[A14] = a[A14].shr(1) + signed(a[A11].shr(1), i) + signed(a[A12].shr(2), i * j);
+    c[A24] = a[A24].shr(1) + signed(a[A12].shr(2), i * j) + signed(a[A22].shr(1), j);
+    c[A34] = a[A34] + signed(a[A13].shr(1), i) + signed(a[A23].shr(1), j);
+    let a44s = a[A44] + signed(a[A14].shr(2), i) + signed(a[A24].shr(2), j);
+    c[A44] = a44s + signed(c[A14].shr(1), i) + signed(c[A24].shr(1), j);
+    c
+}
+
+/// The binary depth step: coefficients of depth child `k = ±1` (`k = -1` the near half).
+#[inline]
+pub fn depth_child<R: Real>(a: &Coefs<R>, k: i8) -> Coefs<R> {
+    let mut c = *a;
+    c[A33] = a[A33].shr(2);
+    c[A13] = a[A13].shr(1);
+    c[A23] = a[A23].shr(1);
+    c[A34] = a[A34].shr(1) + signed(a[A33].shr(1), k);
+    c[A14] = a[A14] + signed(a[A13].shr(1), k);
+    c[A24] = a[A24] + signed(a[A23].shr(1), k);
+    c[A44] = a[A44] + signed(a[A34].shr(1), k) + a[A33].shr(2);
+    c
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::arith::V3;
+    use crate::shell::Quadric;
+
+    fn lcg(state: &mut u64) -> f64 {
+        *state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        ((*state >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+    }
+
+    #[test]
+    fn steps_equal_direct_substitution() {
+        let mut s = 7u64;
+        for _ in 0..200 {
+            let q = Quadric::new(std::array::from_fn(|_| lcg(&mut s) * 3.0));
+            let p = V3::new(lcg(&mut s), lcg(&mut s), lcg(&mut s));
+            for (i, j) in [(-1, -1), (-1, 1), (1, -1), (1, 1)] {
+                let c = Quadric::new(quad_child(&q.a, i, j));
+                let x = V3::new((p.x + i as f64) / 2.0, (p.y + j as f64) / 2.0, p.z);
+                assert!((c.eval(p) - q.eval(x)).abs() < 1e-12);
+            }
+            for k in [-1, 1] {
+                let c = Quadric::new(depth_child(&q.a, k));
+                let x = V3::new(p.x, p.y, (p.z + k as f64) / 2.0);
+                assert!((c.eval(p) - q.eval(x)).abs() < 1e-12);
+            }
+        }
+    }
+}

@@ -1,0 +1,58 @@
+//! Envelope tester: bounds of a quadric over the normalised box and the cull decision of
+//! eqs. (10)–(11).
+
+use super::coefficient_transformer::Coefs;
+use crate::arith::Real;
+use crate::golden::EnvelopeTest;
+use crate::shell::quadric::idx::*;
+
+/// An upper bound of the quadric over `[-1, 1]³`. The paper (eq. 10) bounds
+/// `|F - A44| <= S`; the sign-aware test uses `x² ∈ [0, 1]`, so a square term adds only
+/// `max(0, Aii)`.
+#[inline]
+pub fn upper_bound<R: Real>(a: &Coefs<R>, test: EnvelopeTest) -> R {
+    let zero = a[A44].zero_like();
+    let lin = a[A12].abs()
+        + a[A13].abs()
+        + a[A23].abs()
+        + a[A14].abs()
+        + a[A24].abs()
+        + a[A34].abs();
+    let sq = match test {
+        EnvelopeTest::Paper => a[A11].abs() + a[A22].abs() + a[A33].abs(),
+        EnvelopeTest::Tight => a[A11].max(zero) + a[A22].max(zero) + a[A33].max(zero),
+    };
+    a[A44] + (sq + lin)
+}
+
+/// Eq. (11): is the box outside the shell, given the bound `r` of its perturbations there?
+#[inline]
+pub fn outside<R: Real>(base_upper: R, r: R) -> bool {
+    base_upper + r < base_upper.zero_like()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::arith::V3;
+    use crate::shell::Quadric;
+
+    #[test]
+    fn upper_bound_bounds_and_tight_is_tighter() {
+        let mut s = 11u64;
+        let mut r = || {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((s >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        };
+        for _ in 0..300 {
+            let q = Quadric::new(std::array::from_fn(|_| r() * 2.0));
+            let up = upper_bound(&q.a, EnvelopeTest::Paper);
+            let ut = upper_bound(&q.a, EnvelopeTest::Tight);
+            assert!(ut <= up);
+            for _ in 0..50 {
+                let p = V3::new(r(), r(), r());
+                assert!(q.eval(p) <= ut + 1e-12);
+            }
+        }
+    }
+}
