@@ -30,6 +30,7 @@ pub mod reference;
 pub mod report;
 pub mod scene;
 pub mod shell;
+pub mod timing;
 pub mod units;
 
 pub use error::Error;

@@ -109,7 +109,57 @@ struct Block {
     side: u32,
     pixels: Vec<Pixel>,
     counters: Counters,
+    /// Work records of the block's tiles, `(level, index in level, work)`, when recording.
+    tiles: Option<Vec<(u32, u32, TileWork)>>,
+    /// Work records of the block's pixels, row-major within the block, when recording.
+    pixel_work: Option<Vec<PixelWork>>,
 }
+
+/// What the coefficient transformer, perturbation max unit and envelope tester did for
+/// one tile (producing its four children): the timing model replays these.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct TileWork {
+    /// Bit `k` set when child `k` (top-left, top-right, bottom-left, bottom-right)
+    /// survived the envelope test.
+    pub survivors: u8,
+    /// Bit `k` set when child `k` lies in the image (padding children are skipped).
+    pub computed: u8,
+    /// Quadric transforms (one per live quadric per computed child).
+    pub ct_ops: u32,
+    /// Perturbation bounds (one per live shell with perturbations per computed child).
+    pub pmu_ops: u32,
+    /// Envelope tests (one per live shell per computed child).
+    pub et_ops: u32,
+}
+
+/// What the binary-depth unit and root solver did for one pixel.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct PixelWork {
+    /// The pixel was reached by the quadtree (some shell live at its leaf).
+    pub reached: bool,
+    /// Depth cells transformed.
+    pub bdu_ops: u32,
+    /// Primitive field evaluations.
+    pub rs_ops: u32,
+}
+
+/// The traversal's work, tile by tile and pixel by pixel, recorded by the functional
+/// model so the timing model can schedule it without recomputing it.
+#[derive(Clone, Debug, Default)]
+pub struct WorkTree {
+    /// Quadtree levels to the pixel.
+    pub levels: u32,
+    /// Image size.
+    pub width: u32,
+    pub height: u32,
+    /// Per level `l < levels`, `4^l` tiles, index `ty · 2^l + tx`.
+    pub tiles: Vec<Vec<TileWork>>,
+    /// `2^levels` squared pixels, index `y · 2^levels + x`.
+    pub pixels: Vec<PixelWork>,
+}
+
+/// Children of a tile in the order the units produce them: `(i, j)` of eq. (9).
+pub const CHILDREN: [(i8, i8); 4] = [(-1, 1), (1, 1), (-1, -1), (1, -1)];
 
 impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
     /// Prepare the root tile: every shell live, with its coefficients in the coefficient
@@ -135,24 +185,63 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
         }
     }
 
-    /// Render the frame: blocks in parallel, assembled in a fixed order.
+    /// Render the frame.
     pub fn render(&self) -> (Frame, Counters) {
+        let (f, c, _) = self.render_recorded(false);
+        (f, c)
+    }
+
+    /// Render the frame, and when `record`, the work tree the timing model replays. The
+    /// levels above the block level are walked once; the blocks below run in parallel and
+    /// are assembled in a fixed order.
+    pub fn render_recorded(&self, record: bool) -> (Frame, Counters, Option<WorkTree>) {
         let levels = self.setup.levels;
         let block_level = levels.min(4);
-        let n = 1u32 << block_level;
         let (w, h) = (self.scene.image.width, self.scene.image.height);
-        let bside = 1u32 << (levels - block_level);
-        let blocks: Vec<(u32, u32)> = (0..n)
-            .flat_map(|by| (0..n).map(move |bx| (bx, by)))
-            .filter(|&(bx, by)| bx * bside < w && by * bside < h)
-            .collect();
-        let results: Vec<Block> = blocks
-            .par_iter()
-            .map(|&(bx, by)| self.block(block_level, bx, by))
-            .collect();
-        let mut frame = Frame::new(w, h, self.scene.image.background);
         let mut total = Counters::default();
-        for b in &results {
+        let mut tree = record.then(|| WorkTree {
+            levels,
+            width: w,
+            height: h,
+            tiles: (0..levels).map(|l| vec![TileWork::default(); 1usize << (2 * l)]).collect(),
+            pixels: vec![PixelWork::default(); 1usize << (2 * levels)],
+        });
+        let mut frame = Frame::new(w, h, self.scene.image.background);
+        // Top levels, once: the live tiles at the block level.
+        let mut frontier = vec![(0u32, 0u32, self.root.clone())];
+        for l in 0..block_level {
+            let cside = 1u32 << (levels - l - 1);
+            let mut next = Vec::new();
+            for (tx, ty, tile) in &frontier {
+                let mut work = TileWork::default();
+                for (k, &(i, j)) in CHILDREN.iter().enumerate() {
+                    let cx = 2 * tx + if i > 0 { 1 } else { 0 };
+                    let cy = 2 * ty + if j > 0 { 0 } else { 1 };
+                    if cx * cside >= w || cy * cside >= h {
+                        continue;
+                    }
+                    let mut child = Tile {
+                        live: Vec::new(),
+                        coefs: Vec::new(),
+                    };
+                    self.child(tile, &mut child, i, j, &mut total, &mut work, k);
+                    if child.live.is_empty() {
+                        mark_culled(&mut frame, cx * cside, cy * cside, cside, l + 1);
+                    } else {
+                        next.push((cx, cy, child));
+                    }
+                }
+                if let Some(t) = tree.as_mut() {
+                    t.tiles[l as usize][(ty * (1 << l) + tx) as usize] = work;
+                }
+            }
+            frontier = next;
+        }
+        let results: Vec<Block> = frontier
+            .par_iter()
+            .map(|(bx, by, tile)| self.block(block_level, *bx, *by, tile, record))
+            .collect();
+        for b in results {
             total.add(&b.counters);
             for dy in 0..b.side {
                 for dx in 0..b.side {
@@ -162,12 +251,26 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
                     }
                 }
             }
+            if let Some(t) = tree.as_mut() {
+                for (l, idx, work) in b.tiles.unwrap_or_default() {
+                    t.tiles[l as usize][idx as usize] = work;
+                }
+                if let Some(pw) = b.pixel_work {
+                    let side = 1u32 << levels;
+                    for dy in 0..b.side {
+                        for dx in 0..b.side {
+                            let (x, y) = (b.x0 + dx, b.y0 + dy);
+                            t.pixels[(y * side + x) as usize] = pw[(dy * b.side + dx) as usize];
+                        }
+                    }
+                }
+            }
         }
-        (frame, total)
+        (frame, total, tree)
     }
 
-    /// Walk from the root to block `(bx, by)` at `level`, then everything below it.
-    fn block(&self, level: u32, bx: u32, by: u32) -> Block {
+    /// Everything below block `(bx, by)` at `level`, whose live shells are `tile`.
+    fn block(&self, level: u32, bx: u32, by: u32, tile: &Tile<R>, record: bool) -> Block {
         let levels = self.setup.levels;
         let side = 1u32 << (levels - level);
         let mut out = Block {
@@ -176,55 +279,43 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
             side,
             pixels: vec![Pixel::miss(self.scene.image.background); (side * side) as usize],
             counters: Counters::default(),
+            tiles: record.then(Vec::new),
+            pixel_work: record.then(|| vec![PixelWork::default(); (side * side) as usize]),
         };
         let mut tiles: Vec<Tile<R>> = (0..=levels)
             .map(|_| Tile {
                 live: Vec::new(),
                 coefs: Vec::new(),
-            }).collect();
-        tiles[0] = self.root.clone();
+            })
+            .collect();
+        tiles[level as usize] = tile.clone();
         let mut scratch = Walker {
             depth: Vec::new(),
             spans: Vec::new(),
             root: Scratch::new(),
         };
-        // Descend the path from the root to the block.
-        for l in 0..level {
-            let shift = level - l - 1;
-            let (cx, cy) = (bx >> shift, by >> shift);
-            let i: i8 = if cx & 1 == 1 { 1 } else { -1 };
-            let j: i8 = if cy & 1 == 1 { -1 } else { 1 };
-            let (head, tail) = tiles.split_at_mut(l as usize + 1);
-            self.child(&head[l as usize], &mut tail[0], i, j, &mut out.counters);
-            if tail[0].live.is_empty() {
-                let (x0, y0) = (out.x0, out.y0);
-                self.mark_culled(&mut out, x0, y0, side, l + 1);
-                return out;
-            }
-        }
         self.visit(level, bx, by, &mut tiles, &mut out, &mut scratch);
         out
     }
 
-    /// Record the level at which a region was culled, for the cost map.
-    fn mark_culled(&self, out: &mut Block, x0: u32, y0: u32, side: u32, level: u32) {
-        for y in y0..y0 + side {
-            for x in x0..x0 + side {
-                let (dx, dy) = (x - out.x0, y - out.y0);
-                if dx < out.side && dy < out.side {
-                    out.pixels[(dy * out.side + dx) as usize].cost.tiles = level;
-                }
-            }
-        }
-    }
-
     /// The coefficient transformer, perturbation max unit and envelope tester on one
-    /// child `(i, j)` of `parent`.
-    fn child(&self, parent: &Tile<R>, child: &mut Tile<R>, i: i8, j: i8, c: &mut Counters) {
+    /// child `(i, j)` (number `k`) of `parent`.
+    #[allow(clippy::too_many_arguments)]
+    fn child(
+        &self,
+        parent: &Tile<R>,
+        child: &mut Tile<R>,
+        i: i8,
+        j: i8,
+        c: &mut Counters,
+        work: &mut TileWork,
+        k: usize,
+    ) {
         let test = self.opts.envelope;
         child.live.clear();
         child.coefs.clear();
         c.tiles_visited += 1;
+        work.computed |= 1 << k;
         for &(s, mask, off) in &parent.live {
             let shell = &self.setup.shells[s as usize];
             let n = shell.tree.len();
@@ -232,6 +323,7 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
             for q in 0..n {
                 let src = &parent.coefs[off as usize + q];
                 child.coefs.push(if mask & (1 << q) != 0 {
+                    work.ct_ops += 1;
                     ct::quad_child(src, i, j)
                 } else {
                     *src
@@ -240,11 +332,13 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
             let nodes = &child.coefs[base..base + n];
             let (r, m) = if n > 1 {
                 c.pmu_runs += 1;
+                work.pmu_ops += 1;
                 perturbation_max::bound(nodes, &shell.tree, mask, test)
             } else {
                 (self.dp.coef.zero_like(), mask)
             };
             c.envelope_tests += 1;
+            work.et_ops += 1;
             if et::outside(et::upper_bound(&nodes[0], test), r) {
                 child.coefs.truncate(base);
             } else {
@@ -253,6 +347,8 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
         }
         if child.live.is_empty() {
             c.tiles_culled += 1;
+        } else {
+            work.survivors |= 1 << k;
         }
     }
 
@@ -274,7 +370,8 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
         }
         let (iw, ih) = (self.scene.image.width, self.scene.image.height);
         let cside = 1u32 << (levels - level - 1);
-        for (i, j) in [(-1i8, 1i8), (1, 1), (-1, -1), (1, -1)] {
+        let mut work = TileWork::default();
+        for (k, &(i, j)) in CHILDREN.iter().enumerate() {
             let cx = 2 * tx + if i > 0 { 1 } else { 0 };
             let cy = 2 * ty + if j > 0 { 0 } else { 1 };
             // Pad and skip: tiles wholly outside the image are never looked at.
@@ -282,12 +379,15 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
                 continue;
             }
             let (head, tail) = tiles.split_at_mut(level as usize + 1);
-            self.child(&head[level as usize], &mut tail[0], i, j, &mut out.counters);
+            self.child(&head[level as usize], &mut tail[0], i, j, &mut out.counters, &mut work, k);
             if tail[0].live.is_empty() {
-                self.mark_culled(out, cx * cside, cy * cside, cside, level + 1);
+                out.mark_culled(cx * cside, cy * cside, cside, level + 1);
                 continue;
             }
             self.visit(level + 1, cx, cy, tiles, out, w);
+        }
+        if let Some(t) = out.tiles.as_mut() {
+            t.push((level, ty * (1 << level) + tx, work));
         }
     }
 
@@ -351,6 +451,13 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
             tests: (c.depth.tests - before.tests) as u32,
             field_evals: (c.root.field_evals - evals_before) as u32,
         };
+        if let Some(pw) = out.pixel_work.as_mut() {
+            pw[(dy * out.side + dx) as usize] = PixelWork {
+                reached: true,
+                bdu_ops: (c.depth.steps - before.steps) as u32,
+                rs_ops: (c.root.field_evals - evals_before) as u32,
+            };
+        }
         let Some(t) = hit else {
             return;
         };
@@ -382,3 +489,26 @@ struct Walker<R> {
 
 /// Which envelope test; re-exported for callers that build options.
 pub type Test = EnvelopeTest;
+
+impl Block {
+    /// Record the level at which a region was culled, for the cost map.
+    fn mark_culled(&mut self, x0: u32, y0: u32, side: u32, level: u32) {
+        for y in y0..y0 + side {
+            for x in x0..x0 + side {
+                let (dx, dy) = (x - self.x0, y - self.y0);
+                if dx < self.side && dy < self.side {
+                    self.pixels[(dy * self.side + dx) as usize].cost.tiles = level;
+                }
+            }
+        }
+    }
+}
+
+/// Record the level at which a region of the frame was culled, for the cost map.
+fn mark_culled(frame: &mut Frame, x0: u32, y0: u32, side: u32, level: u32) {
+    for y in y0..(y0 + side).min(frame.height) {
+        for x in x0..(x0 + side).min(frame.width) {
+            frame.at_mut(x, y).cost.tiles = level;
+        }
+    }
+}
