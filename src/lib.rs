@@ -24,6 +24,7 @@ pub mod error;
 pub mod field;
 pub mod frame;
 pub mod golden;
+pub mod hw;
 pub mod traversal;
 pub mod io;
 pub mod reference;

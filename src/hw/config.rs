@@ -1,0 +1,207 @@
+//! Hardware configurations (`hw_model/*.toml`): the algorithm's parameters, a fixed-point
+//! format per datapath with its function units, and the timing of every unit and FIFO.
+//! Unknown keys and impossible formats are errors naming the key.
+
+use crate::arith::format::Format;
+use crate::arith::funits::FunctionUnits;
+use crate::golden::{EnvelopeTest, Options, RootOptions};
+use crate::timing::{FifoDepths, TimingConfig, UnitsTiming};
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// `[algorithm]`: choices shared by the golden and hardware models.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AlgorithmConfig {
+    /// `"tight"` (sign-aware) or `"paper"` (eq. 10–11 as printed).
+    #[serde(default)]
+    pub envelope: EnvelopeTest,
+    /// Block floating point: after each step, a shell whose coefficients all fell below a
+    /// quarter of full scale is shifted up (base by 2 bits, perturbations by 1), which
+    /// changes no sign and keeps the fraction bits in use (ALGORITHM.md §5).
+    #[serde(default)]
+    pub renormalize: bool,
+}
+
+/// `[depth]`: the binary-depth unit.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DepthConfig {
+    /// Halvings of the depth range per pixel, 1..=30.
+    pub levels: u32,
+}
+
+/// `[formats]`: one fixed-point format per datapath.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Formats {
+    /// Shell coefficients and their bounds: coefficient transformer, perturbation max unit,
+    /// envelope tester, binary-depth unit.
+    pub coefficient: Format,
+    /// The root solver: distances along the ray, field evaluation, polynomial pieces.
+    pub field: Format,
+}
+
+/// `[timing]`: the clock and the traversal contexts.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TimingTop {
+    pub clock_mhz: f64,
+    pub contexts: u32,
+}
+
+/// A whole hardware configuration.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HwConfig {
+    pub algorithm: AlgorithmConfig,
+    pub depth: DepthConfig,
+    pub root_solver: RootOptions,
+    pub formats: Formats,
+    #[serde(default)]
+    pub function_units: FunctionUnits,
+    pub timing: TimingTop,
+    pub units: UnitsTiming,
+    pub fifos: FifoDepths,
+}
+
+/// The recommended configuration, compiled in (the same text as `hw_model/default.toml`).
+pub const DEFAULT_TOML: &str = include_str!("../../hw_model/default.toml");
+
+impl HwConfig {
+    /// Read and validate a configuration file.
+    pub fn load(path: &Path) -> Result<Self, crate::Error> {
+        let text = std::fs::read_to_string(path).map_err(|e| crate::Error::io(path, e))?;
+        Self::parse(&text, path)
+    }
+
+    /// Parse and validate configuration text; `source` names it in errors.
+    pub fn parse(text: &str, source: &Path) -> Result<Self, crate::Error> {
+        let cfg: HwConfig = toml::from_str(text)
+            .map_err(|e| crate::scene::locate::toml_error(text, source, &e))?;
+        cfg.validate(source)?;
+        Ok(cfg)
+    }
+
+    /// The compiled-in default.
+    pub fn default_config() -> Self {
+        Self::parse(DEFAULT_TOML, Path::new("hw_model/default.toml"))
+            .expect("the bundled default configuration is valid")
+    }
+
+    /// Range checks serde cannot express.
+    pub fn validate(&self, source: &Path) -> Result<(), crate::Error> {
+        let err = |field: &str, msg: String| Err(crate::Error::input(source, field, msg));
+        if !(1..=30).contains(&self.depth.levels) {
+            return err(
+                "depth.levels",
+                format!("must be in 1..=30, got {}", self.depth.levels),
+            );
+        }
+        let r = &self.root_solver;
+        if !(1..=64).contains(&r.subintervals) {
+            return err(
+                "root_solver.subintervals",
+                format!("must be in 1..=64, got {}", r.subintervals),
+            );
+        }
+        if !(r.refine_tol.is_finite() && r.refine_tol > 0.0) {
+            return err(
+                "root_solver.refine_tol",
+                format!("must be a finite number > 0, got {}", r.refine_tol),
+            );
+        }
+        if r.max_refine > 24 {
+            return err(
+                "root_solver.max_refine",
+                format!("must be at most 24, got {}", r.max_refine),
+            );
+        }
+        if !(1..=40).contains(&r.root_levels) {
+            return err(
+                "root_solver.root_levels",
+                format!("must be in 1..=40, got {}", r.root_levels),
+            );
+        }
+        if !(self.timing.clock_mhz.is_finite() && self.timing.clock_mhz > 0.0) {
+            return err(
+                "timing.clock_mhz",
+                format!("must be a finite number > 0, got {}", self.timing.clock_mhz),
+            );
+        }
+        if !(1..=1024).contains(&self.timing.contexts) {
+            return err(
+                "timing.contexts",
+                format!("must be in 1..=1024, got {}", self.timing.contexts),
+            );
+        }
+        let u = &self.units;
+        for (name, t) in [
+            ("coefficient_transformer", u.coefficient_transformer),
+            ("perturbation_max", u.perturbation_max),
+            ("envelope_tester", u.envelope_tester),
+            ("binary_depth", u.binary_depth),
+            ("root_solver", u.root_solver),
+        ] {
+            if !(1..=1024).contains(&t.lanes) {
+                return err(
+                    &format!("units.{name}.lanes"),
+                    format!("must be in 1..=1024, got {}", t.lanes),
+                );
+            }
+            if !(1..=1024).contains(&t.interval) {
+                return err(
+                    &format!("units.{name}.interval"),
+                    format!("must be in 1..=1024, got {}", t.interval),
+                );
+            }
+            if t.latency > 100_000 {
+                return err(
+                    &format!("units.{name}.latency"),
+                    format!("must be at most 100000, got {}", t.latency),
+                );
+            }
+        }
+        let f = &self.fifos;
+        for (name, d) in [
+            ("ctx_to_ct", f.ctx_to_ct),
+            ("ct_to_pmu", f.ct_to_pmu),
+            ("pmu_to_et", f.pmu_to_et),
+            ("et_to_bdu", f.et_to_bdu),
+            ("bdu_to_rs", f.bdu_to_rs),
+            ("rs_to_fb", f.rs_to_fb),
+        ] {
+            if !(1..=1_000_000).contains(&d) {
+                return err(
+                    &format!("fifos.{name}"),
+                    format!("must be in 1..=1000000, got {d}"),
+                );
+            }
+        }
+        Ok(())
+    }
+
+    /// The algorithm parameters, for the golden model and the hardware model alike.
+    pub fn options(&self) -> Options {
+        Options {
+            envelope: self.algorithm.envelope,
+            depth_levels: self.depth.levels,
+            root: self.root_solver.clone(),
+        }
+    }
+
+    /// The timing model's parameters.
+    pub fn timing(&self) -> TimingConfig {
+        TimingConfig {
+            clock_mhz: self.timing.clock_mhz,
+            contexts: self.timing.contexts,
+            units: self.units,
+            fifos: self.fifos,
+        }
+    }
+
+    /// The configuration as TOML text (for reports and vector manifests).
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).unwrap_or_default()
+    }
+}

@@ -1,0 +1,99 @@
+//! The bit-accurate hardware model: the same traversal and units as the golden model,
+//! instantiated with the runtime fixed-point formats of a [`HwConfig`].
+
+pub mod config;
+
+pub use config::HwConfig;
+
+use crate::arith::datapath::Datapath;
+use crate::arith::fixed::Fx;
+use crate::arith::stats::{self, DatapathStats};
+use crate::field::Kind;
+use crate::frame::{Frame, RenderStats};
+use crate::scene::Scene;
+use crate::shell::Shell;
+use crate::traversal::{Datapaths, Setup, Traversal, WorkTree};
+use std::collections::BTreeSet;
+use std::path::Path;
+
+/// What one hardware-model render produced.
+pub struct HwRender {
+    pub frame: Frame,
+    pub stats: RenderStats,
+    /// Overflows, saturations and ranges per datapath.
+    pub datapaths: DatapathStats,
+    /// The work the timing model replays, when asked for.
+    pub work: Option<WorkTree>,
+    /// The units and sub-units this scene instantiates.
+    pub units: Vec<String>,
+}
+
+/// The datapaths of a configuration.
+pub fn datapaths(cfg: &HwConfig, source: &Path) -> Result<Datapaths<Fx>, crate::Error> {
+    let fu = &cfg.function_units;
+    let mk = |name: &str, f| {
+        Datapath::new(name, f, fu)
+            .map_err(|e| crate::Error::input(source, format!("formats.{name}"), e.to_string()))
+    };
+    let coef = mk("coefficient", cfg.formats.coefficient)?;
+    let field = mk("field", cfg.formats.field)?;
+    Ok(Datapaths {
+        coef: Fx::from_f64(0.0, coef),
+        field: Fx::from_f64(0.0, field),
+    })
+}
+
+/// The units and sub-units `scene` needs: no perturbation max unit without perturbations,
+/// a field datapath only for the primitive kinds present, and only the function units
+/// those kinds use.
+pub fn instantiated_units(scene: &Scene, shells: &[Shell]) -> Vec<String> {
+    let mut v = vec!["coefficient_transformer".to_string()];
+    if shells.iter().any(|s| s.form.perturbation_count() > 0) {
+        v.push("perturbation_max".into());
+    }
+    v.push("envelope_tester".into());
+    v.push("binary_depth".into());
+    v.push("root_solver".into());
+    let kinds: BTreeSet<Kind> = scene.primitives.iter().map(|p| p.kind()).collect();
+    let mut funits = BTreeSet::new();
+    for k in &kinds {
+        v.push(format!("root_solver.field.{}", k.name()));
+        funits.insert("recip");
+        if matches!(k, Kind::Segment | Kind::Arc | Kind::Triangle) {
+            funits.insert("sqrt");
+            funits.insert("atan2");
+        }
+    }
+    v.push("root_solver.polynomial".into());
+    for f in funits {
+        v.push(format!("root_solver.{f}"));
+    }
+    v
+}
+
+/// Render `scene` with the hardware model of `cfg`; `record` keeps the work tree for the
+/// timing model.
+pub fn render(
+    scene: &Scene,
+    cfg: &HwConfig,
+    cfg_source: &Path,
+    record: bool,
+) -> Result<HwRender, crate::Error> {
+    let start = std::time::Instant::now();
+    let dp = datapaths(cfg, cfg_source)?;
+    let shells = crate::shell::scene_shells(scene);
+    let setup = Setup::new(scene, &shells)?;
+    let opts = cfg.options();
+    stats::reset_all();
+    let t = Traversal::new(scene, &setup, &opts, dp);
+    let (frame, counters, work) = t.render_recorded(record);
+    let datapaths = stats::take_all();
+    let ms = start.elapsed().as_secs_f64() * 1e3;
+    Ok(HwRender {
+        frame,
+        stats: counters.to_stats("hw", ms),
+        datapaths,
+        work,
+        units: instantiated_units(scene, &shells),
+    })
+}
