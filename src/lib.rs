@@ -31,6 +31,7 @@ pub mod reference;
 pub mod report;
 pub mod scene;
 pub mod shell;
+pub mod simulate;
 pub mod timing;
 pub mod units;
 

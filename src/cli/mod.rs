@@ -4,6 +4,7 @@ mod check;
 mod compare;
 mod field;
 mod render;
+mod simulate;
 
 use clap::{Parser, Subcommand};
 
@@ -25,6 +26,9 @@ enum Command {
     Render(render::Args),
     /// Render a scene with two models and print how far apart they are.
     Compare(compare::Args),
+    /// The main job: golden, bit-accurate and timing models, with reports (throughput,
+    /// bottleneck, FIFO occupancy, error against golden).
+    Simulate(simulate::Args),
 }
 
 /// Run the command line; returns the process exit code.
@@ -41,6 +45,7 @@ pub fn main() -> i32 {
         Command::Check(a) => check::run(a),
         Command::Render(a) => render::run(a),
         Command::Compare(a) => compare::run(a),
+        Command::Simulate(a) => simulate::run(a),
     };
     match result {
         Ok(code) => code,

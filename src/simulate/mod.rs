@@ -1,0 +1,214 @@
+//! `simulate`, the tool's main job: the golden model, the bit-accurate model and the
+//! timing model on one scene and configuration, and the reports an architect reads.
+
+mod html;
+mod stats_txt;
+
+use crate::frame::{Frame, RenderStats};
+use crate::hw::{self, HwConfig, HwRender};
+use crate::report::{Comparison, compare};
+use crate::scene::Scene;
+use crate::timing::{Machine, TimingReport};
+use std::path::{Path, PathBuf};
+
+/// What to record besides the reports.
+#[derive(Clone, Debug, Default)]
+pub struct SimulateOptions {
+    /// Write a VCD of this window of cycles to this file.
+    pub vcd: Option<(PathBuf, std::ops::Range<u64>)>,
+    /// Called with a phase name as each phase starts (for a progress display).
+    pub progress: Option<fn(&str)>,
+}
+
+/// Everything one simulation produced.
+pub struct Simulation {
+    pub scene_name: String,
+    pub scene_source: PathBuf,
+    pub config: HwConfig,
+    pub config_source: PathBuf,
+    pub golden: Frame,
+    pub golden_stats: RenderStats,
+    pub hw: HwRender,
+    pub timing: TimingReport,
+    /// FIFO names and occupancies sampled every `history_stride` cycles.
+    pub fifo_names: Vec<String>,
+    pub history: Vec<Vec<u32>>,
+    pub history_stride: u64,
+    /// hw against golden.
+    pub error: Comparison,
+    /// Host time of the timing model alone, ms.
+    pub timing_ms: f64,
+    /// Host time of the whole simulation, ms.
+    pub wall_ms: f64,
+}
+
+/// Run the three models.
+pub fn simulate(
+    scene: &Scene,
+    cfg: &HwConfig,
+    cfg_source: &Path,
+    opts: &SimulateOptions,
+) -> Result<Simulation, crate::Error> {
+    let start = std::time::Instant::now();
+    let phase = |p: &str| {
+        if let Some(f) = opts.progress {
+            f(p)
+        }
+    };
+    phase("golden model");
+    let (golden, golden_stats) = crate::golden::render(scene, &cfg.options())?;
+    phase("bit-accurate model");
+    let hwr = hw::render(scene, cfg, cfg_source, true)?;
+    phase("timing model");
+    let t0 = std::time::Instant::now();
+    let work = hwr.work.as_ref().expect("recorded");
+    let has_pmu = hwr.units.iter().any(|u| u == "perturbation_max");
+    let tcfg = cfg.timing();
+    let mut machine = Machine::new(work, &tcfg, has_pmu);
+    if let Some((_, window)) = &opts.vcd {
+        machine.record_vcd(window.clone());
+    }
+    let (run, vcd) = machine
+        .run()
+        .map_err(|e| crate::Error::input(cfg_source, "", e.to_string()))?;
+    let timing_ms = t0.elapsed().as_secs_f64() * 1e3;
+    let pixels = scene.image.width as u64 * scene.image.height as u64;
+    let mut timing = TimingReport::new(&run, &tcfg, pixels);
+    timing.sim_cycles_per_s = run.cycles as f64 / (timing_ms / 1e3).max(1e-9);
+    if let (Some((path, _)), Some(v)) = (&opts.vcd, vcd) {
+        let comment = format!("scene {} config {}", scene.source.display(), cfg_source.display());
+        crate::io::write_atomic(path, |w| v.write(w, &comment))?;
+    }
+    let depth_range = scene.camera.far - scene.camera.near;
+    let error = compare(&golden, &hwr.frame, depth_range);
+    Ok(Simulation {
+        scene_name: scene.name.clone(),
+        scene_source: scene.source.clone(),
+        config: cfg.clone(),
+        config_source: cfg_source.to_path_buf(),
+        golden,
+        golden_stats,
+        fifo_names: run.fifos.iter().map(|(n, _)| n.to_string()).collect(),
+        history: run.history,
+        history_stride: run.history_stride,
+        hw: hwr,
+        timing,
+        error,
+        timing_ms,
+        wall_ms: start.elapsed().as_secs_f64() * 1e3,
+    })
+}
+
+impl Simulation {
+    /// `report.json`: the timing figures, the error against golden, the units, the
+    /// datapaths' counters and the configuration.
+    pub fn report_json(&self) -> serde_json::Value {
+        let t = &self.timing;
+        let units: serde_json::Map<String, serde_json::Value> = t
+            .units
+            .iter()
+            .map(|(k, v)| (k.clone(), serde_json::to_value(v).unwrap_or_default()))
+            .collect();
+        serde_json::json!({
+            "scene": self.scene_name,
+            "scene_file": self.scene_source.display().to_string(),
+            "config_file": self.config_source.display().to_string(),
+            "width": self.golden.width,
+            "height": self.golden.height,
+            "cycles": t.cycles,
+            "clock_mhz": t.clock_mhz,
+            "fps": t.fps,
+            "pixels_per_cycle": t.pixels_per_cycle,
+            "bottleneck": t.bottleneck,
+            "efficiency": t.efficiency,
+            "contexts": t.contexts,
+            "sim_cycles_per_s": t.sim_cycles_per_s,
+            "units": units,
+            "fifos": t.fifos,
+            "error": self.error,
+            "instantiated_units": self.hw.units,
+            "datapaths": self.hw.datapaths.datapaths,
+            "golden_stats": self.golden_stats,
+            "hw_stats": self.hw.stats,
+            "wall_ms": self.wall_ms,
+            "timing_ms": self.timing_ms,
+            "config": self.config,
+        })
+    }
+
+    /// `stats.txt`: one `name value # description` line per figure, as gem5 writes.
+    pub fn stats_txt(&self) -> String {
+        stats_txt::render(self)
+    }
+
+    /// The self-contained `report.html`.
+    pub fn report_html(&self) -> String {
+        html::render(self)
+    }
+
+    /// A few lines for the terminal.
+    pub fn summary(&self) -> String {
+        let t = &self.timing;
+        let e = &self.error;
+        let mut s = String::new();
+        s += &format!(
+            "{}: {}x{} in {} cycles = {:.1} fps at {} MHz ({:.3} pixels/cycle)\n",
+            self.scene_name,
+            self.golden.width,
+            self.golden.height,
+            t.cycles,
+            t.fps,
+            t.clock_mhz,
+            t.pixels_per_cycle
+        );
+        s += &format!(
+            "bottleneck: {} (efficiency {:.2}); contexts {}\n",
+            t.bottleneck, t.efficiency, t.contexts
+        );
+        s += "where the cycles went (busy / stalled / starved):\n";
+        for (name, u) in &t.units {
+            let c = t.cycles.max(1) as f64;
+            s += &format!(
+                "  {:<24} {:>5.1}% / {:>5.1}% / {:>5.1}%   {} ops on {} lanes\n",
+                name,
+                100.0 * u.busy as f64 / c,
+                100.0 * u.stalled as f64 / c,
+                100.0 * u.starved as f64 / c,
+                u.ops,
+                u.lanes
+            );
+        }
+        s += &format!(
+            "hw vs golden: coverage mismatch {} ({:.4}%), depth p99 {:.3e} ({:.2} LSB16), max {:.3e}, normal mean {:.3} deg, PSNR {:.1} dB\n",
+            e.coverage_mismatch,
+            100.0 * e.coverage_mismatch_frac,
+            e.depth_p99_abs,
+            e.depth_p99_lsb16,
+            e.depth_max_abs,
+            e.normal_mean_deg,
+            e.psnr_db
+        );
+        let ovf = self.hw.datapaths.overflows();
+        s += &format!(
+            "overflows: {ovf}; simulator {:.0} ms ({:.1} M simulated cycles/s in the timing model)\n",
+            self.wall_ms,
+            t.sim_cycles_per_s / 1e6
+        );
+        s
+    }
+
+    /// Write `golden.png`, `hw.png`, `diff.png`, `report.json`, `stats.txt` and
+    /// `report.html` into `dir`, each atomically.
+    pub fn write(&self, dir: &Path) -> Result<(), crate::Error> {
+        std::fs::create_dir_all(dir).map_err(|e| crate::Error::io(dir, e))?;
+        let depth_range = self.error.depth_range;
+        crate::frame::png::write_shaded(&dir.join("golden.png"), &self.golden)?;
+        crate::frame::png::write_shaded(&dir.join("hw.png"), &self.hw.frame)?;
+        crate::frame::heat::write_diff(&dir.join("diff.png"), &self.golden, &self.hw.frame, depth_range)?;
+        let json = serde_json::to_string_pretty(&self.report_json()).unwrap_or_default();
+        crate::io::write_bytes(&dir.join("report.json"), json.as_bytes())?;
+        crate::io::write_bytes(&dir.join("stats.txt"), self.stats_txt().as_bytes())?;
+        crate::io::write_bytes(&dir.join("report.html"), self.report_html().as_bytes())?;
+        Ok(())
+    }
+}
