@@ -41,6 +41,8 @@ pub struct Counters {
     pub pixels_hit: u64,
     pub pixels_reached: u64,
     pub spans: u64,
+    /// Shells culled for a tile by their screen extent alone.
+    pub extent_culls: u64,
 }
 
 impl Counters {
@@ -56,9 +58,12 @@ impl Counters {
         self.root.pieces += o.root.pieces;
         self.root.refinements += o.root.refinements;
         self.root.bisections += o.root.bisections;
+        self.root.bound_skips += o.root.bound_skips;
         self.pixels_hit += o.pixels_hit;
         self.pixels_reached += o.pixels_reached;
         self.spans += o.spans;
+        self.extent_culls += o.extent_culls;
+        self.depth.range_culls += o.depth.range_culls;
     }
 
     /// The counters as render statistics.
@@ -70,8 +75,11 @@ impl Counters {
         extra.insert("pieces".into(), self.root.pieces);
         extra.insert("refinements".into(), self.root.refinements);
         extra.insert("bisections".into(), self.root.bisections);
+        extra.insert("bound_skips".into(), self.root.bound_skips);
         extra.insert("pixels_reached".into(), self.pixels_reached);
         extra.insert("spans".into(), self.spans);
+        extra.insert("extent_culls".into(), self.extent_culls);
+        extra.insert("depth_range_culls".into(), self.depth.range_culls);
         RenderStats {
             model: model.into(),
             tiles_visited: self.tiles_visited,
@@ -100,6 +108,7 @@ pub struct Traversal<'s, R> {
     pub opts: &'s Options,
     pub dp: Datapaths<R>,
     root: Tile<R>,
+    bounds: Vec<crate::units::field_bound::Bound>,
 }
 
 /// One block's output.
@@ -170,6 +179,9 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
             coefs: Vec::new(),
         };
         for (k, s) in setup.shells.iter().enumerate() {
+            if s.extent.is_some_and(|e| e.empty) {
+                continue;
+            }
             root.live
                 .push((k as u32, s.tree.full_mask(), root.coefs.len() as u32));
             for c in &s.coefs {
@@ -182,6 +194,11 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
             opts,
             dp,
             root,
+            bounds: scene
+                .primitives
+                .iter()
+                .map(crate::units::field_bound::Bound::new)
+                .collect(),
         }
     }
 
@@ -224,7 +241,8 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
                         live: Vec::new(),
                         coefs: Vec::new(),
                     };
-                    self.child(tile, &mut child, i, j, &mut total, &mut work, k);
+                    let rect = [cx * cside, cy * cside, (cx + 1) * cside - 1, (cy + 1) * cside - 1];
+                    self.child(tile, &mut child, (i, j), rect, &mut total, &mut work, k);
                     if child.live.is_empty() {
                         mark_culled(&mut frame, cx * cside, cy * cside, cside, l + 1);
                     } else {
@@ -305,8 +323,8 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
         &self,
         parent: &Tile<R>,
         child: &mut Tile<R>,
-        i: i8,
-        j: i8,
+        (i, j): (i8, i8),
+        rect: [u32; 4],
         c: &mut Counters,
         work: &mut TileWork,
         k: usize,
@@ -318,6 +336,13 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
         work.computed |= 1 << k;
         for &(s, mask, off) in &parent.live {
             let shell = &self.setup.shells[s as usize];
+            if let Some(e) = &shell.extent
+                && (rect[2] < e.x[0] || rect[0] > e.x[1] || rect[3] < e.y[0] || rect[1] > e.y[1])
+            {
+                c.extent_culls += 1;
+                work.et_ops += 1;
+                continue;
+            }
             let n = shell.tree.len();
             let base = child.coefs.len();
             for q in 0..n {
@@ -379,7 +404,16 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
                 continue;
             }
             let (head, tail) = tiles.split_at_mut(level as usize + 1);
-            self.child(&head[level as usize], &mut tail[0], i, j, &mut out.counters, &mut work, k);
+            let rect = [cx * cside, cy * cside, (cx + 1) * cside - 1, (cy + 1) * cside - 1];
+            self.child(
+                &head[level as usize],
+                &mut tail[0],
+                (i, j),
+                rect,
+                &mut out.counters,
+                &mut work,
+                k,
+            );
             if tail[0].live.is_empty() {
                 out.mark_culled(cx * cside, cy * cside, cside, level + 1);
                 continue;
@@ -405,11 +439,19 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
             let shell = &self.setup.shells[s as usize];
             let n = shell.tree.len();
             let coefs = &tile.coefs[off as usize..off as usize + n];
+            let leaves = match &shell.extent {
+                Some(e) => {
+                    let leaf = |z: f64| ((z + 1.0) * 0.5 * cells).floor().clamp(0.0, cells - 1.0) as u64;
+                    (leaf(e.z[0]), leaf(e.z[1]))
+                }
+                None => (0, (1u64 << depth_levels) - 1),
+            };
             let Some((first, last)) = binary_depth::interval(
                 coefs,
                 &shell.tree,
                 mask,
                 depth_levels,
+                leaves,
                 self.opts.envelope,
                 &mut w.depth,
                 &mut c.depth,
@@ -438,6 +480,7 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
         };
         let solver = RootSolver {
             prims: &self.scene.primitives,
+            bounds: &self.bounds,
             threshold: self.scene.threshold,
             opts: &self.opts.root,
         };

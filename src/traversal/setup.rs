@@ -20,6 +20,23 @@ pub struct BoxShell {
     pub coefs: Vec<[f64; 10]>,
     /// The primitives the shell bounds.
     pub primitives: Vec<u32>,
+    /// Where on the screen and in depth the shell can be, when it is bounded and in front
+    /// of the eye: tiles and depth cells outside it are culled by integer compares before
+    /// any coefficient is transformed.
+    pub extent: Option<ShellExtent>,
+}
+
+/// A conservative screen rectangle and NDC depth range of a shell.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ShellExtent {
+    /// Pixel columns `x0..=x1` of the padded root square.
+    pub x: [u32; 2],
+    /// Pixel rows `y0..=y1`, row 0 at the top.
+    pub y: [u32; 2],
+    /// NDC depth `[z0, z1]`.
+    pub z: [f64; 2],
+    /// The shell lies wholly outside the view.
+    pub empty: bool,
 }
 
 /// Everything the traversal needs that does not depend on the arithmetic.
@@ -76,6 +93,7 @@ impl Setup {
                 tree,
                 coefs,
                 primitives: s.primitives.iter().map(|&i| i as u32).collect(),
+                extent: extent(&s.form, &world_to_root, side as u32),
             });
         }
         Ok(Setup {
@@ -99,6 +117,56 @@ impl Setup {
     pub fn t_at_ndc(&self, ray: &Ray, zn: f64) -> f64 {
         self.camera.t_at_eye_z(ray, self.camera.ndc_to_eye_z(zn))
     }
+}
+
+/// The shell's world box projected into the root box, as pixel and depth ranges; `None`
+/// when the shell is unbounded or reaches behind the eye (no culling by extent then).
+fn extent(form: &FreeForm, world_to_root: &DMat4, side: u32) -> Option<ShellExtent> {
+    use crate::shell::bounds::{Extent, free_form_extent};
+    let (lo, hi) = match free_form_extent(form) {
+        Extent::Bounded(lo, hi) => (lo, hi),
+        Extent::Empty => {
+            return Some(ShellExtent {
+                x: [0, 0],
+                y: [0, 0],
+                z: [0.0, 0.0],
+                empty: true,
+            });
+        }
+        Extent::Unbounded => return None,
+    };
+    let (mut qlo, mut qhi) = (DVec4::splat(f64::INFINITY), DVec4::splat(f64::NEG_INFINITY));
+    for c in 0..8 {
+        let p = DVec4::new(
+            if c & 1 == 0 { lo.x } else { hi.x },
+            if c & 2 == 0 { lo.y } else { hi.y },
+            if c & 4 == 0 { lo.z } else { hi.z },
+            1.0,
+        );
+        let q = *world_to_root * p;
+        if !(q.w > 0.0) {
+            return None;
+        }
+        let r = q / q.w;
+        qlo = qlo.min(r);
+        qhi = qhi.max(r);
+    }
+    // Root-box X', Y' in [-1, 1] map to pixel columns left to right and rows top to bottom.
+    let n = side as f64;
+    let col = |x: f64| ((x + 1.0) * 0.5 * n).floor();
+    let row = |y: f64| ((1.0 - y) * 0.5 * n).floor();
+    let (cx0, cx1) = (col(qlo.x) - 1.0, col(qhi.x) + 1.0);
+    let (ry0, ry1) = (row(qhi.y) - 1.0, row(qlo.y) + 1.0);
+    let margin = 1e-9 * (1.0 + qhi.z.abs().max(qlo.z.abs()));
+    let (z0, z1) = (qlo.z - margin, qhi.z + margin);
+    let empty = cx1 < 0.0 || ry1 < 0.0 || cx0 >= n || ry0 >= n || z1 < -1.0 || z0 > 1.0;
+    let clamp = |v: f64| v.clamp(0.0, n - 1.0) as u32;
+    Some(ShellExtent {
+        x: [clamp(cx0), clamp(cx1)],
+        y: [clamp(ry0), clamp(ry1)],
+        z: [z0, z1],
+        empty,
+    })
 }
 
 /// Pre-order flattening: node coefficients scaled by `k`; a perturbation of a node scaled

@@ -17,16 +17,22 @@ pub struct DepthWork {
     pub tests: u64,
     /// Perturbation bounds computed.
     pub pmu_runs: u64,
+    /// Depth cells culled by the shell's depth range alone (no transform, no test).
+    pub range_culls: u64,
 }
 
 /// The shell's depth interval in a pixel's column, as leaf-cell indices
 /// `(first, last)` at depth `levels` (cell `c` spans NDC depth
 /// `[-1 + 2c/2^levels, -1 + 2(c+1)/2^levels]`), or `None` if every leaf is culled.
+/// `leaves` restricts the search to the leaf cells `leaves.0..=leaves.1` (the shell's
+/// depth range); cells wholly outside it are culled without a transform.
+#[allow(clippy::too_many_arguments)]
 pub fn interval<R: Real>(
     coefs: &[Coefs<R>],
     tree: &Tree,
     mask: u64,
     levels: u32,
+    leaves: (u64, u64),
     test: EnvelopeTest,
     scratch: &mut Vec<Coefs<R>>,
     work: &mut DepthWork,
@@ -35,31 +41,49 @@ pub fn interval<R: Real>(
     scratch.clear();
     scratch.resize((levels as usize + 1) * n, coefs[0]);
     scratch[..n].copy_from_slice(&coefs[..n]);
-    let first = search(scratch, tree, mask, 0, 0, levels, test, true, work)?;
-    let last = search(scratch, tree, mask, 0, 0, levels, test, false, work)?;
+    let ctx = Search {
+        tree,
+        levels,
+        leaves,
+        test,
+    };
+    let first = search(scratch, &ctx, mask, 0, 0, true, work)?;
+    let last = search(scratch, &ctx, mask, 0, 0, false, work)?;
     Some((first, last))
+}
+
+/// What stays fixed during one search.
+struct Search<'a> {
+    tree: &'a Tree,
+    levels: u32,
+    leaves: (u64, u64),
+    test: EnvelopeTest,
 }
 
 /// Depth-first search from the cell at `level` whose coefficients are in
 /// `scratch[level*n ..]`; near child first when `front`.
-#[allow(clippy::too_many_arguments)]
 fn search<R: Real>(
     scratch: &mut [Coefs<R>],
-    tree: &Tree,
+    ctx: &Search,
     mask: u64,
     level: u32,
     cell: u64,
-    levels: u32,
-    test: EnvelopeTest,
     front: bool,
     work: &mut DepthWork,
 ) -> Option<u64> {
+    let (tree, levels, test) = (ctx.tree, ctx.levels, ctx.test);
     if level == levels {
         return Some(cell);
     }
     let n = tree.len();
     let order: [i8; 2] = if front { [-1, 1] } else { [1, -1] };
     for k in order {
+        let c = 2 * cell + if k > 0 { 1 } else { 0 };
+        let span = levels - level - 1;
+        if (c << span) > ctx.leaves.1 || (((c + 1) << span) - 1) < ctx.leaves.0 {
+            work.range_culls += 1;
+            continue;
+        }
         let (head, tail) = scratch.split_at_mut((level as usize + 1) * n);
         let parent = &head[level as usize * n..];
         let child = &mut tail[..n];
@@ -79,8 +103,7 @@ fn search<R: Real>(
         if outside(upper_bound(&child[0], test), r) {
             continue;
         }
-        let c = 2 * cell + if k > 0 { 1 } else { 0 };
-        if let Some(found) = search(scratch, tree, m, level + 1, c, levels, test, front, work) {
+        if let Some(found) = search(scratch, ctx, m, level + 1, c, front, work) {
             return Some(found);
         }
     }

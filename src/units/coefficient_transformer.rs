@@ -25,8 +25,8 @@ pub fn quad_child<R: Real>(a: &Coefs<R>, i: i8, j: i8) -> Coefs<R> {
     c[A12] = a[A12].shr(2);
     c[A13] = a[A13].shr(1);
     c[A23] = a[A23].shr(1);
-    c[A14] = a[A14].shr(1) + signed(a[A11].shr(1), i) + signed(a[A12].shr(2), i * j);
-    c[A24] = a[A24].shr(1) + signed(a[A12].shr(2), i * j) + signed(a[A22].shr(1), j);
+    c[A14] = a[A14].shr(1) + signed(a[A11].shr(1), i) + signed(a[A12].shr(2), j);
+    c[A24] = a[A24].shr(1) + signed(a[A12].shr(2), i) + signed(a[A22].shr(1), j);
     c[A34] = a[A34] + signed(a[A13].shr(1), i) + signed(a[A23].shr(1), j);
     let a44s = a[A44] + signed(a[A14].shr(2), i) + signed(a[A24].shr(2), j);
     c[A44] = a44s + signed(c[A14].shr(1), i) + signed(c[A24].shr(1), j);

@@ -5,6 +5,7 @@
 pub mod binary_depth;
 pub mod coefficient_transformer;
 pub mod envelope_tester;
+pub mod field_bound;
 pub mod perturbation_max;
 pub mod root_solver;
 

@@ -22,6 +22,10 @@ pub struct Options {
     pub refine_tol: f64,
     /// Most halvings of one piece by the adaptive check.
     pub max_refine: u32,
+    /// Longest piece the adaptive check accepts, in kernel widths `1/s` of its stiffest
+    /// active primitive: shorter than the field's features, so no peak hides between
+    /// samples.
+    pub max_piece_widths: f64,
     /// De Casteljau halvings that isolate a root (depth precision `piece / 2^levels`).
     pub root_levels: u32,
 }
@@ -32,7 +36,8 @@ impl Default for Options {
             subintervals: 2,
             adaptive: true,
             refine_tol: 1e-3,
-            max_refine: 10,
+            max_refine: 12,
+            max_piece_widths: 2.0,
             root_levels: 24,
         }
     }
@@ -59,6 +64,8 @@ pub struct RootWork {
     pub refinements: u64,
     /// De Casteljau halvings.
     pub bisections: u64,
+    /// Pieces skipped because the primitives' field bounds sum below `T`.
+    pub bound_skips: u64,
 }
 
 /// A ray in the field datapath's format.
@@ -189,6 +196,8 @@ fn first_root<R: Real>(
 /// The solver for one scene: its primitives, threshold and parameters.
 pub struct RootSolver<'a> {
     pub prims: &'a [Primitive],
+    /// Field bounds of the same primitives (the adaptive check's safe skip).
+    pub bounds: &'a [super::field_bound::Bound],
     pub threshold: f64,
     pub opts: &'a Options,
 }
@@ -309,34 +318,44 @@ impl<'a> RootSolver<'a> {
         work: &mut RootWork,
     ) -> Option<R> {
         let c = bernstein(a, b, pa, pb, tt);
-        let zero = a.zero_like();
         let levels = self.opts.root_levels;
-        if self.opts.adaptive && level < self.opts.max_refine {
-            let m = a + (b - a).shr(1);
-            let fm = self.exact(ray, spans, active, m, work);
-            let (pm, _) = hermite((a, pa.0, pa.1), (b, pb.0, pb.1), m);
-            let err = (fm.0 - pm).abs();
-            let cmax = c[0].max(c[1]).max(c[2]).max(c[3]);
-            let no_root = cmax + err + err < zero && c[0] < zero;
-            let good = err <= tt * tt.lit(self.opts.refine_tol);
-            if !no_root && !good {
-                work.refinements += 1;
-                let (ea, eb) = if exact_ends {
-                    (pa, pb)
-                } else {
-                    (
-                        self.exact(ray, spans, active, a, work),
-                        self.exact(ray, spans, active, b, work),
-                    )
-                };
-                return self
-                    .piece(ray, spans, active, a, m, ea, fm, tt, level + 1, true, work)
-                    .or_else(|| {
-                        self.piece(ray, spans, active, m, b, fm, eb, tt, level + 1, true, work)
-                    });
+        if self.opts.adaptive {
+            let half = (b - a).shr(1);
+            let m = a + half;
+            // Safe skip: the field cannot reach T anywhere on the piece.
+            let mid = ray.origin + ray.dir * m;
+            let mut upper = a.zero_like();
+            let mut stiff = 0.0f64;
+            for &k in active {
+                let p = spans[k as usize].prim as usize;
+                upper += self.bounds[p].upper(mid, half);
+                stiff = stiff.max(self.prims[p].s);
             }
-            if no_root {
+            if upper < tt {
+                work.bound_skips += 1;
                 return None;
+            }
+            if level < self.opts.max_refine {
+                let long = (b - a).to_f64() * stiff > self.opts.max_piece_widths;
+                let fm = self.exact(ray, spans, active, m, work);
+                let (pm, _) = hermite((a, pa.0, pa.1), (b, pb.0, pb.1), m);
+                let err = (fm.0 - pm).abs();
+                if long || err > tt * tt.lit(self.opts.refine_tol) {
+                    work.refinements += 1;
+                    let (ea, eb) = if exact_ends {
+                        (pa, pb)
+                    } else {
+                        (
+                            self.exact(ray, spans, active, a, work),
+                            self.exact(ray, spans, active, b, work),
+                        )
+                    };
+                    return self
+                        .piece(ray, spans, active, a, m, ea, fm, tt, level + 1, true, work)
+                        .or_else(|| {
+                            self.piece(ray, spans, active, m, b, fm, eb, tt, level + 1, true, work)
+                        });
+                }
             }
         }
         let mut budget = 16 * levels.max(1);
