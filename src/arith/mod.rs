@@ -11,8 +11,12 @@
 //!   width;
 //! - `shr`/`shl` are exact scalings by powers of two before the destination's rounding.
 
+pub mod datapath;
 pub mod dual;
 pub mod fixed;
+pub mod format;
+pub mod funits;
+pub mod stats;
 pub mod vec3;
 
 pub use dual::Dual;

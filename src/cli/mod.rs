@@ -4,7 +4,13 @@ mod check;
 mod compare;
 mod field;
 mod render;
+mod merge;
+mod propose;
+mod ranges;
 mod simulate;
+mod stability;
+mod sweep;
+mod vectors;
 
 use clap::{Parser, Subcommand};
 
@@ -29,6 +35,18 @@ enum Command {
     /// The main job: golden, bit-accurate and timing models, with reports (throughput,
     /// bottleneck, FIFO occupancy, error against golden).
     Simulate(simulate::Args),
+    /// Sweep configuration keys; one CSV row of error, cycles and cost per point.
+    Sweep(sweep::Args),
+    /// Per datapath: the range the float model needs and the given configuration's overflows.
+    Ranges(ranges::Args),
+    /// Propose the fewest fraction bits per datapath that meet an error target.
+    Propose(propose::Args),
+    /// Join sweep shards into one CSV and recompute the Pareto columns.
+    Merge(merge::Args),
+    /// Write golden test vectors for RTL, per unit, with a manifest.
+    Vectors(vectors::Args),
+    /// Run the stress suite: golden against reference and hw against golden per scene.
+    Stability(stability::Args),
 }
 
 /// Run the command line; returns the process exit code.
@@ -46,6 +64,12 @@ pub fn main() -> i32 {
         Command::Render(a) => render::run(a),
         Command::Compare(a) => compare::run(a),
         Command::Simulate(a) => simulate::run(a),
+        Command::Sweep(a) => sweep::run(a),
+        Command::Ranges(a) => ranges::run(a),
+        Command::Propose(a) => propose::run(a),
+        Command::Merge(a) => merge::run(a),
+        Command::Vectors(a) => vectors::run(a),
+        Command::Stability(a) => stability::run(a),
     };
     match result {
         Ok(code) => code,

@@ -1,15 +1,152 @@
-//! `convpipe render` (placeholder).
+//! `convpipe render`: one model, one scene, to PNG and optionally depth, stats and cost.
 
-use std::path::PathBuf;
+use convpipe::frame::heat::{self, CostMetric};
+use convpipe::frame::{pfm, png};
+use convpipe::report::{Model, ModelOptions};
+use convpipe::scene::Scene;
+use convpipe::{Error, golden, reference};
+use std::path::{Path, PathBuf};
+
+/// `--envelope`: which envelope test the golden model runs.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum Envelope {
+    /// The paper's eq. (10)–(11).
+    Paper,
+    /// The sign-aware test (ALGORITHM.md §3.3).
+    Tight,
+}
+
+/// Options of the models, shared by `render` and `compare`.
+#[derive(clap::Args, Debug)]
+pub struct ModelArgs {
+    /// Golden model: envelope test.
+    #[arg(long, value_enum, default_value_t = Envelope::Tight)]
+    pub envelope: Envelope,
+    /// Golden model: binary-depth levels per pixel.
+    #[arg(long, default_value_t = golden::Options::default().depth_levels,
+          value_parser = clap::value_parser!(u32).range(1..=60))]
+    pub depth_levels: u32,
+    /// Golden model: sub-intervals per primitive depth interval (the paper: 2).
+    #[arg(long, default_value_t = golden::Options::default().root.subintervals,
+          value_parser = clap::value_parser!(u32).range(1..=1024))]
+    pub subintervals: u32,
+    /// Reference model: dense steps per feature length (see docs/rendering.md).
+    #[arg(long, default_value_t = reference::Options::default().density,
+          value_parser = clap::value_parser!(u32).range(1..))]
+    pub ref_density: u32,
+}
+
+impl ModelArgs {
+    /// The library's options.
+    pub fn options(&self) -> ModelOptions {
+        ModelOptions {
+            golden: golden::Options {
+                envelope: match self.envelope {
+                    Envelope::Paper => golden::EnvelopeTest::Paper,
+                    Envelope::Tight => golden::EnvelopeTest::Tight,
+                },
+                depth_levels: self.depth_levels,
+                root: golden::RootOptions {
+                    subintervals: self.subintervals,
+                    ..golden::RootOptions::default()
+                },
+            },
+            reference: reference::Options {
+                density: self.ref_density,
+                ..reference::Options::default()
+            },
+        }
+    }
+}
+
+/// `--width` / `--height`: override the scene's `[image]` size.
+#[derive(clap::Args, Debug)]
+pub struct SizeArgs {
+    /// Image width in pixels (default: the scene's).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=65536))]
+    pub width: Option<u32>,
+    /// Image height in pixels (default: the scene's).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=65536))]
+    pub height: Option<u32>,
+}
+
+impl SizeArgs {
+    /// Load `path` and apply the size overrides.
+    pub fn load(&self, path: &Path) -> Result<Scene, Error> {
+        let scene = Scene::load(path)?;
+        let (w, h) = (scene.image.width, scene.image.height);
+        Ok(scene.with_size(self.width.unwrap_or(w), self.height.unwrap_or(h)))
+    }
+}
 
 /// Arguments of `convpipe render`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
     /// The scene file.
     pub scene: PathBuf,
+    /// Which renderer.
+    #[arg(long, value_enum, default_value_t = Model::Golden)]
+    pub model: Model,
+    /// Shaded image (PNG); default `<scene stem>.png` in the current directory.
+    #[arg(short = 'o', long = "output")]
+    pub output: Option<PathBuf>,
+    /// Depth map: PFM of the hit distance t along each ray, +inf on a miss.
+    #[arg(long)]
+    pub depth: Option<PathBuf>,
+    /// Work counters as JSON.
+    #[arg(long)]
+    pub stats: Option<PathBuf>,
+    /// Per-pixel cost heat map (PNG).
+    #[arg(long)]
+    pub cost: Option<PathBuf>,
+    /// Which counter the cost map shows.
+    #[arg(long, value_enum, default_value_t = CostMetric::Total)]
+    pub cost_metric: CostMetric,
+    #[command(flatten)]
+    pub size: SizeArgs,
+    #[command(flatten)]
+    pub models: ModelArgs,
+}
+
+/// Write a value as pretty JSON, atomically.
+pub fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<(), Error> {
+    let text = serde_json::to_string_pretty(value).map_err(|e| Error::io(path, e.into()))?;
+    convpipe::io::write_bytes(path, format!("{text}\n").as_bytes())
 }
 
 /// Run it; returns the exit code.
-pub fn run(_args: Args) -> Result<i32, convpipe::Error> {
+pub fn run(args: Args) -> Result<i32, Error> {
+    let scene = args.size.load(&args.scene)?;
+    let output = match &args.output {
+        Some(p) => p.clone(),
+        None => {
+            let stem = args.scene.file_stem().ok_or_else(|| {
+                Error::input(Path::new("<command line>"), "SCENE", "has no file name")
+            })?;
+            PathBuf::from(stem).with_extension("png")
+        }
+    };
+    let (frame, stats) = args.model.render(&scene, &args.models.options())?;
+    png::write_shaded(&output, &frame)?;
+    if let Some(p) = &args.depth {
+        pfm::write_depth(p, &frame)?;
+    }
+    if let Some(p) = &args.stats {
+        write_json(p, &stats)?;
+    }
+    if let Some(p) = &args.cost {
+        heat::write_cost(p, &frame, args.cost_metric)?;
+    }
+    println!(
+        "{} {}×{} with {}: {} pixels hit, {} field evaluations, {:.0} ms -> {}",
+        scene.name,
+        frame.width,
+        frame.height,
+        args.model,
+        stats.pixels_hit,
+        stats.field_evals,
+        stats.wall_ms,
+        output.display()
+    );
     Ok(0)
 }

@@ -8,6 +8,7 @@ pub mod arc;
 pub mod plane;
 pub mod point;
 pub mod segment;
+mod series;
 pub mod triangle;
 pub mod weight;
 
@@ -218,6 +219,27 @@ impl Primitive {
         );
         let f = self.field(q);
         (f.v, f.d[0])
+    }
+
+    /// The reference point `q` of §1.1 — at distance `R` from the reduced skeleton, where
+    /// `f_i(q) = T` by construction — and the unit direction from the skeleton towards it
+    /// (point: +z; segment: a perpendicular at the midpoint; arc: radially outward at the
+    /// arc's midpoint; triangle: the normal at the centroid; plane: the normal). Tests and
+    /// shells use it to find where the primitive's own surface lies.
+    pub fn reference_point(&self) -> (DVec3, DVec3) {
+        weight::reference(&self.skeleton, self.material.radius)
+    }
+
+    /// The reduced skeleton's measure — length of a segment or arc (`L` of the arc bound in
+    /// §2), area of a triangle; 0 for a point, ∞ for a plane.
+    pub fn measure(&self) -> f64 {
+        weight::measure(&self.skeleton)
+    }
+
+    /// The reduced skeleton's diameter (largest distance between two of its points): the
+    /// scale against which "far" is measured; 0 for a point, ∞ for a plane.
+    pub fn extent(&self) -> f64 {
+        weight::extent(&self.skeleton)
     }
 
     /// Distance `d` from the skeleton beyond which `f_i < eps` (ALGORITHM.md §2: sphere,

@@ -1,14 +1,81 @@
-//! Segment primitive (placeholder until the closed form lands).
+//! Segment primitive: the Cauchy kernel integrated along `a → b` (ALGORITHM.md §1.2).
+//!
+//! Two evaluations of the same integral, chosen by value so dual numbers follow the branch:
+//!
+//! - the spec's atan2 form, everywhere except in a thin cone around the axis beyond an end;
+//! - beyond an end and near the axis, where the atan2 form's two terms cancel (relative loss
+//!   about `z²/2`, `z = s·(distance past the end)/P`), a series in `1/z` whose terms are all
+//!   computed without cancellation.
 
+use super::series;
 use crate::arith::{Real, V3};
+use glam::DVec3;
 
-/// A segment skeleton's precomputed frame.
+/// The series is used where both ends are at least this many kernel widths (`P/s`) away
+/// along the axis: the atan2 form then would lose `Z_SWITCH²/2` ≈ 32 ulps at most.
+const Z_SWITCH: f64 = 8.0;
+
+/// A segment's frame: start `a`, unit direction `u`, length `l > 0`.
 #[derive(Clone, Debug)]
-pub struct Segment {}
+pub struct Segment {
+    pub a: DVec3,
+    pub u: DVec3,
+    pub l: f64,
+}
 
 impl Segment {
-    /// Unit-density field at `p` for kernel width `s`.
-    pub fn field<R: Real>(&self, _p: V3<R>, _s: R) -> R {
-        todo!()
+    /// Frame of the segment `a → b`; `None` if it has no direction (`a == b`).
+    pub fn new(a: DVec3, b: DVec3) -> Option<Self> {
+        let l = (b - a).length();
+        (l > 0.0 && l.is_finite()).then(|| Self {
+            a,
+            u: (b - a) / l,
+            l,
+        })
     }
+
+    /// Unit-density field at `p` for kernel width `s`.
+    #[inline]
+    pub fn field<R: Real>(&self, p: V3<R>, s: R) -> R {
+        let one = s.lit(1.0);
+        let l = s.lit(self.l);
+        let d = p - V3::lit(s, self.a);
+        let x = d.dot(V3::lit(s, self.u));
+        // Squared distance from the axis, from the rejection (no |d|² - x² cancellation).
+        let rho2 = (d - V3::lit(s, self.u).scale(x)).length_squared();
+        let s2 = s * s;
+        let p2 = one + s2 * rho2;
+        let pp = p2.sqrt();
+        let zero = s.zero_like();
+        // Distance past the nearer end, when p lies beyond an end.
+        let past = if x < zero {
+            Some(-x)
+        } else if x > l {
+            Some(x - l)
+        } else {
+            None
+        };
+        match past {
+            Some(tn) if s * tn >= s.lit(Z_SWITCH) * pp => far_axis(s, pp, tn, l),
+            _ => {
+                let lx = l - x;
+                let ea = one + s2 * (rho2 + x * x);
+                let eb = one + s2 * (rho2 + lx * lx);
+                let m = s2 * x * lx;
+                let two = s.lit(2.0);
+                l * (p2 + m) / (two * p2 * ea * eb)
+                    + (s * l * pp).atan2(p2 - m) / (two * s * p2 * pp)
+            }
+        }
+    }
+}
+
+/// `F = (J(yn) - J(yf)) / (s P³)` with `J(y) = (atan y - y/(1+y²))/2` and `y = P/(s τ)` at
+/// the near (`tn`) and far (`tn + l`) ends; `yn - yf = P l / (s tn tf)` is exact.
+fn far_axis<R: Real>(s: R, pp: R, tn: R, l: R) -> R {
+    let tf = tn + l;
+    let yn = pp / (s * tn);
+    let yf = pp / (s * tf);
+    let dy = pp * l / (s * tn * tf);
+    series::j_diff(yn, yf, dy) / (s * pp * pp * pp)
 }

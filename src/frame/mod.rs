@@ -1,5 +1,12 @@
 //! The framebuffer every renderer fills, and its writers (PNG, PFM, heat maps).
 
+pub mod ascii;
+pub mod expect;
+pub mod heat;
+pub mod pfm;
+pub mod png;
+pub mod srgb;
+
 use glam::DVec3;
 
 /// What one pixel's ray found.

@@ -1,15 +1,226 @@
-//! The scene file format (serde) and its validation. Placeholder until issue 2's loader lands.
+//! The scene file format: serde structs that mirror the TOML schema of issue 2 key for key
+//! (`docs/scene-format.md`). Unknown keys are errors, so a misspelt key never silently falls
+//! back to a default. Everything here is raw: [`super::validate`] turns it into a
+//! [`Scene`] and says which field is wrong.
 
 use super::Scene;
+use super::locate;
+use serde::Deserialize;
 use std::path::Path;
+
+/// Scene files larger than this are refused before parsing: a million primitives take
+/// about 150 MB of TOML, so anything bigger is a mistake, not a scene.
+pub const MAX_FILE_BYTES: u64 = 256 << 20;
 
 /// Read and validate a scene file.
 pub fn load(path: &Path) -> Result<Scene, crate::Error> {
-    let text = std::fs::read_to_string(path).map_err(|e| crate::Error::io(path, e))?;
+    let meta = std::fs::metadata(path).map_err(|e| crate::Error::io(path, e))?;
+    if meta.len() > MAX_FILE_BYTES {
+        return Err(crate::Error::input(
+            path,
+            "",
+            format!(
+                "file is {} bytes; scene files are limited to {MAX_FILE_BYTES} bytes",
+                meta.len()
+            ),
+        ));
+    }
+    let bytes = std::fs::read(path).map_err(|e| crate::Error::io(path, e))?;
+    let text = String::from_utf8(bytes).map_err(|e| {
+        let at = e.utf8_error().valid_up_to();
+        crate::Error::input(
+            path,
+            "",
+            format!("not UTF-8 text (bad byte at offset {at}); TOML files must be UTF-8"),
+        )
+    })?;
     parse(&text, path)
 }
 
-/// Parse and validate scene text.
-pub fn parse(_text: &str, source: &Path) -> Result<Scene, crate::Error> {
-    Err(crate::Error::input(source, "", "scene loader not written yet"))
+/// Parse and validate scene text; `source` names it in errors.
+pub fn parse(text: &str, source: &Path) -> Result<Scene, crate::Error> {
+    let raw = parse_raw(text, source)?;
+    super::validate::validate(raw, source)
+}
+
+/// Parse scene text into the raw file structs, mapping TOML and type errors to one line
+/// with the field path and line.
+pub fn parse_raw(text: &str, source: &Path) -> Result<SceneFile, crate::Error> {
+    toml::from_str::<SceneFile>(text).map_err(|e| locate::toml_error(text, source, &e))
+}
+
+fn default_shell_cutoff() -> f64 {
+    0.01
+}
+
+/// The whole file.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneFile {
+    /// Shown in reports; defaults to the file's stem.
+    pub name: Option<String>,
+    /// Iso-level `T`.
+    pub threshold: f64,
+    /// `ε / T` of the automatic shells.
+    #[serde(default = "default_shell_cutoff")]
+    pub shell_cutoff: f64,
+    pub camera: CameraFile,
+    pub image: ImageFile,
+    #[serde(default)]
+    pub light: LightFile,
+    /// `[[primitive]]` tables, in file order (their index is the one shells name).
+    #[serde(default)]
+    pub primitive: Vec<PrimitiveFile>,
+    /// `[[shell]]` tables.
+    #[serde(default)]
+    pub shell: Vec<ShellFile>,
+}
+
+/// `projection = "perspective" | "orthographic"`.
+#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum ProjectionFile {
+    #[default]
+    Perspective,
+    Orthographic,
+}
+
+fn default_up() -> [f64; 3] {
+    [0.0, 1.0, 0.0]
+}
+
+/// `[camera]`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CameraFile {
+    #[serde(default)]
+    pub projection: ProjectionFile,
+    pub eye: [f64; 3],
+    pub target: [f64; 3],
+    #[serde(default = "default_up")]
+    pub up: [f64; 3],
+    /// Required for perspective; derived from `half_height` otherwise.
+    pub fov_y_deg: Option<f64>,
+    /// Required for orthographic; derived from `fov_y_deg` otherwise.
+    pub half_height: Option<f64>,
+    pub near: f64,
+    pub far: f64,
+}
+
+/// The background when a file gives none: a dark blue-grey that no default colour matches.
+pub const DEFAULT_BACKGROUND: [f64; 3] = [0.05, 0.05, 0.08];
+
+fn default_background() -> [f64; 3] {
+    DEFAULT_BACKGROUND
+}
+
+/// `[image]`. Sizes are read as signed so that `-1` gets a range message, not a type one.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ImageFile {
+    pub width: i64,
+    pub height: i64,
+    #[serde(default = "default_background")]
+    pub background: [f64; 3],
+}
+
+/// The light when a file gives none: from the upper left, in front of the default camera.
+pub const DEFAULT_LIGHT_DIRECTION: [f64; 3] = [-0.4, 0.8, -0.6];
+/// The ambient term when a file gives none.
+pub const DEFAULT_AMBIENT: f64 = 0.15;
+
+fn default_light_direction() -> [f64; 3] {
+    DEFAULT_LIGHT_DIRECTION
+}
+
+fn default_ambient() -> f64 {
+    DEFAULT_AMBIENT
+}
+
+/// `[light]`; the whole table is optional.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LightFile {
+    #[serde(default = "default_light_direction")]
+    pub direction: [f64; 3],
+    #[serde(default = "default_ambient")]
+    pub ambient: f64,
+}
+
+impl Default for LightFile {
+    fn default() -> Self {
+        Self {
+            direction: DEFAULT_LIGHT_DIRECTION,
+            ambient: DEFAULT_AMBIENT,
+        }
+    }
+}
+
+/// Roundness `B` when a primitive gives none.
+pub const DEFAULT_ROUNDNESS: f64 = 1.0;
+/// Colour when a primitive gives none: a neutral grey (linear RGB).
+pub const DEFAULT_COLOR: [f64; 3] = [0.6, 0.6, 0.6];
+
+fn default_roundness() -> f64 {
+    DEFAULT_ROUNDNESS
+}
+
+fn default_color() -> [f64; 3] {
+    DEFAULT_COLOR
+}
+
+/// One `[[primitive]]`. The kind's own keys are optional here so that serde keeps exact
+/// spans (an internally tagged enum would lose them); validation demands the ones the
+/// kind needs and rejects the ones it does not take.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PrimitiveFile {
+    /// `point | segment | arc | triangle | plane`.
+    pub kind: String,
+    /// `R`.
+    pub radius: f64,
+    /// `B`.
+    #[serde(default = "default_roundness")]
+    pub roundness: f64,
+    #[serde(default = "default_color")]
+    pub color: [f64; 3],
+    /// Point, arc.
+    pub center: Option<[f64; 3]>,
+    /// Segment ends.
+    pub a: Option<[f64; 3]>,
+    pub b: Option<[f64; 3]>,
+    /// Arc, plane.
+    pub normal: Option<[f64; 3]>,
+    /// Arc: from the centre to the first end.
+    pub start: Option<[f64; 3]>,
+    /// Arc.
+    pub angle_deg: Option<f64>,
+    /// Triangle.
+    pub vertices: Option<[[f64; 3]; 3]>,
+    /// Plane: any point on it.
+    pub point: Option<[f64; 3]>,
+}
+
+/// One `[[shell]]`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ShellFile {
+    /// Signed so that `-1` gets a range message.
+    pub primitives: Vec<i64>,
+    pub base: QuadricFile,
+    #[serde(default)]
+    pub perturbations: Vec<QuadricFile>,
+}
+
+/// A shell's base or perturbation: `kind = "ellipsoid"` (center, radii, optional axes) or
+/// `kind = "quadric"` (coefficients). Perturbations do not nest in the file.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct QuadricFile {
+    pub kind: String,
+    pub center: Option<[f64; 3]>,
+    pub radii: Option<[f64; 3]>,
+    pub axes: Option<[[f64; 3]; 3]>,
+    /// `[A11, A22, A33, A12, A13, A23, A14, A24, A34, A44]`, the paper's eq. (7).
+    pub coefficients: Option<[f64; 10]>,
 }

@@ -2,6 +2,8 @@
 //! the validated model every other module reads.
 
 pub mod file;
+pub(crate) mod locate;
+pub mod validate;
 
 use crate::field::Primitive;
 use crate::shell::FreeForm;

@@ -2,7 +2,12 @@
 //! primitive kind, explicit shells from the scene file, and their projection to NDC.
 
 pub mod auto;
+pub mod bounds;
+pub mod certify;
+pub mod mvee;
 pub mod quadric;
+pub mod sample;
+pub mod support;
 
 pub use quadric::{FreeForm, Quadric};
 

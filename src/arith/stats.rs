@@ -1,0 +1,318 @@
+//! Per-datapath counters: operations, wraps, saturations, invalid inputs, and the range of
+//! the values each datapath had to hold.
+//!
+//! Counting happens in a thread-local table (no atomics in inner loops). A render reads
+//! the counters with [`take_all`] (this thread and every rayon worker) or, per task, with
+//! [`take`] and [`DatapathStats::merge`]. Merging is sums and min/max, so the totals do
+//! not depend on how the work was split over threads.
+
+use super::datapath::Datapath;
+use super::format::{Format, pow2};
+use serde::Serialize;
+use std::cell::RefCell;
+use std::collections::BTreeMap;
+
+/// One datapath's raw counters; `min`/`max` are at the datapath's own LSB.
+#[derive(Clone, Copy)]
+struct Counter {
+    ops: u64,
+    wraps: u64,
+    sats: u64,
+    invalid: u64,
+    min: i128,
+    max: i128,
+}
+
+const EMPTY: Counter = Counter {
+    ops: 0,
+    wraps: 0,
+    sats: 0,
+    invalid: 0,
+    min: i128::MAX,
+    max: i128::MIN,
+};
+
+/// Datapaths with ids below this count in a fixed array (no destructor, so the
+/// thread-local costs one offset); the rest in a growable table.
+const FAST: usize = 128;
+
+thread_local! {
+    static TABLE: RefCell<[Counter; FAST]> = const { RefCell::new([EMPTY; FAST]) };
+    static MORE: RefCell<Vec<Counter>> = const { RefCell::new(Vec::new()) };
+}
+
+#[inline]
+fn with(id: u32, f: impl FnOnce(&mut Counter)) {
+    let i = id as usize;
+    if i < FAST {
+        TABLE.with(|t| f(&mut t.borrow_mut()[i]));
+    } else {
+        with_more(i - FAST, f);
+    }
+}
+
+#[cold]
+fn with_more(i: usize, f: impl FnOnce(&mut Counter)) {
+    MORE.with(|t| {
+        let mut t = t.borrow_mut();
+        if i >= t.len() {
+            t.resize(i + 1, EMPTY);
+        }
+        f(&mut t[i]);
+    });
+}
+
+/// This thread's counters, in id order.
+fn this_thread(reset: bool) -> Vec<Counter> {
+    let mut v: Vec<Counter> = TABLE.with(|t| {
+        let mut t = t.borrow_mut();
+        let v = t.to_vec();
+        if reset {
+            *t = [EMPTY; FAST];
+        }
+        v
+    });
+    MORE.with(|t| {
+        let mut t = t.borrow_mut();
+        v.extend_from_slice(&t);
+        if reset {
+            t.clear();
+        }
+    });
+    v
+}
+
+/// A result `q` (raw, before overflow handling) that fitted.
+#[inline]
+pub(crate) fn record(id: u32, q: i128) {
+    with(id, |c| {
+        c.ops += 1;
+        c.min = c.min.min(q);
+        c.max = c.max.max(q);
+    });
+}
+
+/// A result `q` (raw, before overflow handling) that did not fit; `sat` when clamped.
+#[cold]
+pub(crate) fn record_overflow(id: u32, q: i128, sat: bool) {
+    with(id, |c| {
+        c.ops += 1;
+        if sat {
+            c.sats += 1;
+        } else {
+            c.wraps += 1;
+        }
+        c.min = c.min.min(q);
+        c.max = c.max.max(q);
+    });
+}
+
+/// A NaN converted into the datapath (it becomes 0).
+#[cold]
+pub(crate) fn record_invalid(id: u32) {
+    with(id, |c| {
+        c.ops += 1;
+        c.invalid += 1;
+        c.min = c.min.min(0);
+        c.max = c.max.max(0);
+    });
+}
+
+/// What one datapath did.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Counts {
+    /// Its format (of the first datapath of that name when several were merged).
+    pub format: Format,
+    /// Results formed in this datapath (arithmetic, shifts, conversions, constants,
+    /// function-unit outputs).
+    pub ops: u64,
+    /// Results that overflowed and wrapped.
+    pub wraps: u64,
+    /// Results that overflowed and were clamped (also ±∞ inputs and `1/0`).
+    pub saturations: u64,
+    /// NaN inputs (converted to 0).
+    pub invalid: u64,
+    /// The smallest result before overflow handling (after rounding), as the nearest f64.
+    pub min: f64,
+    /// The largest result before overflow handling (after rounding), as the nearest f64.
+    pub max: f64,
+}
+
+impl Counts {
+    /// Wraps plus saturations.
+    pub fn overflows(&self) -> u64 {
+        self.wraps + self.saturations
+    }
+
+    /// The fewest integer bits (`bits − frac`, sign included when `signed`) that hold
+    /// every observed value without overflow, as MATLAB's Fixed-Point Tool proposes them;
+    /// `None` for an unsigned proposal when negative values occurred.
+    pub fn proposed_int_bits(&self, signed: bool) -> Option<i32> {
+        if !signed && self.min < 0.0 {
+            return None;
+        }
+        let lsb = self.format.lsb();
+        (-300..=300).find(|&i| {
+            let top = if signed { pow2(i - 1) } else { pow2(i) };
+            let bottom = if signed { -top } else { 0.0 };
+            self.min >= bottom && self.max <= top - lsb
+        })
+    }
+
+    fn merge(&mut self, o: &Counts) {
+        self.ops += o.ops;
+        self.wraps += o.wraps;
+        self.saturations += o.saturations;
+        self.invalid += o.invalid;
+        self.min = self.min.min(o.min);
+        self.max = self.max.max(o.max);
+    }
+}
+
+/// Counters of every datapath that formed a result, keyed by datapath name.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct DatapathStats {
+    /// Per datapath name.
+    pub datapaths: BTreeMap<String, Counts>,
+}
+
+impl DatapathStats {
+    /// Adds `o` in (sums and min/max: the order of merging does not matter).
+    pub fn merge(&mut self, o: &DatapathStats) {
+        for (name, c) in &o.datapaths {
+            match self.datapaths.get_mut(name) {
+                Some(s) => s.merge(c),
+                None => {
+                    self.datapaths.insert(name.clone(), *c);
+                }
+            }
+        }
+    }
+
+    /// The counters of datapath `name`.
+    pub fn get(&self, name: &str) -> Option<&Counts> {
+        self.datapaths.get(name)
+    }
+
+    /// Overflows over all datapaths.
+    pub fn overflows(&self) -> u64 {
+        self.datapaths.values().map(Counts::overflows).sum()
+    }
+}
+
+fn collect(table: &[Counter]) -> DatapathStats {
+    let mut s = DatapathStats::default();
+    for (id, c) in table.iter().enumerate() {
+        if c.ops == 0 {
+            continue;
+        }
+        let Some(dp) = Datapath::by_id(id as u32) else {
+            continue;
+        };
+        let lsb = dp.format().lsb();
+        let counts = Counts {
+            format: dp.format(),
+            ops: c.ops,
+            wraps: c.wraps,
+            saturations: c.sats,
+            invalid: c.invalid,
+            min: c.min as f64 * lsb,
+            max: c.max as f64 * lsb,
+        };
+        s.merge(&DatapathStats {
+            datapaths: BTreeMap::from([(dp.name().to_string(), counts)]),
+        });
+    }
+    s
+}
+
+/// This thread's counters, which are then reset.
+pub fn take() -> DatapathStats {
+    collect(&this_thread(true))
+}
+
+/// This thread's counters, left as they are.
+pub fn snapshot() -> DatapathStats {
+    collect(&this_thread(false))
+}
+
+/// Resets this thread's counters.
+pub fn reset() {
+    this_thread(true);
+}
+
+/// Takes the counters of this thread and of every thread of the current rayon pool.
+pub fn take_all() -> DatapathStats {
+    let mut s = take();
+    for w in rayon::broadcast(|_| take()) {
+        s.merge(&w);
+    }
+    s
+}
+
+/// Resets the counters of this thread and of every thread of the current rayon pool.
+pub fn reset_all() {
+    reset();
+    rayon::broadcast(|_| reset());
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::arith::fixed::Fx;
+    use rayon::prelude::*;
+
+    fn work(dp: Datapath, i: u32) {
+        let x = dp.lit(i as f64 * 0.37 - 150.0);
+        let _ = x * x + dp.lit(1.0);
+    }
+
+    #[test]
+    fn totals_do_not_depend_on_the_thread_split() {
+        let dp = Datapath::with_format("stats_test_split", Format::signed(16, 4)).unwrap();
+        reset();
+        (0..1000).for_each(|i| work(dp, i));
+        let serial = take();
+        for threads in [1, 2, 3] {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            let par = pool.install(|| {
+                reset_all();
+                (0..1000).into_par_iter().for_each(|i| work(dp, i));
+                take_all()
+            });
+            let (a, b) = (
+                serial.get("stats_test_split").unwrap(),
+                par.get("stats_test_split").unwrap(),
+            );
+            assert_eq!(a, b, "{threads} threads");
+        }
+        let c = serial.get("stats_test_split").unwrap();
+        assert_eq!(c.ops, 4000);
+        assert!(c.wraps > 0 && c.max > 2047.0, "{c:?}");
+    }
+
+    #[test]
+    fn large_ids_are_counted_too() {
+        reset();
+        // More datapaths than the fast table holds.
+        let dps: Vec<_> = (0..FAST + 5)
+            .map(|i| {
+                Datapath::with_format(&format!("stats_test_many_{i}"), Format::signed(8, 0))
+                    .unwrap()
+            })
+            .collect();
+        for d in &dps {
+            let _ = Fx::from_raw(3, *d);
+        }
+        let s = take();
+        for i in 0..FAST + 5 {
+            assert_eq!(
+                s.get(&format!("stats_test_many_{i}")).map(|c| c.ops),
+                Some(1)
+            );
+        }
+    }
+}

@@ -1,0 +1,409 @@
+//! Conservativeness of every shell by sampling (ALGORITHM.md §2): automatic shells of every
+//! kind over a range of R and B leave no point with `f_i >= ε` outside; the offset-body
+//! covers contain their body; an explicit shell that is too small is reported.
+
+use convpipe::field::{Kind, Material, Primitive, Skeleton};
+use convpipe::scene::{CameraSpec, ExplicitShell, ImageSpec, Light, Projection, Scene};
+use convpipe::shell::{auto, sample, scene_shells};
+use glam::DVec3;
+use std::path::PathBuf;
+
+fn scene(
+    primitives: Vec<Primitive>,
+    shells: Vec<ExplicitShell>,
+    threshold: f64,
+    cutoff: f64,
+) -> Scene {
+    Scene {
+        name: "test".into(),
+        source: PathBuf::from("test.toml"),
+        threshold,
+        shell_cutoff: cutoff,
+        camera: CameraSpec {
+            projection: Projection::Perspective,
+            eye: DVec3::new(0.0, 0.0, -12.0),
+            target: DVec3::ZERO,
+            up: DVec3::Y,
+            fov_y_deg: 40.0,
+            half_height: 2.0,
+            near: 1.0,
+            far: 30.0,
+        },
+        image: ImageSpec {
+            width: 64,
+            height: 64,
+            background: [0.0; 3],
+        },
+        light: Light {
+            direction: DVec3::Y,
+            ambient: 0.1,
+        },
+        primitives,
+        shells,
+    }
+}
+
+fn prim(sk: Skeleton, r: f64, b: f64, t: f64) -> Primitive {
+    let m = Material {
+        radius: r,
+        roundness: b,
+        color: [0.5; 3],
+    };
+    Primitive::new(sk.kind(), sk, m, t).unwrap()
+}
+
+fn arc(deg: f64, r: f64) -> Skeleton {
+    Skeleton::Arc {
+        center: DVec3::new(0.1, -0.2, 0.3),
+        normal: DVec3::new(0.0, 0.6, 0.8),
+        start: DVec3::new(r, 0.0, 0.0),
+        angle: deg.to_radians(),
+    }
+}
+
+/// Every kind, with stiff (B = 0.05), medium and soft (B = 8) fields, long segments, big and
+/// small triangles, arcs of 30°, 180°, 270° and 360°.
+fn cases() -> Vec<(&'static str, Skeleton, f64, f64)> {
+    let seg = |l: f64| Skeleton::Segment {
+        a: DVec3::new(-0.5 * l, 0.1, 0.0),
+        b: DVec3::new(0.5 * l, -0.2, 0.3),
+    };
+    let tri = |k: f64| Skeleton::Triangle {
+        vertices: [
+            DVec3::new(0.1, 0.0, 0.2),
+            DVec3::new(0.1 + k, 0.1 * k, 0.0),
+            DVec3::new(0.3 * k, 0.8 * k, 0.2 * k),
+        ],
+    };
+    let mut v = Vec::new();
+    for (r, b) in [(0.4, 1.0), (0.3, 0.05), (0.2, 8.0), (1.0, 0.5)] {
+        v.push((
+            "point",
+            Skeleton::Point {
+                center: DVec3::new(0.3, 0.1, -0.2),
+            },
+            r,
+            b,
+        ));
+        v.push(("segment", seg(2.0), r, b));
+        v.push(("long segment", seg(12.0), r, b));
+        v.push(("triangle", tri(1.0), r, b));
+        v.push(("big triangle", tri(6.0), r, b));
+        v.push(("small triangle", tri(0.1), r, b));
+        for deg in [30.0, 180.0, 270.0, 360.0] {
+            v.push(("arc", arc(deg, 2.0), r, b));
+        }
+        v.push((
+            "plane",
+            Skeleton::Plane {
+                point: DVec3::new(0.0, -1.0, 0.0),
+                normal: DVec3::new(0.0, 1.0, 0.2).normalize(),
+            },
+            r,
+            b,
+        ));
+    }
+    v
+}
+
+#[test]
+fn automatic_shells_have_no_violations() {
+    let t = 0.5;
+    for (name, sk, r, b) in cases() {
+        let p = prim(sk, r, b, t);
+        let kind = p.kind();
+        let sc = scene(vec![p], vec![], t, 0.01);
+        let shells = scene_shells(&sc);
+        assert_eq!(shells.len(), 1, "{name}");
+        let c = sample::check_shell(&sc, &shells[0], 40_000, 11);
+        let what = format!("{name} R={r} B={b}: {c:?}");
+        assert_eq!(c.kind, format!("auto:{}", kind.name()), "{what}");
+        assert_eq!(c.samples, 40_000, "{what}");
+        assert_eq!(c.violations, 0, "{what}");
+        assert!(c.max_field_outside < 0.01, "{what}");
+        // The shell holds the region, so the volume ratio is at least 1 (up to Monte Carlo
+        // noise), and it is tight.
+        let tight = c.tightness.expect("region sampled");
+        assert!((0.97..1.8).contains(&tight), "{what}");
+        // Near-boundary samples get close to ε: the shell is not loose everywhere.
+        assert!(c.max_field_outside > 0.005, "{what}");
+    }
+}
+
+#[test]
+fn other_cutoffs_and_thresholds_have_no_violations() {
+    for (t, cutoff) in [(1.0, 0.001), (0.2, 0.1), (3.0, 0.3)] {
+        for (name, sk, r, b) in [cases()[1].clone(), cases()[4].clone(), cases()[8].clone()] {
+            let p = prim(sk, r, b, t);
+            let sc = scene(vec![p], vec![], t, cutoff);
+            let shells = scene_shells(&sc);
+            let c = sample::check_shell(&sc, &shells[0], 20_000, 5);
+            assert_eq!(c.violations, 0, "{name} T={t} cutoff={cutoff}: {c:?}");
+            assert!(
+                c.max_field_outside < cutoff,
+                "{name} T={t} cutoff={cutoff}: {c:?}"
+            );
+        }
+    }
+}
+
+#[test]
+fn exact_kinds_are_exact() {
+    for (sk, name) in [
+        (
+            Skeleton::Point {
+                center: DVec3::new(1.0, 2.0, 0.5),
+            },
+            "point",
+        ),
+        (
+            Skeleton::Plane {
+                point: DVec3::new(0.0, -1.0, 0.0),
+                normal: DVec3::new(0.3, 1.0, 0.1).normalize(),
+            },
+            "plane",
+        ),
+    ] {
+        let p = prim(sk, 0.5, 1.0, 0.5);
+        let sc = scene(vec![p], vec![], 0.5, 0.01);
+        let c = sample::check_shell(&sc, &scene_shells(&sc)[0], 40_000, 3);
+        assert_eq!(c.violations, 0, "{name}");
+        // Sphere and slab are the region itself; what is left is sampling noise.
+        let tight = c.tightness.unwrap();
+        assert!((tight - 1.0).abs() < 0.01, "{name}: {c:?}");
+        assert!(c.max_field_outside > 0.0099, "{name}: {c:?}");
+    }
+}
+
+#[test]
+fn degenerate_skeletons_get_the_reduced_kinds_shell() {
+    let p = Primitive::new(
+        Kind::Segment,
+        Skeleton::Segment {
+            a: DVec3::ONE,
+            b: DVec3::ONE,
+        },
+        Material {
+            radius: 0.5,
+            roundness: 1.0,
+            color: [0.5; 3],
+        },
+        0.5,
+    )
+    .unwrap();
+    let sc = scene(vec![p], vec![], 0.5, 0.01);
+    let c = sample::check_shell(&sc, &scene_shells(&sc)[0], 10_000, 3);
+    assert_eq!(c.kind, "auto:point");
+    assert_eq!(c.violations, 0);
+}
+
+/// Points of `skeleton ⊕ B(d)`: a random skeleton point plus a random offset of length < d.
+fn body_points(sk: &Skeleton, d: f64, n: usize, rng: &mut sample::SplitMix64) -> Vec<DVec3> {
+    (0..n)
+        .map(|_| {
+            let k = match sk {
+                Skeleton::Segment { a, b } => a.lerp(*b, rng.unit()),
+                Skeleton::Triangle {
+                    vertices: [a, b, c],
+                } => {
+                    let (mut u, mut v) = (rng.unit(), rng.unit());
+                    if u + v > 1.0 {
+                        (u, v) = (1.0 - u, 1.0 - v);
+                    }
+                    *a + (*b - *a) * u + (*c - *a) * v
+                }
+                Skeleton::Arc {
+                    center,
+                    normal,
+                    start,
+                    angle,
+                } => {
+                    let phi = angle * rng.unit();
+                    *center + *start * phi.cos() + normal.cross(*start) * phi.sin()
+                }
+                _ => unreachable!(),
+            };
+            // Bias towards the boundary, where a cover would fail.
+            k + rng.direction() * d * (1.0 - 1e-3 * rng.unit())
+        })
+        .collect()
+}
+
+#[test]
+fn offset_body_covers_contain_the_body() {
+    let mut rng = sample::SplitMix64::new(99);
+    let mut with_perturbations = 0;
+    let skels = [
+        (
+            Skeleton::Segment {
+                a: DVec3::ZERO,
+                b: DVec3::new(8.0, 1.0, -0.5),
+            },
+            0.6,
+        ),
+        (
+            Skeleton::Segment {
+                a: DVec3::ZERO,
+                b: DVec3::new(0.5, 0.0, 0.0),
+            },
+            2.0,
+        ),
+        (
+            Skeleton::Triangle {
+                vertices: [
+                    DVec3::ZERO,
+                    DVec3::new(5.0, 0.0, 0.0),
+                    DVec3::new(1.0, 4.0, 0.3),
+                ],
+            },
+            0.4,
+        ),
+        (arc(270.0, 2.0), 0.3),
+        (arc(360.0, 1.0), 1.5),
+    ];
+    for (sk, d) in skels {
+        let pts = body_points(&sk, d, 4_000, &mut rng);
+        for form in auto::candidates(&sk, d) {
+            with_perturbations += (form.perturbation_count() > 0) as usize;
+            let out = pts.iter().filter(|x| !form.contains(**x)).count();
+            assert_eq!(
+                out,
+                0,
+                "{sk:?} d={d}: {} perturbations",
+                form.perturbation_count()
+            );
+        }
+    }
+    // The perturbation path is exercised.
+    assert!(with_perturbations >= 5, "{with_perturbations}");
+}
+
+fn two_segments(t: f64) -> Vec<Primitive> {
+    vec![
+        prim(
+            Skeleton::Segment {
+                a: DVec3::new(-1.5, 0.0, 0.0),
+                b: DVec3::new(0.0, 0.0, 0.0),
+            },
+            0.4,
+            1.0,
+            t,
+        ),
+        prim(
+            Skeleton::Segment {
+                a: DVec3::new(0.0, 0.0, 0.0),
+                b: DVec3::new(1.0, 1.0, 0.0),
+            },
+            0.3,
+            0.5,
+            t,
+        ),
+    ]
+}
+
+fn ellipsoid(c: DVec3, r: [f64; 3]) -> convpipe::shell::FreeForm {
+    convpipe::shell::FreeForm::plain(convpipe::shell::Quadric::ellipsoid(
+        c,
+        [DVec3::X, DVec3::Y, DVec3::Z],
+        r,
+    ))
+}
+
+#[test]
+fn too_small_explicit_shell_is_reported() {
+    let t = 0.5;
+    let small = ExplicitShell {
+        primitives: vec![0, 1],
+        form: ellipsoid(DVec3::new(-0.2, 0.2, 0.0), [0.8, 0.5, 0.3]),
+    };
+    let sc = scene(two_segments(t), vec![small], t, 0.01);
+    let shells = scene_shells(&sc);
+    assert_eq!(
+        shells.len(),
+        1,
+        "the explicit shell replaces both automatic shells"
+    );
+    let c = sample::check_shell(&sc, &shells[0], 20_000, 1);
+    assert_eq!(c.kind, "explicit");
+    assert!(c.violations > 0, "{c:?}");
+    assert!(c.max_field_outside >= 1.0, "{c:?}");
+    assert!(
+        c.tightness.unwrap() < 1.0,
+        "a shell smaller than the surface: {c:?}"
+    );
+}
+
+#[test]
+fn generous_explicit_shell_passes_and_reports_what_it_cuts_off() {
+    let t = 0.5;
+    // A perturbation at the second segment's end grows the base (the paper's fig. 5 style).
+    let mut form = ellipsoid(DVec3::new(-0.3, 0.3, 0.0), [2.4, 1.9, 1.3]);
+    form.perturbations
+        .push(ellipsoid(DVec3::new(1.0, 1.0, 0.0), [0.9, 0.9, 0.9]));
+    let sc = scene(
+        two_segments(t),
+        vec![ExplicitShell {
+            primitives: vec![0, 1],
+            form,
+        }],
+        t,
+        0.01,
+    );
+    let c = sample::check_shell(&sc, &scene_shells(&sc)[0], 20_000, 1);
+    assert_eq!(c.violations, 0, "{c:?}");
+    assert!(
+        c.max_field_outside > 0.0 && c.max_field_outside < 1.0,
+        "{c:?}"
+    );
+    assert!(c.tightness.unwrap() > 1.0, "{c:?}");
+}
+
+#[test]
+fn checks_are_deterministic() {
+    let t = 0.5;
+    let sc = scene(two_segments(t), vec![], t, 0.01);
+    let shells = scene_shells(&sc);
+    assert_eq!(shells.len(), 2);
+    let a = sample::check_shell(&sc, &shells[1], 5_000, 42);
+    let b = sample::check_shell(&sc, &shells[1], 5_000, 42);
+    assert_eq!(a, b);
+    let f1 = auto::shell_for_skeleton(
+        &Skeleton::Segment {
+            a: DVec3::ZERO,
+            b: DVec3::X,
+        },
+        0.7,
+    );
+    let f2 = auto::shell_for_skeleton(
+        &Skeleton::Segment {
+            a: DVec3::ZERO,
+            b: DVec3::X,
+        },
+        0.7,
+    );
+    assert_eq!(f1, f2);
+}
+
+/// The tightness table of `docs/shells.md`: `cargo test --release --test shell_conservative
+/// -- --ignored --nocapture`.
+#[test]
+#[ignore]
+fn measure_tightness() {
+    let t = 0.5;
+    for (name, sk, r, b) in cases() {
+        let p = prim(sk, r, b, t);
+        let t0 = std::time::Instant::now();
+        let sc = scene(vec![p], vec![], t, 0.01);
+        let shells = scene_shells(&sc);
+        let built = t0.elapsed();
+        let c = sample::check_shell(&sc, &shells[0], 400_000, 17);
+        println!(
+            "| {name} | {r} | {b} | {:.3} | {} | {:.4} | {} | {:.0?} |",
+            c.tightness.unwrap_or(f64::NAN),
+            c.violations,
+            c.max_field_outside / 0.01,
+            shells[0].form.perturbation_count(),
+            built
+        );
+    }
+}
