@@ -48,6 +48,7 @@ pub fn render(scene: &Scene, opts: &Options) -> Result<(Frame, RenderStats), cra
         opts,
         Datapaths {
             coef: 0.0f64,
+            pert: 0.0f64,
             field: 0.0f64,
         },
     );

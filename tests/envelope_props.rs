@@ -27,7 +27,7 @@ fn value(coefs: &[Coefs<f64>], tree: &Tree, mask: u64, node: usize, p: V3<f64>) 
 /// Cull decision for the box the coefficients describe.
 fn culled(coefs: &[Coefs<f64>], tree: &Tree, mask: u64, test: EnvelopeTest) -> (bool, u64) {
     let (r, m) = if tree.len() > 1 {
-        perturbation_max::bound(coefs, tree, mask, test)
+        perturbation_max::bound(coefs, tree, mask, test, 0.0)
     } else {
         (0.0, mask)
     };
@@ -76,7 +76,7 @@ proptest! {
                 };
             }
             // Dropped perturbations stay dropped: re-evaluate with the narrowed mask.
-            mask = perturbation_max::bound(&coefs, &tree, mask, EnvelopeTest::Paper).1 | 1;
+            mask = perturbation_max::bound(&coefs, &tree, mask, EnvelopeTest::Paper, 0.0).1 | 1;
         }
         for test in [EnvelopeTest::Paper, EnvelopeTest::Tight] {
             let (out, m) = culled(&coefs, &tree, mask, test);

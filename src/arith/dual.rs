@@ -134,6 +134,17 @@ impl<R: Real, const N: usize> Real for Dual<R, N> {
         Self::constant(self.v.lit(x))
     }
     #[inline]
+    fn cast(self, like: Self) -> Self {
+        let mut d = self.d;
+        for x in d.iter_mut() {
+            *x = x.cast(like.v);
+        }
+        Self {
+            v: self.v.cast(like.v),
+            d,
+        }
+    }
+    #[inline]
     fn to_f64(self) -> f64 {
         self.v.to_f64()
     }

@@ -372,6 +372,11 @@ impl Real for Fx {
         Fx::from_f64(x, self.dp)
     }
 
+    #[inline]
+    fn cast(self, like: Self) -> Self {
+        self.to(like.dp)
+    }
+
     /// `raw · 2^-frac`, exact when `raw` has at most 53 significant bits, else nearest.
     #[inline]
     fn to_f64(self) -> f64 {

@@ -41,7 +41,8 @@ pub trait Real:
 {
     /// A constant `x` in the same format as `self` (rounded as that format rounds).
     fn lit(self, x: f64) -> Self;
-    /// The value as a float, for reports and comparisons (exact for `f64` and fixed point).
+    /// The value as a float, for reports and comparisons (exact for `f64`, and for fixed point
+    /// up to 53 significant bits; the nearest float beyond).
     fn to_f64(self) -> f64;
     /// `self · 2^-n`, exact before the destination format's rounding.
     fn shr(self, n: u32) -> Self;
@@ -81,12 +82,19 @@ pub trait Real:
     fn sq(self) -> Self {
         self * self
     }
+    /// `self` converted into the format of `like` (rounded and overflowed as that format
+    /// does): the explicit crossing from one datapath to another.
+    fn cast(self, like: Self) -> Self;
 }
 
 impl Real for f64 {
     #[inline]
     fn lit(self, x: f64) -> Self {
         x
+    }
+    #[inline]
+    fn cast(self, _like: Self) -> Self {
+        self
     }
     #[inline]
     fn to_f64(self) -> f64 {

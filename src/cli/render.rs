@@ -39,23 +39,16 @@ pub struct ModelArgs {
 impl ModelArgs {
     /// The library's options.
     pub fn options(&self) -> ModelOptions {
-        ModelOptions {
-            golden: golden::Options {
-                envelope: match self.envelope {
-                    Envelope::Paper => golden::EnvelopeTest::Paper,
-                    Envelope::Tight => golden::EnvelopeTest::Tight,
-                },
-                depth_levels: self.depth_levels,
-                root: golden::RootOptions {
-                    subintervals: self.subintervals,
-                    ..golden::RootOptions::default()
-                },
-            },
-            reference: reference::Options {
-                density: self.ref_density,
-                ..reference::Options::default()
-            },
-        }
+        // Start from the defaults so that options added to a model keep their defaults.
+        let mut opts = ModelOptions::default();
+        opts.golden.envelope = match self.envelope {
+            Envelope::Paper => golden::EnvelopeTest::Paper,
+            Envelope::Tight => golden::EnvelopeTest::Tight,
+        };
+        opts.golden.depth_levels = self.depth_levels;
+        opts.golden.root.subintervals = self.subintervals;
+        opts.reference.density = self.ref_density;
+        opts
     }
 }
 
@@ -123,7 +116,7 @@ pub fn run(args: Args) -> Result<i32, Error> {
             let stem = args.scene.file_stem().ok_or_else(|| {
                 Error::input(Path::new("<command line>"), "SCENE", "has no file name")
             })?;
-            PathBuf::from(stem).with_extension("png")
+            PathBuf::from(format!("{}.png", stem.to_string_lossy()))
         }
     };
     let (frame, stats) = args.model.render(&scene, &args.models.options())?;

@@ -38,6 +38,8 @@ pub struct Formats {
     /// Shell coefficients and their bounds: coefficient transformer, perturbation max unit,
     /// envelope tester, binary-depth unit.
     pub coefficient: Format,
+    /// Perturbation bounds `R` (perturbation max unit): squares of coefficient bounds.
+    pub perturbation: Format,
     /// The root solver: distances along the ray, field evaluation, polynomial pieces.
     pub field: Format,
 }

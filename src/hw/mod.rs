@@ -36,9 +36,11 @@ pub fn datapaths(cfg: &HwConfig, source: &Path) -> Result<Datapaths<Fx>, crate::
             .map_err(|e| crate::Error::input(source, format!("formats.{name}"), e.to_string()))
     };
     let coef = mk("coefficient", cfg.formats.coefficient)?;
+    let pert = mk("perturbation", cfg.formats.perturbation)?;
     let field = mk("field", cfg.formats.field)?;
     Ok(Datapaths {
         coef: Fx::from_f64(0.0, coef),
+        pert: Fx::from_f64(0.0, pert),
         field: Fx::from_f64(0.0, field),
     })
 }

@@ -25,6 +25,8 @@ use rayon::prelude::*;
 pub struct Datapaths<R> {
     /// Shell coefficients (coefficient transformer, envelope tester, binary-depth unit).
     pub coef: R,
+    /// Perturbation bounds `R` (perturbation max unit): squares of coefficient bounds.
+    pub pert: R,
     /// Distances along the ray and field values (root solver).
     pub field: R,
 }
@@ -139,6 +141,8 @@ pub struct TileWork {
     pub pmu_ops: u32,
     /// Envelope tests (one per live shell per computed child).
     pub et_ops: u32,
+    /// Shells live at this tile (its children's live lists are subsets).
+    pub live: u32,
 }
 
 /// What the binary-depth unit and root solver did for one pixel.
@@ -334,6 +338,7 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
         child.coefs.clear();
         c.tiles_visited += 1;
         work.computed |= 1 << k;
+        work.live = parent.live.len() as u32;
         for &(s, mask, off) in &parent.live {
             let shell = &self.setup.shells[s as usize];
             if let Some(e) = &shell.extent
@@ -358,9 +363,9 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
             let (r, m) = if n > 1 {
                 c.pmu_runs += 1;
                 work.pmu_ops += 1;
-                perturbation_max::bound(nodes, &shell.tree, mask, test)
+                perturbation_max::bound(nodes, &shell.tree, mask, test, self.dp.pert)
             } else {
-                (self.dp.coef.zero_like(), mask)
+                (self.dp.pert.zero_like(), mask)
             };
             c.envelope_tests += 1;
             work.et_ops += 1;
@@ -453,6 +458,7 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
                 depth_levels,
                 leaves,
                 self.opts.envelope,
+                self.dp.pert,
                 &mut w.depth,
                 &mut c.depth,
             ) else {

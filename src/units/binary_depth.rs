@@ -34,6 +34,7 @@ pub fn interval<R: Real>(
     levels: u32,
     leaves: (u64, u64),
     test: EnvelopeTest,
+    pert: R,
     scratch: &mut Vec<Coefs<R>>,
     work: &mut DepthWork,
 ) -> Option<(u64, u64)> {
@@ -46,6 +47,7 @@ pub fn interval<R: Real>(
         levels,
         leaves,
         test,
+        pert,
     };
     let first = search(scratch, &ctx, mask, 0, 0, true, work)?;
     let last = search(scratch, &ctx, mask, 0, 0, false, work)?;
@@ -53,18 +55,19 @@ pub fn interval<R: Real>(
 }
 
 /// What stays fixed during one search.
-struct Search<'a> {
+struct Search<'a, R> {
     tree: &'a Tree,
     levels: u32,
     leaves: (u64, u64),
     test: EnvelopeTest,
+    pert: R,
 }
 
 /// Depth-first search from the cell at `level` whose coefficients are in
 /// `scratch[level*n ..]`; near child first when `front`.
 fn search<R: Real>(
     scratch: &mut [Coefs<R>],
-    ctx: &Search,
+    ctx: &Search<R>,
     mask: u64,
     level: u32,
     cell: u64,
@@ -95,9 +98,9 @@ fn search<R: Real>(
         work.steps += 1;
         let (r, m) = if n > 1 {
             work.pmu_runs += 1;
-            perturbation_max::bound(child, tree, mask, test)
+            perturbation_max::bound(child, tree, mask, test, ctx.pert)
         } else {
-            (child[0][0].zero_like(), mask)
+            (ctx.pert.zero_like(), mask)
         };
         work.tests += 1;
         if outside(upper_bound(&child[0], test), r) {

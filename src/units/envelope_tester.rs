@@ -25,10 +25,12 @@ pub fn upper_bound<R: Real>(a: &Coefs<R>, test: EnvelopeTest) -> R {
     a[A44] + (sq + lin)
 }
 
-/// Eq. (11): is the box outside the shell, given the bound `r` of its perturbations there?
+/// Eq. (11): is the box outside the shell, given the bound `r >= 0` of its perturbations
+/// there? `upper + r < 0`, decided by an exact compare (`r < -upper`) so that the two
+/// datapaths' formats never meet in an adder.
 #[inline]
 pub fn outside<R: Real>(base_upper: R, r: R) -> bool {
-    base_upper + r < base_upper.zero_like()
+    base_upper < base_upper.zero_like() && r < -base_upper
 }
 
 #[cfg(test)]

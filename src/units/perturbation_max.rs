@@ -42,28 +42,28 @@ impl Tree {
 }
 
 /// The bound `R` of the base's perturbations over the box, and the new live mask.
-/// `coefs[k]` must hold node `k`'s coefficients over the box for every live `k`.
+/// `coefs[k]` must hold node `k`'s coefficients over the box for every live `k`; the
+/// bounds are formed in the datapath of `pert` (squares outgrow the coefficients).
 #[inline]
 pub fn bound<R: Real>(
     coefs: &[Coefs<R>],
     tree: &Tree,
     mask: u64,
     test: EnvelopeTest,
+    pert: R,
 ) -> (R, u64) {
     let n = tree.len();
-    let zero = coefs[0][0].zero_like();
+    let zero = pert.zero_like();
     let mut acc = [zero; MAX_NODES];
-    let mut upper = [zero; MAX_NODES];
     let mut mask = mask;
     for k in (1..n).rev() {
         if mask & (1 << k) == 0 {
             continue;
         }
-        let u = upper_bound(&coefs[k], test) + acc[k];
+        let u = acc[k] + upper_bound(&coefs[k], test).cast(pert);
         if u < zero {
             mask &= !(1u64 << k);
         } else {
-            upper[k] = u;
             let p = tree.parent[k] as usize;
             acc[p] += u * u;
         }

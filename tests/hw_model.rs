@@ -1,0 +1,118 @@
+//! The bit-accurate model (issue 4): against the golden model on the bundled scenes, the
+//! units each scene instantiates, determinism across thread counts, and the coefficient
+//! transformer exact against eq. (9) in rational arithmetic.
+
+use convpipe::arith::Real;
+use convpipe::arith::fixed::{Datapath, Format, Fx};
+use convpipe::hw::HwConfig;
+use convpipe::report::compare;
+use convpipe::scene::Scene;
+use std::path::Path;
+
+fn scene(name: &str, size: u32) -> Scene {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes").join(name);
+    Scene::load(&path).unwrap().with_size(size, size)
+}
+
+fn config(name: &str) -> HwConfig {
+    HwConfig::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("hw_model").join(name)).unwrap()
+}
+
+#[test]
+fn default_meets_its_bounds_on_every_bundled_scene() {
+    let cfg = config("default.toml");
+    for name in ["fig1.toml", "fig2.toml", "fig3.toml", "fig4.toml", "fig5.toml", "fig8.toml", "uniform.toml"] {
+        let s = scene(name, 48);
+        let (g, _) = convpipe::golden::render(&s, &cfg.options()).unwrap();
+        let hw = convpipe::hw::render(&s, &cfg, Path::new("default.toml"), false).unwrap();
+        let range = s.camera.far - s.camera.near;
+        let c = compare(&g, &hw.frame, range);
+        assert!(c.coverage_mismatch_frac <= 5e-4, "{name}: {} pixels", c.coverage_mismatch);
+        assert!(c.depth_p99_lsb16 <= 1.0, "{name}: p99 {} LSB16", c.depth_p99_lsb16);
+        let coef = hw.datapaths.get("coefficient").map_or(0, |c| c.overflows());
+        assert_eq!(coef, 0, "{name}: overflows on the coefficient path");
+    }
+}
+
+#[test]
+fn units_are_only_those_the_scene_needs() {
+    let units = |name: &str| {
+        let s = scene(name, 8);
+        convpipe::hw::instantiated_units(&s, &convpipe::shell::scene_shells(&s))
+    };
+    let fig1 = units("fig1.toml");
+    assert!(fig1.contains(&"root_solver.field.point".to_string()));
+    assert!(!fig1.iter().any(|u| u == "perturbation_max" || u.ends_with(".segment") || u.ends_with(".atan2")));
+    let fig2 = units("fig2.toml");
+    assert!(fig2.contains(&"root_solver.field.segment".to_string()));
+    assert!(!fig2.iter().any(|u| u.ends_with(".point") || u.ends_with(".plane")));
+    let fig5 = units("fig5.toml");
+    assert!(fig5.contains(&"perturbation_max".to_string()));
+    let fig8 = units("fig8.toml");
+    for k in ["point", "segment", "arc", "triangle", "plane"] {
+        assert!(fig8.contains(&format!("root_solver.field.{k}")), "{k}");
+    }
+}
+
+#[test]
+fn hw_image_is_the_same_bits_whatever_the_thread_count() {
+    let cfg = config("default.toml");
+    let s = scene("fig8.toml", 40);
+    let render = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| convpipe::hw::render(&s, &cfg, Path::new("d"), false).unwrap())
+    };
+    let a = render(1);
+    let b = render(2);
+    let c = render(2);
+    for ((x, y), z) in a.frame.pixels.iter().zip(&b.frame.pixels).zip(&c.frame.pixels) {
+        assert_eq!(x.t.to_bits(), y.t.to_bits());
+        assert_eq!(y.t.to_bits(), z.t.to_bits());
+        assert_eq!(x.rgb, y.rgb);
+    }
+    assert_eq!(a.datapaths, b.datapaths);
+}
+
+#[test]
+fn coefficient_transformer_is_exact_where_the_format_is_wide_enough() {
+    // Coefficients with 4 spare fraction bits: every shift of eq. (9) is exact, so the
+    // fixed-point result equals the rational one, computed here in scaled integers.
+    let f = Format::signed(40, 20).with_overflow(convpipe::arith::format::Overflow::Sat);
+    let dp = Datapath::with_format("ct-exact", f).unwrap();
+    let mut seed = 1u64;
+    let mut next = || {
+        seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        ((seed >> 33) as i64 % (1 << 16)) - (1 << 15)
+    };
+    for _ in 0..500 {
+        // Integers k·2^-16: raw = k·16 at frac 20.
+        let k: [i64; 10] = std::array::from_fn(|_| next());
+        let a: [Fx; 10] = k.map(|v| Fx::from_raw((v * 16) as i128, dp));
+        for (i, j) in [(-1i64, -1i64), (-1, 1), (1, -1), (1, 1)] {
+            let c = convpipe::units::coefficient_transformer::quad_child(&a, i as i8, j as i8);
+            // Exact eq. (9) at scale 2^20: x/2^n is exact on multiples of 16 for n <= 4.
+            let r: Vec<i128> = k.iter().map(|&v| (v * 16) as i128).collect();
+            let (a11, a22, a33, a12, a13, a23, a14, a24, a34, a44) =
+                (r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8], r[9]);
+            let (i, j) = (i as i128, j as i128);
+            let c14 = a14 / 2 + i * a11 / 2 + j * a12 / 4;
+            let c24 = a24 / 2 + i * a12 / 4 + j * a22 / 2;
+            let want = [
+                a11 / 4,
+                a22 / 4,
+                a33,
+                a12 / 4,
+                a13 / 2,
+                a23 / 2,
+                c14,
+                c24,
+                a34 + i * a13 / 2 + j * a23 / 2,
+                a44 + i * a14 / 4 + j * a24 / 4 + i * c14 / 2 + j * c24 / 2,
+            ];
+            for q in 0..10 {
+                assert_eq!(c[q].raw(), want[q], "coefficient {q}");
+            }
+            let _ = c[0].to_f64();
+        }
+    }
+}
