@@ -25,6 +25,9 @@ pub struct Options {
     pub depth_levels: u32,
     /// Root solver parameters.
     pub root: RootOptions,
+    /// Block floating point per shell after each step (see
+    /// [`crate::units::coefficient_transformer::renormalize`]).
+    pub renormalize: bool,
 }
 
 impl Default for Options {
@@ -33,6 +36,7 @@ impl Default for Options {
             envelope: EnvelopeTest::Tight,
             depth_levels: 12,
             root: RootOptions::default(),
+            renormalize: false,
         }
     }
 }

@@ -19,8 +19,11 @@
 //! - [`report`] compares frames and writes the numbers users read.
 
 pub mod arith;
+pub mod bench;
 pub mod camera;
+pub mod cost;
 pub mod error;
+pub mod explore;
 pub mod field;
 pub mod frame;
 pub mod golden;
@@ -32,7 +35,9 @@ pub mod report;
 pub mod scene;
 pub mod shell;
 pub mod simulate;
+pub mod stability;
 pub mod timing;
 pub mod units;
+pub mod vectors;
 
 pub use error::Error;

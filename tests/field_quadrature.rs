@@ -826,6 +826,9 @@ impl convpipe::arith::Real for F32 {
     fn lit(self, x: f64) -> Self {
         F32(x as f32)
     }
+    fn cast(self, _like: Self) -> Self {
+        self
+    }
     fn to_f64(self) -> f64 {
         self.0 as f64
     }

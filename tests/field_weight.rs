@@ -284,6 +284,14 @@ fn arc_normal_is_normalised_and_start_projected_within_tolerance() {
     assert_eq!(normal, DVec3::Z);
     assert_eq!(s2.z, 0.0);
     assert!((s2.length() - start.length()).abs() < 1e-15);
+    // A start typed with four digits is perpendicular enough.
+    let typed = Skeleton::Arc {
+        center: DVec3::ZERO,
+        normal: DVec3::ONE,
+        start: DVec3::new(0.8165, -0.4082, -0.4082),
+        angle: 1.0,
+    };
+    assert!(Primitive::new(Kind::Arc, typed, material(0.2, 1.0), 0.5).is_ok());
 }
 
 fn expect_error(kind: Kind, sk: Skeleton, m: Material, t: f64, field: &str) {

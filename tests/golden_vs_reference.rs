@@ -5,8 +5,9 @@
 //! `uniform.toml` is judged at 0.5 % coverage: its 1000 spheres are 2–3 pixels wide at this
 //! size, so most of its hit pixels are silhouette pixels where the field peaks within a
 //! fraction of a percent of T, and there the shells' truncation (at most ε per primitive
-//! left out, summed over the many nearby spheres) decides the pixel. At 512² it meets
-//! 0.1 % (docs/rendering.md has the measured figures).
+//! left out, summed over the many nearby spheres) decides the pixel. Measured at 512²:
+//! 550 pixels (0.21 %), depth p99 3.6e-3; a cutoff of 1e-4 meets 0.1 % at six times the
+//! cost (docs/rendering.md).
 
 use convpipe::report::compare;
 use convpipe::scene::Scene;

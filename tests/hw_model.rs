@@ -116,3 +116,40 @@ fn coefficient_transformer_is_exact_where_the_format_is_wide_enough() {
         }
     }
 }
+
+#[test]
+fn narrow_is_clearly_worse_and_wide_no_worse_than_default() {
+    let s = scene("fig8.toml", 48);
+    let range = s.camera.far - s.camera.near;
+    let p99 = |name: &str| {
+        let cfg = config(name);
+        let (g, _) = convpipe::golden::render(&s, &cfg.options()).unwrap();
+        let hw = convpipe::hw::render(&s, &cfg, Path::new(name), false).unwrap();
+        compare(&g, &hw.frame, range).depth_p99_lsb16
+    };
+    let (narrow, default, wide) = (p99("narrow.toml"), p99("default.toml"), p99("wide.toml"));
+    assert!(narrow > 10.0, "narrow p99 {narrow} LSB16");
+    assert!(default <= 1.0 && wide <= default + 1e-9, "default {default}, wide {wide}");
+}
+
+#[test]
+fn renormalisation_changes_no_golden_bit_and_helps_a_narrow_coefficient_path() {
+    let s = scene("fig2.toml", 48);
+    let range = s.camera.far - s.camera.near;
+    let mut plain = config("default.toml");
+    plain.formats.coefficient = Format::signed(20, 18).with_overflow(convpipe::arith::format::Overflow::Sat);
+    let mut renorm = plain.clone();
+    renorm.algorithm.renormalize = true;
+    let (g0, _) = convpipe::golden::render(&s, &plain.options()).unwrap();
+    let (g1, st) = convpipe::golden::render(&s, &renorm.options()).unwrap();
+    assert!(st.extra["renormalizations"] > 0);
+    for (a, b) in g0.pixels.iter().zip(&g1.pixels) {
+        assert_eq!(a.t.to_bits(), b.t.to_bits());
+    }
+    let err = |cfg: &HwConfig| {
+        let hw = convpipe::hw::render(&s, cfg, Path::new("t"), false).unwrap();
+        compare(&g0, &hw.frame, range).depth_rmse
+    };
+    let (e_plain, e_renorm) = (err(&plain), err(&renorm));
+    assert!(e_renorm <= e_plain, "renormalised {e_renorm} vs plain {e_plain}");
+}

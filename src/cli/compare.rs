@@ -46,7 +46,7 @@ struct Report<'a> {
 /// Run it; returns the exit code.
 pub fn run(args: Args) -> Result<i32, Error> {
     let scene = args.size.load(&args.scene)?;
-    let opts = args.models.options();
+    let opts = args.models.options_for(&[args.a, args.b])?;
     let (fa, sa) = args.a.render(&scene, &opts)?;
     let (fb, sb) = args.b.render(&scene, &opts)?;
     let range = scene.camera.far - scene.camera.near;

@@ -1,5 +1,6 @@
 //! Argument parsing and dispatch; one file per subcommand.
 
+mod bench_methods;
 mod check;
 mod compare;
 mod field;
@@ -47,6 +48,8 @@ enum Command {
     Vectors(vectors::Args),
     /// Run the stress suite: golden against reference and hw against golden per scene.
     Stability(stability::Args),
+    /// Render one scene three ways (march, per-ray bounding shells, subdivision) and compare.
+    BenchMethods(bench_methods::Args),
 }
 
 /// Run the command line; returns the process exit code.
@@ -70,6 +73,7 @@ pub fn main() -> i32 {
         Command::Merge(a) => merge::run(a),
         Command::Vectors(a) => vectors::run(a),
         Command::Stability(a) => stability::run(a),
+        Command::BenchMethods(a) => bench_methods::run(a),
     };
     match result {
         Ok(code) => code,

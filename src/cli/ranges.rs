@@ -1,15 +1,36 @@
-//! `convpipe ranges` (placeholder).
+//! `convpipe ranges`: per datapath, the range the float model needs, the integer bits
+//! that takes, and the given configuration's overflows.
 
+use convpipe::Error;
+use convpipe::explore::analyze;
 use std::path::PathBuf;
 
 /// Arguments of `convpipe ranges`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Input file.
-    pub input: PathBuf,
+    /// The scene file.
+    pub scene: PathBuf,
+    /// The configuration whose overflows are counted.
+    #[arg(long = "hw", default_value = "hw_model/default.toml")]
+    pub hw: PathBuf,
+    /// Integer bits added to what the range probe needed.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(i32).range(0..=16))]
+    pub margin: i32,
+    /// The report as JSON too.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    #[command(flatten)]
+    pub size: super::render::SizeArgs,
 }
 
 /// Run it; returns the exit code.
-pub fn run(_args: Args) -> Result<i32, convpipe::Error> {
+pub fn run(args: Args) -> Result<i32, Error> {
+    let scene = args.size.load(&args.scene)?;
+    let cfg = super::simulate::load_config(&args.hw)?;
+    let report = analyze(&scene, &cfg, &args.hw, args.margin)?;
+    print!("{}", report.table());
+    if let Some(p) = &args.json {
+        super::render::write_json(p, &report)?;
+    }
     Ok(0)
 }

@@ -34,9 +34,24 @@ pub struct ModelArgs {
     #[arg(long, default_value_t = reference::Options::default().density,
           value_parser = clap::value_parser!(u32).range(1..))]
     pub ref_density: u32,
+    /// Hardware model configuration (formats, algorithm parameters, timing). When a
+    /// comparison involves `hw`, the golden model runs the same algorithm parameters.
+    #[arg(long = "hw", default_value = "hw_model/default.toml")]
+    pub hw: PathBuf,
 }
 
 impl ModelArgs {
+    /// The library's options, with the hardware configuration loaded when `models` use it.
+    pub fn options_for(&self, models: &[Model]) -> Result<ModelOptions, Error> {
+        let mut opts = self.options();
+        if models.contains(&Model::Hw) {
+            opts.hw = super::simulate::load_config(&self.hw)?;
+            opts.hw_source = self.hw.clone();
+            opts.golden = opts.hw.options();
+        }
+        Ok(opts)
+    }
+
     /// The library's options.
     pub fn options(&self) -> ModelOptions {
         // Start from the defaults so that options added to a model keep their defaults.
@@ -119,7 +134,9 @@ pub fn run(args: Args) -> Result<i32, Error> {
             PathBuf::from(format!("{}.png", stem.to_string_lossy()))
         }
     };
-    let (frame, stats) = args.model.render(&scene, &args.models.options())?;
+    let (frame, stats) = args
+        .model
+        .render(&scene, &args.models.options_for(&[args.model])?)?;
     png::write_shaded(&output, &frame)?;
     if let Some(p) = &args.depth {
         pfm::write_depth(p, &frame)?;

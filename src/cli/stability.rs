@@ -1,15 +1,62 @@
-//! `convpipe stability` (placeholder).
+//! `convpipe stability`: run the stress suite and write its table (Markdown).
+//!
+//! Exit codes: 0 when every scene ran (whatever it measured), 1 when a scene errored or
+//! panicked, 2 for bad input (the options or the configuration).
 
+use convpipe::stability::{self, Options};
+use std::io::IsTerminal;
 use std::path::PathBuf;
 
 /// Arguments of `convpipe stability`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Input file.
-    pub input: PathBuf,
+    /// Hardware configuration for the bit-accurate model (and the algorithm parameters of
+    /// the golden model).
+    #[arg(long = "hw", default_value = "hw_model/default.toml")]
+    pub hw: PathBuf,
+    /// Write the Markdown document here (atomically); default: print it.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// The suite: every `*.toml` in this directory.
+    #[arg(long, default_value = "scenes/stress")]
+    pub scenes: PathBuf,
+    #[command(flatten)]
+    pub size: super::render::SizeArgs,
+}
+
+fn progress(file: &str) {
+    if std::io::stderr().is_terminal() {
+        eprint!("\r\x1b[2K{file}…");
+    }
 }
 
 /// Run it; returns the exit code.
-pub fn run(_args: Args) -> Result<i32, convpipe::Error> {
-    Ok(0)
+pub fn run(args: Args) -> Result<i32, convpipe::Error> {
+    let hw = super::simulate::load_config(&args.hw)?;
+    let opts = Options {
+        scenes_dir: args.scenes.clone(),
+        hw,
+        hw_source: args.hw.clone(),
+        width: args.size.width,
+        height: args.size.height,
+        reference: convpipe::reference::Options::default(),
+        progress: Some(progress),
+    };
+    let suite = stability::run(&opts)?;
+    if std::io::stderr().is_terminal() {
+        eprint!("\r\x1b[2K");
+    }
+    match &args.out {
+        Some(p) => {
+            suite.write_markdown(p)?;
+            println!(
+                "{} scenes, {} broken -> {}",
+                suite.rows.len(),
+                suite.broken(),
+                p.display()
+            );
+        }
+        None => print!("{}", suite.markdown()),
+    }
+    Ok(if suite.broken() > 0 { 1 } else { 0 })
 }

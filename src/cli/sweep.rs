@@ -1,15 +1,136 @@
-//! `convpipe sweep` (placeholder).
+//! `convpipe sweep`: a grid of configurations, one CSV row of error, cycles and cost per
+//! point, optionally plotted; `--shard` runs one part of it for a job array.
 
+use convpipe::Error;
+use convpipe::cost::CostModel;
+use convpipe::explore::{Grid, Shard, Sweep, Vary, plot};
+use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
 
 /// Arguments of `convpipe sweep`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Input file.
-    pub input: PathBuf,
+    /// The scene file.
+    pub scene: PathBuf,
+    /// The configuration every point starts from.
+    #[arg(long = "hw", default_value = "hw_model/default.toml")]
+    pub hw: PathBuf,
+    /// `KEY=LO..HI[:STEP]` (inclusive) or `KEY=a,b,c`; KEY is a TOML path into the
+    /// configuration (`formats.coefficient.frac`, `root_solver.subintervals`,
+    /// `units.root_solver.lanes`). Several form the cross product, the last fastest.
+    #[arg(long = "vary", value_name = "KEY=VALUES")]
+    pub vary: Vec<String>,
+    /// The table (CSV); standard output when absent.
+    #[arg(long)]
+    pub csv: Option<PathBuf>,
+    /// Plots of error against cycles, cost and each key (`.svg` or `.png`).
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+    /// Points computed at once, each in its own thread pool (default: one per core).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1024))]
+    pub jobs: Option<u32>,
+    /// Run part K of N (`K/N`, 1-based), or `auto` from SLURM_ARRAY_TASK_ID /
+    /// SLURM_ARRAY_TASK_COUNT or LSB_JOBINDEX / LSB_JOBINDEX_END.
+    #[arg(long, value_name = "K/N|auto")]
+    pub shard: Option<String>,
+    /// Cost constants (default: the bundled hw_model/cost.toml).
+    #[arg(long = "cost-model", value_name = "FILE")]
+    pub cost_model: Option<PathBuf>,
+    #[command(flatten)]
+    pub size: super::render::SizeArgs,
 }
 
 /// Run it; returns the exit code.
-pub fn run(_args: Args) -> Result<i32, convpipe::Error> {
+pub fn run(args: Args) -> Result<i32, Error> {
+    let varies = args
+        .vary
+        .iter()
+        .map(|v| Vary::parse(v))
+        .collect::<Result<Vec<_>, _>>()?;
+    let shard = match &args.shard {
+        Some(s) => Shard::from_arg(s)?,
+        None => Shard::ALL,
+    };
+    let scene = args.size.load(&args.scene)?;
+    let cfg = super::simulate::load_config(&args.hw)?;
+    let cost_model = match &args.cost_model {
+        Some(p) => CostModel::load(p)?,
+        None => CostModel::bundled(),
+    };
+    let sweep = Sweep {
+        scene: &scene,
+        config: &cfg,
+        config_source: &args.hw,
+        grid: Grid { varies },
+        shard,
+        jobs: args
+            .jobs
+            .map_or_else(convpipe::explore::run::default_jobs, |j| j as usize),
+        cost_model,
+    };
+    let total = sweep.points().len();
+    let bar = (std::io::stderr().is_terminal() && total > 0).then(|| {
+        let b = indicatif::ProgressBar::new(total as u64);
+        if let Ok(style) = indicatif::ProgressStyle::with_template(
+            "{bar:40} {pos}/{len} points, {elapsed} elapsed, ETA {eta}",
+        ) {
+            b.set_style(style);
+        }
+        b
+    });
+    let outcome = sweep.run(|_, _| {
+        if let Some(b) = &bar {
+            b.inc(1);
+        }
+    });
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    let outcome = outcome?;
+    let csv = outcome.table.to_csv();
+    match &args.csv {
+        Some(p) => convpipe::io::write_bytes(p, &csv)?,
+        None => {
+            let _ = std::io::stdout().write_all(&csv);
+        }
+    }
+    let mut note = format!(
+        "{} of {} points (shard {shard}), {} golden render(s)",
+        outcome.points.len(),
+        sweep.grid.len(),
+        outcome.golden_renders
+    );
+    let on = |col: &str| {
+        let c = outcome.table.column(col).expect("pareto columns");
+        outcome
+            .table
+            .rows
+            .iter()
+            .filter(|r| r[c] == "true")
+            .map(|r| r[0].clone())
+            .collect::<Vec<_>>()
+            .join(" ")
+    };
+    note += &format!(
+        "; Pareto against cycles: points {}; against cost: points {}",
+        on("pareto"),
+        on("pareto_cost")
+    );
+    if let Some(p) = &args.csv {
+        note += &format!("; table in {}", p.display());
+    }
+    if let Some(p) = &args.plot {
+        let w = plot::write(&outcome.table, std::path::Path::new("<sweep>"), p)?;
+        note += &format!("; plots in {}", p.display());
+        if w.without_text {
+            note += " (no system font found: drawn without labels)";
+        }
+    }
+    // The table may be on standard output; the note goes where it cannot mix with it.
+    if args.csv.is_some() {
+        println!("{note}");
+    } else {
+        eprintln!("{note}");
+    }
     Ok(0)
 }

@@ -4,11 +4,15 @@
 //! In the arc's frame (`x` towards the first end, `y = n̂ × x`, `z` along the normal) the
 //! spec's `sin ψ`, `cos ψ` only ever appear multiplied by `c = 2 r s² ρ`, so every term is
 //! written with `ρ cos ψ`, `ρ sin ψ` — the point's coordinates in the frames of the two ends —
-//! and no `1/ρ`, no `φ0 = atan2(y, x)` and no trigonometry is evaluated at run time:
+//! and no `1/ρ` and no trigonometry enters the value (`φ0 = atan2(y, x)` is computed, on
+//! values, only to choose a branch):
 //!
 //! - `b - c cos ψ` at an end is `1 + s²|p - end|²`, computed as such (no cancellation);
-//! - off the axis (`c ≥ b/2`) the two `atan2` terms are the spec's, and the odd-multiple-of-π
-//!   correction follows from the fact that the unwrapped angle lies in `(0, 2π]`;
+//! - off the axis (`c ≥ b/2`) with the kernel's peak on the arc, the two `atan2` terms are
+//!   the spec's, and the odd-multiple-of-π correction follows from the fact that the
+//!   unwrapped angle lies in `(0, 2π]`;
+//! - off the axis with the peak off the arc, where the spec's form cancels, the integral is
+//!   taken about the far side of the circle (`far_side`);
 //! - near the axis (`c < b/2`, including `ρ = 0`) the sum of the two `atan2` terms is
 //!   `θ + arg w1 + arg w2` with `w1 = z1/u`, `w2 = z2/v` the spec's complex arguments
 //!   divided by the point's in-plane position `u = x + iy`, `v = e^{iθ} ū`: polynomials in

@@ -18,9 +18,10 @@ use std::f64::consts::PI;
 /// Lengths at most this fraction of the skeleton's coordinates are zero: a segment, arc or
 /// triangle edge that short is a point, a triangle that flat is its longest edge.
 pub const DEGENERATE_REL: f64 = 1e-12;
-/// How far from perpendicular an arc's `start` may be (|n̂·start| / |start|); within it,
-/// `start` is projected onto the arc's plane (its length kept).
-pub const ARC_PERPENDICULAR_TOL: f64 = 1e-6;
+/// How far from perpendicular an arc's `start` may be (|n̂·start| / |start|, the cosine of
+/// the angle between them: 1e-3 is 0.06°, enough for vectors typed with 3–4 digits); within
+/// it, `start` is projected onto the arc's plane, its length kept.
+pub const ARC_PERPENDICULAR_TOL: f64 = 1e-3;
 
 pub(crate) fn build(
     declared: Kind,
@@ -290,6 +291,13 @@ pub(crate) fn extent(sk: &Skeleton) -> f64 {
 }
 
 pub(crate) fn support_distance(p: &Primitive, eps: f64) -> Option<f64> {
+    if eps.is_nan() {
+        return None;
+    }
+    if eps <= 0.0 {
+        // Every point has f ≥ 0 ≥ ε.
+        return Some(f64::INFINITY);
+    }
     let (w, s) = (p.w, p.s);
     let arg = match p.kind() {
         Kind::Point => (w / eps).sqrt() - 1.0,

@@ -103,6 +103,12 @@ pub struct RenderStats {
     pub wall_ms: f64,
     /// Model-specific counters.
     pub extra: std::collections::BTreeMap<String, u64>,
+    /// Hardware model: overflows, saturations and ranges per datapath.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub datapaths: Option<crate::arith::stats::DatapathStats>,
+    /// Hardware model: the units and sub-units the scene instantiates.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub units: Option<Vec<String>>,
 }
 
 /// Shade a hit: Lambert plus ambient from the scene's light, colour blended by the

@@ -189,6 +189,7 @@ impl HwConfig {
             envelope: self.algorithm.envelope,
             depth_levels: self.depth.levels,
             root: self.root_solver.clone(),
+            renormalize: self.algorithm.renormalize,
         }
     }
 

@@ -14,17 +14,20 @@ pub enum Model {
     Golden,
     /// The brute-force judge: dense sampling of the exact field.
     Reference,
+    /// The five units in the runtime fixed-point formats of a hardware configuration.
+    Hw,
 }
 
 impl Model {
     /// Every model, in the order help texts list them.
-    pub const ALL: [Model; 2] = [Model::Golden, Model::Reference];
+    pub const ALL: [Model; 3] = [Model::Golden, Model::Reference, Model::Hw];
 
     /// The name used on the command line and in reports.
     pub fn name(self) -> &'static str {
         match self {
             Model::Golden => "golden",
             Model::Reference => "reference",
+            Model::Hw => "hw",
         }
     }
 
@@ -37,6 +40,13 @@ impl Model {
         match self {
             Model::Golden => golden::render(scene, &opts.golden),
             Model::Reference => Ok(reference::render_with(scene, &opts.reference)),
+            Model::Hw => {
+                let r = crate::hw::render(scene, &opts.hw, &opts.hw_source, false)?;
+                let mut stats = r.stats;
+                stats.datapaths = Some(r.datapaths);
+                stats.units = Some(r.units);
+                Ok((r.frame, stats))
+            }
         }
     }
 }
@@ -48,8 +58,22 @@ impl std::fmt::Display for Model {
 }
 
 /// Each model's own options; a model reads only its field.
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct ModelOptions {
     pub golden: golden::Options,
     pub reference: reference::Options,
+    /// The hardware model's configuration and the file it came from.
+    pub hw: crate::hw::HwConfig,
+    pub hw_source: std::path::PathBuf,
+}
+
+impl Default for ModelOptions {
+    fn default() -> Self {
+        Self {
+            golden: golden::Options::default(),
+            reference: reference::Options::default(),
+            hw: crate::hw::HwConfig::default_config(),
+            hw_source: "hw_model/default.toml".into(),
+        }
+    }
 }

@@ -92,10 +92,10 @@ fn cache_key(p: &Primitive, eps: f64) -> Vec<u64> {
 
 fn build(p: &Primitive, eps: f64) -> Option<FreeForm> {
     let d = support::support_radius(p, eps)?;
-    if let Some(e) = certify::certified_ellipsoid(p, eps, d) {
-        return Some(FreeForm::plain(e.quadric()));
+    match certify::certified_ellipsoid(p, eps, d) {
+        Some(e) => Some(FreeForm::plain(e.quadric())),
+        None => shell_for_skeleton(&p.skeleton, d),
     }
-    shell_for_skeleton(&p.skeleton, d)
 }
 
 /// The better of two shells: the smaller inside, each extra perturbation having to earn
@@ -256,21 +256,26 @@ fn triangle_cuts(v: [DVec3; 3]) -> Vec<Vec<Piece>> {
     ]
 }
 
-/// A free form containing every piece's offset body: base = the piece ellipsoid nearest
-/// the middle, perturbations for the others not already inside it.
+/// A free form containing every piece's offset body.
 fn cover(pieces: &[Piece], d: f64) -> Option<FreeForm> {
     let ells: Vec<Ellipsoid> = pieces
         .iter()
         .map(|p| p.ellipsoid(d))
         .collect::<Option<_>>()?;
-    let mid = ells.iter().map(|e| e.center).sum::<DVec3>() / ells.len() as f64;
+    Some(union_form(&ells))
+}
+
+/// A free form whose inside contains every ellipsoid of `ells` (non-empty): base = the one
+/// nearest the middle, perturbations ([`perturbation`]) for the others not inside it.
+pub fn union_form(ells: &[Ellipsoid]) -> FreeForm {
+    let mid = ells.iter().map(|e| e.center).sum::<DVec3>() / ells.len().max(1) as f64;
     let base = (0..ells.len())
         .min_by(|&a, &b| {
             let da = (ells[a].center - mid).length_squared();
             let db = (ells[b].center - mid).length_squared();
             da.total_cmp(&db)
         })
-        .expect("at least one piece");
+        .unwrap_or(0);
     let mut form = FreeForm::plain(ells[base].quadric());
     for (k, e) in ells.iter().enumerate() {
         if let Some(q) = (k != base)
@@ -280,7 +285,7 @@ fn cover(pieces: &[Piece], d: f64) -> Option<FreeForm> {
             form.perturbations.push(FreeForm::plain(q));
         }
     }
-    Some(form)
+    form
 }
 
 /// A perturbation `κ·q_P`, `P = g` grown by `grow`, such that base `+ (κ q_P)²₊ >= 0` on all

@@ -42,11 +42,10 @@ const PIECES: usize = 32;
 /// (point, plane: their exact shells are simpler) or when certification fails.
 pub fn certified_ellipsoid(p: &Primitive, eps: f64, d: f64) -> Option<Ellipsoid> {
     let geo = Geometry::of(&p.skeleton)?;
-    let fit = fit_level_set(p, eps, d, &geo)?;
-    SCALES
-        .iter()
-        .map(|t| fit.scaled(*t))
-        .find(|e| certify(p, eps, e, &geo))
+    let fit = fit(&level_set(p, eps, d, &geo), &geo.hull)?;
+    SCALES.iter().map(|t| fit.scaled(*t)).find(|e| {
+        geo.hull.iter().all(|k| e.norm2(*k) <= 1.0 - 1e-12) && certify_surface(p, eps, e, &geo)
+    })
 }
 
 /// What the certificate needs of the skeleton: points whose hull contains it, and how to
@@ -183,9 +182,8 @@ impl Geometry {
     }
 }
 
-/// The minimum-volume ellipsoid of the outer crossings of `f = eps` along rays from the
-/// skeleton's middle, and of the skeleton's hull points (not yet certified).
-fn fit_level_set(p: &Primitive, eps: f64, d: f64, geo: &Geometry) -> Option<Ellipsoid> {
+/// Outer crossings of `f = eps` along rays from the skeleton's middle.
+fn level_set(p: &Primitive, eps: f64, d: f64, geo: &Geometry) -> Vec<DVec3> {
     let n = geo.hull.len() as f64;
     let anchor = geo.hull.iter().copied().sum::<DVec3>() / n;
     let reach = geo
@@ -196,7 +194,7 @@ fn fit_level_set(p: &Primitive, eps: f64, d: f64, geo: &Geometry) -> Option<Elli
     // Beyond `reach + d` from the anchor every point is farther than d from the skeleton.
     let t_far = reach + d;
     let f = |x: DVec3| p.field(V3::from(x));
-    let mut pts = geo.hull.clone();
+    let mut points = Vec::new();
     let steps = 32;
     for u in mvee::sphere_points(RAYS) {
         let mut out_t = t_far;
@@ -212,25 +210,22 @@ fn fit_level_set(p: &Primitive, eps: f64, d: f64, geo: &Geometry) -> Option<Elli
                         out_t = m;
                     }
                 }
-                pts.push(anchor + u * out_t);
+                points.push(anchor + u * out_t);
                 break;
             }
             out_t = t;
         }
     }
-    let e = mvee::khachiyan(&pts, 1e-3)?;
-    // The hull must be inside (the boundary argument needs E ⊇ K).
-    let t_hull = geo
-        .hull
-        .iter()
-        .map(|k| e.norm2(*k))
-        .fold(0.0, f64::max)
-        .sqrt();
-    Some(if t_hull > 1.0 {
-        e.scaled(t_hull * (1.0 + 1e-9))
-    } else {
-        e
-    })
+    points
+}
+
+/// The minimum-volume ellipsoid of `points` and `hull`, grown about its centre until it
+/// contains the hull (not yet certified).
+fn fit(points: &[DVec3], hull: &[DVec3]) -> Option<Ellipsoid> {
+    let all: Vec<DVec3> = points.iter().chain(hull).copied().collect();
+    let e = mvee::khachiyan(&all, 1e-3)?;
+    let t = hull.iter().map(|g| e.norm2(*g).sqrt()).fold(1.0, f64::max);
+    Some(e.scaled(t * (1.0 + 1e-9)))
 }
 
 /// A decreasing majorant of the Cauchy kernel's Hessian norm at distance `r`:
@@ -241,11 +236,8 @@ fn hessian_majorant(s: f64, r: f64) -> f64 {
     4.0 * s * s * (1.0 + 5.0 * u) / (1.0 + u).powi(4)
 }
 
-/// Is `f_p < eps` on all of `∂e` (and the hull inside `e`)? See the module doc.
-fn certify(p: &Primitive, eps: f64, e: &Ellipsoid, geo: &Geometry) -> bool {
-    if geo.hull.iter().any(|k| e.norm2(*k) > 1.0 - 1e-12) {
-        return false;
-    }
+/// Is `f_p < eps` on all of `∂e`? See the module doc.
+fn certify_surface(p: &Primitive, eps: f64, e: &Ellipsoid, geo: &Geometry) -> bool {
     const N: usize = 16;
     const MAX_DEPTH: u32 = 8;
     let r_max = e.radii.iter().copied().fold(0.0, f64::max);

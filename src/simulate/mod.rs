@@ -36,6 +36,8 @@ pub struct Simulation {
     pub history_stride: u64,
     /// hw against golden.
     pub error: Comparison,
+    /// Area proxy of the units this scene instantiates ([`crate::cost`]).
+    pub cost: crate::cost::CostReport,
     /// Host time of the timing model alone, ms.
     pub timing_ms: f64,
     /// Host time of the whole simulation, ms.
@@ -81,6 +83,7 @@ pub fn simulate(
     }
     let depth_range = scene.camera.far - scene.camera.near;
     let error = compare(&golden, &hwr.frame, depth_range);
+    let cost = crate::cost::estimate(cfg, &hwr.units);
     Ok(Simulation {
         scene_name: scene.name.clone(),
         scene_source: scene.source.clone(),
@@ -94,6 +97,7 @@ pub fn simulate(
         hw: hwr,
         timing,
         error,
+        cost,
         timing_ms,
         wall_ms: start.elapsed().as_secs_f64() * 1e3,
     })
@@ -126,6 +130,7 @@ impl Simulation {
             "units": units,
             "fifos": t.fifos,
             "error": self.error,
+            "cost": self.cost,
             "instantiated_units": self.hw.units,
             "datapaths": self.hw.datapaths.datapaths,
             "golden_stats": self.golden_stats,
@@ -187,6 +192,10 @@ impl Simulation {
             e.depth_max_abs,
             e.normal_mean_deg,
             e.psnr_db
+        );
+        s += &format!(
+            "cost: {:.0} adder-bit equivalents (hw_model/cost.toml)\n",
+            self.cost.total
         );
         let ovf = self.hw.datapaths.overflows();
         s += &format!(

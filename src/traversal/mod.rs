@@ -20,7 +20,7 @@ use crate::units::{Coefs, coefficient_transformer as ct, envelope_tester as et, 
 use glam::DVec3;
 use rayon::prelude::*;
 
-/// Prototype values that carry each datapath's format (for `f64`, all zeros).
+/// Prototype values that carry each datapath's format: zeros, used as zeros too.
 #[derive(Clone, Copy, Debug)]
 pub struct Datapaths<R> {
     /// Shell coefficients (coefficient transformer, envelope tester, binary-depth unit).
@@ -45,6 +45,8 @@ pub struct Counters {
     pub spans: u64,
     /// Shells culled for a tile by their screen extent alone.
     pub extent_culls: u64,
+    /// Block-floating-point shifts (quadtree steps and depth steps).
+    pub renormalizations: u64,
 }
 
 impl Counters {
@@ -65,6 +67,8 @@ impl Counters {
         self.pixels_reached += o.pixels_reached;
         self.spans += o.spans;
         self.extent_culls += o.extent_culls;
+        self.renormalizations += o.renormalizations;
+        self.depth.renormalizations += o.depth.renormalizations;
         self.depth.range_culls += o.depth.range_culls;
     }
 
@@ -81,6 +85,10 @@ impl Counters {
         extra.insert("pixels_reached".into(), self.pixels_reached);
         extra.insert("spans".into(), self.spans);
         extra.insert("extent_culls".into(), self.extent_culls);
+        extra.insert(
+            "renormalizations".into(),
+            self.renormalizations + self.depth.renormalizations,
+        );
         extra.insert("depth_range_culls".into(), self.depth.range_culls);
         RenderStats {
             model: model.into(),
@@ -91,6 +99,8 @@ impl Counters {
             pixels_hit: self.pixels_hit,
             wall_ms,
             extra,
+            datapaths: None,
+            units: None,
         }
     }
 }
@@ -359,13 +369,18 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
                     *src
                 });
             }
+            if self.opts.renormalize
+                && ct::renormalize(&mut child.coefs[base..base + n], &shell.tree, mask)
+            {
+                c.renormalizations += 1;
+            }
             let nodes = &child.coefs[base..base + n];
             let (r, m) = if n > 1 {
                 c.pmu_runs += 1;
                 work.pmu_ops += 1;
                 perturbation_max::bound(nodes, &shell.tree, mask, test, self.dp.pert)
             } else {
-                (self.dp.pert.zero_like(), mask)
+                (self.dp.pert, mask)
             };
             c.envelope_tests += 1;
             work.et_ops += 1;
@@ -457,7 +472,7 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
                 mask,
                 depth_levels,
                 leaves,
-                self.opts.envelope,
+                (self.opts.envelope, self.opts.renormalize),
                 self.dp.pert,
                 &mut w.depth,
                 &mut c.depth,

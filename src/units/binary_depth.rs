@@ -19,6 +19,8 @@ pub struct DepthWork {
     pub pmu_runs: u64,
     /// Depth cells culled by the shell's depth range alone (no transform, no test).
     pub range_culls: u64,
+    /// Block-floating-point shifts.
+    pub renormalizations: u64,
 }
 
 /// The shell's depth interval in a pixel's column, as leaf-cell indices
@@ -33,7 +35,7 @@ pub fn interval<R: Real>(
     mask: u64,
     levels: u32,
     leaves: (u64, u64),
-    test: EnvelopeTest,
+    (test, renormalize): (EnvelopeTest, bool),
     pert: R,
     scratch: &mut Vec<Coefs<R>>,
     work: &mut DepthWork,
@@ -47,6 +49,7 @@ pub fn interval<R: Real>(
         levels,
         leaves,
         test,
+        renormalize,
         pert,
     };
     let first = search(scratch, &ctx, mask, 0, 0, true, work)?;
@@ -60,6 +63,7 @@ struct Search<'a, R> {
     levels: u32,
     leaves: (u64, u64),
     test: EnvelopeTest,
+    renormalize: bool,
     pert: R,
 }
 
@@ -96,11 +100,14 @@ fn search<R: Real>(
             }
         }
         work.steps += 1;
+        if ctx.renormalize && super::coefficient_transformer::renormalize(child, tree, mask) {
+            work.renormalizations += 1;
+        }
         let (r, m) = if n > 1 {
             work.pmu_runs += 1;
             perturbation_max::bound(child, tree, mask, test, ctx.pert)
         } else {
-            (ctx.pert.zero_like(), mask)
+            (ctx.pert, mask)
         };
         work.tests += 1;
         if outside(upper_bound(&child[0], test), r) {

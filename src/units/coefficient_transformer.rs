@@ -77,3 +77,42 @@ mod tests {
         }
     }
 }
+
+/// Block floating point (ALGORITHM.md §5): when every live quadric of a shell has fallen
+/// below a quarter of full scale (its base) or a half (its perturbations), scale the base
+/// by 4 and the perturbations by 2 — shifts that keep `F + Σ Q²` scaled by one positive
+/// factor, so no sign and no cull decision changes, while fixed point keeps its fraction
+/// bits in use. Only for shells whose perturbations are not nested (a nested one would
+/// need a scale of √2). Returns whether it shifted.
+pub fn renormalize<R: Real>(
+    nodes: &mut [Coefs<R>],
+    tree: &super::perturbation_max::Tree,
+    mask: u64,
+) -> bool {
+    if tree.parent.iter().skip(1).any(|&p| p != 0) {
+        return false;
+    }
+    let small = |c: &Coefs<R>, limit: f64| {
+        let l = c[0].lit(limit);
+        c.iter().all(|x| x.abs() < l)
+    };
+    if !small(&nodes[0], 0.25) {
+        return false;
+    }
+    for (k, c) in nodes.iter().enumerate().skip(1) {
+        if mask & (1 << k) != 0 && !small(c, 0.5) {
+            return false;
+        }
+    }
+    for x in nodes[0].iter_mut() {
+        *x = x.shl(2);
+    }
+    for (k, c) in nodes.iter_mut().enumerate().skip(1) {
+        if mask & (1 << k) != 0 {
+            for x in c.iter_mut() {
+                *x = x.shl(1);
+            }
+        }
+    }
+    true
+}

@@ -1,0 +1,391 @@
+//! The traversal of [`crate::traversal`] walked once more, depth first in the units' child
+//! order, calling the same unit functions in the hardware formats and keeping each unit's
+//! inputs and outputs as transactions. Only tiles that overlap a pixel rectangle are
+//! entered, and the walk stops once every wanted unit has its fill.
+//!
+//! It repeats the traversal's steps (pad and skip, extent culls, the mask-gated
+//! transforms, the depth range of a shell) rather than calling it, because the traversal
+//! keeps unit inputs only transiently; `tests/rtl_vectors.rs` checks that both agree
+//! pixel for pixel.
+
+use super::Unit;
+use crate::arith::fixed::Fx;
+use crate::arith::{Real, V3};
+use crate::golden::{EnvelopeTest, Options};
+use crate::scene::Scene;
+use crate::traversal::{CHILDREN, Datapaths, Setup};
+use crate::units::binary_depth::{self, DepthWork};
+use crate::units::field_bound::Bound;
+use crate::units::root_solver::{RayR, RootSolver, RootWork, Scratch, Span};
+use crate::units::{Coefs, coefficient_transformer as ct, envelope_tester as et, perturbation_max};
+
+/// One quadric through the coefficient transformer (eq. 9).
+#[derive(Clone, Debug)]
+pub struct CtTx {
+    /// The parent tile: quadtree level and position at that level.
+    pub level: u32,
+    pub tx: u32,
+    pub ty: u32,
+    /// The child `(i, j)`, each ±1.
+    pub i: i8,
+    pub j: i8,
+    pub input: Coefs<Fx>,
+    pub output: Coefs<Fx>,
+}
+
+/// One shell's perturbation tree through the perturbation max unit (eq. 12).
+#[derive(Clone, Debug)]
+pub struct PmuTx {
+    pub test: EnvelopeTest,
+    pub nodes: Vec<Coefs<Fx>>,
+    /// Parent of each node (`parents[0]` unused).
+    pub parents: Vec<u8>,
+    pub mask_in: u64,
+    pub r: Fx,
+    pub mask_out: u64,
+}
+
+/// One envelope test of a base quadric (eqs. 10–11).
+#[derive(Clone, Debug)]
+pub struct EtTx {
+    pub test: EnvelopeTest,
+    pub base: Coefs<Fx>,
+    pub r: Fx,
+    pub outside: bool,
+    pub upper: Fx,
+}
+
+/// One shell's depth search in one pixel's column.
+#[derive(Clone, Debug)]
+pub struct BduTx {
+    pub px: u32,
+    pub py: u32,
+    pub test: EnvelopeTest,
+    pub levels: u32,
+    pub nodes: Vec<Coefs<Fx>>,
+    pub parents: Vec<u8>,
+    pub mask: u64,
+    /// The leaf cells the search may return (the shell's depth range).
+    pub leaves: (u64, u64),
+    pub result: Option<(u64, u64)>,
+}
+
+/// One pixel's root solve.
+#[derive(Clone, Debug)]
+pub struct RsTx {
+    pub px: u32,
+    pub py: u32,
+    pub origin: [Fx; 3],
+    pub dir: [Fx; 3],
+    /// `(primitive, ta, tb)` per span, in the order the solver got them.
+    pub spans: Vec<(u32, Fx, Fx)>,
+    pub hit: Option<Fx>,
+}
+
+/// Every unit's transactions, in walk order.
+#[derive(Clone, Debug, Default)]
+pub struct Transactions {
+    pub ct: Vec<CtTx>,
+    pub pmu: Vec<PmuTx>,
+    pub et: Vec<EtTx>,
+    pub bdu: Vec<BduTx>,
+    pub rs: Vec<RsTx>,
+}
+
+/// The live shells of a tile, as in the traversal: `(shell, mask, offset)` and the node
+/// coefficients.
+struct Tile {
+    live: Vec<(u32, u64, u32)>,
+    coefs: Vec<Coefs<Fx>>,
+}
+
+/// What the walk records and where.
+pub struct Walk<'a> {
+    pub scene: &'a Scene,
+    pub setup: &'a Setup,
+    pub opts: &'a Options,
+    pub dp: Datapaths<Fx>,
+    /// Pixel rectangle `[x0, y0, x1, y1]`, inclusive.
+    pub rect: [u32; 4],
+    /// Units to record.
+    pub want: Vec<Unit>,
+    /// Most transactions per unit.
+    pub limit: u64,
+}
+
+/// Mutable state of one walk.
+struct State {
+    tx: Transactions,
+    bounds: Vec<Bound>,
+    depth: Vec<Coefs<Fx>>,
+    root: Scratch<Fx>,
+    spans: Vec<Span<Fx>>,
+}
+
+impl Walk<'_> {
+    /// Walk the quadtree from the root and return the recorded transactions.
+    pub fn run(&self) -> Transactions {
+        let mut root = Tile {
+            live: Vec::new(),
+            coefs: Vec::new(),
+        };
+        for (k, s) in self.setup.shells.iter().enumerate() {
+            if s.extent.is_some_and(|e| e.empty) {
+                continue;
+            }
+            root.live
+                .push((k as u32, s.tree.full_mask(), root.coefs.len() as u32));
+            for c in &s.coefs {
+                root.coefs.push(c.map(|x| self.dp.coef.lit(x)));
+            }
+        }
+        let mut st = State {
+            tx: Transactions::default(),
+            bounds: self.scene.primitives.iter().map(Bound::new).collect(),
+            depth: Vec::new(),
+            root: Scratch::new(),
+            spans: Vec::new(),
+        };
+        self.visit(0, 0, 0, &root, &mut st);
+        st.tx
+    }
+
+    fn count(&self, st: &State, u: Unit) -> usize {
+        match u {
+            Unit::CoefficientTransformer => st.tx.ct.len(),
+            Unit::PerturbationMax => st.tx.pmu.len(),
+            Unit::EnvelopeTester => st.tx.et.len(),
+            Unit::BinaryDepth => st.tx.bdu.len(),
+            Unit::RootSolver => st.tx.rs.len(),
+        }
+    }
+
+    /// Record a transaction of `u`? (Wanted and below the limit.)
+    fn take(&self, st: &State, u: Unit) -> bool {
+        self.want.contains(&u) && (self.count(st, u) as u64) < self.limit
+    }
+
+    /// Every wanted unit is full: nothing more to record.
+    fn done(&self, st: &State) -> bool {
+        self.want
+            .iter()
+            .all(|&u| self.count(st, u) as u64 >= self.limit)
+    }
+
+    /// Does any wanted unit work below the quadtree?
+    fn wants_pixels(&self) -> bool {
+        self.want
+            .iter()
+            .any(|u| matches!(u, Unit::BinaryDepth | Unit::RootSolver))
+    }
+
+    fn visit(&self, level: u32, tx: u32, ty: u32, tile: &Tile, st: &mut State) {
+        let levels = self.setup.levels;
+        if level == levels {
+            if self.wants_pixels() {
+                self.pixel(tx, ty, tile, st);
+            }
+            return;
+        }
+        let (iw, ih) = (self.scene.image.width, self.scene.image.height);
+        let cside = 1u32 << (levels - level - 1);
+        let mut child = Tile {
+            live: Vec::new(),
+            coefs: Vec::new(),
+        };
+        for &(i, j) in &CHILDREN {
+            if self.done(st) {
+                return;
+            }
+            let cx = 2 * tx + if i > 0 { 1 } else { 0 };
+            let cy = 2 * ty + if j > 0 { 0 } else { 1 };
+            if cx * cside >= iw || cy * cside >= ih {
+                continue;
+            }
+            let rect = [
+                cx * cside,
+                cy * cside,
+                (cx + 1) * cside - 1,
+                (cy + 1) * cside - 1,
+            ];
+            let r = self.rect;
+            if rect[2] < r[0] || rect[0] > r[2] || rect[3] < r[1] || rect[1] > r[3] {
+                continue;
+            }
+            self.child(tile, &mut child, (i, j), rect, (level, tx, ty), st);
+            if !child.live.is_empty() {
+                self.visit(level + 1, cx, cy, &child, st);
+            }
+        }
+    }
+
+    /// The coefficient transformer, perturbation max unit and envelope tester on child
+    /// `(i, j)` of `parent`, as `Traversal::child` runs them.
+    fn child(
+        &self,
+        parent: &Tile,
+        child: &mut Tile,
+        (i, j): (i8, i8),
+        rect: [u32; 4],
+        (level, tx, ty): (u32, u32, u32),
+        st: &mut State,
+    ) {
+        let test = self.opts.envelope;
+        child.live.clear();
+        child.coefs.clear();
+        for &(s, mask, off) in &parent.live {
+            let shell = &self.setup.shells[s as usize];
+            if let Some(e) = &shell.extent
+                && (rect[2] < e.x[0] || rect[0] > e.x[1] || rect[3] < e.y[0] || rect[1] > e.y[1])
+            {
+                continue;
+            }
+            let n = shell.tree.len();
+            let base = child.coefs.len();
+            for q in 0..n {
+                let src = &parent.coefs[off as usize + q];
+                child.coefs.push(if mask & (1 << q) != 0 {
+                    let out = ct::quad_child(src, i, j);
+                    if self.take(st, Unit::CoefficientTransformer) {
+                        st.tx.ct.push(CtTx {
+                            level,
+                            tx,
+                            ty,
+                            i,
+                            j,
+                            input: *src,
+                            output: out,
+                        });
+                    }
+                    out
+                } else {
+                    *src
+                });
+            }
+            let nodes = &child.coefs[base..base + n];
+            let (r, m) = if n > 1 {
+                let (r, m) = perturbation_max::bound(nodes, &shell.tree, mask, test, nodes[0][0]);
+                if self.take(st, Unit::PerturbationMax) {
+                    st.tx.pmu.push(PmuTx {
+                        test,
+                        nodes: nodes.to_vec(),
+                        parents: shell.tree.parent.clone(),
+                        mask_in: mask,
+                        r,
+                        mask_out: m,
+                    });
+                }
+                (r, m)
+            } else {
+                (self.dp.pert.zero_like(), mask)
+            };
+            let upper = et::upper_bound(&nodes[0], test);
+            let outside = et::outside(upper, r);
+            if self.take(st, Unit::EnvelopeTester) {
+                st.tx.et.push(EtTx {
+                    test,
+                    base: nodes[0],
+                    r,
+                    outside,
+                    upper,
+                });
+            }
+            if outside {
+                child.coefs.truncate(base);
+            } else {
+                child.live.push((s, m, base as u32));
+            }
+        }
+    }
+
+    /// A pixel's depth searches and root solve, as `Traversal::pixel` runs them.
+    fn pixel(&self, px: u32, py: u32, tile: &Tile, st: &mut State) {
+        let ray = self.setup.ray(px, py);
+        let depth_levels = self.opts.depth_levels;
+        let cells = (1u64 << depth_levels) as f64;
+        let fp = self.dp.field;
+        let want_rs = self.want.contains(&Unit::RootSolver);
+        st.spans.clear();
+        let mut dw = DepthWork::default();
+        for &(s, mask, off) in &tile.live {
+            let shell = &self.setup.shells[s as usize];
+            let n = shell.tree.len();
+            let coefs = &tile.coefs[off as usize..off as usize + n];
+            let leaves = match &shell.extent {
+                Some(e) => {
+                    let leaf =
+                        |z: f64| ((z + 1.0) * 0.5 * cells).floor().clamp(0.0, cells - 1.0) as u64;
+                    (leaf(e.z[0]), leaf(e.z[1]))
+                }
+                None => (0, (1u64 << depth_levels) - 1),
+            };
+            let result = binary_depth::interval(
+                coefs,
+                &shell.tree,
+                mask,
+                depth_levels,
+                leaves,
+                (self.opts.envelope, self.opts.renormalize),
+                coefs[0][0],
+                &mut st.depth,
+                &mut dw,
+            );
+            if self.take(st, Unit::BinaryDepth) {
+                st.tx.bdu.push(BduTx {
+                    px,
+                    py,
+                    test: self.opts.envelope,
+                    levels: depth_levels,
+                    nodes: coefs.to_vec(),
+                    parents: shell.tree.parent.clone(),
+                    mask,
+                    leaves,
+                    result,
+                });
+            }
+            let Some((first, last)) = result else {
+                continue;
+            };
+            if !want_rs {
+                continue;
+            }
+            let z0 = -1.0 + 2.0 * first as f64 / cells;
+            let z1 = -1.0 + 2.0 * (last + 1) as f64 / cells;
+            let ta = self.setup.t_at_ndc(&ray, z0).max(ray.t_near);
+            let tb = self.setup.t_at_ndc(&ray, z1).min(ray.t_far);
+            if !(tb > ta) {
+                continue;
+            }
+            for &p in &shell.primitives {
+                st.spans.push(Span {
+                    prim: p,
+                    ta: fp.lit(ta),
+                    tb: fp.lit(tb),
+                });
+            }
+        }
+        if st.spans.is_empty() || !self.take(st, Unit::RootSolver) {
+            return;
+        }
+        let rr = RayR {
+            origin: V3::lit(fp, ray.origin),
+            dir: V3::lit(fp, ray.dir),
+        };
+        let solver = RootSolver {
+            prims: &self.scene.primitives,
+            bounds: &st.bounds,
+            threshold: self.scene.threshold,
+            opts: &self.opts.root,
+        };
+        let mut rw = RootWork::default();
+        let hit = solver.solve(&rr, &st.spans, &mut st.root, &mut rw);
+        st.tx.rs.push(RsTx {
+            px,
+            py,
+            origin: [rr.origin.x, rr.origin.y, rr.origin.z],
+            dir: [rr.dir.x, rr.dir.y, rr.dir.z],
+            spans: st.spans.iter().map(|s| (s.prim, s.ta, s.tb)).collect(),
+            hit,
+        });
+    }
+}

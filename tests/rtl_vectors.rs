@@ -1,0 +1,757 @@
+//! Golden test vectors for RTL: the manifest describes the files exactly, only the units a
+//! scene instantiates are written, the vectors come from the same walk as the hardware
+//! render, and the reference RTL in `hw_model/rtl/` (run with Icarus Verilog) agrees
+//! with every vector and catches a corrupted one.
+//!
+//! The RTL cases need `iverilog` and `vvp` (`apt-get install -y iverilog`); without them
+//! they fail, unless `CONVPIPE_SKIP_RTL=1`.
+
+use convpipe::arith::fixed::Fx;
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+const BIN: &str = env!("CARGO_BIN_EXE_convpipe");
+
+fn repo(p: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join(p)
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("convpipe-vectors-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// A scene not in the repository: orthographic, so shells at mid depth sit near NDC
+/// z = 0 where the envelope test does cull tiles (the bundled perspective scenes are
+/// culled by the shells' screen extents alone); one explicit shell with a perturbation
+/// exercises the perturbation max unit and a non-zero `R`.
+const MID_DEPTH: &str = r#"
+name = "vectors: mid-depth shells, orthographic"
+threshold = 0.5
+shell_cutoff = 0.01
+
+[camera]
+projection = "orthographic"
+eye = [0.0, 0.0, -5.0]
+target = [0.0, 0.0, 0.0]
+up = [0.0, 1.0, 0.0]
+half_height = 1.5
+near = 1.0
+far = 9.0
+
+[image]
+width = 32
+height = 24
+background = [0.0, 0.0, 0.0]
+
+[light]
+direction = [-0.4, 0.8, -0.6]
+ambient = 0.15
+
+[[primitive]]
+kind = "point"
+center = [-0.5, 0.3, 0.0]
+radius = 0.5
+color = [0.8, 0.3, 0.3]
+
+[[primitive]]
+kind = "segment"
+a = [0.2, -0.6, 0.3]
+b = [0.9, 0.5, -0.2]
+radius = 0.25
+color = [0.3, 0.8, 0.3]
+
+[[shell]]
+primitives = [0]
+base = { kind = "ellipsoid", center = [-0.5, 0.3, 0.0], radii = [0.6, 0.6, 0.6] }
+perturbations = [
+  { kind = "ellipsoid", center = [-0.5, 0.7, 0.0], radii = [0.5, 0.3, 0.5] },
+]
+
+# A cylinder along the view axis (A33 = 0): unbounded, so no screen extent culls it, and
+# even the paper's test culls the tiles away from its axis.
+[[primitive]]
+kind = "point"
+center = [0.6, 0.8, 0.0]
+radius = 0.2
+color = [0.3, 0.3, 0.8]
+
+[[shell]]
+primitives = [2]
+base = { kind = "quadric", coefficients = [-1.0, -1.0, 0.0, 0.0, 0.0, 0.0, 1.2, 1.6, 0.0, -0.91] }
+"#;
+
+/// The default configuration with some `[formats]` and `[algorithm]` lines replaced.
+fn config(dir: &Path, name: &str, lines: &[(&str, &str)]) -> PathBuf {
+    let text = std::fs::read_to_string(repo("hw_model/default.toml")).unwrap();
+    let out: Vec<String> = text
+        .lines()
+        .map(|l| {
+            for (key, value) in lines {
+                if l.trim_start().starts_with(&format!("{key} =")) {
+                    return format!("{key} = {value}");
+                }
+            }
+            l.to_string()
+        })
+        .collect();
+    let p = dir.join(name);
+    std::fs::write(&p, out.join("\n") + "\n").unwrap();
+    p
+}
+
+fn run(args: &[&str]) -> Output {
+    Command::new(BIN)
+        .args(args)
+        .current_dir(repo(""))
+        .output()
+        .unwrap()
+}
+
+/// `convpipe vectors` into `out`; returns the manifest.
+fn dump(scene: &Path, hw: &Path, out: &Path, extra: &[&str]) -> Value {
+    let mut args = vec![
+        "vectors",
+        scene.to_str().unwrap(),
+        "--hw",
+        hw.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    let o = run(&args);
+    assert!(
+        o.status.success(),
+        "convpipe vectors failed: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap()
+}
+
+/// Bits `offset .. offset + width` of a hex line.
+fn field(line: &str, offset: u64, width: u64) -> u64 {
+    let digits: Vec<u64> = line
+        .chars()
+        .map(|c| c.to_digit(16).unwrap() as u64)
+        .collect();
+    let n = digits.len() as u64;
+    let mut v = 0u64;
+    for b in (offset..offset + width).rev() {
+        let d = digits[(n - 1 - b / 4) as usize];
+        v = (v << 1) | ((d >> (b % 4)) & 1);
+    }
+    v
+}
+
+fn get<'a>(word: &'a Value, name: &str) -> &'a Value {
+    word["fields"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|f| f["name"] == name)
+        .unwrap_or_else(|| panic!("no field {name}"))
+}
+
+fn lines(p: &Path) -> Vec<String> {
+    std::fs::read_to_string(p)
+        .unwrap()
+        .lines()
+        .map(str::to_string)
+        .collect()
+}
+
+/// Every file the manifest names holds `count` lines of `hex_digits` hex digits, with the
+/// digits' padding bits zero, and the fields tile the word from the top down.
+fn check_manifest(dir: &Path, m: &Value) {
+    let units = m["units"].as_object().unwrap();
+    assert!(!units.is_empty());
+    let mut expected = vec!["manifest.json".to_string()];
+    for (name, u) in units {
+        let count = u["count"].as_u64().unwrap() as usize;
+        for side in ["stimulus", "response"] {
+            let w = &u[side];
+            let file = w["file"].as_str().unwrap();
+            assert_eq!(
+                file,
+                format!(
+                    "{name}.{}.hex",
+                    if side == "stimulus" { "stim" } else { "resp" }
+                )
+            );
+            expected.push(file.to_string());
+            let bits = w["word_bits"].as_u64().unwrap();
+            let digits = w["hex_digits"].as_u64().unwrap();
+            assert_eq!(digits, bits.div_ceil(4), "{file}");
+            let mut top = bits;
+            let mut names = std::collections::BTreeSet::new();
+            for f in w["fields"].as_array().unwrap() {
+                let (off, width) = (f["offset"].as_u64().unwrap(), f["width"].as_u64().unwrap());
+                assert!(
+                    width >= 1 && off + width == top,
+                    "{file}: {f} does not tile the word"
+                );
+                top = off;
+                assert!(
+                    names.insert(f["name"].as_str().unwrap().to_string()),
+                    "{file}: {f} twice"
+                );
+                match f["kind"].as_str().unwrap() {
+                    "fixed" => assert_eq!(f["format"]["bits"].as_u64(), Some(width), "{file}: {f}"),
+                    "flag" => assert_eq!(width, 1),
+                    "uint" => assert!(f.get("format").is_none()),
+                    k => panic!("{file}: kind {k}"),
+                }
+            }
+            assert_eq!(top, 0, "{file}: the fields leave bits 0..{top} undescribed");
+            let ls = lines(&dir.join(file));
+            assert_eq!(
+                ls.len(),
+                count,
+                "{file}: lines against the manifest's count"
+            );
+            for l in &ls {
+                assert_eq!(l.len() as u64, digits, "{file}: {l}");
+                assert!(l.chars().all(|c| c.is_ascii_hexdigit()), "{file}: {l}");
+                if bits < 4 * digits {
+                    assert_eq!(
+                        field(l, bits, 4 * digits - bits),
+                        0,
+                        "{file}: padding bits set"
+                    );
+                }
+            }
+        }
+    }
+    let mut present: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    present.sort();
+    expected.sort();
+    assert_eq!(
+        present, expected,
+        "the directory holds exactly the files the manifest names"
+    );
+}
+
+#[test]
+fn manifest_describes_the_files_and_only_instantiated_units_are_written() {
+    let dir = temp_dir("manifest");
+    let hw = repo("hw_model/default.toml");
+    // fig8 has no perturbations: no perturbation max unit.
+    let out8 = dir.join("fig8");
+    let m = dump(
+        &repo("scenes/fig8.toml"),
+        &hw,
+        &out8,
+        &["--width", "24", "--height", "20", "--limit", "400"],
+    );
+    check_manifest(&out8, &m);
+    let units: Vec<&str> = m["units"]
+        .as_object()
+        .unwrap()
+        .keys()
+        .map(|k| k.as_str())
+        .collect();
+    assert_eq!(
+        units,
+        [
+            "binary_depth",
+            "coefficient_transformer",
+            "envelope_tester",
+            "root_solver"
+        ]
+    );
+    assert!(!out8.join("perturbation_max.stim.hex").exists());
+    assert!(
+        !m["instantiated"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|u| u == "perturbation_max")
+    );
+    let text = std::fs::read_to_string(&hw).unwrap();
+    assert_eq!(m["config"]["text"], text.as_str());
+    assert_eq!(
+        m["config"]["sha256"],
+        convpipe::vectors::sha256::hex_digest(text.as_bytes()).as_str()
+    );
+    assert_eq!(m["convpipe_version"], env!("CARGO_PKG_VERSION"));
+    for (_, u) in m["units"].as_object().unwrap() {
+        assert!(u["count"].as_u64().unwrap() <= 400);
+    }
+    // Asking for it is an input error (exit 2), and so is an unknown unit.
+    for bad in ["perturbation_max", "shader"] {
+        let o = run(&[
+            "vectors",
+            "scenes/fig8.toml",
+            "--out",
+            dir.join("x").to_str().unwrap(),
+            "--units",
+            bad,
+        ]);
+        assert_eq!(o.status.code(), Some(2), "--units {bad}");
+        assert!(String::from_utf8_lossy(&o.stderr).contains("--units"));
+        assert!(!dir.join("x").exists());
+    }
+
+    // With perturbations, all five units; --units picks some of them.
+    let scene = dir.join("mid.toml");
+    std::fs::write(&scene, MID_DEPTH).unwrap();
+    let out = dir.join("mid");
+    let m = dump(&scene, &hw, &out, &[]);
+    check_manifest(&out, &m);
+    assert_eq!(m["units"].as_object().unwrap().len(), 5);
+    let pmu = &m["units"]["perturbation_max"];
+    assert!(pmu["count"].as_u64().unwrap() > 0);
+    // The perturbation bound goes to the envelope tester in its own format.
+    let et = &m["units"]["envelope_tester"];
+    assert_eq!(
+        get(&et["stimulus"], "r")["format"],
+        get(&pmu["response"], "r")["format"]
+    );
+    let out2 = dir.join("mid2");
+    let m2 = dump(
+        &scene,
+        &hw,
+        &out2,
+        &["--units", "envelope_tester,coefficient_transformer"],
+    );
+    check_manifest(&out2, &m2);
+    assert_eq!(m2["units"].as_object().unwrap().len(), 2);
+    // The same walk: the same transactions whatever else is dumped.
+    for u in ["coefficient_transformer", "envelope_tester"] {
+        for ext in ["stim", "resp"] {
+            let f = format!("{u}.{ext}.hex");
+            assert_eq!(lines(&out.join(&f)), lines(&out2.join(&f)), "{f}");
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn tiles_restrict_the_walk_and_writing_is_atomic() {
+    let dir = temp_dir("tiles");
+    let hw = repo("hw_model/default.toml");
+    let out = dir.join("v");
+    let m = dump(
+        &repo("scenes/fig8.toml"),
+        &hw,
+        &out,
+        &["--width", "48", "--height", "40", "--tiles", "20,10,27,17"],
+    );
+    check_manifest(&out, &m);
+    assert_eq!(m["region"], serde_json::json!([20, 10, 27, 17]));
+    // Every tile the coefficient transformer saw overlaps the rectangle: its children are
+    // the next level's tiles, so the parent tile (level l, tx, ty) of side 2^(levels-l)
+    // pixels must overlap it.
+    let ct = &m["units"]["coefficient_transformer"]["stimulus"];
+    let f = |l: &str, n: &str| {
+        let g = get(ct, n);
+        field(
+            l,
+            g["offset"].as_u64().unwrap(),
+            g["width"].as_u64().unwrap(),
+        ) as u32
+    };
+    let levels = 6; // 48 x 40 pads to 64 x 64
+    let ls = lines(&out.join("coefficient_transformer.stim.hex"));
+    assert!(!ls.is_empty());
+    for l in &ls {
+        let side = 1u32 << (levels - f(l, "level"));
+        let (x0, y0) = (f(l, "tx") * side, f(l, "ty") * side);
+        assert!(
+            x0 <= 27 && x0 + side > 20 && y0 <= 17 && y0 + side > 10,
+            "tile outside: {l}"
+        );
+    }
+    let rs = &m["units"]["root_solver"]["stimulus"];
+    for l in lines(&out.join("root_solver.stim.hex")) {
+        let px = field(&l, get(rs, "px")["offset"].as_u64().unwrap(), 16);
+        let py = field(&l, get(rs, "py")["offset"].as_u64().unwrap(), 16);
+        assert!((20..=27).contains(&px) && (10..=17).contains(&py));
+    }
+    // A rectangle outside the image is an input error.
+    let o = run(&[
+        "vectors",
+        "scenes/fig8.toml",
+        "--out",
+        dir.join("y").to_str().unwrap(),
+        "--tiles",
+        "0,0,600,10",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    // A directory that is not a vector set is never replaced; an earlier set is, whole.
+    let keep = dir.join("keep");
+    std::fs::create_dir_all(&keep).unwrap();
+    std::fs::write(keep.join("notes.txt"), "mine").unwrap();
+    let o = run(&[
+        "vectors",
+        "scenes/fig8.toml",
+        "--out",
+        keep.to_str().unwrap(),
+        "--width",
+        "8",
+        "--height",
+        "8",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert_eq!(
+        std::fs::read_to_string(keep.join("notes.txt")).unwrap(),
+        "mine"
+    );
+    let m2 = dump(
+        &repo("scenes/fig8.toml"),
+        &hw,
+        &out,
+        &[
+            "--width",
+            "8",
+            "--height",
+            "8",
+            "--units",
+            "envelope_tester",
+        ],
+    );
+    check_manifest(&out, &m2);
+    let siblings: Vec<String> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert!(
+        siblings.iter().all(|s| !s.starts_with('.')),
+        "temporary directories left: {siblings:?}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn root_solver_vectors_match_the_hardware_render() {
+    use convpipe::vectors::{Options, Unit, generate};
+    let path = repo("hw_model/default.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let cfg = convpipe::hw::HwConfig::parse(&text, &path).unwrap();
+    let scene = convpipe::scene::Scene::load(&repo("scenes/fig8.toml"))
+        .unwrap()
+        .with_size(24, 20);
+    let set = generate(
+        &scene,
+        &text,
+        &path,
+        &Options {
+            units: Some(vec![Unit::RootSolver]),
+            ..Options::default()
+        },
+    )
+    .unwrap();
+    let render = convpipe::hw::render(&scene, &cfg, &path, false).unwrap();
+    let v = &set.units[0];
+    let field_dp = convpipe::hw::datapaths(&cfg, &path)
+        .unwrap()
+        .field
+        .datapath();
+    let get = |l: &convpipe::vectors::layout::Layout, line: &str, n: &str| {
+        let f = l.fields().iter().find(|f| f.name == n).unwrap();
+        field(line, f.offset as u64, f.width as u64)
+    };
+    let mut hits = 0u64;
+    for (s, r) in v.stim_hex.lines().zip(v.resp_hex.lines()) {
+        let (px, py) = (get(&v.stim, s, "px") as u32, get(&v.stim, s, "py") as u32);
+        let px_frame = render.frame.at(px, py);
+        if get(&v.resp, r, "hit") == 1 {
+            hits += 1;
+            let t = Fx::from_bits(get(&v.resp, r, "t"), field_dp);
+            assert_eq!(
+                px_frame.t,
+                convpipe::arith::Real::to_f64(t),
+                "pixel {px},{py}"
+            );
+        } else {
+            assert!(
+                !px_frame.t.is_finite(),
+                "pixel {px},{py}: the render hits, the vectors miss"
+            );
+        }
+    }
+    assert!(hits > 0);
+    assert_eq!(
+        hits, render.stats.pixels_hit,
+        "every hit pixel has a root-solver transaction"
+    );
+}
+
+// ---------------------------------------------------------------- the RTL benches
+
+/// Icarus Verilog present? `None` when the RTL cases are skipped on purpose.
+fn icarus() -> Option<()> {
+    if std::env::var("CONVPIPE_SKIP_RTL").is_ok_and(|v| v == "1") {
+        eprintln!("CONVPIPE_SKIP_RTL=1: RTL benches skipped");
+        return None;
+    }
+    for tool in ["iverilog", "vvp"] {
+        let ok = Command::new(tool).arg("-V").output().is_ok();
+        assert!(
+            ok,
+            "`{tool}` not found: install Icarus Verilog with `apt-get install -y iverilog` \
+             (CI does), or set CONVPIPE_SKIP_RTL=1 to skip the RTL benches"
+        );
+    }
+    Some(())
+}
+
+/// The bench's `-P` parameters for a format field: width, frac, signed, round, overflow.
+fn format_params(f: &Value, names: [&str; 5]) -> Vec<(String, i64)> {
+    let fmt = &f["format"];
+    let round = match fmt["round"].as_str().unwrap() {
+        "trn" => 0,
+        "rnd" => 1,
+        _ => 2,
+    };
+    let vals = [
+        fmt["bits"].as_i64().unwrap(),
+        fmt["frac"].as_i64().unwrap(),
+        fmt["signed"].as_bool().unwrap() as i64,
+        round,
+        (fmt["overflow"] == "sat") as i64,
+    ];
+    names
+        .iter()
+        .zip(vals)
+        .filter(|(n, _)| !n.is_empty())
+        .map(|(n, v)| (n.to_string(), v))
+        .collect()
+}
+
+/// Compile and run the bench of `unit` on the vectors in `dir`.
+fn bench(unit: &str, dir: &Path, m: &Value, work: &Path) -> (bool, String) {
+    let u = &m["units"][unit];
+    let top = format!("tb_{unit}");
+    let mut params = format_params(
+        get(&u["stimulus"], "a11"),
+        ["W", "FRAC", "SIGNED", "ROUND", "OVERFLOW"],
+    );
+    if unit == "envelope_tester" {
+        params.extend(format_params(
+            get(&u["stimulus"], "r"),
+            ["RW", "RFRAC", "RSIGNED", "", ""],
+        ));
+    }
+    params.push(("N".into(), u["count"].as_i64().unwrap()));
+    let rtl = repo("hw_model/rtl");
+    let vvp = work.join(format!("{unit}.vvp"));
+    let mut c = Command::new("iverilog");
+    c.arg("-g2005").arg("-I").arg(&rtl).arg("-o").arg(&vvp);
+    for (k, v) in &params {
+        c.arg(format!("-P{top}.{k}={v}"));
+    }
+    c.arg(rtl.join(format!("{unit}.v")))
+        .arg(rtl.join(format!("{top}.v")));
+    let o = c.output().unwrap();
+    assert!(
+        o.status.success(),
+        "iverilog: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let o = Command::new("vvp")
+        .arg("-n")
+        .arg(&vvp)
+        .arg(format!(
+            "+STIM={}",
+            dir.join(u["stimulus"]["file"].as_str().unwrap()).display()
+        ))
+        .arg(format!(
+            "+RESP={}",
+            dir.join(u["response"]["file"].as_str().unwrap()).display()
+        ))
+        .output()
+        .unwrap();
+    (
+        o.status.success(),
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+    )
+}
+
+/// Both benches pass every vector of `dir`, and say so.
+fn benches_pass(dir: &Path, m: &Value, work: &Path) {
+    for unit in ["coefficient_transformer", "envelope_tester"] {
+        let n = m["units"][unit]["count"].as_u64().unwrap();
+        assert!(n > 0, "{unit}: no vectors");
+        let (ok, out) = bench(unit, dir, m, work);
+        assert!(
+            ok && out.contains(&format!("{n} passed, 0 failed")),
+            "{unit} bench on {}:\n{out}",
+            dir.display()
+        );
+    }
+}
+
+/// Transactions of the envelope tester with the cull bit set, and with `R != 0`.
+fn et_coverage(dir: &Path, m: &Value) -> (usize, usize) {
+    let et = &m["units"]["envelope_tester"];
+    let out = get(&et["response"], "outside")["offset"].as_u64().unwrap();
+    let r = get(&et["stimulus"], "r");
+    let (ro, rw) = (r["offset"].as_u64().unwrap(), r["width"].as_u64().unwrap());
+    let culled = lines(&dir.join("envelope_tester.resp.hex"))
+        .iter()
+        .filter(|l| field(l, out, 1) == 1)
+        .count();
+    let with_r = lines(&dir.join("envelope_tester.stim.hex"))
+        .iter()
+        .filter(|l| field(l, ro, rw) != 0)
+        .count();
+    (culled, with_r)
+}
+
+#[test]
+fn reference_rtl_passes_fig8_and_other_scenes_and_formats() {
+    let Some(()) = icarus() else { return };
+    let dir = temp_dir("rtl");
+    // fig8 with the default configuration (trn, sat), the centre of the screen.
+    let out = dir.join("fig8");
+    let m = dump(
+        &repo("scenes/fig8.toml"),
+        &repo("hw_model/default.toml"),
+        &out,
+        &[
+            "--width",
+            "64",
+            "--height",
+            "64",
+            "--tiles",
+            "24,24,39,39",
+            "--limit",
+            "1500",
+        ],
+    );
+    benches_pass(&out, &m, &dir);
+    // A scene and configurations not in the repository: narrow words that wrap, other
+    // rounding modes, the paper's test, perturbation bounds finer and coarser than the
+    // coefficients.
+    let scene = dir.join("mid.toml");
+    std::fs::write(&scene, MID_DEPTH).unwrap();
+    let configs = [
+        (
+            "narrow-wrap-paper.toml",
+            vec![
+                ("envelope", "\"paper\""),
+                (
+                    "coefficient",
+                    "{ bits = 18, frac = 15, round = \"rnd\", overflow = \"wrap\" }",
+                ),
+                (
+                    "perturbation",
+                    "{ bits = 24, frac = 10, overflow = \"sat\" }",
+                ),
+            ],
+        ),
+        (
+            "conv-sat-tight.toml",
+            vec![
+                ("envelope", "\"tight\""),
+                (
+                    "coefficient",
+                    "{ bits = 26, frac = 22, round = \"rnd_conv\", overflow = \"sat\" }",
+                ),
+                (
+                    "perturbation",
+                    "{ bits = 40, frac = 30, overflow = \"wrap\" }",
+                ),
+            ],
+        ),
+        (
+            "trn-wrap.toml",
+            vec![
+                (
+                    "coefficient",
+                    "{ bits = 32, frac = 28, overflow = \"wrap\" }",
+                ),
+                ("perturbation", "{ bits = 32, frac = 20 }"),
+            ],
+        ),
+    ];
+    for (name, lines) in configs {
+        let hw = config(&dir, name, &lines);
+        let out = dir.join(name.trim_end_matches(".toml"));
+        let m = dump(
+            &scene,
+            &hw,
+            &out,
+            &["--units", "coefficient_transformer,envelope_tester"],
+        );
+        benches_pass(&out, &m, &dir);
+        let (culled, with_r) = et_coverage(&out, &m);
+        assert!(
+            culled > 0 && with_r > 0,
+            "{name}: {culled} culls, {with_r} tests with R != 0"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn reference_rtl_catches_a_corrupted_response() {
+    let Some(()) = icarus() else { return };
+    let dir = temp_dir("corrupt");
+    let out = dir.join("v");
+    let m = dump(
+        &repo("scenes/fig8.toml"),
+        &repo("hw_model/default.toml"),
+        &out,
+        &[
+            "--width",
+            "32",
+            "--height",
+            "32",
+            "--units",
+            "coefficient_transformer,envelope_tester",
+            "--limit",
+            "200",
+        ],
+    );
+    for unit in ["coefficient_transformer", "envelope_tester"] {
+        let n = m["units"][unit]["count"].as_u64().unwrap();
+        assert!(n >= 2);
+        // Flip the lowest bit of one response word in the middle of the file.
+        let file = out.join(format!("{unit}.resp.hex"));
+        let mut ls = lines(&file);
+        let k = ls.len() / 2;
+        let last = ls[k].pop().unwrap();
+        let d = last.to_digit(16).unwrap() ^ 1;
+        ls[k].push(char::from_digit(d, 16).unwrap());
+        std::fs::write(&file, ls.join("\n") + "\n").unwrap();
+        let (ok, text) = bench(unit, &out, &m, &dir);
+        assert!(!ok, "{unit}: the bench passed a corrupted vector:\n{text}");
+        assert!(
+            text.contains(&format!("{} passed, 1 failed", n - 1)),
+            "{unit}:\n{text}"
+        );
+        assert!(
+            text.contains(&format!("transaction {k}")),
+            "{unit}: names the transaction:\n{text}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn zz_debug() {
+    let path = Path::new("/tmp/c2.toml");
+    let text = std::fs::read_to_string(path).unwrap();
+    let scene = convpipe::scene::Scene::load(Path::new("/tmp/mid.toml")).unwrap();
+    let cfg = convpipe::hw::HwConfig::parse(&text, path).unwrap();
+    let dp = convpipe::hw::datapaths(&cfg, path).unwrap();
+    let shells = convpipe::shell::scene_shells(&scene);
+    let setup = convpipe::traversal::Setup::new(&scene, &shells).unwrap();
+    let opts = cfg.options();
+    let w = convpipe::vectors::walk::Walk { scene: &scene, setup: &setup, opts: &opts, dp, rect: [0, 0, 31, 23], want: vec![convpipe::vectors::Unit::EnvelopeTester], limit: u64::MAX };
+    let tx = w.run();
+    for (k, e) in tx.et.iter().enumerate() {
+        let o = convpipe::units::envelope_tester::outside(e.upper, e.r);
+        if o != e.outside || k == 569 {
+            eprintln!("{k}: rec {} now {} r {} {} up {} {}", e.outside, o, convpipe::arith::Real::to_f64(e.r), e.r.format(), convpipe::arith::Real::to_f64(e.upper), e.upper.format());
+        }
+    }
+}

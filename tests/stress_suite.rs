@@ -1,0 +1,150 @@
+//! The stress suite (`scenes/stress/`, issue 8): every case the issue lists is there with
+//! a header saying what it stresses, the suite runs through `convpipe::stability` without
+//! an error or a panic, and the cases whose right answer is known exactly get it.
+
+use convpipe::hw::HwConfig;
+use convpipe::scene::Scene;
+use convpipe::stability::{self, Measured, Options, Outcome, Row};
+use std::path::{Path, PathBuf};
+
+fn suite_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/stress")
+}
+
+/// The cases of issue 8, item 1, by file.
+const CASES: &[&str] = &[
+    "stiff.toml",
+    "soft.toml",
+    "tiny_far.toml",
+    "near_far_1e5.toml",
+    "grazing_segment.toml",
+    "grazing_plane.toml",
+    "coincident_1000.toml",
+    "uniform_10k.toml",
+    "near_plane_cross.toml",
+    "eye_in_shell.toml",
+    "eye_in_surface.toml",
+    "image_1x1.toml",
+    "image_1000x3.toml",
+    "overlap_shells.toml",
+    "empty_view.toml",
+];
+
+fn options(size: Option<(u32, u32)>) -> Options {
+    Options {
+        scenes_dir: suite_dir(),
+        hw: HwConfig::default_config(),
+        hw_source: PathBuf::from("hw_model/default.toml"),
+        width: size.map(|s| s.0),
+        height: size.map(|s| s.1),
+        reference: convpipe::reference::Options::default(),
+        progress: None,
+    }
+}
+
+fn measured(row: &Row) -> &Measured {
+    match &row.outcome {
+        Outcome::Measured(m) => m,
+        other => panic!("{}: {other:?}", row.file),
+    }
+}
+
+#[test]
+fn every_case_is_there_with_a_header_and_loads() {
+    let files = stability::scene_files(&suite_dir()).unwrap();
+    let names: Vec<String> = files
+        .iter()
+        .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
+        .collect();
+    for c in CASES {
+        assert!(names.iter().any(|n| n == c), "missing {c}");
+    }
+    for p in &files {
+        let text = std::fs::read_to_string(p).unwrap();
+        let header: Vec<&str> = text.lines().take_while(|l| l.starts_with('#')).collect();
+        assert!(
+            header.iter().any(|l| l.contains("Stress:")),
+            "{}: no `# Stress: ...` header",
+            p.display()
+        );
+        let scene = Scene::load(p).unwrap_or_else(|e| panic!("{e}"));
+        assert!(scene.name.starts_with("Stress: "), "{}", p.display());
+        // Modest default sizes keep the suite to minutes.
+        assert!(scene.image.width * scene.image.height <= 128 * 128, "{}", p.display());
+    }
+    let prims = |f: &str| Scene::load(&suite_dir().join(f)).unwrap().primitives.len();
+    assert_eq!(prims("coincident_1000.toml"), 1000);
+    assert_eq!(prims("uniform_10k.toml"), 10_000);
+}
+
+#[test]
+fn the_generated_scenes_match_their_script() {
+    let out = std::env::temp_dir().join(format!("convpipe-gen-stress-{}", std::process::id()));
+    std::fs::create_dir_all(&out).unwrap();
+    let status = std::process::Command::new("python3")
+        .arg(suite_dir().join("gen_stress.py"))
+        .arg(&out)
+        .status();
+    let Ok(status) = status else {
+        eprintln!("python3 not found: skipping the regeneration check");
+        return;
+    };
+    assert!(status.success());
+    for f in ["coincident_1000.toml", "uniform_10k.toml"] {
+        let fresh = std::fs::read_to_string(out.join(f)).unwrap();
+        let committed = std::fs::read_to_string(suite_dir().join(f)).unwrap();
+        assert!(fresh == committed, "{f} differs from gen_stress.py's output");
+    }
+}
+
+/// The whole suite at 10×10 (the reference is brute force): every scene runs, nothing
+/// panics, and the table has one well-formed row per scene.
+#[test]
+fn the_suite_runs_and_tabulates_every_scene() {
+    let suite = stability::run(&options(Some((10, 10)))).unwrap();
+    assert_eq!(suite.rows.len(), CASES.len());
+    assert_eq!(suite.broken(), 0, "{:#?}", suite.rows);
+    let md = suite.markdown();
+    let table: Vec<&str> = md.lines().filter(|l| l.starts_with('|')).collect();
+    assert_eq!(table.len(), 2 + CASES.len(), "{md}");
+    let columns = table[0].matches('|').count();
+    for line in &table {
+        assert_eq!(line.matches('|').count(), columns, "ragged row: {line}");
+    }
+    for r in &suite.rows {
+        let m = measured(r);
+        assert_eq!((m.width, m.height), (10, 10), "{}", r.file);
+        assert!(md.contains(&format!("`{}`", r.file)));
+    }
+    // Nothing in view: no model hits anything.
+    let empty = suite.rows.iter().find(|r| r.file == "empty_view.toml").unwrap();
+    let m = measured(empty);
+    assert_eq!(m.golden_vs_reference.pixels_both_hit, 0);
+    assert_eq!(m.golden_vs_reference.coverage_mismatch, 0);
+    assert_eq!(m.hw_vs_golden.coverage_mismatch, 0);
+}
+
+/// The cases with an exactly known answer, at their own sizes: the 1×1 and 1000×3
+/// images keep their shape and agree with the reference; with the eye inside the solid
+/// every model hits every pixel at the near plane.
+#[test]
+fn degenerate_images_and_the_eye_inside_agree_with_the_reference() {
+    let opts = options(None);
+    for (file, size) in [
+        ("image_1x1.toml", (1, 1)),
+        ("image_1000x3.toml", (1000, 3)),
+        ("eye_in_surface.toml", (128, 128)),
+    ] {
+        let row = stability::run_scene(&suite_dir().join(file), &opts);
+        let m = measured(&row);
+        assert_eq!((m.width, m.height), size, "{file}");
+        assert!(m.failures().is_empty(), "{file}: {:?}", m.failures());
+        let g = &m.golden_vs_reference;
+        assert!(g.pixels_both_hit > 0, "{file}: nothing hit");
+    }
+    let row = stability::run_scene(&suite_dir().join("eye_in_surface.toml"), &opts);
+    let m = measured(&row);
+    assert_eq!(m.golden_vs_reference.pixels_both_hit, 128 * 128);
+    assert!(m.golden_vs_reference.depth_max_abs < 1e-9);
+    assert_eq!(m.hw_vs_golden.pixels_both_hit, 128 * 128);
+}
