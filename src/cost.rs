@@ -234,7 +234,12 @@ fn priced(name: &str, lanes: u32, bits: f64, logic: f64, storage: f64) -> UnitCo
 
 /// A function unit's logic, storage and output width: the operand is in the field
 /// datapath, the result in the unit's `out` format when one is set.
-fn function_unit(w: &Weights, cfg: &HwConfig, which: &str, r: &FunctionUnitRecipe) -> (f64, f64, f64) {
+fn function_unit(
+    w: &Weights,
+    cfg: &HwConfig,
+    which: &str,
+    r: &FunctionUnitRecipe,
+) -> (f64, f64, f64) {
     let fu = &cfg.function_units;
     let input = cfg.formats.field.bits as f64;
     let (iterations, table_bits, out) = match which {
@@ -337,7 +342,10 @@ mod tests {
     #[test]
     fn multipliers_scale_with_the_product_of_widths() {
         let mut cfg = HwConfig::default_config();
-        let units = vec!["root_solver".to_string(), "root_solver.field.plane".to_string()];
+        let units = vec![
+            "root_solver".to_string(),
+            "root_solver.field.plane".to_string(),
+        ];
         let plane = |c: &HwConfig| {
             estimate(c, &units)
                 .per_unit

@@ -28,7 +28,6 @@ pub mod field;
 pub mod frame;
 pub mod golden;
 pub mod hw;
-pub mod traversal;
 pub mod io;
 pub mod reference;
 pub mod report;
@@ -37,6 +36,7 @@ pub mod shell;
 pub mod simulate;
 pub mod stability;
 pub mod timing;
+pub mod traversal;
 pub mod units;
 pub mod vectors;
 

@@ -11,6 +11,7 @@ use crate::frame::RenderStats;
 use crate::hw::HwConfig;
 use crate::report::{Comparison, compare};
 use crate::scene::Scene;
+use crate::scene::validate::MAX_IMAGE_PIXELS;
 use crate::{golden, hw, reference};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -246,7 +247,18 @@ pub fn run_scene(path: &Path, opts: &Options) -> Row {
     let scene = match Scene::load(path) {
         Ok(s) => {
             let (w, h) = (s.image.width, s.image.height);
-            s.with_size(opts.width.unwrap_or(w), opts.height.unwrap_or(h))
+            let (w, h) = (opts.width.unwrap_or(w), opts.height.unwrap_or(h));
+            if u64::from(w) * u64::from(h) > MAX_IMAGE_PIXELS {
+                return Row {
+                    file,
+                    name: s.name,
+                    outcome: Outcome::Error(format!(
+                        "{w} x {h} = {} pixels; at most {MAX_IMAGE_PIXELS} (2^28)",
+                        u64::from(w) * u64::from(h)
+                    )),
+                };
+            }
+            s.with_size(w, h)
         }
         Err(e) => {
             return Row {
@@ -269,8 +281,34 @@ pub fn run_scene(path: &Path, opts: &Options) -> Row {
     }
 }
 
+/// Size overrides obey the scene format's limits (`Scene::with_size` does not check).
+fn check_size(opts: &Options) -> Result<(), crate::Error> {
+    let cl = Path::new("<command line>");
+    for (name, v) in [("--width", opts.width), ("--height", opts.height)] {
+        if let Some(v) = v.filter(|v| !(1..=65536).contains(v)) {
+            return Err(crate::Error::input(
+                cl,
+                name,
+                format!("must be in 1..=65536, got {v}"),
+            ));
+        }
+    }
+    if let (Some(w), Some(h)) = (opts.width, opts.height) {
+        let px = u64::from(w) * u64::from(h);
+        if px > MAX_IMAGE_PIXELS {
+            return Err(crate::Error::input(
+                cl,
+                "--width",
+                format!("{w} x {h} = {px} pixels; at most {MAX_IMAGE_PIXELS} (2^28)"),
+            ));
+        }
+    }
+    Ok(())
+}
+
 /// Run every scene of `opts.scenes_dir`.
 pub fn run(opts: &Options) -> Result<Suite, crate::Error> {
+    check_size(opts)?;
     let files = scene_files(&opts.scenes_dir)?;
     let rows = files
         .iter()

@@ -113,20 +113,33 @@ proptest! {
 fn both_tests_cull_real_boxes() {
     let mut seed = 99u64;
     let mut rnd = || {
-        seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
     };
     let (mut paper, mut tight, mut total) = (0, 0, 0);
     for _ in 0..2000 {
         let c = glam::DVec3::new(rnd(), rnd(), rnd()) * 1.5;
         let r = [0.2 + rnd().abs(), 0.2 + rnd().abs(), 0.2 + rnd().abs()];
-        let base = convpipe::shell::Quadric::ellipsoid(c, [glam::DVec3::X, glam::DVec3::Y, glam::DVec3::Z], r);
-        let pert = convpipe::shell::Quadric::ellipsoid(c + glam::DVec3::X * r[0], [glam::DVec3::X, glam::DVec3::Y, glam::DVec3::Z], [0.3; 3]);
+        let base = convpipe::shell::Quadric::ellipsoid(
+            c,
+            [glam::DVec3::X, glam::DVec3::Y, glam::DVec3::Z],
+            r,
+        );
+        let pert = convpipe::shell::Quadric::ellipsoid(
+            c + glam::DVec3::X * r[0],
+            [glam::DVec3::X, glam::DVec3::Y, glam::DVec3::Z],
+            [0.3; 3],
+        );
         let tree = Tree { parent: vec![0, 0] };
         let mut coefs = vec![base.a, pert.a];
         let levels = (rnd().abs() * 4.0) as usize;
         for _ in 0..levels {
-            let (i, j) = (if rnd() > 0.0 { 1 } else { -1 }, if rnd() > 0.0 { 1 } else { -1 });
+            let (i, j) = (
+                if rnd() > 0.0 { 1 } else { -1 },
+                if rnd() > 0.0 { 1 } else { -1 },
+            );
             for q in coefs.iter_mut() {
                 *q = ct::quad_child(q, i, j);
             }

@@ -14,7 +14,9 @@ use convpipe::scene::Scene;
 use std::path::Path;
 
 fn check(name: &str, size: u32, max_coverage: f64) {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes").join(name);
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenes")
+        .join(name);
     let scene = Scene::load(&path).unwrap().with_size(size, size);
     let (g, _) = convpipe::golden::render(&scene, &convpipe::golden::Options::default()).unwrap();
     let (r, _) = convpipe::reference::render(&scene);

@@ -10,25 +10,48 @@ use convpipe::scene::Scene;
 use std::path::Path;
 
 fn scene(name: &str, size: u32) -> Scene {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes").join(name);
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenes")
+        .join(name);
     Scene::load(&path).unwrap().with_size(size, size)
 }
 
 fn config(name: &str) -> HwConfig {
-    HwConfig::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("hw_model").join(name)).unwrap()
+    HwConfig::load(
+        &Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("hw_model")
+            .join(name),
+    )
+    .unwrap()
 }
 
 #[test]
 fn default_meets_its_bounds_on_every_bundled_scene() {
     let cfg = config("default.toml");
-    for name in ["fig1.toml", "fig2.toml", "fig3.toml", "fig4.toml", "fig5.toml", "fig8.toml", "uniform.toml"] {
+    for name in [
+        "fig1.toml",
+        "fig2.toml",
+        "fig3.toml",
+        "fig4.toml",
+        "fig5.toml",
+        "fig8.toml",
+        "uniform.toml",
+    ] {
         let s = scene(name, 48);
         let (g, _) = convpipe::golden::render(&s, &cfg.options()).unwrap();
         let hw = convpipe::hw::render(&s, &cfg, Path::new("default.toml"), false).unwrap();
         let range = s.camera.far - s.camera.near;
         let c = compare(&g, &hw.frame, range);
-        assert!(c.coverage_mismatch_frac <= 5e-4, "{name}: {} pixels", c.coverage_mismatch);
-        assert!(c.depth_p99_lsb16 <= 1.0, "{name}: p99 {} LSB16", c.depth_p99_lsb16);
+        assert!(
+            c.coverage_mismatch_frac <= 5e-4,
+            "{name}: {} pixels",
+            c.coverage_mismatch
+        );
+        assert!(
+            c.depth_p99_lsb16 <= 1.0,
+            "{name}: p99 {} LSB16",
+            c.depth_p99_lsb16
+        );
         let coef = hw.datapaths.get("coefficient").map_or(0, |c| c.overflows());
         assert_eq!(coef, 0, "{name}: overflows on the coefficient path");
     }
@@ -42,10 +65,18 @@ fn units_are_only_those_the_scene_needs() {
     };
     let fig1 = units("fig1.toml");
     assert!(fig1.contains(&"root_solver.field.point".to_string()));
-    assert!(!fig1.iter().any(|u| u == "perturbation_max" || u.ends_with(".segment") || u.ends_with(".atan2")));
+    assert!(
+        !fig1
+            .iter()
+            .any(|u| u == "perturbation_max" || u.ends_with(".segment") || u.ends_with(".atan2"))
+    );
     let fig2 = units("fig2.toml");
     assert!(fig2.contains(&"root_solver.field.segment".to_string()));
-    assert!(!fig2.iter().any(|u| u.ends_with(".point") || u.ends_with(".plane")));
+    assert!(
+        !fig2
+            .iter()
+            .any(|u| u.ends_with(".point") || u.ends_with(".plane"))
+    );
     let fig5 = units("fig5.toml");
     assert!(fig5.contains(&"perturbation_max".to_string()));
     let fig8 = units("fig8.toml");
@@ -59,13 +90,22 @@ fn hw_image_is_the_same_bits_whatever_the_thread_count() {
     let cfg = config("default.toml");
     let s = scene("fig8.toml", 40);
     let render = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
         pool.install(|| convpipe::hw::render(&s, &cfg, Path::new("d"), false).unwrap())
     };
     let a = render(1);
     let b = render(2);
     let c = render(2);
-    for ((x, y), z) in a.frame.pixels.iter().zip(&b.frame.pixels).zip(&c.frame.pixels) {
+    for ((x, y), z) in a
+        .frame
+        .pixels
+        .iter()
+        .zip(&b.frame.pixels)
+        .zip(&c.frame.pixels)
+    {
         assert_eq!(x.t.to_bits(), y.t.to_bits());
         assert_eq!(y.t.to_bits(), z.t.to_bits());
         assert_eq!(x.rgb, y.rgb);
@@ -81,7 +121,9 @@ fn coefficient_transformer_is_exact_where_the_format_is_wide_enough() {
     let dp = Datapath::with_format("ct-exact", f).unwrap();
     let mut seed = 1u64;
     let mut next = || {
-        seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         ((seed >> 33) as i64 % (1 << 16)) - (1 << 15)
     };
     for _ in 0..500 {
@@ -129,7 +171,10 @@ fn narrow_is_clearly_worse_and_wide_no_worse_than_default() {
     };
     let (narrow, default, wide) = (p99("narrow.toml"), p99("default.toml"), p99("wide.toml"));
     assert!(narrow > 10.0, "narrow p99 {narrow} LSB16");
-    assert!(default <= 1.0 && wide <= default + 1e-9, "default {default}, wide {wide}");
+    assert!(
+        default <= 1.0 && wide <= default + 1e-9,
+        "default {default}, wide {wide}"
+    );
 }
 
 #[test]
@@ -137,7 +182,8 @@ fn renormalisation_changes_no_golden_bit_and_helps_a_narrow_coefficient_path() {
     let s = scene("fig2.toml", 48);
     let range = s.camera.far - s.camera.near;
     let mut plain = config("default.toml");
-    plain.formats.coefficient = Format::signed(20, 18).with_overflow(convpipe::arith::format::Overflow::Sat);
+    plain.formats.coefficient =
+        Format::signed(20, 18).with_overflow(convpipe::arith::format::Overflow::Sat);
     let mut renorm = plain.clone();
     renorm.algorithm.renormalize = true;
     let (g0, _) = convpipe::golden::render(&s, &plain.options()).unwrap();
@@ -151,5 +197,8 @@ fn renormalisation_changes_no_golden_bit_and_helps_a_narrow_coefficient_path() {
         compare(&g0, &hw.frame, range).depth_rmse
     };
     let (e_plain, e_renorm) = (err(&plain), err(&renorm));
-    assert!(e_renorm <= e_plain, "renormalised {e_renorm} vs plain {e_plain}");
+    assert!(
+        e_renorm <= e_plain,
+        "renormalised {e_renorm} vs plain {e_plain}"
+    );
 }

@@ -9,7 +9,9 @@ use convpipe::traversal::{Datapaths, Setup, Traversal, WorkTree};
 use std::path::Path;
 
 fn scene(name: &str, size: u32) -> Scene {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes").join(name);
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenes")
+        .join(name);
     Scene::load(&path).unwrap().with_size(size, size)
 }
 
@@ -30,7 +32,10 @@ fn work(scene: &Scene) -> (WorkTree, bool) {
 
 fn run(tree: &WorkTree, pmu: bool, cfg: &TimingConfig) -> TimingReport {
     let (r, _) = Machine::new(tree, cfg, pmu).run().unwrap();
-    assert_eq!(r.pixels_written, tree.pixels.iter().filter(|p| p.reached).count() as u64);
+    assert_eq!(
+        r.pixels_written,
+        tree.pixels.iter().filter(|p| p.reached).count() as u64
+    );
     TimingReport::new(&r, cfg, (tree.width * tree.height) as u64)
 }
 
@@ -66,7 +71,15 @@ fn live_lists_only_shrink_going_down() {
 
 #[test]
 fn no_deadlock_with_depth_one_fifos_and_one_context() {
-    for name in ["fig1.toml", "fig2.toml", "fig3.toml", "fig4.toml", "fig5.toml", "fig8.toml", "uniform.toml"] {
+    for name in [
+        "fig1.toml",
+        "fig2.toml",
+        "fig3.toml",
+        "fig4.toml",
+        "fig5.toml",
+        "fig8.toml",
+        "uniform.toml",
+    ] {
         let (tree, pmu) = work(&scene(name, 32));
         let cfg = TimingConfig {
             contexts: 1,
@@ -85,7 +98,11 @@ fn cycles_respect_the_work_bound_and_respond_to_lanes_and_contexts() {
     let r = run(&tree, pmu, &base);
     for u in r.units.values() {
         let bound = u.ops as f64 / u.lanes as f64 * u.interval as f64;
-        assert!(r.cycles as f64 >= bound.floor(), "{} cycles < bound {bound}", r.cycles);
+        assert!(
+            r.cycles as f64 >= bound.floor(),
+            "{} cycles < bound {bound}",
+            r.cycles
+        );
     }
     // Doubling the bottleneck's lanes lowers the cycle count.
     let mut wider = base;
@@ -100,7 +117,13 @@ fn cycles_respect_the_work_bound_and_respond_to_lanes_and_contexts() {
     }
     *lanes(&mut wider, &r.bottleneck) *= 2;
     let r2 = run(&tree, pmu, &wider);
-    assert!(r2.cycles < r.cycles, "{}: {} -> {}", r.bottleneck, r.cycles, r2.cycles);
+    assert!(
+        r2.cycles < r.cycles,
+        "{}: {} -> {}",
+        r.bottleneck,
+        r.cycles,
+        r2.cycles
+    );
     // One context with long latencies is slower.
     let mut slow = base;
     slow.contexts = 1;
@@ -115,18 +138,21 @@ fn timing_never_changes_the_image() {
     let s = scene("fig5.toml", 32);
     let cfg = convpipe::hw::HwConfig::default_config();
     let hash = |f: &convpipe::frame::Frame| {
-        f.pixels
-            .iter()
-            .fold(0xcbf29ce484222325u64, |h, p| (h ^ p.t.to_bits()).wrapping_mul(0x100000001b3))
+        f.pixels.iter().fold(0xcbf29ce484222325u64, |h, p| {
+            (h ^ p.t.to_bits()).wrapping_mul(0x100000001b3)
+        })
     };
     let mut seen = Vec::new();
-    for (contexts, depth, lanes, latency) in [(1, 1, 1, 1), (4, 2, 2, 8), (32, 64, 8, 40), (2, 16, 1, 3)] {
+    for (contexts, depth, lanes, latency) in
+        [(1, 1, 1, 1), (4, 2, 2, 8), (32, 64, 8, 40), (2, 16, 1, 3)]
+    {
         let mut c = cfg.clone();
         c.timing.contexts = contexts;
         c.fifos = FifoDepths::uniform(depth);
         c.units.root_solver.lanes = lanes;
         c.units.coefficient_transformer.latency = latency;
-        let sim = convpipe::simulate::simulate(&s, &c, Path::new("test"), &Default::default()).unwrap();
+        let sim =
+            convpipe::simulate::simulate(&s, &c, Path::new("test"), &Default::default()).unwrap();
         seen.push((hash(&sim.hw.frame), sim.timing.cycles));
     }
     assert!(seen.iter().all(|s| s.0 == seen[0].0), "{seen:?}");

@@ -428,59 +428,74 @@ fn tiles_restrict_the_walk_and_writing_is_atomic() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// The vectors' walk and the hardware render agree pixel for pixel: the same hits at the
+/// same bits, on fig8 with the default configuration and on a scene with perturbations
+/// under narrow coefficients with block floating point.
 #[test]
 fn root_solver_vectors_match_the_hardware_render() {
     use convpipe::vectors::{Options, Unit, generate};
-    let path = repo("hw_model/default.toml");
-    let text = std::fs::read_to_string(&path).unwrap();
-    let cfg = convpipe::hw::HwConfig::parse(&text, &path).unwrap();
-    let scene = convpipe::scene::Scene::load(&repo("scenes/fig8.toml"))
-        .unwrap()
-        .with_size(24, 20);
-    let set = generate(
-        &scene,
-        &text,
-        &path,
-        &Options {
+    let dir = temp_dir("agree");
+    let mid = dir.join("mid.toml");
+    std::fs::write(&mid, MID_DEPTH).unwrap();
+    let narrow = config(
+        &dir,
+        "narrow-renorm.toml",
+        &[
+            ("renormalize", "true"),
+            (
+                "coefficient",
+                "{ bits = 28, frac = 24, overflow = \"sat\" }",
+            ),
+        ],
+    );
+    for (scene, hw) in [
+        (repo("scenes/fig8.toml"), repo("hw_model/default.toml")),
+        (mid, narrow),
+    ] {
+        let text = std::fs::read_to_string(&hw).unwrap();
+        let cfg = convpipe::hw::HwConfig::parse(&text, &hw).unwrap();
+        let scene = convpipe::scene::Scene::load(&scene)
+            .unwrap()
+            .with_size(24, 20);
+        let opts = Options {
             units: Some(vec![Unit::RootSolver]),
             ..Options::default()
-        },
-    )
-    .unwrap();
-    let render = convpipe::hw::render(&scene, &cfg, &path, false).unwrap();
-    let v = &set.units[0];
-    let field_dp = convpipe::hw::datapaths(&cfg, &path)
-        .unwrap()
-        .field
-        .datapath();
-    let get = |l: &convpipe::vectors::layout::Layout, line: &str, n: &str| {
-        let f = l.fields().iter().find(|f| f.name == n).unwrap();
-        field(line, f.offset as u64, f.width as u64)
-    };
-    let mut hits = 0u64;
-    for (s, r) in v.stim_hex.lines().zip(v.resp_hex.lines()) {
-        let (px, py) = (get(&v.stim, s, "px") as u32, get(&v.stim, s, "py") as u32);
-        let px_frame = render.frame.at(px, py);
-        if get(&v.resp, r, "hit") == 1 {
-            hits += 1;
-            let t = Fx::from_bits(get(&v.resp, r, "t"), field_dp);
-            assert_eq!(
-                px_frame.t,
-                convpipe::arith::Real::to_f64(t),
-                "pixel {px},{py}"
-            );
-        } else {
-            assert!(
-                !px_frame.t.is_finite(),
-                "pixel {px},{py}: the render hits, the vectors miss"
-            );
+        };
+        let set = generate(&scene, &text, &hw, &opts).unwrap();
+        let render = convpipe::hw::render(&scene, &cfg, &hw, false).unwrap();
+        let v = &set.units[0];
+        let field_dp = convpipe::hw::datapaths(&cfg, &hw).unwrap().field.datapath();
+        let get = |l: &convpipe::vectors::layout::Layout, line: &str, n: &str| {
+            let f = l.fields().iter().find(|f| f.name == n).unwrap();
+            field(line, f.offset as u64, f.width as u64)
+        };
+        let mut hits = 0u64;
+        for (s, r) in v.stim_hex.lines().zip(v.resp_hex.lines()) {
+            let (px, py) = (get(&v.stim, s, "px") as u32, get(&v.stim, s, "py") as u32);
+            let px_frame = render.frame.at(px, py);
+            if get(&v.resp, r, "hit") == 1 {
+                hits += 1;
+                let t = Fx::from_bits(get(&v.resp, r, "t"), field_dp);
+                assert_eq!(
+                    px_frame.t,
+                    convpipe::arith::Real::to_f64(t),
+                    "pixel {px},{py}"
+                );
+            } else {
+                assert!(
+                    !px_frame.t.is_finite(),
+                    "pixel {px},{py}: the render hits, the vectors miss"
+                );
+            }
         }
+        assert!(hits > 0, "{}", scene.name);
+        assert_eq!(
+            hits, render.stats.pixels_hit,
+            "{}: every hit has a root-solver transaction",
+            scene.name
+        );
     }
-    assert!(hits > 0);
-    assert_eq!(
-        hits, render.stats.pixels_hit,
-        "every hit pixel has a root-solver transaction"
-    );
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 // ---------------------------------------------------------------- the RTL benches
@@ -664,6 +679,7 @@ fn reference_rtl_passes_fig8_and_other_scenes_and_formats() {
         (
             "trn-wrap.toml",
             vec![
+                ("renormalize", "true"),
                 (
                     "coefficient",
                     "{ bits = 32, frac = 28, overflow = \"wrap\" }",
@@ -687,6 +703,58 @@ fn reference_rtl_passes_fig8_and_other_scenes_and_formats() {
             culled > 0 && with_r > 0,
             "{name}: {culled} culls, {with_r} tests with R != 0"
         );
+    }
+    // Formats at the edges: unsigned words, more fraction bits than bits, a negative
+    // fraction, 64-bit words. The envelope decision is degenerate for some of them
+    // (an unsigned bound is never negative), so only agreement is asserted.
+    let edges = [
+        (
+            "unsigned.toml",
+            vec![
+                ("envelope", "\"paper\""),
+                (
+                    "coefficient",
+                    "{ bits = 32, frac = 28, signed = false, overflow = \"wrap\" }",
+                ),
+                ("perturbation", "{ bits = 24, frac = 30, signed = false }"),
+            ],
+        ),
+        (
+            "odd-fractions.toml",
+            vec![
+                ("coefficient", "{ bits = 12, frac = 14, round = \"rnd\" }"),
+                (
+                    "perturbation",
+                    "{ bits = 16, frac = -3, overflow = \"sat\" }",
+                ),
+            ],
+        ),
+        (
+            "wide.toml",
+            vec![
+                (
+                    "coefficient",
+                    "{ bits = 64, frac = 60, round = \"rnd_conv\", overflow = \"wrap\" }",
+                ),
+                ("perturbation", "{ bits = 64, frac = 8 }"),
+            ],
+        ),
+    ];
+    for (name, lines) in edges {
+        let hw = config(&dir, name, &lines);
+        let out = dir.join(name.trim_end_matches(".toml"));
+        let m = dump(
+            &scene,
+            &hw,
+            &out,
+            &[
+                "--units",
+                "coefficient_transformer,envelope_tester",
+                "--limit",
+                "800",
+            ],
+        );
+        benches_pass(&out, &m, &dir);
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -734,24 +802,4 @@ fn reference_rtl_catches_a_corrupted_response() {
         );
     }
     let _ = std::fs::remove_dir_all(&dir);
-}
-
-#[test]
-fn zz_debug() {
-    let path = Path::new("/tmp/c2.toml");
-    let text = std::fs::read_to_string(path).unwrap();
-    let scene = convpipe::scene::Scene::load(Path::new("/tmp/mid.toml")).unwrap();
-    let cfg = convpipe::hw::HwConfig::parse(&text, path).unwrap();
-    let dp = convpipe::hw::datapaths(&cfg, path).unwrap();
-    let shells = convpipe::shell::scene_shells(&scene);
-    let setup = convpipe::traversal::Setup::new(&scene, &shells).unwrap();
-    let opts = cfg.options();
-    let w = convpipe::vectors::walk::Walk { scene: &scene, setup: &setup, opts: &opts, dp, rect: [0, 0, 31, 23], want: vec![convpipe::vectors::Unit::EnvelopeTester], limit: u64::MAX };
-    let tx = w.run();
-    for (k, e) in tx.et.iter().enumerate() {
-        let o = convpipe::units::envelope_tester::outside(e.upper, e.r);
-        if o != e.outside || k == 569 {
-            eprintln!("{k}: rec {} now {} r {} {} up {} {}", e.outside, o, convpipe::arith::Real::to_f64(e.r), e.r.format(), convpipe::arith::Real::to_f64(e.upper), e.upper.format());
-        }
-    }
 }

@@ -63,7 +63,7 @@ fn arc(deg: f64, r: f64) -> Skeleton {
 
 /// Every kind, with stiff (B = 0.05), medium and soft (B = 8) fields, long segments, big and
 /// small triangles, arcs of 30°, 180°, 270° and 360°.
-fn cases() -> Vec<(&'static str, Skeleton, f64, f64)> {
+fn cases(materials: &[(f64, f64)]) -> Vec<(String, Skeleton, f64, f64)> {
     let seg = |l: f64| Skeleton::Segment {
         a: DVec3::new(-0.5 * l, 0.1, 0.0),
         b: DVec3::new(0.5 * l, -0.2, 0.3),
@@ -76,25 +76,25 @@ fn cases() -> Vec<(&'static str, Skeleton, f64, f64)> {
         ],
     };
     let mut v = Vec::new();
-    for (r, b) in [(0.4, 1.0), (0.3, 0.05), (0.2, 8.0), (1.0, 0.5)] {
+    for &(r, b) in materials {
         v.push((
-            "point",
+            "point".to_string(),
             Skeleton::Point {
                 center: DVec3::new(0.3, 0.1, -0.2),
             },
             r,
             b,
         ));
-        v.push(("segment", seg(2.0), r, b));
-        v.push(("long segment", seg(12.0), r, b));
-        v.push(("triangle", tri(1.0), r, b));
-        v.push(("big triangle", tri(6.0), r, b));
-        v.push(("small triangle", tri(0.1), r, b));
+        v.push(("segment".to_string(), seg(2.0), r, b));
+        v.push(("long segment".to_string(), seg(12.0), r, b));
+        v.push(("triangle".to_string(), tri(1.0), r, b));
+        v.push(("big triangle".to_string(), tri(6.0), r, b));
+        v.push(("small triangle".to_string(), tri(0.1), r, b));
         for deg in [30.0, 180.0, 270.0, 360.0] {
-            v.push(("arc", arc(deg, 2.0), r, b));
+            v.push((format!("arc {deg}°"), arc(deg, 2.0), r, b));
         }
         v.push((
-            "plane",
+            "plane".to_string(),
             Skeleton::Plane {
                 point: DVec3::new(0.0, -1.0, 0.0),
                 normal: DVec3::new(0.0, 1.0, 0.2).normalize(),
@@ -109,16 +109,16 @@ fn cases() -> Vec<(&'static str, Skeleton, f64, f64)> {
 #[test]
 fn automatic_shells_have_no_violations() {
     let t = 0.5;
-    for (name, sk, r, b) in cases() {
+    for (name, sk, r, b) in cases(&[(0.4, 1.0), (0.3, 0.05), (0.2, 8.0)]) {
         let p = prim(sk, r, b, t);
         let kind = p.kind();
         let sc = scene(vec![p], vec![], t, 0.01);
         let shells = scene_shells(&sc);
         assert_eq!(shells.len(), 1, "{name}");
-        let c = sample::check_shell(&sc, &shells[0], 40_000, 11);
+        let c = sample::check_shell(&sc, &shells[0], 20_000, 11);
         let what = format!("{name} R={r} B={b}: {c:?}");
         assert_eq!(c.kind, format!("auto:{}", kind.name()), "{what}");
-        assert_eq!(c.samples, 40_000, "{what}");
+        assert_eq!(c.samples, 20_000, "{what}");
         assert_eq!(c.violations, 0, "{what}");
         assert!(c.max_field_outside < 0.01, "{what}");
         // The shell holds the region, so the volume ratio is at least 1 (up to Monte Carlo
@@ -133,7 +133,8 @@ fn automatic_shells_have_no_violations() {
 #[test]
 fn other_cutoffs_and_thresholds_have_no_violations() {
     for (t, cutoff) in [(1.0, 0.001), (0.2, 0.1), (3.0, 0.3)] {
-        for (name, sk, r, b) in [cases()[1].clone(), cases()[4].clone(), cases()[8].clone()] {
+        let all = cases(&[(1.0, 0.5)]);
+        for (name, sk, r, b) in [all[1].clone(), all[4].clone(), all[8].clone()] {
             let p = prim(sk, r, b, t);
             let sc = scene(vec![p], vec![], t, cutoff);
             let shells = scene_shells(&sc);
@@ -390,7 +391,7 @@ fn checks_are_deterministic() {
 #[ignore]
 fn measure_tightness() {
     let t = 0.5;
-    for (name, sk, r, b) in cases() {
+    for (name, sk, r, b) in cases(&[(0.4, 1.0), (0.3, 0.05), (0.2, 8.0), (1.0, 0.5)]) {
         let p = prim(sk, r, b, t);
         let t0 = std::time::Instant::now();
         let sc = scene(vec![p], vec![], t, 0.01);

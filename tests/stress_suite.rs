@@ -70,7 +70,11 @@ fn every_case_is_there_with_a_header_and_loads() {
         let scene = Scene::load(p).unwrap_or_else(|e| panic!("{e}"));
         assert!(scene.name.starts_with("Stress: "), "{}", p.display());
         // Modest default sizes keep the suite to minutes.
-        assert!(scene.image.width * scene.image.height <= 128 * 128, "{}", p.display());
+        assert!(
+            scene.image.width * scene.image.height <= 128 * 128,
+            "{}",
+            p.display()
+        );
     }
     let prims = |f: &str| Scene::load(&suite_dir().join(f)).unwrap().primitives.len();
     assert_eq!(prims("coincident_1000.toml"), 1000);
@@ -93,7 +97,10 @@ fn the_generated_scenes_match_their_script() {
     for f in ["coincident_1000.toml", "uniform_10k.toml"] {
         let fresh = std::fs::read_to_string(out.join(f)).unwrap();
         let committed = std::fs::read_to_string(suite_dir().join(f)).unwrap();
-        assert!(fresh == committed, "{f} differs from gen_stress.py's output");
+        assert!(
+            fresh == committed,
+            "{f} differs from gen_stress.py's output"
+        );
     }
 }
 
@@ -117,7 +124,11 @@ fn the_suite_runs_and_tabulates_every_scene() {
         assert!(md.contains(&format!("`{}`", r.file)));
     }
     // Nothing in view: no model hits anything.
-    let empty = suite.rows.iter().find(|r| r.file == "empty_view.toml").unwrap();
+    let empty = suite
+        .rows
+        .iter()
+        .find(|r| r.file == "empty_view.toml")
+        .unwrap();
     let m = measured(empty);
     assert_eq!(m.golden_vs_reference.pixels_both_hit, 0);
     assert_eq!(m.golden_vs_reference.coverage_mismatch, 0);

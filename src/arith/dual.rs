@@ -19,7 +19,10 @@ impl<R: Real, const N: usize> Dual<R, N> {
     /// A constant (all derivatives zero).
     #[inline]
     pub fn constant(v: R) -> Self {
-        Self { v, d: [v.zero_like(); N] }
+        Self {
+            v,
+            d: [v.zero_like(); N],
+        }
     }
     /// The `i`-th independent variable with value `v`.
     #[inline]
@@ -154,7 +157,10 @@ impl<R: Real, const N: usize> Real for Dual<R, N> {
         for x in d.iter_mut() {
             *x = x.shr(n);
         }
-        Self { v: self.v.shr(n), d }
+        Self {
+            v: self.v.shr(n),
+            d,
+        }
     }
     #[inline]
     fn shl(self, n: u32) -> Self {
@@ -162,11 +168,18 @@ impl<R: Real, const N: usize> Real for Dual<R, N> {
         for x in d.iter_mut() {
             *x = x.shl(n);
         }
-        Self { v: self.v.shl(n), d }
+        Self {
+            v: self.v.shl(n),
+            d,
+        }
     }
     #[inline]
     fn abs(self) -> Self {
-        if self.v < self.v.zero_like() { -self } else { self }
+        if self.v < self.v.zero_like() {
+            -self
+        } else {
+            self
+        }
     }
     #[inline]
     fn sqrt(self) -> Self {

@@ -30,7 +30,10 @@ pub fn run(args: Args) -> Result<i32, Error> {
     if let Some(p) = &args.plot {
         let w = plot::write(&table, &args.output, p)?;
         if w.without_text {
-            eprintln!("convpipe: no system font found: {} drawn without labels", p.display());
+            eprintln!(
+                "convpipe: no system font found: {} drawn without labels",
+                p.display()
+            );
         }
     }
     println!(
@@ -42,12 +45,21 @@ pub fn run(args: Args) -> Result<i32, Error> {
     if report.missing.is_empty() {
         return Ok(0);
     }
-    let shown: Vec<String> = report.missing.iter().take(20).map(|p| p.to_string()).collect();
+    let shown: Vec<String> = report
+        .missing
+        .iter()
+        .take(20)
+        .map(|p| p.to_string())
+        .collect();
     eprintln!(
         "convpipe: {} point(s) missing below the last one ({}{}): is a part absent?",
         report.missing.len(),
         shown.join(", "),
-        if report.missing.len() > 20 { ", …" } else { "" }
+        if report.missing.len() > 20 {
+            ", …"
+        } else {
+            ""
+        }
     );
     Ok(1)
 }

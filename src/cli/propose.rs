@@ -58,7 +58,10 @@ pub fn run(args: Args) -> Result<i32, Error> {
         .jobs
         .map_or_else(convpipe::explore::run::default_jobs, |j| j as usize);
     let p = propose(&scene, &cfg, &args.hw, target, args.margin, jobs)?;
-    convpipe::io::write_bytes(&args.output, p.config_text(&args.scene, &args.hw).as_bytes())?;
+    convpipe::io::write_bytes(
+        &args.output,
+        p.config_text(&args.scene, &args.hw).as_bytes(),
+    )?;
     print!("{}", p.summary());
     println!("proposed configuration in {}", args.output.display());
     Ok(if p.met { 0 } else { 1 })

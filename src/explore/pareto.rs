@@ -3,12 +3,17 @@
 //!
 //! The error is compared as the pair (`depth_p99_abs`, `coverage_mismatch_frac`) in that
 //! order: depth first, coverage breaking ties (a narrow format that only moves depths
-//! keeps its coverage; among equal depth errors the one losing fewer pixels wins). A point
-//! whose frame shares no hit pixel with golden while golden hit something has no depth
-//! error to measure: its depth error counts as infinite, so "drew nothing" never looks
-//! exact. NaN counts as infinite too. Point `a` dominates `b` when `a`'s error ≤ `b`'s
-//! and `a`'s price ≤ `b`'s with one of them strictly smaller; identical points do not
-//! dominate each other, so both stay on the frontier.
+//! keeps its coverage; among equal depth errors the one losing fewer pixels wins). Point
+//! `a` dominates `b` when `a`'s error ≤ `b`'s and `a`'s price ≤ `b`'s with one of them
+//! strictly smaller; identical points do not dominate each other, so both stay on the
+//! frontier.
+//!
+//! A point whose frame shares no hit pixel with golden while golden hit something (the
+//! configuration drew nothing of the surface: an overflowing format) has no depth error
+//! to measure; its `depth_p99_abs` of 0 would make it look exact. Its error counts as
+//! infinite, and a point of infinite error is never on the frontier: it is not a design,
+//! and as the cheapest point it would otherwise always sit at the frontier's end. NaN
+//! counts as infinite too.
 
 use std::cmp::Ordering;
 
@@ -44,7 +49,7 @@ impl ErrorKey {
     }
 
     /// Depth error first, coverage on ties.
-    pub fn cmp(&self, o: &Self) -> Ordering {
+    pub fn order(&self, o: &Self) -> Ordering {
         finite_or_inf(self.depth_p99_abs)
             .total_cmp(&finite_or_inf(o.depth_p99_abs))
             .then(
@@ -56,21 +61,28 @@ impl ErrorKey {
 
 /// Whether `a` dominates `b` (the definition; [`frontier`] computes the same faster).
 pub fn dominates(a: (ErrorKey, f64), b: (ErrorKey, f64)) -> bool {
-    let e = a.0.cmp(&b.0);
+    let e = a.0.order(&b.0);
     let p = finite_or_inf(a.1).total_cmp(&finite_or_inf(b.1));
     e != Ordering::Greater && p != Ordering::Greater && (e == Ordering::Less || p == Ordering::Less)
 }
 
+/// Whether a point's error can be measured at all (see the module text).
+pub fn measurable(e: &ErrorKey) -> bool {
+    e.depth_p99_abs.is_finite() && e.coverage_mismatch_frac.is_finite()
+}
+
 /// For each `(error, price)`, whether it is on the frontier. `O(n log n)`: sorted by
 /// price, a point survives when its error is below every error at a strictly lower price
-/// and it has the least error at its own price.
+/// and it has the least error at its own price; points of unmeasurable error never do.
 pub fn frontier(points: &[(ErrorKey, f64)]) -> Vec<bool> {
     let price = |i: usize| finite_or_inf(points[i].1);
-    let mut order: Vec<usize> = (0..points.len()).collect();
+    let mut order: Vec<usize> = (0..points.len())
+        .filter(|&i| measurable(&points[i].0))
+        .collect();
     order.sort_by(|&a, &b| {
         price(a)
             .total_cmp(&price(b))
-            .then(points[a].0.cmp(&points[b].0))
+            .then(points[a].0.order(&points[b].0))
     });
     let mut on = vec![false; points.len()];
     let mut best: Option<ErrorKey> = None;
@@ -82,13 +94,13 @@ pub fn frontier(points: &[(ErrorKey, f64)]) -> Vec<bool> {
             end += 1;
         }
         let least = points[order[g]].0;
-        let beats_cheaper = best.is_none_or(|b| least.cmp(&b) == Ordering::Less);
+        let beats_cheaper = best.is_none_or(|b| least.order(&b) == Ordering::Less);
         for &i in &order[g..end] {
-            if beats_cheaper && points[i].0.cmp(&least) == Ordering::Equal {
+            if beats_cheaper && points[i].0.order(&least) == Ordering::Equal {
                 on[i] = true;
             }
         }
-        if best.is_none_or(|b| least.cmp(&b) == Ordering::Less) {
+        if beats_cheaper {
             best = Some(least);
         }
         g = end;
@@ -110,7 +122,10 @@ mod tests {
 
     fn brute(points: &[(ErrorKey, f64)]) -> Vec<bool> {
         (0..points.len())
-            .map(|i| !(0..points.len()).any(|j| j != i && dominates(points[j], points[i])))
+            .map(|i| {
+                measurable(&points[i].0)
+                    && !(0..points.len()).any(|j| j != i && dominates(points[j], points[i]))
+            })
             .collect()
     }
 
@@ -135,9 +150,9 @@ mod tests {
     fn drawing_nothing_is_not_exact() {
         let none = ErrorKey::from_metrics(0.0, 1.0, 0, 40);
         assert_eq!(none.depth_p99_abs, f64::INFINITY);
-        let pts = [(none, 1.0), (k(0.3, 0.0), 2.0)];
-        // The empty frame is cheapest, so it stays on, but never dominates the real one.
-        assert_eq!(frontier(&pts), [true, true]);
+        let pts = [(none, 1.0), (k(0.3, 0.0), 2.0), (k(0.4, 0.0), 3.0)];
+        // The empty frame is cheapest, yet not a design: the frontier starts after it.
+        assert_eq!(frontier(&pts), [false, true, false]);
         assert_eq!(ErrorKey::from_metrics(0.0, 0.0, 0, 0).depth_p99_abs, 0.0);
     }
 
@@ -148,7 +163,10 @@ mod tests {
         ) {
             let pts: Vec<(ErrorKey, f64)> = raw
                 .iter()
-                .map(|&(d, c, p)| (k(d as f64, c as f64), p as f64))
+                .map(|&(d, c, p)| {
+                    let d = if d == 4 { f64::INFINITY } else { d as f64 };
+                    (k(d, c as f64), p as f64)
+                })
                 .collect();
             prop_assert_eq!(frontier(&pts), brute(&pts));
         }

@@ -102,13 +102,21 @@ fn span(v: &[f64]) -> std::ops::Range<f64> {
     if !lo.is_finite() {
         return 0.0..1.0;
     }
-    let pad = if hi > lo { 0.05 * (hi - lo) } else { lo.abs().max(1.0) * 0.05 };
+    let pad = if hi > lo {
+        0.05 * (hi - lo)
+    } else {
+        lo.abs().max(1.0) * 0.05
+    };
     (lo - pad)..(hi + pad)
 }
 
 /// A log axis range for errors, and the value zeros are drawn at.
 fn log_span(v: &[f64]) -> (std::ops::Range<f64>, f64) {
-    let pos: Vec<f64> = v.iter().copied().filter(|x| x.is_finite() && *x > 0.0).collect();
+    let pos: Vec<f64> = v
+        .iter()
+        .copied()
+        .filter(|x| x.is_finite() && *x > 0.0)
+        .collect();
     let lo = pos.iter().copied().fold(f64::INFINITY, f64::min);
     let hi = pos.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     if !lo.is_finite() {
@@ -195,25 +203,26 @@ fn draw_panel<DB: DrawingBackend>(
                 .map_err(e)?;
         }
     }
-    let pts: Vec<(f64, f64)> = p
-        .x
-        .iter()
-        .zip(p.y)
-        .filter(|(x, _)| x.is_finite())
-        .map(|(&x, &y)| (x, y_at(y)))
-        .collect();
+    let pts: Vec<(f64, f64)> =
+        p.x.iter()
+            .zip(p.y)
+            .filter(|(x, _)| x.is_finite())
+            .map(|(&x, &y)| (x, y_at(y)))
+            .collect();
     chart
-        .draw_series(pts.iter().map(|&q| Circle::new(q, 3, BLUE.mix(0.6).filled())))
+        .draw_series(
+            pts.iter()
+                .map(|&q| Circle::new(q, 3, BLUE.mix(0.6).filled())),
+        )
         .map_err(e)?;
     if let Some(on) = p.frontier {
-        let mut f: Vec<(f64, f64)> = p
-            .x
-            .iter()
-            .zip(p.y)
-            .zip(on)
-            .filter(|((x, _), on)| **on && x.is_finite())
-            .map(|((&x, &y), _)| (x, y_at(y)))
-            .collect();
+        let mut f: Vec<(f64, f64)> =
+            p.x.iter()
+                .zip(p.y)
+                .zip(on)
+                .filter(|((x, _), on)| **on && x.is_finite())
+                .map(|((&x, &y), _)| (x, y_at(y)))
+                .collect();
         f.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
         chart
             .draw_series(LineSeries::new(f.iter().copied(), RED.stroke_width(2)))
@@ -294,7 +303,10 @@ fn draw_all<DB: DrawingBackend>(
         },
     ];
     for (k, x, names) in &d.keys {
-        for (y, y_desc, what) in [(&d.depth, DEPTH, "depth error"), (&d.coverage, COVERAGE, "coverage mismatch")] {
+        for (y, y_desc, what) in [
+            (&d.depth, DEPTH, "depth error"),
+            (&d.coverage, COVERAGE, "coverage mismatch"),
+        ] {
             panels.push(Panel {
                 title: format!("{what} against {k} (line: best per value)"),
                 x_desc: k.clone(),
@@ -312,6 +324,9 @@ fn draw_all<DB: DrawingBackend>(
     }
     root.present().map_err(|e| e.to_string())
 }
+
+/// Draws the whole figure into encoded file bytes.
+type Renderer = fn(&Data, (u32, u32), bool) -> Result<Vec<u8>, String>;
 
 /// Panel size in pixels.
 const PANEL: (u32, u32) = (640, 420);
@@ -346,7 +361,7 @@ pub fn write(table: &Table, source: &Path, path: &Path) -> Result<Written, Error
         .extension()
         .map(|e| e.to_string_lossy().to_ascii_lowercase())
         .unwrap_or_default();
-    let render: fn(&Data, (u32, u32), bool) -> Result<Vec<u8>, String> = match ext.as_str() {
+    let render: Renderer = match ext.as_str() {
         "svg" => render_svg,
         "png" => render_png,
         _ => {
@@ -374,7 +389,10 @@ mod tests {
     use super::*;
 
     fn table() -> Table {
-        let keys = vec!["formats.coefficient.frac".to_string(), "algorithm.envelope".to_string()];
+        let keys = vec![
+            "formats.coefficient.frac".to_string(),
+            "algorithm.envelope".to_string(),
+        ];
         let h = super::super::table::header(&keys);
         let col = |n: &str| h.iter().position(|x| x == n).unwrap();
         let mut rows = Vec::new();

@@ -124,7 +124,10 @@ pub fn propose(
         }
         let check = evaluate(scene, &prop, source, &golden, &cost, true)?;
         let met = target.met(&check.error);
-        let maxed = slots.iter().zip(&fracs).all(|((_, _, int), &f)| f >= 64 - int);
+        let maxed = slots
+            .iter()
+            .zip(&fracs)
+            .all(|((_, _, int), &f)| f >= 64 - int);
         if met || bumps >= MAX_BUMPS || maxed {
             let choices = choices
                 .into_iter()

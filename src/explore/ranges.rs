@@ -191,7 +191,14 @@ pub fn analyze(
     let mut bits: Vec<(Slot, i32)> = slots.iter().map(|&s| (s, 40)).collect();
     let mut probe = None;
     for pass in 0..4 {
-        let r = evaluate(scene, &probe_config(cfg, &bits), source, &golden, &cost, false)?;
+        let r = evaluate(
+            scene,
+            &probe_config(cfg, &bits),
+            source,
+            &golden,
+            &cost,
+            false,
+        )?;
         let next: Vec<(Slot, i32)> = slot_bits(&slots, &r.datapaths, &bits)
             .into_iter()
             .map(|(s, b)| (s, (b + 2).min(PROBE_MAX_INT_BITS)))
@@ -228,7 +235,10 @@ pub fn analyze(
     }
     Ok(RangeReport {
         datapaths,
-        probe_int_bits: bits.iter().map(|(s, b)| (s.key().to_string(), *b)).collect(),
+        probe_int_bits: bits
+            .iter()
+            .map(|(s, b)| (s.key().to_string(), *b))
+            .collect(),
         probe_error: probe.error,
         given_error: given.error,
         margin_bits,

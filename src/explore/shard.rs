@@ -28,8 +28,14 @@ impl Shard {
         let (k, n) = s
             .split_once('/')
             .ok_or_else(|| err(format!("expected K/N or auto, got `{s}`")))?;
-        let k: usize = k.trim().parse().map_err(|_| err(format!("K in `{s}` is not a count")))?;
-        let n: usize = n.trim().parse().map_err(|_| err(format!("N in `{s}` is not a count")))?;
+        let k: usize = k
+            .trim()
+            .parse()
+            .map_err(|_| err(format!("K in `{s}` is not a count")))?;
+        let n: usize = n
+            .trim()
+            .parse()
+            .map_err(|_| err(format!("N in `{s}` is not a count")))?;
         if n == 0 || k == 0 || k > n {
             return Err(err(format!("need 1 <= K <= N, got `{s}`")));
         }
@@ -57,8 +63,9 @@ impl Shard {
             }
         };
         if let Some(id) = num("SLURM_ARRAY_TASK_ID")? {
-            let count = num("SLURM_ARRAY_TASK_COUNT")?
-                .ok_or_else(|| err("SLURM_ARRAY_TASK_ID is set but SLURM_ARRAY_TASK_COUNT is not"))?;
+            let count = num("SLURM_ARRAY_TASK_COUNT")?.ok_or_else(|| {
+                err("SLURM_ARRAY_TASK_ID is set but SLURM_ARRAY_TASK_COUNT is not")
+            })?;
             let min = num("SLURM_ARRAY_TASK_MIN")?.unwrap_or(0);
             let step = num("SLURM_ARRAY_TASK_STEP")?.unwrap_or(1).max(1);
             let index = id

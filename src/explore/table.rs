@@ -162,7 +162,9 @@ impl Table {
 
     /// Parse CSV text; `source` names it in errors.
     pub fn parse(bytes: &[u8], source: &Path) -> Result<Self, Error> {
-        let mut r = csv::ReaderBuilder::new().has_headers(true).from_reader(bytes);
+        let mut r = csv::ReaderBuilder::new()
+            .has_headers(true)
+            .from_reader(bytes);
         let header: Vec<String> = r
             .headers()
             .map_err(|e| Error::input(source, "", e.to_string()))?
@@ -170,7 +172,11 @@ impl Table {
             .map(String::from)
             .collect();
         if header.first().map(String::as_str) != Some("point") {
-            return Err(Error::input(source, "", "not a sweep table (no `point` column first)"));
+            return Err(Error::input(
+                source,
+                "",
+                "not a sweep table (no `point` column first)",
+            ));
         }
         let mut rows = Vec::new();
         for rec in r.records() {
@@ -216,7 +222,11 @@ pub struct MergeReport {
 /// parts is an error.
 pub fn merge(parts: &[(PathBuf, Table)]) -> Result<(Table, MergeReport), Error> {
     let Some((first_path, first)) = parts.first() else {
-        return Err(Error::input(Path::new("<command line>"), "", "no input tables"));
+        return Err(Error::input(
+            Path::new("<command line>"),
+            "",
+            "no input tables",
+        ));
     };
     let mut rows: Vec<(usize, Vec<String>, &Path)> = Vec::new();
     for (path, t) in parts {
@@ -283,7 +293,10 @@ mod tests {
         for x in [0.0, 1.5, 8.474e-7, 1e-300, 123456.789, 3e20, -2.5e-9, 200.0] {
             assert_eq!(float_cell(x).parse::<f64>().unwrap(), x, "{x}");
         }
-        assert_eq!(float_cell(f64::INFINITY).parse::<f64>().unwrap(), f64::INFINITY);
+        assert_eq!(
+            float_cell(f64::INFINITY).parse::<f64>().unwrap(),
+            f64::INFINITY
+        );
     }
 
     fn table(rows: &[(usize, f64, f64, f64)]) -> Table {
@@ -320,8 +333,14 @@ mod tests {
             (4, 2.0, 25.0, 45.0),
         ]);
         t.recompute_pareto(Path::new("t")).unwrap();
-        assert_eq!(column(&t, "pareto"), ["true", "true", "false", "true", "false"]);
-        assert_eq!(column(&t, "pareto_cost"), ["false", "true", "true", "true", "false"]);
+        assert_eq!(
+            column(&t, "pareto"),
+            ["true", "true", "false", "true", "false"]
+        );
+        assert_eq!(
+            column(&t, "pareto_cost"),
+            ["false", "true", "true", "true", "false"]
+        );
         assert_eq!(t.keys(), ["k"]);
         let back = Table::parse(&t.to_csv(), Path::new("t")).unwrap();
         assert_eq!(back, t);

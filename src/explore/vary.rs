@@ -45,7 +45,10 @@ fn parse_num(s: &str) -> Option<Num> {
     if let Ok(i) = s.parse::<i64>() {
         return Some(Num::Int(i));
     }
-    s.parse::<f64>().ok().filter(|f| f.is_finite()).map(Num::Float)
+    s.parse::<f64>()
+        .ok()
+        .filter(|f| f.is_finite())
+        .map(Num::Float)
 }
 
 impl Vary {
@@ -66,7 +69,10 @@ impl Vary {
             Self::range(arg, lo, hi, step)?
         } else {
             let v: Vec<Value> = spec.split(',').map(parse_value).collect();
-            if spec.trim().is_empty() || v.iter().any(|x| matches!(x, Value::String(s) if s.is_empty())) {
+            if spec.trim().is_empty()
+                || v.iter()
+                    .any(|x| matches!(x, Value::String(s) if s.is_empty()))
+            {
                 return Err(cli_err(arg, "empty value in the list"));
             }
             v
@@ -205,6 +211,31 @@ pub fn check_keys(base: &Table, varies: &[Vary], source: &Path) -> Result<(), Er
     Ok(())
 }
 
+/// Drop the `(line L, column C)` of a parse error: it points into the generated text of
+/// the point, not into the user's file.
+fn without_position(e: Error) -> Error {
+    match e {
+        Error::Input {
+            file,
+            field,
+            message,
+        } => {
+            let message = match message.rfind(" (line ") {
+                Some(i) if message.ends_with(')') && message[i..].contains(", column ") => {
+                    message[..i].to_string()
+                }
+                _ => message,
+            };
+            Error::Input {
+                file,
+                field,
+                message,
+            }
+        }
+        other => other,
+    }
+}
+
 /// The cross product of several `--vary`: the last key changes fastest.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Grid {
@@ -261,7 +292,7 @@ impl Grid {
             set(&mut t, &v.key, x, &src)?;
         }
         let text = toml::to_string(&t).map_err(|e| Error::input(&src, "", e.to_string()))?;
-        HwConfig::parse(&text, &src)
+        HwConfig::parse(&text, &src).map_err(without_position)
     }
 }
 
@@ -285,8 +316,20 @@ mod tests {
         let l = Vary::parse("a=4,1,2").unwrap();
         assert_eq!(ints(&l), [4, 1, 2]);
         let s = Vary::parse("algorithm.envelope=tight,paper").unwrap();
-        assert_eq!(s.values, [Value::String("tight".into()), Value::String("paper".into())]);
-        for bad in ["a", "a=", "=1", "a=5..3", "a=1..3:0", "a=1..x", "a=1,,2", "a=0..1e9:1e-9"] {
+        assert_eq!(
+            s.values,
+            [Value::String("tight".into()), Value::String("paper".into())]
+        );
+        for bad in [
+            "a",
+            "a=",
+            "=1",
+            "a=5..3",
+            "a=1..3:0",
+            "a=1..x",
+            "a=1,,2",
+            "a=0..1e9:1e-9",
+        ] {
             assert!(Vary::parse(bad).is_err(), "{bad}");
         }
     }
@@ -327,10 +370,17 @@ mod tests {
         assert_eq!(c.function_units.recip.table_bits, 6);
         assert_eq!(c.formats.field, cfg.formats.field);
 
-        let e = check_keys(&base, &[Vary::parse("formats.coefficent.frac=3").unwrap()], src)
-            .unwrap_err()
-            .to_string();
-        assert!(e.contains("formats.coefficent.frac") && e.contains("coefficient"), "{e}");
+        let e = check_keys(
+            &base,
+            &[Vary::parse("formats.coefficent.frac=3").unwrap()],
+            src,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("formats.coefficent.frac") && e.contains("coefficient"),
+            "{e}"
+        );
         let e = check_keys(&base, &[Vary::parse("formats=3").unwrap()], src).unwrap_err();
         assert!(e.to_string().contains("is a table"), "{e}");
 
@@ -338,6 +388,9 @@ mod tests {
             varies: vec![Vary::parse("depth.levels=0").unwrap()],
         };
         let e = g.config(&base, 0, src).unwrap_err().to_string();
-        assert!(e.contains("depth.levels") && e.contains("[depth.levels=0]"), "{e}");
+        assert!(
+            e.contains("depth.levels") && e.contains("[depth.levels=0]"),
+            "{e}"
+        );
     }
 }

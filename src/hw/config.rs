@@ -79,8 +79,8 @@ impl HwConfig {
 
     /// Parse and validate configuration text; `source` names it in errors.
     pub fn parse(text: &str, source: &Path) -> Result<Self, crate::Error> {
-        let cfg: HwConfig = toml::from_str(text)
-            .map_err(|e| crate::scene::locate::toml_error(text, source, &e))?;
+        let cfg: HwConfig =
+            toml::from_str(text).map_err(|e| crate::scene::locate::toml_error(text, source, &e))?;
         cfg.validate(source)?;
         Ok(cfg)
     }

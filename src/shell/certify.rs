@@ -32,7 +32,7 @@ const SCALES: [f64; 8] = [1.0, 1.004, 1.01, 1.02, 1.04, 1.08, 1.16, 1.32];
 const CELL_BUDGET: usize = 150_000;
 
 /// Rays along which the level set is sampled for the fit.
-const RAYS: usize = 300;
+const RAYS: usize = 480;
 
 /// Pieces an arc is cut into for the Hessian bound.
 const PIECES: usize = 32;
@@ -52,6 +52,8 @@ pub fn certified_ellipsoid(p: &Primitive, eps: f64, d: f64) -> Option<Ellipsoid>
 /// bound the field's Hessian norm near a point.
 struct Geometry {
     hull: Vec<DVec3>,
+    /// Points of the skeleton the level set is sampled from (ends and middle).
+    anchors: Vec<DVec3>,
     hessian: HessianBound,
 }
 
@@ -138,12 +140,14 @@ impl Geometry {
         match sk {
             Skeleton::Segment { a, b } => Some(Self {
                 hull: vec![*a, *b],
+                anchors: vec![0.5 * (*a + *b), *a, *b],
                 hessian: HessianBound::Segment { a: *a, b: *b },
             }),
             Skeleton::Triangle { vertices: v } => {
                 let area = 0.5 * (v[1] - v[0]).cross(v[2] - v[0]).length();
                 Some(Self {
                     hull: v.to_vec(),
+                    anchors: vec![(v[0] + v[1] + v[2]) / 3.0, v[0], v[1], v[2]],
                     hessian: HessianBound::Triangle { v: *v, area },
                 })
             }
@@ -172,8 +176,10 @@ impl Geometry {
                 let mut hull: Vec<DVec3> = (0..=n).map(|j| at(h * j as f64, r)).collect();
                 let r_tan = r / (0.5 * h).cos() * (1.0 + 1e-12);
                 hull.extend((0..n).map(|j| at(h * (j as f64 + 0.5), r_tan)));
+                let anchors = (0..5).map(|j| at(angle * j as f64 / 4.0, r)).collect();
                 Some(Self {
                     hull,
+                    anchors,
                     hessian: HessianBound::Pieces(pieces),
                 })
             }
@@ -182,38 +188,41 @@ impl Geometry {
     }
 }
 
-/// Outer crossings of `f = eps` along rays from the skeleton's middle.
+/// Outer crossings of `f = eps` along rays from a few points of the skeleton (its middle
+/// and ends, so that elongated regions are sampled at their ends too).
 fn level_set(p: &Primitive, eps: f64, d: f64, geo: &Geometry) -> Vec<DVec3> {
-    let n = geo.hull.len() as f64;
-    let anchor = geo.hull.iter().copied().sum::<DVec3>() / n;
-    let reach = geo
-        .hull
-        .iter()
-        .map(|k| (*k - anchor).length())
-        .fold(0.0, f64::max);
-    // Beyond `reach + d` from the anchor every point is farther than d from the skeleton.
-    let t_far = reach + d;
     let f = |x: DVec3| p.field(V3::from(x));
+    let rays = RAYS.div_ceil(geo.anchors.len());
+    let dirs = mvee::sphere_points(rays);
     let mut points = Vec::new();
-    let steps = 32;
-    for u in mvee::sphere_points(RAYS) {
-        let mut out_t = t_far;
-        for k in (0..steps).rev() {
-            let t = t_far * k as f64 / steps as f64;
-            if f(anchor + u * t) >= eps {
-                let mut a = t;
-                for _ in 0..30 {
-                    let m = 0.5 * (a + out_t);
-                    if f(anchor + u * m) >= eps {
-                        a = m;
-                    } else {
-                        out_t = m;
+    for anchor in &geo.anchors {
+        let reach = geo
+            .hull
+            .iter()
+            .map(|k| (*k - *anchor).length())
+            .fold(0.0, f64::max);
+        // Beyond `reach + d` from the anchor every point is farther than d from the skeleton.
+        let t_far = reach + d;
+        let steps = 32;
+        for u in &dirs {
+            let mut out_t = t_far;
+            for k in (0..steps).rev() {
+                let t = t_far * k as f64 / steps as f64;
+                if f(*anchor + *u * t) >= eps {
+                    let mut a = t;
+                    for _ in 0..30 {
+                        let m = 0.5 * (a + out_t);
+                        if f(*anchor + *u * m) >= eps {
+                            a = m;
+                        } else {
+                            out_t = m;
+                        }
                     }
+                    points.push(*anchor + *u * out_t);
+                    break;
                 }
-                points.push(anchor + u * out_t);
-                break;
+                out_t = t;
             }
-            out_t = t;
         }
     }
     points
@@ -328,5 +337,138 @@ fn face_point(face: usize, a: f64, b: f64) -> DVec3 {
         3 => DVec3::new(a, -1.0, b),
         4 => DVec3::new(a, b, 1.0),
         _ => DVec3::new(a, b, -1.0),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::field::{Kind, Material};
+
+    fn prim(sk: Skeleton, r: f64, b: f64) -> Primitive {
+        let m = Material {
+            radius: r,
+            roundness: b,
+            color: [0.5; 3],
+        };
+        Primitive::new(sk.kind(), sk, m, 1.0).unwrap()
+    }
+
+    /// Largest eigenvalue magnitude of the field's Hessian by central differences of the
+    /// exact gradient.
+    fn hessian_norm(p: &Primitive, x: DVec3) -> f64 {
+        let h = 1e-5;
+        let mut m = [[0.0; 3]; 3];
+        for (k, e) in [DVec3::X, DVec3::Y, DVec3::Z].iter().enumerate() {
+            let d = (p.field_grad(x + *e * h).1 - p.field_grad(x - *e * h).1) / (2.0 * h);
+            for i in 0..3 {
+                m[i][k] = d[i];
+            }
+        }
+        let sym = [0, 1, 2].map(|i| [0, 1, 2].map(|j| 0.5 * (m[i][j] + m[j][i])));
+        mvee::sym_eigen(sym)
+            .0
+            .iter()
+            .map(|v| v.abs())
+            .fold(0.0, f64::max)
+    }
+
+    #[test]
+    fn hessian_bounds_hold_at_random_points() {
+        let sks = [
+            Skeleton::Segment {
+                a: DVec3::new(-1.0, 0.2, 0.0),
+                b: DVec3::new(2.0, 0.0, 0.5),
+            },
+            Skeleton::Triangle {
+                vertices: [
+                    DVec3::ZERO,
+                    DVec3::new(2.0, 0.0, 0.0),
+                    DVec3::new(0.5, 1.5, 0.2),
+                ],
+            },
+            Skeleton::Arc {
+                center: DVec3::ZERO,
+                normal: DVec3::Z,
+                start: DVec3::new(1.5, 0.0, 0.0),
+                angle: 4.0,
+            },
+        ];
+        let mut rng = crate::shell::sample::SplitMix64::new(4);
+        for sk in sks {
+            for b in [0.1, 1.0, 5.0] {
+                let p = prim(sk.clone(), 0.3, b);
+                let geo = Geometry::of(&p.skeleton).unwrap();
+                let mut checked = 0;
+                for _ in 0..300 {
+                    let x = (DVec3::new(rng.unit(), rng.unit(), rng.unit()) - 0.5) * 8.0;
+                    let rho = 0.1 * rng.unit();
+                    // Any point within rho of x obeys the bound at x.
+                    let y = x + rng.direction() * rho * rng.unit();
+                    let bound = geo.hessian.at(p.s, x, rho) * p.w;
+                    let got = hessian_norm(&p, y);
+                    if dist_skeleton(y, &p.skeleton) > 0.05 {
+                        assert!(
+                            got <= bound * (1.0 + 1e-6) + 1e-9,
+                            "{sk:?} B={b}: {got} > {bound}"
+                        );
+                        checked += 1;
+                    }
+                }
+                assert!(checked > 200);
+            }
+        }
+    }
+
+    fn dist_skeleton(x: DVec3, sk: &Skeleton) -> f64 {
+        match sk {
+            Skeleton::Segment { a, b } => dist_segment(x, *a, *b),
+            Skeleton::Triangle { vertices } => dist_triangle(x, *vertices),
+            _ => (0..2000)
+                .map(|j| {
+                    let f = 4.0 * j as f64 / 1999.0;
+                    (x - DVec3::new(1.5 * f.cos(), 1.5 * f.sin(), 0.0)).length()
+                })
+                .fold(f64::INFINITY, f64::min),
+        }
+    }
+
+    #[test]
+    fn certified_ellipsoid_is_tight_and_a_smaller_one_is_rejected() {
+        let p = prim(
+            Skeleton::Segment {
+                a: DVec3::ZERO,
+                b: DVec3::new(3.0, 0.0, 0.0),
+            },
+            0.4,
+            1.0,
+        );
+        assert_eq!(p.declared, Kind::Segment);
+        let eps = 0.01;
+        let d = crate::shell::support::support_radius(&p, eps).unwrap();
+        let e = certified_ellipsoid(&p, eps, d).unwrap();
+        let geo = Geometry::of(&p.skeleton).unwrap();
+        assert!(!certify_surface(&p, eps, &e.scaled(0.98), &geo));
+        // Some point just outside the certified surface comes within 3 % of ε.
+        let near = mvee::sphere_points(2000)
+            .iter()
+            .map(|y| {
+                let x = e.center
+                    + (0..3)
+                        .map(|k| e.axes[k] * (e.radii[k] * y[k]))
+                        .sum::<DVec3>();
+                p.field(V3::from(x))
+            })
+            .fold(0.0, f64::max);
+        assert!(near < eps && near > 0.97 * eps, "{near}");
+    }
+
+    #[test]
+    fn distances_to_triangles() {
+        let v = [DVec3::ZERO, DVec3::X, DVec3::Y];
+        assert!((dist_triangle(DVec3::new(0.2, 0.2, 0.5), v) - 0.5).abs() < 1e-12);
+        assert!((dist_triangle(DVec3::new(-1.0, 0.5, 0.0), v) - 1.0).abs() < 1e-12);
+        assert!((dist_triangle(DVec3::new(1.0, 1.0, 0.0), v) - 0.5f64.sqrt()).abs() < 1e-12);
+        assert!((dist_triangle(DVec3::new(-3.0, -4.0, 0.0), v) - 5.0).abs() < 1e-12);
     }
 }

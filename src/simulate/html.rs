@@ -37,7 +37,9 @@ fn png_data_uri(w: u32, h: u32, rgb: &[u8]) -> String {
 }
 
 fn esc(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
 }
 
 fn image(title: &str, f: &Frame, rgb: &[u8]) -> String {
@@ -61,7 +63,11 @@ fn utilisation_svg(s: &Simulation) -> String {
         let y = k as f64 * row + 4.0;
         let mut x = 190.0;
         let _ = write!(o, "<text x=\"0\" y=\"{}\">{}</text>", y + 14.0, esc(name));
-        for (v, color) in [(u.busy, "#2a9d8f"), (u.stalled, "#e76f51"), (u.starved, "#cfd8dc")] {
+        for (v, color) in [
+            (u.busy, "#2a9d8f"),
+            (u.stalled, "#e76f51"),
+            (u.starved, "#cfd8dc"),
+        ] {
             let len = w * v as f64 / c;
             let _ = write!(
                 o,
@@ -88,7 +94,9 @@ fn occupancy_svg(s: &Simulation) -> String {
         .max()
         .unwrap_or(1)
         .max(1) as f64;
-    let colors = ["#264653", "#2a9d8f", "#e9c46a", "#f4a261", "#e76f51", "#6d597a"];
+    let colors = [
+        "#264653", "#2a9d8f", "#e9c46a", "#f4a261", "#e76f51", "#6d597a",
+    ];
     let mut o = format!(
         "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{}\" height=\"{}\" font-family=\"sans-serif\" font-size=\"12\">",
         w + 170.0,
@@ -150,7 +158,11 @@ pub(super) fn render(s: &Simulation) -> String {
     o += "<h2>Images</h2>";
     o += &image("golden (f64)", g, &srgb::rgb8(g));
     o += &image("hw (fixed point)", hw, &srgb::rgb8(hw));
-    o += &image("difference (depth error / coverage)", g, &heat::diff_rgb8(g, hw, depth_range));
+    o += &image(
+        "difference (depth error / coverage)",
+        g,
+        &heat::diff_rgb8(g, hw, depth_range),
+    );
     o += "<h2>Unit utilisation</h2>";
     o += &utilisation_svg(s);
     o += "<table><tr><th>unit</th><th>items</th><th>ops</th><th>busy</th><th>stalled</th><th>starved</th><th>lanes</th><th>latency</th><th>interval</th></tr>";
@@ -186,12 +198,24 @@ pub(super) fn render(s: &Simulation) -> String {
     let e = &s.error;
     o += "</table><h2>Error against the golden model</h2><table>";
     for (k, v) in [
-        ("coverage mismatch (pixels)", e.coverage_mismatch.to_string()),
-        ("coverage mismatch (fraction)", format!("{:.3e}", e.coverage_mismatch_frac)),
+        (
+            "coverage mismatch (pixels)",
+            e.coverage_mismatch.to_string(),
+        ),
+        (
+            "coverage mismatch (fraction)",
+            format!("{:.3e}", e.coverage_mismatch_frac),
+        ),
         ("depth RMSE", format!("{:.3e}", e.depth_rmse)),
-        ("depth p99 |error|", format!("{:.3e} ({:.2} LSB16)", e.depth_p99_abs, e.depth_p99_lsb16)),
+        (
+            "depth p99 |error|",
+            format!("{:.3e} ({:.2} LSB16)", e.depth_p99_abs, e.depth_p99_lsb16),
+        ),
         ("depth max |error|", format!("{:.3e}", e.depth_max_abs)),
-        ("normal mean / max (deg)", format!("{:.4} / {:.4}", e.normal_mean_deg, e.normal_max_deg)),
+        (
+            "normal mean / max (deg)",
+            format!("{:.4} / {:.4}", e.normal_mean_deg, e.normal_max_deg),
+        ),
         ("PSNR (dB)", format!("{:.2}", e.psnr_db)),
         ("overflows", s.hw.datapaths.overflows().to_string()),
     ] {

@@ -78,7 +78,11 @@ pub fn simulate(
     let mut timing = TimingReport::new(&run, &tcfg, pixels);
     timing.sim_cycles_per_s = run.cycles as f64 / (timing_ms / 1e3).max(1e-9);
     if let (Some((path, _)), Some(v)) = (&opts.vcd, vcd) {
-        let comment = format!("scene {} config {}", scene.source.display(), cfg_source.display());
+        let comment = format!(
+            "scene {} config {}",
+            scene.source.display(),
+            cfg_source.display()
+        );
         crate::io::write_atomic(path, |w| v.write(w, &comment))?;
     }
     let depth_range = scene.camera.far - scene.camera.near;
@@ -213,7 +217,12 @@ impl Simulation {
         let depth_range = self.error.depth_range;
         crate::frame::png::write_shaded(&dir.join("golden.png"), &self.golden)?;
         crate::frame::png::write_shaded(&dir.join("hw.png"), &self.hw.frame)?;
-        crate::frame::heat::write_diff(&dir.join("diff.png"), &self.golden, &self.hw.frame, depth_range)?;
+        crate::frame::heat::write_diff(
+            &dir.join("diff.png"),
+            &self.golden,
+            &self.hw.frame,
+            depth_range,
+        )?;
         let json = serde_json::to_string_pretty(&self.report_json()).unwrap_or_default();
         crate::io::write_bytes(&dir.join("report.json"), json.as_bytes())?;
         crate::io::write_bytes(&dir.join("stats.txt"), self.stats_txt().as_bytes())?;

@@ -260,7 +260,11 @@ impl<'w> Machine<'w> {
     fn probe_names(&self) -> Vec<(String, Probe)> {
         let mut v = Vec::new();
         for name in self.unit_names() {
-            for (sig, p) in [("valid", Probe::Bit), ("busy", Probe::Bit), ("stall", Probe::Bit)] {
+            for (sig, p) in [
+                ("valid", Probe::Bit),
+                ("busy", Probe::Bit),
+                ("stall", Probe::Bit),
+            ] {
                 v.push((format!("{name}.{sig}"), p));
             }
         }
@@ -283,7 +287,11 @@ impl<'w> Machine<'w> {
         if self.has_pmu {
             v.push(self.pmu_to_et.name());
         }
-        v.extend([self.et_to_bdu.name(), self.bdu_to_rs.name(), self.rs_to_fb.name()]);
+        v.extend([
+            self.et_to_bdu.name(),
+            self.bdu_to_rs.name(),
+            self.rs_to_fb.name(),
+        ]);
         v
     }
 
@@ -401,8 +409,12 @@ impl<'w> Machine<'w> {
         let pix_ops = |p: &PixRef, f: fn(&crate::traversal::PixelWork) -> u32| {
             f(&tree.pixels[p.y as usize * side + p.x as usize])
         };
-        self.rs
-            .issue(now, &mut self.bdu_to_rs, |p| pix_ops(p, |w| w.rs_ops), |p| p);
+        self.rs.issue(
+            now,
+            &mut self.bdu_to_rs,
+            |p| pix_ops(p, |w| w.rs_ops),
+            |p| p,
+        );
         // Binary-depth unit.
         {
             let out = &mut self.bdu_to_rs;
@@ -415,8 +427,12 @@ impl<'w> Machine<'w> {
                 }
             });
         }
-        self.bdu
-            .issue(now, &mut self.et_to_bdu, |p| pix_ops(p, |w| w.bdu_ops), |p| p);
+        self.bdu.issue(
+            now,
+            &mut self.et_to_bdu,
+            |p| pix_ops(p, |w| w.bdu_ops),
+            |p| p,
+        );
         // Envelope tester: pixel children to the binary-depth unit, tile children back to
         // their context's stack.
         {
@@ -465,8 +481,12 @@ impl<'w> Machine<'w> {
             f(&tree.tiles[l][(s.tile.ty as usize) * (1usize << l) + s.tile.tx as usize])
         };
         if self.has_pmu {
-            self.et
-                .issue(now, &mut self.pmu_to_et, |s| tile_ops(s, |w| w.et_ops), |s| s);
+            self.et.issue(
+                now,
+                &mut self.pmu_to_et,
+                |s| tile_ops(s, |w| w.et_ops),
+                |s| s,
+            );
             let out = &mut self.pmu_to_et;
             self.pmu.drain(now, |s| {
                 if out.can_push() {
@@ -476,11 +496,19 @@ impl<'w> Machine<'w> {
                     false
                 }
             });
-            self.pmu
-                .issue(now, &mut self.ct_to_pmu, |s| tile_ops(s, |w| w.pmu_ops), |s| s);
+            self.pmu.issue(
+                now,
+                &mut self.ct_to_pmu,
+                |s| tile_ops(s, |w| w.pmu_ops),
+                |s| s,
+            );
         } else {
-            self.et
-                .issue(now, &mut self.ct_to_pmu, |s| tile_ops(s, |w| w.et_ops), |s| s);
+            self.et.issue(
+                now,
+                &mut self.ct_to_pmu,
+                |s| tile_ops(s, |w| w.et_ops),
+                |s| s,
+            );
         }
         // Coefficient transformer.
         {
@@ -586,7 +614,14 @@ impl<'w> Machine<'w> {
             let stages: [(&Stage<SetRef>, bool); 3] = [
                 (&self.ct, !self.ctx_to_ct.is_empty()),
                 (&self.pmu, !self.ct_to_pmu.is_empty()),
-                (&self.et, if has_pmu { !self.pmu_to_et.is_empty() } else { !self.ct_to_pmu.is_empty() }),
+                (
+                    &self.et,
+                    if has_pmu {
+                        !self.pmu_to_et.is_empty()
+                    } else {
+                        !self.ct_to_pmu.is_empty()
+                    },
+                ),
             ];
             for (k, (s, valid)) in stages.iter().enumerate() {
                 if k == 1 && !has_pmu {

@@ -234,7 +234,9 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
             levels,
             width: w,
             height: h,
-            tiles: (0..levels).map(|l| vec![TileWork::default(); 1usize << (2 * l)]).collect(),
+            tiles: (0..levels)
+                .map(|l| vec![TileWork::default(); 1usize << (2 * l)])
+                .collect(),
             pixels: vec![PixelWork::default(); 1usize << (2 * levels)],
         });
         let mut frame = Frame::new(w, h, self.scene.image.background);
@@ -255,7 +257,12 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
                         live: Vec::new(),
                         coefs: Vec::new(),
                     };
-                    let rect = [cx * cside, cy * cside, (cx + 1) * cside - 1, (cy + 1) * cside - 1];
+                    let rect = [
+                        cx * cside,
+                        cy * cside,
+                        (cx + 1) * cside - 1,
+                        (cy + 1) * cside - 1,
+                    ];
                     self.child(tile, &mut child, (i, j), rect, &mut total, &mut work, k);
                     if child.live.is_empty() {
                         mark_culled(&mut frame, cx * cside, cy * cside, cside, l + 1);
@@ -424,7 +431,12 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
                 continue;
             }
             let (head, tail) = tiles.split_at_mut(level as usize + 1);
-            let rect = [cx * cside, cy * cside, (cx + 1) * cside - 1, (cy + 1) * cside - 1];
+            let rect = [
+                cx * cside,
+                cy * cside,
+                (cx + 1) * cside - 1,
+                (cy + 1) * cside - 1,
+            ];
             self.child(
                 &head[level as usize],
                 &mut tail[0],
@@ -461,7 +473,8 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
             let coefs = &tile.coefs[off as usize..off as usize + n];
             let leaves = match &shell.extent {
                 Some(e) => {
-                    let leaf = |z: f64| ((z + 1.0) * 0.5 * cells).floor().clamp(0.0, cells - 1.0) as u64;
+                    let leaf =
+                        |z: f64| ((z + 1.0) * 0.5 * cells).floor().clamp(0.0, cells - 1.0) as u64;
                     (leaf(e.z[0]), leaf(e.z[1]))
                 }
                 None => (0, (1u64 << depth_levels) - 1),

@@ -73,7 +73,11 @@ impl Setup {
         for (k, s) in shells.iter().enumerate() {
             let boxed = s.form.transformed(root_to_world);
             let peak = boxed.base.a.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-            let scale = if peak > 0.0 && peak.is_finite() { 1.0 / peak } else { 1.0 };
+            let scale = if peak > 0.0 && peak.is_finite() {
+                1.0 / peak
+            } else {
+                1.0
+            };
             let mut tree = Tree { parent: Vec::new() };
             let mut coefs = Vec::new();
             flatten(&boxed, scale, fold, 0, &mut tree, &mut coefs);

@@ -12,12 +12,8 @@ use crate::shell::quadric::idx::*;
 #[inline]
 pub fn upper_bound<R: Real>(a: &Coefs<R>, test: EnvelopeTest) -> R {
     let zero = a[A44].zero_like();
-    let lin = a[A12].abs()
-        + a[A13].abs()
-        + a[A23].abs()
-        + a[A14].abs()
-        + a[A24].abs()
-        + a[A34].abs();
+    let lin =
+        a[A12].abs() + a[A13].abs() + a[A23].abs() + a[A14].abs() + a[A24].abs() + a[A34].abs();
     let sq = match test {
         EnvelopeTest::Paper => a[A11].abs() + a[A22].abs() + a[A33].abs(),
         EnvelopeTest::Tight => a[A11].max(zero) + a[A22].max(zero) + a[A33].max(zero),
@@ -43,7 +39,9 @@ mod tests {
     fn upper_bound_bounds_and_tight_is_tighter() {
         let mut s = 11u64;
         let mut r = || {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             ((s >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
         };
         for _ in 0..300 {

@@ -27,9 +27,19 @@ enum BoundKind {
     Segment { a: DVec3, u: DVec3, l: f64 },
     /// Distance to a triangle, bounded below by the distance to its plane and to its
     /// circumscribed ball; the plane's field bounds it.
-    Triangle { o: DVec3, n: DVec3, c: DVec3, r: f64 },
+    Triangle {
+        o: DVec3,
+        n: DVec3,
+        c: DVec3,
+        r: f64,
+    },
     /// Distance to an arc, bounded below by the distance to its full circle; `L · h`.
-    Arc { c: DVec3, n: DVec3, r: f64, len: f64 },
+    Arc {
+        c: DVec3,
+        n: DVec3,
+        r: f64,
+        len: f64,
+    },
     /// Distance to a plane.
     Plane { o: DVec3, n: DVec3 },
 }
@@ -128,7 +138,9 @@ mod tests {
     use crate::field::{Kind, Material};
 
     fn rnd(s: &mut u64) -> f64 {
-        *s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        *s = s
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         ((*s >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
     }
 
@@ -140,7 +152,12 @@ mod tests {
             color: [0.5; 3],
         };
         let prims = [
-            (Kind::Point, Skeleton::Point { center: DVec3::new(0.1, 0.2, 0.0) }),
+            (
+                Kind::Point,
+                Skeleton::Point {
+                    center: DVec3::new(0.1, 0.2, 0.0),
+                },
+            ),
             (
                 Kind::Segment,
                 Skeleton::Segment {

@@ -238,7 +238,9 @@ impl<'a> RootSolver<'a> {
                 scratch.breaks.push(t);
             }
         }
-        scratch.breaks.sort_by(|x, y| x.partial_cmp(y).unwrap_or(std::cmp::Ordering::Equal));
+        scratch
+            .breaks
+            .sort_by(|x, y| x.partial_cmp(y).unwrap_or(std::cmp::Ordering::Equal));
         scratch.breaks.dedup_by(|x, y| !(*x > *y));
         let breaks = std::mem::take(&mut scratch.breaks);
         let mut hit = None;

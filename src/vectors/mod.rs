@@ -170,6 +170,9 @@ pub fn generate(
     let want = match &opts.units {
         None => present.clone(),
         Some(list) => {
+            if list.is_empty() {
+                return Err(cli_error("--units", "names no unit".into()));
+            }
             for u in list {
                 if !present.contains(u) {
                     let names: Vec<&str> = present.iter().map(|u| u.name()).collect();

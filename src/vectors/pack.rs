@@ -80,8 +80,15 @@ fn coefs(l: &mut Layout, prefix: &str, f: Format) {
     }
 }
 
-fn push_coefs(v: &mut Vec<u64>, c: &Coefs<Fx>) {
-    v.extend(c.iter().map(|x| x.to_bits()));
+/// The word of `x`, which must be in the field's format `f` (else the manifest would
+/// describe other bits than the file holds).
+fn word(x: Fx, f: Format) -> u64 {
+    assert_eq!(x.format(), f, "a value outside its field's format");
+    x.to_bits()
+}
+
+fn push_coefs(v: &mut Vec<u64>, c: &Coefs<Fx>, f: Format) {
+    v.extend(c.iter().map(|&x| word(x, f)));
 }
 
 fn tight(t: EnvelopeTest) -> u64 {
@@ -117,8 +124,8 @@ pub fn coefficient_transformer(t: &Transactions, coef: Format) -> UnitVectors {
             plus(x.i),
             plus(x.j),
         ]);
-        push_coefs(&mut sv, &x.input);
-        push_coefs(&mut rv, &x.output);
+        push_coefs(&mut sv, &x.input, coef);
+        push_coefs(&mut rv, &x.output, coef);
         rows.push(&sv, &rv);
     }
     rows.done()
@@ -137,9 +144,9 @@ pub fn envelope_tester(t: &Transactions, coef: Format, pert: Format) -> UnitVect
     for x in &t.et {
         sv.clear();
         rv.clear();
-        push_coefs(&mut sv, &x.base);
-        sv.extend([x.r.to_bits(), tight(x.test)]);
-        rv.extend([x.outside as u64, x.upper.to_bits()]);
+        push_coefs(&mut sv, &x.base, coef);
+        sv.extend([word(x.r, pert), tight(x.test)]);
+        rv.extend([x.outside as u64, word(x.upper, coef)]);
         rows.push(&sv, &rv);
     }
     rows.done()
@@ -158,14 +165,19 @@ fn tree_fields(l: &mut Layout, nmax: usize, coef: Format) {
     }
 }
 
-fn push_tree(v: &mut Vec<u64>, nodes: &[Coefs<Fx>], parents: &[u8], mask: u64, nmax: usize) {
+fn push_tree(
+    v: &mut Vec<u64>,
+    (nodes, parents, mask): (&[Coefs<Fx>], &[u8], u64),
+    nmax: usize,
+    coef: Format,
+) {
     v.extend([nodes.len() as u64, mask]);
     for k in 1..nmax {
         v.push(parents.get(k).map_or(0, |&p| p as u64));
     }
     for k in 0..nmax {
         match nodes.get(k) {
-            Some(c) => push_coefs(v, c),
+            Some(c) => push_coefs(v, c, coef),
             None => v.extend([0; 10]),
         }
     }
@@ -185,8 +197,8 @@ pub fn perturbation_max(t: &Transactions, coef: Format, pert: Format, nmax: usiz
         sv.clear();
         rv.clear();
         sv.push(tight(x.test));
-        push_tree(&mut sv, &x.nodes, &x.parents, x.mask_in, nmax);
-        rv.extend([x.r.to_bits(), x.mask_out]);
+        push_tree(&mut sv, (&x.nodes, &x.parents, x.mask_in), nmax, coef);
+        rv.extend([word(x.r, pert), x.mask_out]);
         rows.push(&sv, &rv);
     }
     rows.done()
@@ -218,7 +230,7 @@ pub fn binary_depth(t: &Transactions, coef: Format, nmax: usize, levels: u32) ->
             x.leaves.0,
             x.leaves.1,
         ]);
-        push_tree(&mut sv, &x.nodes, &x.parents, x.mask, nmax);
+        push_tree(&mut sv, (&x.nodes, &x.parents, x.mask), nmax, coef);
         match x.result {
             Some((a, b)) => rv.extend([1, a, b]),
             None => rv.extend([0, 0, 0]),
@@ -255,15 +267,15 @@ pub fn root_solver(t: &Transactions, field: Format, primitives: usize) -> UnitVe
         sv.clear();
         rv.clear();
         sv.extend([x.px as u64, x.py as u64, x.spans.len() as u64]);
-        sv.extend(x.origin.iter().chain(&x.dir).map(|v| v.to_bits()));
+        sv.extend(x.origin.iter().chain(&x.dir).map(|&v| word(v, field)));
         for k in 0..smax {
             match x.spans.get(k) {
-                Some(&(p, a, b)) => sv.extend([p as u64, a.to_bits(), b.to_bits()]),
+                Some(&(p, a, b)) => sv.extend([p as u64, word(a, field), word(b, field)]),
                 None => sv.extend([0, 0, 0]),
             }
         }
         match x.hit {
-            Some(h) => rv.extend([1, h.to_bits()]),
+            Some(h) => rv.extend([1, word(h, field)]),
             None => rv.extend([0, 0]),
         }
         rows.push(&sv, &rv);

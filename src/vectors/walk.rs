@@ -4,7 +4,7 @@
 //! entered, and the walk stops once every wanted unit has its fill.
 //!
 //! It repeats the traversal's steps (pad and skip, extent culls, the mask-gated
-//! transforms, the depth range of a shell) rather than calling it, because the traversal
+//! transforms, block floating point, the depth range of a shell) rather than calling it, because the traversal
 //! keeps unit inputs only transiently; `tests/rtl_vectors.rs` checks that both agree
 //! pixel for pixel.
 
@@ -262,9 +262,14 @@ impl Walk<'_> {
                     *src
                 });
             }
+            // Block floating point sits between the transformer and the bounds; it is
+            // no unit's transaction (the transformer's vectors are eq. (9) alone).
+            if self.opts.renormalize {
+                ct::renormalize(&mut child.coefs[base..base + n], &shell.tree, mask);
+            }
             let nodes = &child.coefs[base..base + n];
             let (r, m) = if n > 1 {
-                let (r, m) = perturbation_max::bound(nodes, &shell.tree, mask, test, nodes[0][0]);
+                let (r, m) = perturbation_max::bound(nodes, &shell.tree, mask, test, self.dp.pert);
                 if self.take(st, Unit::PerturbationMax) {
                     st.tx.pmu.push(PmuTx {
                         test,
@@ -277,7 +282,7 @@ impl Walk<'_> {
                 }
                 (r, m)
             } else {
-                (self.dp.pert.zero_like(), mask)
+                (self.dp.pert, mask)
             };
             let upper = et::upper_bound(&nodes[0], test);
             let outside = et::outside(upper, r);
@@ -326,7 +331,7 @@ impl Walk<'_> {
                 depth_levels,
                 leaves,
                 (self.opts.envelope, self.opts.renormalize),
-                coefs[0][0],
+                self.dp.pert,
                 &mut st.depth,
                 &mut dw,
             );
@@ -353,7 +358,8 @@ impl Walk<'_> {
             let z1 = -1.0 + 2.0 * (last + 1) as f64 / cells;
             let ta = self.setup.t_at_ndc(&ray, z0).max(ray.t_near);
             let tb = self.setup.t_at_ndc(&ray, z1).min(ray.t_far);
-            if !(tb > ta) {
+            // As the traversal: no span unless tb > ta (false for NaN too).
+            if tb.partial_cmp(&ta) != Some(std::cmp::Ordering::Greater) {
                 continue;
             }
             for &p in &shell.primitives {

@@ -1,0 +1,116 @@
+//! The cost model: only the units a scene instantiates are priced, widths and lanes drive
+//! it the way the proxy says, the bundled constants are `hw_model/cost.toml`, and
+//! `simulate` reports it.
+
+use convpipe::cost::{CostModel, estimate};
+use convpipe::hw::{HwConfig, instantiated_units};
+use convpipe::scene::Scene;
+use convpipe::simulate::{SimulateOptions, simulate};
+use std::path::{Path, PathBuf};
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn units_of(scene: &str) -> Vec<String> {
+    let s = Scene::load(&root().join("scenes").join(scene)).unwrap();
+    instantiated_units(&s, &convpipe::shell::scene_shells(&s))
+}
+
+#[test]
+fn bundled_constants_are_the_file() {
+    let file = CostModel::load(&root().join("hw_model/cost.toml")).unwrap();
+    assert_eq!(file, CostModel::bundled());
+    let e = CostModel::parse("[weights]\nadder_bit = 1.0\n", Path::new("c.toml")).unwrap_err();
+    assert!(e.to_string().contains("c.toml"), "{e}");
+}
+
+#[test]
+fn only_the_units_a_scene_needs_are_priced() {
+    let cfg = HwConfig::default_config();
+    let fig8 = units_of("fig8.toml");
+    let fig5 = units_of("fig5.toml");
+    let uniform = units_of("uniform.toml");
+    for units in [&fig8, &fig5, &uniform] {
+        let r = estimate(&cfg, units);
+        assert!(r.unpriced.is_empty(), "{:?}", r.unpriced);
+        for u in &r.per_unit {
+            assert!(
+                units.contains(&u.name) || u.name.starts_with("fifo.") || u.name == "contexts",
+                "{} priced but not instantiated",
+                u.name
+            );
+        }
+        let has_pmu = units.iter().any(|u| u == "perturbation_max");
+        assert_eq!(
+            r.per_unit.iter().any(|u| u.name == "fifo.pmu_to_et"),
+            has_pmu
+        );
+    }
+    // Points only: no segment, arc or triangle field units, no sqrt or atan2: cheaper
+    // than fig. 8, which uses every kind.
+    let points = estimate(&cfg, &uniform);
+    let all = estimate(&cfg, &fig8);
+    assert!(
+        !points
+            .per_unit
+            .iter()
+            .any(|u| u.name == "root_solver.atan2")
+    );
+    assert!(points.total < all.total);
+    // fig. 5's explicit shell has perturbations: a perturbation max unit is priced.
+    let r = estimate(&cfg, &fig5);
+    assert!(r.per_unit.iter().any(|u| u.name == "perturbation_max"));
+}
+
+#[test]
+fn widths_and_lanes_drive_the_cost() {
+    let units = units_of("fig8.toml");
+    let base = HwConfig::default_config();
+    let c0 = estimate(&base, &units);
+    let mut narrow = base.clone();
+    narrow.formats.field.bits = 32;
+    narrow.formats.coefficient.bits = 32;
+    assert!(estimate(&narrow, &units).total < c0.total);
+    let mut lanes = base.clone();
+    lanes.units.root_solver.lanes *= 2;
+    let c1 = estimate(&lanes, &units);
+    for (a, b) in c0.per_unit.iter().zip(&c1.per_unit) {
+        assert_eq!(a.name, b.name);
+        if a.name.starts_with("root_solver") {
+            assert_eq!(b.total, 2.0 * a.total, "{}", a.name);
+        } else {
+            assert_eq!(b.total, a.total, "{}", a.name);
+        }
+    }
+    let mut fifo = base.clone();
+    fifo.fifos.bdu_to_rs *= 2;
+    let r = estimate(&fifo, &units);
+    let of = |r: &convpipe::cost::CostReport| {
+        r.per_unit
+            .iter()
+            .find(|u| u.name == "fifo.bdu_to_rs")
+            .unwrap()
+            .total
+    };
+    assert_eq!(of(&r), 2.0 * of(&c0));
+}
+
+#[test]
+fn simulate_reports_the_cost() {
+    let scene = Scene::load(&root().join("scenes/fig8.toml"))
+        .unwrap()
+        .with_size(16, 16);
+    let cfg = HwConfig::default_config();
+    let sim = simulate(
+        &scene,
+        &cfg,
+        Path::new("hw_model/default.toml"),
+        &SimulateOptions::default(),
+    )
+    .unwrap();
+    assert_eq!(sim.cost, estimate(&cfg, &sim.hw.units));
+    let json = sim.report_json();
+    assert_eq!(json["cost"]["total"].as_f64(), Some(sim.cost.total));
+    assert!(sim.summary().contains("cost:"));
+}
