@@ -1,19 +1,18 @@
-//! Automatic conservative shells per primitive kind (ALGORITHM.md §2).
+//! Automatic conservative shells per primitive kind (ALGORITHM.md §2; `docs/shells.md`
+//! has the proofs and the measured tightness).
 //!
-//! The ε-support of a primitive lies in the offset body `K ⊕ B(D)` of its skeleton `K`, with
-//! `D` from [`support::support_radius`]. The shell contains that body by construction:
+//! - point: the sphere of radius `D` ([`support::support_radius`]), exactly `{ f >= ε }`;
+//! - plane: the slab `|n·(x - p)| <= D`, a quadric, exactly `{ f >= ε }`;
+//! - segment, triangle, arc: one ellipsoid fitted to `{ f >= ε }` itself and proved to
+//!   contain it ([`certify`]), 1.01–1.5 times the region's volume.
 //!
-//! - point: the sphere of radius `D` (exact);
-//! - plane: the slab `|n·(x - p)| <= D`, a quadric (exact);
-//! - segment, triangle, arc: the skeleton is cut into pieces; each piece's offset body is
-//!   `conv(∪ B(g, D))` over a few points `g` whose hull contains the piece (its ends, its
-//!   vertices, or for an arc points on it and the tangent intersections between them); each
-//!   piece gets the minimum-volume ellipsoid of samples of that body, scaled until the
-//!   S-lemma certificate of [`mvee`] proves every ball `B(g, D)` inside. One piece's ellipsoid
-//!   is the base quadric; the others become perturbations `κ·q_P` where `P` is the piece's
-//!   ellipsoid grown by [`GROW`] and `κ` is large enough that `F_base + κ² q_P² >= 0` all over
-//!   the piece's ellipsoid (see [`perturbation`]). The cut with the least inside volume wins,
-//!   each extra perturbation having to earn [`GAIN_PER_PERTURBATION`].
+//! Fallback when certification fails (not seen in the measured range): a cover of the
+//! offset body `K ⊕ B(D)`. The skeleton is cut into pieces; each piece's offset body is
+//! `conv(∪ B(g, D))` over a few points `g` whose hull contains it, and gets the
+//! minimum-volume ellipsoid of samples of that body, scaled until the S-lemma certificate of
+//! [`mvee`] proves every ball inside. One ellipsoid is the base quadric, the others become
+//! perturbations ([`perturbation`]); the cut with the least inside volume wins, each extra
+//! perturbation having to earn [`GAIN_PER_PERTURBATION`].
 //!
 //! Everything is deterministic: no random numbers, fixed sample sets, fixed candidate order.
 

@@ -1,5 +1,5 @@
 //! Field-certified ellipsoids: one ellipsoid fitted to the true ε-support `{ f_i >= ε }` and
-//! proved to contain it, tighter than any offset body of the skeleton.
+//! proved to contain it; far tighter than ellipsoids around offset bodies of the skeleton.
 //!
 //! **Why the boundary suffices.** Let `E` be convex and contain the skeleton `K`. For `p`
 //! outside `E` let `q` be its nearest point of `E` and `n = (p - q)/|p - q|`; `E`, hence
@@ -11,10 +11,12 @@
 //! a cube-sphere grid, refined where needed. On a cell around `y_c` (every `y` within angle
 //! `α`, every world point within `ρ` of `x_c = o + L y_c`), Taylor's theorem gives
 //! `f(x) <= f(x_c) + max_cap (Lᵀ∇f(x_c))·(y - y_c) + ½ ρ² H`, where the middle term is the
-//! exact maximum of a linear function over the spherical cap and `H` bounds the kernel's
-//! Hessian norm over the cell: `w Σ_j m_j Ĥ(dist_j)` over small pieces of the skeleton of
-//! measure `m_j` enclosed in balls, `Ĥ` a decreasing majorant of `‖∇²h‖`. The cell passes
-//! when that bound is below `ε`; otherwise it is split, up to a depth limit.
+//! exact maximum of a linear function over the spherical cap (the cell lies in the cap of
+//! its corners' largest angle) and `H` bounds `‖∇²f‖` over the cell with `Ĥ`, a decreasing
+//! majorant of the kernel's `‖∇²h‖`, integrated by rearrangement over a centred segment or
+//! disc of the skeleton's measure at the cell's distance (segment, triangle), or summed over
+//! small sub-arcs held in balls (arc). The cell passes when that bound is below
+//! `ε (1 - 1e-6)`; otherwise it is split, up to a depth limit.
 
 use super::mvee::{self, Ellipsoid};
 use crate::arith::V3;
