@@ -416,3 +416,47 @@ fn ranges_and_a_proposal_that_meets_its_target_when_simulated() {
     assert!(sim.error.coverage_mismatch_frac <= 0.01);
     assert!(sim.cost.total > 0.0);
 }
+
+#[test]
+fn plots_are_written_without_a_system_font() {
+    // A fontconfig configuration with no font directory: labels cannot be laid out, and
+    // the figure must still be written (without text).
+    let conf = tmp("no-fonts.conf");
+    std::fs::write(
+        &conf,
+        "<?xml version=\"1.0\"?>\n<fontconfig></fontconfig>\n",
+    )
+    .unwrap();
+    let header = convpipe::explore::table::header(&["k".to_string()]);
+    let mut t = Table {
+        header: header.clone(),
+        rows: Vec::new(),
+    };
+    for p in 0..3 {
+        let mut r = vec!["0".to_string(); header.len()];
+        r[0] = p.to_string();
+        r[1] = (p * 2).to_string();
+        r[header.iter().position(|h| h == "cycles").unwrap()] = (100 + p).to_string();
+        r[header.iter().position(|h| h == "pixels_both_hit").unwrap()] = "5".into();
+        r[header.iter().position(|h| h == "depth_p99_abs").unwrap()] = format!("1e-{p}");
+        t.rows.push(r);
+    }
+    let csv = tmp("nofont.csv");
+    t.write(&csv).unwrap();
+    for ext in ["svg", "png"] {
+        let plot = tmp(&format!("nofont.{ext}"));
+        let out = run(
+            &[
+                "merge",
+                csv.to_str().unwrap(),
+                "-o",
+                tmp("nofont-merged.csv").to_str().unwrap(),
+                "--plot",
+                plot.to_str().unwrap(),
+            ],
+            &[("FONTCONFIG_FILE", conf.to_str().unwrap())],
+        );
+        ok(&out);
+        assert!(std::fs::metadata(&plot).unwrap().len() > 500, "{ext}");
+    }
+}

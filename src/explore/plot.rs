@@ -31,6 +31,8 @@ struct Data {
     cost: Vec<f64>,
     pareto: Vec<bool>,
     pareto_cost: Vec<bool>,
+    /// Rows that share no hit pixel with golden: no depth error to plot.
+    unmeasured: Vec<bool>,
     /// Per varied key: its name, the x of every row, and value labels for non-numbers.
     keys: Vec<(String, Vec<f64>, Option<Vec<String>>)>,
 }
@@ -74,6 +76,11 @@ impl Data {
             cost: t.floats("cost", source)?,
             pareto: bools(t, "pareto", source)?,
             pareto_cost: bools(t, "pareto_cost", source)?,
+            unmeasured: t
+                .error_keys(source)?
+                .iter()
+                .map(|k| !super::pareto::measurable(k))
+                .collect(),
             keys,
         })
     }
@@ -136,6 +143,9 @@ struct Panel<'a> {
     frontier: Option<&'a [bool]>,
     /// Join the least y per distinct x (error against a key).
     best_per_x: bool,
+    /// Rows drawn as crosses on the top edge instead of at their y (depth panels: the
+    /// rows that drew nothing golden drew).
+    unmeasured: Option<&'a [bool]>,
     x_names: Option<&'a [String]>,
 }
 
@@ -145,7 +155,12 @@ fn draw_panel<DB: DrawingBackend>(
     text: bool,
 ) -> Result<(), String> {
     let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
-    let (yr, floor) = log_span(p.y);
+    let skip = |i: usize| p.unmeasured.is_some_and(|u| u[i]);
+    let measured: Vec<f64> = (0..p.y.len())
+        .filter(|&i| !skip(i))
+        .map(|i| p.y[i])
+        .collect();
+    let (yr, floor) = log_span(&measured);
     let xr = span(p.x);
     let y_at = |y: f64| if y > 0.0 && y.is_finite() { y } else { floor };
     let mut b = ChartBuilder::on(area);
@@ -155,7 +170,9 @@ fn draw_panel<DB: DrawingBackend>(
             .x_label_area_size(44)
             .y_label_area_size(72);
     }
-    let mut chart = b.build_cartesian_2d(xr, yr.log_scale()).map_err(e)?;
+    let mut chart = b
+        .build_cartesian_2d(xr, yr.clone().log_scale())
+        .map_err(e)?;
     let int_x = p.x_names.is_some() || p.x.iter().all(|x| x.fract() == 0.0);
     {
         let mut mesh = chart.configure_mesh();
@@ -185,7 +202,7 @@ fn draw_panel<DB: DrawingBackend>(
             mesh.x_labels(0).y_labels(0).draw().map_err(e)?;
         }
     }
-    if p.y.contains(&0.0) {
+    if measured.contains(&0.0) {
         let xr = span(p.x);
         chart
             .draw_series(LineSeries::new(
@@ -203,12 +220,32 @@ fn draw_panel<DB: DrawingBackend>(
                 .map_err(e)?;
         }
     }
-    let pts: Vec<(f64, f64)> =
-        p.x.iter()
-            .zip(p.y)
-            .filter(|(x, _)| x.is_finite())
-            .map(|(&x, &y)| (x, y_at(y)))
-            .collect();
+    let pts: Vec<(f64, f64)> = (0..p.x.len())
+        .filter(|&i| p.x[i].is_finite() && !skip(i))
+        .map(|i| (p.x[i], y_at(p.y[i])))
+        .collect();
+    let top = yr.end / 1.6;
+    let nothing: Vec<(f64, f64)> = (0..p.x.len())
+        .filter(|&i| p.x[i].is_finite() && skip(i))
+        .map(|i| (p.x[i], top))
+        .collect();
+    chart
+        .draw_series(
+            nothing
+                .iter()
+                .map(|&q| Cross::new(q, 5, BLACK.stroke_width(2))),
+        )
+        .map_err(e)?;
+    if text && !nothing.is_empty() {
+        let xr = span(p.x);
+        chart
+            .draw_series(std::iter::once(Text::new(
+                "x: drew nothing golden drew",
+                (xr.start + 0.02 * (xr.end - xr.start), top / 2.5),
+                ("sans-serif", 12),
+            )))
+            .map_err(e)?;
+    }
     chart
         .draw_series(
             pts.iter()
@@ -269,6 +306,7 @@ fn draw_all<DB: DrawingBackend>(
             y: &d.depth,
             frontier: Some(&d.pareto),
             best_per_x: false,
+            unmeasured: Some(&d.unmeasured),
             x_names: None,
         },
         Panel {
@@ -279,6 +317,7 @@ fn draw_all<DB: DrawingBackend>(
             y: &d.depth,
             frontier: Some(&d.pareto_cost),
             best_per_x: false,
+            unmeasured: Some(&d.unmeasured),
             x_names: None,
         },
         Panel {
@@ -289,6 +328,7 @@ fn draw_all<DB: DrawingBackend>(
             y: &d.coverage,
             frontier: Some(&d.pareto),
             best_per_x: false,
+            unmeasured: None,
             x_names: None,
         },
         Panel {
@@ -299,13 +339,14 @@ fn draw_all<DB: DrawingBackend>(
             y: &d.coverage,
             frontier: Some(&d.pareto_cost),
             best_per_x: false,
+            unmeasured: None,
             x_names: None,
         },
     ];
     for (k, x, names) in &d.keys {
-        for (y, y_desc, what) in [
-            (&d.depth, DEPTH, "depth error"),
-            (&d.coverage, COVERAGE, "coverage mismatch"),
+        for (y, y_desc, what, unmeasured) in [
+            (&d.depth, DEPTH, "depth error", Some(&d.unmeasured[..])),
+            (&d.coverage, COVERAGE, "coverage mismatch", None),
         ] {
             panels.push(Panel {
                 title: format!("{what} against {k} (line: best per value)"),
@@ -315,6 +356,7 @@ fn draw_all<DB: DrawingBackend>(
                 y,
                 frontier: None,
                 best_per_x: true,
+                unmeasured,
                 x_names: names.as_deref(),
             });
         }

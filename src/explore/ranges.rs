@@ -4,8 +4,8 @@
 //! The "float model" ranges come from a range probe: the hardware model itself with every
 //! format widened to a 64-bit saturating word. The probe first runs with 40 integer bits
 //! (24 fractional) to find the magnitudes, then again with the integer bits that needs
-//! plus two and every remaining bit fractional, repeating while anything saturates, so its
-//! values follow the float model closely (the report gives the probe's own error against
+//! plus two (at most [`PROBE_MAX_INT_BITS`]) and every remaining bit fractional, repeating
+//! while anything saturates, so its values follow the float model closely (the report gives the probe's own error against
 //! golden to show it). Instrumenting the `f64` golden model instead would need counters
 //! in its arithmetic; the probe reuses the hardware model's range logging as it is.
 

@@ -121,11 +121,16 @@ impl Vary {
                     return Err(too_many());
                 }
                 Ok((0..n as usize)
-                    .map(|i| Value::Float(a + i as f64 * s))
+                    .map(|i| Value::Float(tidy(a + i as f64 * s)))
                     .collect())
             }
         }
     }
+}
+
+/// `x` to 13 significant digits: `0.1 + 2 · 0.1` is 0.3, not 0.30000000000000004.
+fn tidy(x: f64) -> f64 {
+    format!("{x:.12e}").parse().unwrap_or(x)
 }
 
 /// The text a value is written as in CSV cells and point labels.
@@ -312,7 +317,10 @@ mod tests {
         assert_eq!(ints(&Vary::parse("a=3..5").unwrap()), [3, 4, 5]);
         assert_eq!(ints(&Vary::parse("a=3..6:2").unwrap()), [3, 5]);
         let f = Vary::parse("a=0.1..0.3:0.1").unwrap();
-        assert_eq!(f.values.len(), 3);
+        assert_eq!(
+            f.values,
+            [Value::Float(0.1), Value::Float(0.2), Value::Float(0.3)]
+        );
         let l = Vary::parse("a=4,1,2").unwrap();
         assert_eq!(ints(&l), [4, 1, 2]);
         let s = Vary::parse("algorithm.envelope=tight,paper").unwrap();
