@@ -46,14 +46,12 @@ fn toml_v3(v: [f64; 3]) -> String {
     )
 }
 
-/// A coordinate: mostly ordinary, sometimes huge, tiny, at or past the 1e15 limit, or
-/// not finite.
+/// A coordinate: mostly ordinary, sometimes tiny, huge or at the 1e15 limit.
 fn coord() -> impl Strategy<Value = f64> {
     prop_oneof![
-        8 => -4.0..4.0f64,
+        9 => -4.0..4.0f64,
         1 => Just(0.0),
-        1 => prop::sample::select(vec![1e-12, -1e-9, 1e4, -1e4, 1e9, 1e15, -1e15, 2e15]),
-        1 => prop::sample::select(vec![f64::NAN, f64::INFINITY, f64::NEG_INFINITY]),
+        1 => prop::sample::select(vec![1e-12, -1e-9, 1e4, -1e4, 1e9, 1e15, -1e15]),
     ]
 }
 
@@ -61,35 +59,32 @@ fn v3() -> impl Strategy<Value = [f64; 3]> {
     [coord(), coord(), coord()]
 }
 
-/// A direction: mostly a unit-ish vector, sometimes zero or not finite.
+/// A direction: mostly any, sometimes an axis, rarely zero (which is invalid).
 fn direction() -> impl Strategy<Value = [f64; 3]> {
     prop_oneof![
-        6 => [-1.0..1.0f64, -1.0..1.0f64, -1.0..1.0f64],
-        2 => prop::sample::select(vec![[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, -1.0]]),
+        12 => [-1.0..1.0f64, -1.0..1.0f64, -1.0..1.0f64],
+        4 => prop::sample::select(vec![[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, -1.0]]),
         1 => Just([0.0, 0.0, 0.0]),
-        1 => v3(),
     ]
 }
 
-/// `radius`: the extremes the format allows and some it does not.
+/// `radius`: ordinary, or the extremes the format allows.
 fn radius() -> impl Strategy<Value = f64> {
     prop_oneof![
-        6 => 0.02..1.5f64,
+        7 => 0.02..1.5f64,
         3 => prop::sample::select(vec![1e-9, 1e-6, 1e-2, 10.0, 1e6, 1e15]),
-        1 => prop::sample::select(vec![0.0, -1.0, f64::NAN, f64::INFINITY]),
     ]
 }
 
 /// `roundness` B, the stiff (0.05) and soft (8) cases of the stress suite and beyond.
 fn roundness() -> impl Strategy<Value = f64> {
     prop_oneof![
-        4 => 0.3..3.0f64,
-        4 => prop::sample::select(vec![1e-4, 0.01, 0.05, 1.0, 8.0, 100.0, 1e6]),
-        1 => prop::sample::select(vec![0.0, -2.0, f64::NAN]),
+        1 => 0.3..3.0f64,
+        1 => prop::sample::select(vec![1e-4, 0.01, 0.05, 1.0, 8.0, 100.0, 1e6]),
     ]
 }
 
-/// One `[[primitive]]` table.
+/// One `[[primitive]]` table of any kind.
 fn primitive() -> impl Strategy<Value = String> {
     let common = (
         radius(),
@@ -101,25 +96,20 @@ fn primitive() -> impl Strategy<Value = String> {
         2 => (v3(), v3()).prop_map(|(a, b)| {
             format!("kind = \"segment\"\na = {}\nb = {}", toml_v3(a), toml_v3(b))
         }),
-        2 => (v3(), 0usize..3, -3.0..3.0f64, 0.0..400.0f64, any::<bool>()).prop_map(
-            |(c, axis, r, angle, perpendicular)| {
-                // An axis normal and a start perpendicular to it (or, sometimes, not).
-                let mut n = [0.0; 3];
-                n[axis] = 1.0;
-                let mut s = [0.0; 3];
-                s[(axis + 1) % 3] = r;
-                if !perpendicular {
-                    s[axis] = 0.5;
-                }
-                format!(
-                    "kind = \"arc\"\ncenter = {}\nnormal = {}\nstart = {}\nangle_deg = {}",
-                    toml_v3(c),
-                    toml_v3(n),
-                    toml_v3(s),
-                    toml_f64(angle)
-                )
-            }
-        ),
+        2 => (v3(), 0usize..3, -3.0..3.0f64, 0.0..=360.0f64).prop_map(|(c, axis, r, angle)| {
+            // An axis normal and a start perpendicular to it (r = 0: a point).
+            let mut n = [0.0; 3];
+            n[axis] = 1.0;
+            let mut s = [0.0; 3];
+            s[(axis + 1) % 3] = r;
+            format!(
+                "kind = \"arc\"\ncenter = {}\nnormal = {}\nstart = {}\nangle_deg = {}",
+                toml_v3(c),
+                toml_v3(n),
+                toml_v3(s),
+                toml_f64(angle)
+            )
+        }),
         2 => (v3(), v3(), v3()).prop_map(|(a, b, c)| {
             format!(
                 "kind = \"triangle\"\nvertices = [{}, {}, {}]",
@@ -131,7 +121,6 @@ fn primitive() -> impl Strategy<Value = String> {
         1 => (v3(), direction()).prop_map(|(p, n)| {
             format!("kind = \"plane\"\npoint = {}\nnormal = {}", toml_v3(p), toml_v3(n))
         }),
-        1 => Just("kind = \"blob\"\ncenter = [0.0, 0.0, 0.0]".to_string()),
     ];
     (kind, common).prop_map(|(k, (r, b, c))| {
         format!(
@@ -143,45 +132,27 @@ fn primitive() -> impl Strategy<Value = String> {
     })
 }
 
-/// The `[camera]` table: ordinary, extreme or degenerate.
+/// The `[camera]` table: ordinary or extreme (fov near 0 and 180°, near/far up to 1e9,
+/// the eye anywhere, any view direction and up).
 fn camera() -> impl Strategy<Value = String> {
     let near = prop_oneof![
         4 => 0.05..2.0f64,
-        2 => prop::sample::select(vec![1e-9, 1e-4, 100.0]),
-        1 => prop::sample::select(vec![0.0, -1.0, f64::NAN]),
+        1 => prop::sample::select(vec![1e-9, 1e-4, 100.0]),
     ];
     let ratio = prop_oneof![
         4 => 2.0..50.0f64,
-        2 => prop::sample::select(vec![1.0 + 1e-9, 1e5, 1e9]),
-        1 => prop::sample::select(vec![1.0, 0.5, f64::INFINITY]),
+        1 => prop::sample::select(vec![1.0 + 1e-9, 1e5, 1e9]),
     ];
     let fov = prop_oneof![
         4 => 10.0..120.0f64,
-        2 => prop::sample::select(vec![1e-6, 0.5, 179.9, 180.0, 0.0, -10.0]),
+        1 => prop::sample::select(vec![1e-6, 0.5, 179.9]),
     ];
-    let eye = prop_oneof![
-        4 => Just([0.0, 0.0, -6.0]),
-        3 => v3(),
-    ];
-    let look = prop_oneof![
-        4 => Just([0.0, 0.0, 1.0]),
-        2 => direction(),
-    ];
-    let up = prop_oneof![
-        4 => Just([0.0, 1.0, 0.0]),
-        1 => direction(),
-    ];
-    (
-        any::<bool>(),
-        eye,
-        look,
-        up,
-        fov,
-        prop_oneof![0.01..10.0f64, Just(0.0), Just(1e15)],
-        near,
-        ratio,
-    )
-        .prop_map(|(ortho, eye, look, up, fov, hh, near, ratio)| {
+    let half_height = prop_oneof![4 => 0.01..10.0f64, 1 => Just(1e-9), 1 => Just(1e15)];
+    let eye = prop_oneof![4 => Just([0.0, 0.0, -6.0]), 3 => v3()];
+    let look = prop_oneof![4 => Just([0.0, 0.0, 1.0]), 2 => direction()];
+    let up = prop_oneof![4 => Just([0.0, 1.0, 0.0]), 1 => direction()];
+    (any::<bool>(), eye, look, up, fov, half_height, near, ratio).prop_map(
+        |(ortho, eye, look, up, fov, hh, near, ratio)| {
             let target = [eye[0] + look[0], eye[1] + look[1], eye[2] + look[2]];
             let proj = if ortho {
                 format!(
@@ -202,10 +173,12 @@ fn camera() -> impl Strategy<Value = String> {
                 toml_f64(near),
                 toml_f64(near * ratio)
             )
-        })
+        },
+    )
 }
 
-/// An optional explicit shell around primitive 0.
+/// An optional explicit shell around primitive 0: an ellipsoid, or a random quadric
+/// with a perturbation.
 fn shell() -> impl Strategy<Value = String> {
     prop_oneof![
         3 => Just(String::new()),
@@ -227,15 +200,15 @@ fn shell() -> impl Strategy<Value = String> {
     ]
 }
 
-/// A whole scene file; images are tiny so that every valid scene renders in milliseconds.
-fn scene_text() -> impl Strategy<Value = String> {
-    let side = prop_oneof![8 => 1u32..=4, 1 => Just(0u32), 1 => Just(100_000u32)];
+/// A whole scene file, valid but for accidents (a zero direction, a shell without
+/// primitives); images are tiny so that every scene renders in milliseconds.
+fn valid_scene_text() -> impl Strategy<Value = String> {
     (
-        prop_oneof![4 => Just(0.5), 1 => prop::sample::select(vec![1e-9, 1e6, 0.0, f64::NAN])],
-        prop_oneof![4 => Just(0.01), 1 => prop::sample::select(vec![1e-9, 0.999, 0.0, 1.0])],
+        prop_oneof![4 => Just(0.5), 1 => prop::sample::select(vec![1e-9, 1e6])],
+        prop_oneof![4 => Just(0.01), 1 => prop::sample::select(vec![1e-9, 0.999])],
         camera(),
-        side.clone(),
-        side,
+        1u32..=4,
+        1u32..=4,
         prop::collection::vec(primitive(), 0..5),
         shell(),
     )
@@ -247,6 +220,80 @@ fn scene_text() -> impl Strategy<Value = String> {
                 prims.join("\n")
             )
         })
+}
+
+/// `text` with its `k`-th number (mod their count) replaced by `bad`.
+fn corrupt(text: &str, k: usize, bad: &str) -> String {
+    let is_delim = |c: char| " ,[]{}=\n".contains(c);
+    let mut spans = Vec::new();
+    let mut start = None;
+    for (i, c) in text.char_indices().chain([(text.len(), '\n')]) {
+        match (start, is_delim(c)) {
+            (None, false) => start = Some(i),
+            (Some(s), true) => {
+                if text[s..i].parse::<f64>().is_ok() {
+                    spans.push(s..i);
+                }
+                start = None;
+            }
+            _ => {}
+        }
+    }
+    match spans.get(k % spans.len().max(1)) {
+        Some(r) => format!("{}{bad}{}", &text[..r.start], &text[r.end..]),
+        None => text.to_string(),
+    }
+}
+
+/// Mostly valid scenes; a quarter with one number made invalid (not finite, zero,
+/// negative, too large, a string, an array, past the size limits).
+fn scene_text() -> impl Strategy<Value = String> {
+    let bad = prop::sample::select(vec![
+        "nan",
+        "inf",
+        "-inf",
+        "0",
+        "0.0",
+        "-1",
+        "-1e-300",
+        "1e300",
+        "2e15",
+        "100000",
+        "4294967296",
+        "\"x\"",
+        "[]",
+        "[1.0]",
+        "true",
+    ]);
+    (
+        valid_scene_text(),
+        prop::option::weighted(0.25, (any::<usize>(), bad)),
+    )
+        .prop_map(|(text, c)| match c {
+            Some((k, bad)) => corrupt(&text, k, bad),
+            None => text,
+        })
+}
+
+/// Most generated scenes are valid, so the fuzz reaches the renderers.
+#[test]
+fn most_generated_scenes_are_valid() {
+    use proptest::strategy::ValueTree;
+    use proptest::test_runner::TestRunner;
+    let mut runner = TestRunner::deterministic();
+    let strategy = scene_text();
+    let n = 400;
+    let valid = (0..n)
+        .filter(|_| {
+            let text = strategy.new_tree(&mut runner).unwrap().current();
+            Scene::parse(&text, Path::new("fuzz.toml")).is_ok()
+        })
+        .count();
+    eprintln!("{valid} of {n} generated scenes are valid");
+    assert!(
+        valid * 2 > n,
+        "only {valid} of {n} generated scenes are valid"
+    );
 }
 
 // ---------------------------------------------------------------------------------------
@@ -305,7 +352,8 @@ fn pipeline(text: &str, cfg: &HwConfig, hw_in_range: bool) {
     };
     for shell in scene_shells(&scene) {
         let c = check_shell(&scene, &shell, 64, 1);
-        assert!(c.violations <= 64);
+        assert!(c.violations <= c.samples, "{c:?}");
+        assert!(!c.max_field_outside.is_nan(), "{c:?}");
     }
     match golden::render(&scene, &cfg.options()) {
         Ok((frame, _)) => assert_frame(&frame, &scene, "golden", true),
@@ -509,7 +557,7 @@ fn assert_exit2(out: &Output, what: &str, context: &str) {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(!stderr.contains("panicked"), "{context}: panic: {stderr}");
     assert_eq!(out.status.code(), Some(2), "{context}: stderr = {stderr}");
-    let lines: Vec<&str> = stderr.lines().filter(|l| !l.starts_with("DBG")).collect();
+    let lines: Vec<&str> = stderr.lines().collect();
     if what.is_empty() {
         // clap's own usage errors span several lines; they still name no file.
         assert!(!lines.is_empty(), "{context}: nothing on stderr");

@@ -159,3 +159,59 @@ fn degenerate_images_and_the_eye_inside_agree_with_the_reference() {
     assert!(m.golden_vs_reference.depth_max_abs < 1e-9);
     assert_eq!(m.hw_vs_golden.pixels_both_hit, 128 * 128);
 }
+
+/// The command writes the document atomically, exits 0 when every scene ran and 1 when
+/// one could not (here: a scene that does not load), and refuses impossible sizes.
+#[test]
+fn the_command_writes_the_table_and_reports_broken_scenes() {
+    let bin = env!("CARGO_BIN_EXE_convpipe");
+    let dir = std::env::temp_dir().join(format!("convpipe-stability-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let scenes = dir.join("scenes");
+    std::fs::create_dir_all(&scenes).unwrap();
+    for f in ["image_1x1.toml", "empty_view.toml"] {
+        std::fs::copy(suite_dir().join(f), scenes.join(f)).unwrap();
+    }
+    let out = dir.join("out.md");
+    let run = |extra: &[&str]| {
+        let mut args = vec!["stability", "--scenes", scenes.to_str().unwrap()];
+        args.extend(["--out", out.to_str().unwrap()]);
+        args.extend(extra);
+        std::process::Command::new(bin)
+            .args(&args)
+            .output()
+            .unwrap()
+    };
+    let o = run(&["--width", "4", "--height", "3"]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let md = std::fs::read_to_string(&out).unwrap();
+    assert!(md.starts_with("# Stability"));
+    assert!(
+        md.contains("| `image_1x1.toml` | 4×3 |") && md.contains("| `empty_view.toml` | 4×3 |")
+    );
+    assert!(
+        md.contains("Nothing: every scene is within the tolerances."),
+        "{md}"
+    );
+
+    std::fs::write(scenes.join("broken.toml"), "threshold = nan\n").unwrap();
+    let o = run(&["--width", "4", "--height", "3"]);
+    assert_eq!(o.status.code(), Some(1));
+    let md = std::fs::read_to_string(&out).unwrap();
+    assert!(md.contains("| `broken.toml` | error: "), "{md}");
+
+    let o = run(&["--width", "65536", "--height", "65536"]);
+    assert_eq!(o.status.code(), Some(2));
+    let left: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains("convpipe-tmp"))
+        .collect();
+    assert!(left.is_empty(), "{left:?}");
+}
