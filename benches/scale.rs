@@ -6,8 +6,13 @@
 //!
 //! Run with `cargo bench --bench scale`. Knobs (environment): `SCALE_SIZES` (default
 //! `256,512,1024,2048,4096`), `SCALE_HW_MAX` (largest size for the hardware model,
-//! default 1024), `SCALE_COUNTS` (default `10,100,1000,10000,100000`), `SCALE_COUNT_SIZE`
-//! (image side of the count sweep, default 256). Not part of the test suite.
+//! default 512), `SCALE_UNIFORM_MAX` (largest size for `uniform.toml`, default 1024),
+//! `SCALE_COUNTS` (default `10,100,1000,10000,100000`), `SCALE_HW_COUNT_MAX` (most
+//! primitives for the hardware model, default 1000), `SCALE_COUNT_SIZE`
+//! (image side of the count sweep, default 256), `CONVPIPE_BIN` (the binary to measure),
+//! `SCALE_PLOT_ONLY=FILE.csv` (redraw `scale.svg` from an earlier `scale.csv`, measure
+//! nothing).
+//! Not part of the test suite.
 //!
 //! The count sweep's scenes are `n` points placed uniformly per unit volume in the view
 //! pyramid between depths 2.5 and 18 (as `scenes/uniform.toml`), with radius
@@ -19,13 +24,17 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-const BIN: &str = env!("CARGO_BIN_EXE_convpipe");
+/// The binary measured: `$CONVPIPE_BIN` if set (a fixed copy, while others rebuild), else
+/// the one cargo built with this bench.
+fn bin() -> String {
+    std::env::var("CONVPIPE_BIN").unwrap_or_else(|_| env!("CARGO_BIN_EXE_convpipe").into())
+}
 
 /// One measured run.
 struct Row {
-    sweep: &'static str,
+    sweep: String,
     scene: String,
-    model: &'static str,
+    model: String,
     side: u32,
     primitives: usize,
     render_ms: f64,
@@ -93,7 +102,7 @@ fn measure(dir: &Path, scene: &Path, model: &str, side: u32) -> Option<(f64, f64
     let stats = dir.join("stats.json");
     let out = Command::new("/usr/bin/time")
         .arg("-v")
-        .arg(BIN)
+        .arg(bin())
         .arg("render")
         .arg(scene)
         .args([
@@ -141,15 +150,22 @@ fn main() {
     std::fs::create_dir_all(&work).expect("temp directory");
     let scenes = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
     let sizes = env_list("SCALE_SIZES", "256,512,1024,2048,4096");
-    let hw_max = env_list("SCALE_HW_MAX", "1024")
+    let hw_max = env_list("SCALE_HW_MAX", "512")
         .first()
         .copied()
-        .unwrap_or(1024);
+        .unwrap_or(512);
     let counts = env_list("SCALE_COUNTS", "10,100,1000,10000,100000");
     let count_side = env_list("SCALE_COUNT_SIZE", "256")
         .first()
         .copied()
         .unwrap_or(256) as u32;
+    if let Ok(csv) = std::env::var("SCALE_PLOT_ONLY") {
+        let rows = read_csv(Path::new(&csv));
+        if let Err(e) = plot(&rows, &out_dir.join("scale.svg")) {
+            eprintln!("plot: {e}");
+        }
+        return;
+    }
     let mut rows = Vec::new();
     let mut push = |row: Row| {
         eprintln!(
@@ -165,18 +181,22 @@ fn main() {
         );
         rows.push(row);
     };
-    for (name, prims) in [("fig8", 9), ("uniform", 1000)] {
+    let uniform_max = env_list("SCALE_UNIFORM_MAX", "1024")
+        .first()
+        .copied()
+        .unwrap_or(1024);
+    for (name, prims, top) in [("fig8", 9, u64::MAX), ("uniform", 1000, uniform_max)] {
         let path = scenes.join(format!("{name}.toml"));
-        for &side in &sizes {
+        for &side in sizes.iter().filter(|&&s| s <= top) {
             for model in ["golden", "hw"] {
                 if model == "hw" && side > hw_max {
                     continue;
                 }
                 if let Some((ms, s, mb)) = measure(&work, &path, model, side as u32) {
                     push(Row {
-                        sweep: "size",
+                        sweep: "size".into(),
                         scene: name.into(),
-                        model,
+                        model: model.into(),
                         side: side as u32,
                         primitives: prims,
                         render_ms: ms,
@@ -187,15 +207,22 @@ fn main() {
             }
         }
     }
+    let hw_count_max = env_list("SCALE_HW_COUNT_MAX", "1000")
+        .first()
+        .copied()
+        .unwrap_or(1000);
     for &n in &counts {
         let path = work.join(format!("points_{n}.toml"));
         std::fs::write(&path, points_scene(n as usize)).expect("write a scene");
         for model in ["golden", "hw"] {
+            if model == "hw" && n > hw_count_max {
+                continue;
+            }
             if let Some((ms, s, mb)) = measure(&work, &path, model, count_side) {
                 push(Row {
-                    sweep: "count",
+                    sweep: "count".into(),
                     scene: format!("points_{n}"),
-                    model,
+                    model: model.into(),
                     side: count_side,
                     primitives: n as usize,
                     render_ms: ms,
@@ -228,6 +255,27 @@ fn main() {
     }
     let _ = std::fs::remove_dir_all(&work);
     eprintln!("wrote {}", out_dir.join("scale.csv").display());
+}
+
+/// The rows of a `scale.csv` this bench wrote.
+fn read_csv(path: &Path) -> Vec<Row> {
+    let text = std::fs::read_to_string(path).expect("read the CSV");
+    text.lines()
+        .skip(1)
+        .filter_map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            (f.len() == 9).then(|| Row {
+                sweep: f[0].into(),
+                scene: f[1].into(),
+                model: f[2].into(),
+                side: f[3].parse().unwrap_or(0),
+                primitives: f[5].parse().unwrap_or(0),
+                render_ms: f[6].parse().unwrap_or(0.0),
+                process_s: f[7].parse().unwrap_or(0.0),
+                max_rss_mb: f[8].parse().unwrap_or(0.0),
+            })
+        })
+        .collect()
 }
 
 /// Four log-log panels: render time and max RSS, against pixels and against primitives.
@@ -294,6 +342,8 @@ fn plot(rows: &[Row], path: &Path) -> Result<(), Box<dyn std::error::Error>> {
                 "primitives"
             })
             .y_desc(if memory { "MB" } else { "ms" })
+            .x_label_formatter(&|x| format!("{x:.0e}"))
+            .y_label_formatter(&|y| format!("{y}"))
             .draw()?;
         for (sw, scene, model, color) in series {
             if sw != sweep {

@@ -50,7 +50,7 @@ impl Quadratic {
     /// roots inside `(lo, hi)` split the range; each piece is inside or outside as a whole,
     /// decided at its midpoint (the stable root formula keeps the roots accurate).
     pub fn inside_hull(&self, lo: f64, hi: f64) -> Option<(f64, f64)> {
-        if !(hi >= lo) {
+        if hi.is_nan() || lo.is_nan() || hi < lo {
             return None;
         }
         let mut cuts = [lo, hi, hi, hi];
@@ -86,7 +86,7 @@ impl Quadratic {
     fn roots(&self) -> [Option<f64>; 2] {
         let (a, b, c) = (self.a, self.b, self.c);
         let scale = a.abs().max(b.abs()).max(c.abs());
-        if !(scale > 0.0) || !scale.is_finite() {
+        if scale == 0.0 || !scale.is_finite() {
             return [None, None];
         }
         if a.abs() <= 1e-14 * scale {
