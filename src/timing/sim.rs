@@ -70,6 +70,8 @@ struct Stage<T> {
     pipe: VecDeque<(u64, T)>,
     capacity: usize,
     c: UnitCounters,
+    /// Items that left the pipeline (for the fast-forward's quiescence check).
+    delivered: u64,
     /// This cycle: issuing, blocked at the output.
     busy_now: bool,
     stall_now: bool,
@@ -84,6 +86,7 @@ impl<T> Stage<T> {
             pipe: VecDeque::new(),
             capacity,
             c: UnitCounters::default(),
+            delivered: 0,
             busy_now: false,
             stall_now: false,
         }
@@ -100,6 +103,7 @@ impl<T> Stage<T> {
             }
             if deliver(item) {
                 self.pipe.pop_front();
+                self.delivered += 1;
             } else {
                 self.stall_now = true;
                 break;
@@ -141,6 +145,28 @@ impl<T> Stage<T> {
 
     fn idle(&self) -> bool {
         self.pipe.is_empty()
+    }
+
+    /// The first cycle after `now` at which this unit's behaviour can change by time
+    /// alone: its issue port frees, or its oldest pipeline item becomes ready.
+    fn next_event(&self, now: u64) -> u64 {
+        let mut t = u64::MAX;
+        if self.busy_until > now {
+            t = self.busy_until;
+        }
+        if let Some(&(ready, _)) = self.pipe.front()
+            && ready > now
+        {
+            t = t.min(ready);
+        }
+        t
+    }
+
+    /// Repeat the cycle classification `before → self.c` (one cycle's) `n` more times.
+    fn repeat_cycle(&mut self, before: &UnitCounters, n: u64) {
+        self.c.busy += (self.c.busy - before.busy) * n;
+        self.c.stalled += (self.c.stalled - before.stalled) * n;
+        self.c.starved += (self.c.starved - before.starved) * n;
     }
 }
 
@@ -194,6 +220,11 @@ pub struct Machine<'w> {
     rs: Stage<PixRef>,
     pixels_written: u64,
     last_progress: u64,
+    /// Stack steals between contexts (for the fast-forward's quiescence check).
+    steals: u64,
+    /// Skip runs of cycles in which nothing but time can change (exact; off only to
+    /// check that it is exact).
+    fast_forward: bool,
     history: Vec<Vec<u32>>,
     stride: u64,
     vcd: Option<VcdRecorder>,
@@ -226,6 +257,8 @@ impl<'w> Machine<'w> {
             rs: Stage::new(u.root_solver),
             pixels_written: 0,
             last_progress: 0,
+            steals: 0,
+            fast_forward: true,
             history: Vec::new(),
             stride: 1,
             vcd: None,
@@ -245,6 +278,13 @@ impl<'w> Machine<'w> {
         }
         m.contexts = contexts;
         m
+    }
+
+    /// Tick every cycle instead of skipping quiescent runs: the same [`Run`], slower
+    /// (the reference the fast-forward is checked against).
+    pub fn cycle_by_cycle(mut self) -> Self {
+        self.fast_forward = false;
+        self
     }
 
     /// Record waveforms for cycles in `window`.
@@ -322,6 +362,8 @@ impl<'w> Machine<'w> {
                 self.pixels_written,
                 self.et_to_bdu.stats().pushes,
             );
+            let events = self.events();
+            let counters = self.stage_counters();
             self.tick();
             let after = (
                 self.ct.c.items + self.pmu.c.items + self.et.c.items + self.bdu.c.items,
@@ -341,6 +383,9 @@ impl<'w> Machine<'w> {
                 || !self.rs.idle();
             if before != after || busy || pending && !self.any_stalled() {
                 self.last_progress = self.now;
+                if self.fast_forward && self.events() == events {
+                    self.skip_quiescent(&counters);
+                }
             } else if self.now - self.last_progress > limit {
                 return Err(SimError::Deadlock(limit, self.now));
             }
@@ -374,6 +419,114 @@ impl<'w> Machine<'w> {
             },
             vcd,
         ))
+    }
+
+    /// Everything that changes the machine's state (not its statistics) bumps one of
+    /// these: pushes, issues, deliveries, steals, framebuffer writes.
+    fn events(&self) -> u64 {
+        let fifos = [
+            &self.ctx_to_ct.stats(),
+            &self.ct_to_pmu.stats(),
+            &self.pmu_to_et.stats(),
+            &self.et_to_bdu.stats(),
+        ]
+        .iter()
+        .map(|s| s.pushes)
+        .sum::<u64>()
+            + self.bdu_to_rs.stats().pushes
+            + self.rs_to_fb.stats().pushes;
+        let stages = [&self.ct.c, &self.pmu.c, &self.et.c, &self.bdu.c, &self.rs.c]
+            .iter()
+            .map(|c| c.items)
+            .sum::<u64>()
+            + self.ct.delivered
+            + self.pmu.delivered
+            + self.et.delivered
+            + self.bdu.delivered
+            + self.rs.delivered;
+        fifos + stages + self.steals + self.pixels_written
+    }
+
+    fn stage_counters(&self) -> [UnitCounters; 5] {
+        [self.ct.c, self.pmu.c, self.et.c, self.bdu.c, self.rs.c]
+    }
+
+    /// The cycle just ticked (`self.now - 1`) changed no state: every following cycle
+    /// repeats it exactly (same classifications, same FIFO occupancies, no event) until
+    /// time alone frees an issue port or readies a pipeline item. Account those cycles
+    /// in one step; `before` holds the unit counters from before the ticked cycle.
+    fn skip_quiescent(&mut self, before: &[UnitCounters; 5]) {
+        let t = self.now - 1;
+        let mut end = [
+            self.ct.next_event(t),
+            self.pmu.next_event(t),
+            self.et.next_event(t),
+            self.bdu.next_event(t),
+            self.rs.next_event(t),
+        ]
+        .into_iter()
+        .min()
+        .unwrap_or(u64::MAX);
+        if end == u64::MAX {
+            return;
+        }
+        if let Some(v) = &self.vcd
+            && v.window.start < end
+            && v.window.end > self.now
+        {
+            end = end.min(v.window.start.max(self.now));
+        }
+        // Cycles `self.now .. end` are skipped.
+        if end <= self.now {
+            return;
+        }
+        let n = end - self.now;
+        self.ct.repeat_cycle(&before[0], n);
+        self.pmu.repeat_cycle(&before[1], n);
+        self.et.repeat_cycle(&before[2], n);
+        self.bdu.repeat_cycle(&before[3], n);
+        self.rs.repeat_cycle(&before[4], n);
+        self.ctx_to_ct.trace(n);
+        self.ct_to_pmu.trace(n);
+        if self.has_pmu {
+            self.pmu_to_et.trace(n);
+        }
+        self.et_to_bdu.trace(n);
+        self.bdu_to_rs.trace(n);
+        self.rs_to_fb.trace(n);
+        let mut c = self.now.div_ceil(self.stride) * self.stride;
+        while c < end {
+            self.sample_history();
+            c = (c / self.stride + 1) * self.stride;
+        }
+        self.now = end;
+        self.last_progress = end;
+    }
+
+    /// One history row of FIFO occupancies (every `stride` cycles; the stride doubles
+    /// when the history is full).
+    fn sample_history(&mut self) {
+        let occ = [
+            self.ctx_to_ct.len() as u32,
+            self.ct_to_pmu.len() as u32,
+            self.pmu_to_et.len() as u32,
+            self.et_to_bdu.len() as u32,
+            self.bdu_to_rs.len() as u32,
+            self.rs_to_fb.len() as u32,
+        ];
+        let has_pmu = self.has_pmu;
+        let row: Vec<u32> = occ
+            .iter()
+            .enumerate()
+            .filter(|&(k, _)| has_pmu || k != 2)
+            .map(|(_, &v)| v)
+            .collect();
+        self.history.push(row);
+        if self.history.len() >= 4096 {
+            let kept: Vec<Vec<u32>> = self.history.iter().step_by(2).cloned().collect();
+            self.history = kept;
+            self.stride *= 2;
+        }
     }
 
     fn any_stalled(&self) -> bool {
@@ -550,6 +703,7 @@ impl<'w> Machine<'w> {
                 let need = if self.contexts[j].in_flight { 1 } else { 2 };
                 if self.contexts[j].stack.len() >= need {
                     let mut t = self.contexts[j].stack.remove(0);
+                    self.steals += 1;
                     t.ctx = i as u16;
                     self.contexts[i].stack.push(t);
                     break;
@@ -594,18 +748,7 @@ impl<'w> Machine<'w> {
         self.bdu_to_rs.trace(1);
         self.rs_to_fb.trace(1);
         if self.now % self.stride == 0 {
-            let row: Vec<u32> = occ
-                .iter()
-                .enumerate()
-                .filter(|&(k, _)| has_pmu || k != 2)
-                .map(|(_, &v)| v)
-                .collect();
-            self.history.push(row);
-            if self.history.len() >= 4096 {
-                let kept: Vec<Vec<u32>> = self.history.iter().step_by(2).cloned().collect();
-                self.history = kept;
-                self.stride *= 2;
-            }
+            self.sample_history();
         }
         if let Some(v) = self.vcd.as_mut()
             && v.window.contains(&self.now)
