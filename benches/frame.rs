@@ -3,13 +3,19 @@
 //! `scenes/uniform.toml` (1000 small points). Sizes are small so a run stays short; the
 //! issue's targets (fig8 at 1024² golden) are the `golden/fig8/1024` row.
 //!
+//! The `timing/*` rows replay a recorded hardware-model frame in the timing model alone
+//! (`Machine::run`), timed in the thread's CPU time (the machine is shared); the simulated
+//! cycles per second are the frame's cycles (printed once) over that time.
+//!
 //! Run with `cargo bench --bench frame` (filter: `cargo bench --bench frame -- fig8/64`).
 //! Not part of the test suite.
 
 use convpipe::hw::{self, HwConfig};
 use convpipe::scene::Scene;
+use convpipe::timing::Machine;
 use convpipe::{golden, shell};
 use criterion::{Criterion, criterion_group, criterion_main};
+use std::hint::black_box;
 use std::path::Path;
 use std::time::Duration;
 
@@ -47,5 +53,52 @@ fn frames(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, frames);
+fn timing(c: &mut Criterion) {
+    let cfg = HwConfig::default_config();
+    let cfg_path = Path::new("hw_model/default.toml");
+    let tcfg = cfg.timing();
+    let mut g = c.benchmark_group("timing");
+    g.sample_size(10).warm_up_time(Duration::from_millis(300));
+    for (name, file, n) in [
+        ("fig8", "fig8.toml", 128u32),
+        ("fig5", "fig5.toml", 128),
+        ("uniform", "uniform.toml", 128),
+    ] {
+        let scene = load(file).with_size(n, n);
+        let r = hw::render(&scene, &cfg, cfg_path, true).expect("renders");
+        let work = r.work.expect("recorded");
+        let pmu = r.units.iter().any(|u| u == "perturbation_max");
+        let (run, _) = Machine::new(&work, &tcfg, pmu).run().expect("no deadlock");
+        eprintln!("timing/{name}/{n}: {} simulated cycles", run.cycles);
+        // This thread's CPU time, not wall time: the machine is shared. `ticked` is the
+        // same run without the fast-forward over quiescent cycles.
+        for ticked in [false, true] {
+            let id = format!("{name}/{n}{}", if ticked { "/ticked" } else { "" });
+            g.bench_function(id, |b| {
+                b.iter_custom(|iters| {
+                    let t0 = thread_cpu();
+                    for _ in 0..iters {
+                        let m = Machine::new(&work, &tcfg, pmu);
+                        let m = if ticked { m.cycle_by_cycle() } else { m };
+                        black_box(m.run().expect("no deadlock"));
+                    }
+                    thread_cpu() - t0
+                })
+            });
+        }
+    }
+    g.finish();
+}
+
+/// CPU time of the calling thread so far (Linux `/proc/thread-self/schedstat`; zero
+/// elsewhere).
+fn thread_cpu() -> Duration {
+    std::fs::read_to_string("/proc/thread-self/schedstat")
+        .ok()
+        .and_then(|s| s.split_whitespace().next()?.parse().ok())
+        .map(Duration::from_nanos)
+        .unwrap_or_default()
+}
+
+criterion_group!(benches, frames, timing);
 criterion_main!(benches);

@@ -72,6 +72,8 @@ struct Stage<T> {
     c: UnitCounters,
     /// Items that left the pipeline (for the fast-forward's quiescence check).
     delivered: u64,
+    /// How the last cycle was counted: 0 busy, 1 stalled, 2 starved.
+    class: u8,
     /// This cycle: issuing, blocked at the output.
     busy_now: bool,
     stall_now: bool,
@@ -87,6 +89,7 @@ impl<T> Stage<T> {
             capacity,
             c: UnitCounters::default(),
             delivered: 0,
+            class: 2,
             busy_now: false,
             stall_now: false,
         }
@@ -136,10 +139,13 @@ impl<T> Stage<T> {
         self.busy_now = now < self.busy_until;
         if self.busy_now {
             self.c.busy += 1;
+            self.class = 0;
         } else if self.stall_now || self.pipe.len() >= self.capacity {
             self.c.stalled += 1;
+            self.class = 1;
         } else {
             self.c.starved += 1;
+            self.class = 2;
         }
     }
 
@@ -162,11 +168,13 @@ impl<T> Stage<T> {
         t
     }
 
-    /// Repeat the cycle classification `before → self.c` (one cycle's) `n` more times.
-    fn repeat_cycle(&mut self, before: &UnitCounters, n: u64) {
-        self.c.busy += (self.c.busy - before.busy) * n;
-        self.c.stalled += (self.c.stalled - before.stalled) * n;
-        self.c.starved += (self.c.starved - before.starved) * n;
+    /// Count the last cycle's classification `n` more times.
+    fn repeat_cycle(&mut self, n: u64) {
+        match self.class {
+            0 => self.c.busy += n,
+            1 => self.c.stalled += n,
+            _ => self.c.starved += n,
+        }
     }
 }
 
@@ -363,7 +371,6 @@ impl<'w> Machine<'w> {
                 self.et_to_bdu.stats().pushes,
             );
             let events = self.events();
-            let counters = self.stage_counters();
             self.tick();
             let after = (
                 self.ct.c.items + self.pmu.c.items + self.et.c.items + self.bdu.c.items,
@@ -384,7 +391,7 @@ impl<'w> Machine<'w> {
             if before != after || busy || pending && !self.any_stalled() {
                 self.last_progress = self.now;
                 if self.fast_forward && self.events() == events {
-                    self.skip_quiescent(&counters);
+                    self.skip_quiescent();
                 }
             } else if self.now - self.last_progress > limit {
                 return Err(SimError::Deadlock(limit, self.now));
@@ -447,15 +454,11 @@ impl<'w> Machine<'w> {
         fifos + stages + self.steals + self.pixels_written
     }
 
-    fn stage_counters(&self) -> [UnitCounters; 5] {
-        [self.ct.c, self.pmu.c, self.et.c, self.bdu.c, self.rs.c]
-    }
-
     /// The cycle just ticked (`self.now - 1`) changed no state: every following cycle
     /// repeats it exactly (same classifications, same FIFO occupancies, no event) until
     /// time alone frees an issue port or readies a pipeline item. Account those cycles
-    /// in one step; `before` holds the unit counters from before the ticked cycle.
-    fn skip_quiescent(&mut self, before: &[UnitCounters; 5]) {
+    /// in one step.
+    fn skip_quiescent(&mut self) {
         let t = self.now - 1;
         let mut end = [
             self.ct.next_event(t),
@@ -481,11 +484,13 @@ impl<'w> Machine<'w> {
             return;
         }
         let n = end - self.now;
-        self.ct.repeat_cycle(&before[0], n);
-        self.pmu.repeat_cycle(&before[1], n);
-        self.et.repeat_cycle(&before[2], n);
-        self.bdu.repeat_cycle(&before[3], n);
-        self.rs.repeat_cycle(&before[4], n);
+        self.ct.repeat_cycle(n);
+        if self.has_pmu {
+            self.pmu.repeat_cycle(n);
+        }
+        self.et.repeat_cycle(n);
+        self.bdu.repeat_cycle(n);
+        self.rs.repeat_cycle(n);
         self.ctx_to_ct.trace(n);
         self.ct_to_pmu.trace(n);
         if self.has_pmu {
@@ -693,13 +698,15 @@ impl<'w> Machine<'w> {
     /// another context's stack.
     fn dispatch(&mut self) {
         let n = self.contexts.len();
+        // Round-robin indices without a division per step.
+        let wrap = |i: usize| if i >= n { i - n } else { i };
         for k in 0..n {
-            let i = (self.rr + k) % n;
+            let i = wrap(self.rr + k);
             if self.contexts[i].in_flight || !self.contexts[i].stack.is_empty() {
                 continue;
             }
             for d in 1..n {
-                let j = (i + d) % n;
+                let j = wrap(i + d);
                 let need = if self.contexts[j].in_flight { 1 } else { 2 };
                 if self.contexts[j].stack.len() >= need {
                     let mut t = self.contexts[j].stack.remove(0);
@@ -715,7 +722,7 @@ impl<'w> Machine<'w> {
             return;
         }
         for k in 0..n {
-            let i = (self.rr + k) % n;
+            let i = wrap(self.rr + k);
             let c = &mut self.contexts[i];
             if !c.in_flight
                 && let Some(mut t) = c.stack.pop()
@@ -723,7 +730,7 @@ impl<'w> Machine<'w> {
                 t.ctx = i as u16;
                 c.in_flight = true;
                 self.ctx_to_ct.push(t);
-                self.rr = (i + 1) % n;
+                self.rr = wrap(i + 1);
                 return;
             }
         }
@@ -747,7 +754,8 @@ impl<'w> Machine<'w> {
         self.et_to_bdu.trace(1);
         self.bdu_to_rs.trace(1);
         self.rs_to_fb.trace(1);
-        if self.now % self.stride == 0 {
+        // The stride is a power of two.
+        if self.now & (self.stride - 1) == 0 {
             self.sample_history();
         }
         if let Some(v) = self.vcd.as_mut()
