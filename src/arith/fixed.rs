@@ -99,7 +99,7 @@ fn shl_small(x: i128, k: u32) -> Option<i128> {
 }
 
 /// The exact value `x · 2^-f` into `dp`.
-#[inline]
+#[inline(always)]
 fn finish(x: i128, f: i32, dp: Datapath) -> Fx {
     let i = dp.info();
     let s = f - i.frac;
@@ -121,7 +121,7 @@ fn finish(x: i128, f: i32, dp: Datapath) -> Fx {
 }
 
 /// A rounded raw integer `q` into the word of `dp`.
-#[inline]
+#[inline(always)]
 fn fit(q: i128, dp: Datapath) -> Fx {
     let i = dp.info();
     if q >= i.lo && q <= i.hi {
@@ -212,7 +212,7 @@ fn finish_u128(p: u128, f: i32, dp: Datapath) -> Fx {
 }
 
 /// `xa · 2^-fa + xb · 2^-fb` into `dp`, whose fractional bits are `fa`.
-#[inline]
+#[inline(always)]
 fn add_aligned(xa: i128, fa: i32, xb: i128, fb: i32, dp: Datapath) -> Fx {
     if fb == fa {
         return fit(xa + xb, dp);
@@ -286,6 +286,10 @@ impl Fx {
     /// `x` into `dp`: the float's exact value, rounded and overflowed as `dp`'s format
     /// says; ±∞ saturate (in either overflow mode), NaN gives 0 and counts as invalid.
     pub fn from_f64(x: f64, dp: Datapath) -> Self {
+        if x == 0.0 {
+            // The units' most frequent constant: the same result and count as below.
+            return fit(0, dp);
+        }
         if x.is_nan() {
             stats::record_invalid(dp.info().id);
             return Fx { raw: 0, dp };
@@ -370,6 +374,11 @@ impl Real for Fx {
     #[inline]
     fn lit(self, x: f64) -> Self {
         Fx::from_f64(x, self.dp)
+    }
+
+    #[inline]
+    fn zero_like(self) -> Self {
+        fit(0, self.dp)
     }
 
     #[inline]

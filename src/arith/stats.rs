@@ -9,7 +9,7 @@
 use super::datapath::Datapath;
 use super::format::{Format, pow2};
 use serde::Serialize;
-use std::cell::RefCell;
+use std::cell::{RefCell, UnsafeCell};
 use std::collections::BTreeMap;
 
 /// One datapath's raw counters; `min`/`max` are at the datapath's own LSB.
@@ -37,7 +37,9 @@ const EMPTY: Counter = Counter {
 const FAST: usize = 128;
 
 thread_local! {
-    static TABLE: RefCell<[Counter; FAST]> = const { RefCell::new([EMPTY; FAST]) };
+    // Not a `RefCell`: every access is one of the short, non-reentrant closures below,
+    // and the borrow flag's check and update cost as much as the count itself.
+    static TABLE: UnsafeCell<[Counter; FAST]> = const { UnsafeCell::new([EMPTY; FAST]) };
     static MORE: RefCell<Vec<Counter>> = const { RefCell::new(Vec::new()) };
 }
 
@@ -45,7 +47,9 @@ thread_local! {
 fn with(id: u32, f: impl FnOnce(&mut Counter)) {
     let i = id as usize;
     if i < FAST {
-        TABLE.with(|t| f(&mut t.borrow_mut()[i]));
+        // SAFETY: the table is this thread's; `f` only updates one counter and calls
+        // nothing that touches the table, so no other reference to it exists meanwhile.
+        TABLE.with(|t| f(unsafe { &mut (*t.get())[i] }));
     } else {
         with_more(i - FAST, f);
     }
@@ -65,7 +69,8 @@ fn with_more(i: usize, f: impl FnOnce(&mut Counter)) {
 /// This thread's counters, in id order.
 fn this_thread(reset: bool) -> Vec<Counter> {
     let mut v: Vec<Counter> = TABLE.with(|t| {
-        let mut t = t.borrow_mut();
+        // SAFETY: as in `with`: no other reference to this thread's table is live.
+        let t = unsafe { &mut *t.get() };
         let v = t.to_vec();
         if reset {
             *t = [EMPTY; FAST];
