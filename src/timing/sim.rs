@@ -70,6 +70,10 @@ struct Stage<T> {
     pipe: VecDeque<(u64, T)>,
     capacity: usize,
     c: UnitCounters,
+    /// Items that left the pipeline (for the fast-forward's quiescence check).
+    delivered: u64,
+    /// How the last cycle was counted: 0 busy, 1 stalled, 2 starved.
+    class: u8,
     /// This cycle: issuing, blocked at the output.
     busy_now: bool,
     stall_now: bool,
@@ -84,6 +88,8 @@ impl<T> Stage<T> {
             pipe: VecDeque::new(),
             capacity,
             c: UnitCounters::default(),
+            delivered: 0,
+            class: 2,
             busy_now: false,
             stall_now: false,
         }
@@ -100,6 +106,7 @@ impl<T> Stage<T> {
             }
             if deliver(item) {
                 self.pipe.pop_front();
+                self.delivered += 1;
             } else {
                 self.stall_now = true;
                 break;
@@ -132,15 +139,42 @@ impl<T> Stage<T> {
         self.busy_now = now < self.busy_until;
         if self.busy_now {
             self.c.busy += 1;
+            self.class = 0;
         } else if self.stall_now || self.pipe.len() >= self.capacity {
             self.c.stalled += 1;
+            self.class = 1;
         } else {
             self.c.starved += 1;
+            self.class = 2;
         }
     }
 
     fn idle(&self) -> bool {
         self.pipe.is_empty()
+    }
+
+    /// The first cycle after `now` at which this unit's behaviour can change by time
+    /// alone: its issue port frees, or its oldest pipeline item becomes ready.
+    fn next_event(&self, now: u64) -> u64 {
+        let mut t = u64::MAX;
+        if self.busy_until > now {
+            t = self.busy_until;
+        }
+        if let Some(&(ready, _)) = self.pipe.front()
+            && ready > now
+        {
+            t = t.min(ready);
+        }
+        t
+    }
+
+    /// Count the last cycle's classification `n` more times.
+    fn repeat_cycle(&mut self, n: u64) {
+        match self.class {
+            0 => self.c.busy += n,
+            1 => self.c.stalled += n,
+            _ => self.c.starved += n,
+        }
     }
 }
 
@@ -194,6 +228,11 @@ pub struct Machine<'w> {
     rs: Stage<PixRef>,
     pixels_written: u64,
     last_progress: u64,
+    /// Stack steals between contexts (for the fast-forward's quiescence check).
+    steals: u64,
+    /// Skip runs of cycles in which nothing but time can change (exact; off only to
+    /// check that it is exact).
+    fast_forward: bool,
     history: Vec<Vec<u32>>,
     stride: u64,
     vcd: Option<VcdRecorder>,
@@ -226,6 +265,8 @@ impl<'w> Machine<'w> {
             rs: Stage::new(u.root_solver),
             pixels_written: 0,
             last_progress: 0,
+            steals: 0,
+            fast_forward: true,
             history: Vec::new(),
             stride: 1,
             vcd: None,
@@ -245,6 +286,13 @@ impl<'w> Machine<'w> {
         }
         m.contexts = contexts;
         m
+    }
+
+    /// Tick every cycle instead of skipping quiescent runs: the same [`Run`], slower
+    /// (the reference the fast-forward is checked against).
+    pub fn cycle_by_cycle(mut self) -> Self {
+        self.fast_forward = false;
+        self
     }
 
     /// Record waveforms for cycles in `window`.
@@ -322,6 +370,7 @@ impl<'w> Machine<'w> {
                 self.pixels_written,
                 self.et_to_bdu.stats().pushes,
             );
+            let events = self.events();
             self.tick();
             let after = (
                 self.ct.c.items + self.pmu.c.items + self.et.c.items + self.bdu.c.items,
@@ -341,6 +390,9 @@ impl<'w> Machine<'w> {
                 || !self.rs.idle();
             if before != after || busy || pending && !self.any_stalled() {
                 self.last_progress = self.now;
+                if self.fast_forward && self.events() == events {
+                    self.skip_quiescent();
+                }
             } else if self.now - self.last_progress > limit {
                 return Err(SimError::Deadlock(limit, self.now));
             }
@@ -374,6 +426,112 @@ impl<'w> Machine<'w> {
             },
             vcd,
         ))
+    }
+
+    /// Everything that changes the machine's state (not its statistics) bumps one of
+    /// these: pushes, issues, deliveries, steals, framebuffer writes.
+    fn events(&self) -> u64 {
+        let fifos = [
+            &self.ctx_to_ct.stats(),
+            &self.ct_to_pmu.stats(),
+            &self.pmu_to_et.stats(),
+            &self.et_to_bdu.stats(),
+        ]
+        .iter()
+        .map(|s| s.pushes)
+        .sum::<u64>()
+            + self.bdu_to_rs.stats().pushes
+            + self.rs_to_fb.stats().pushes;
+        let stages = [&self.ct.c, &self.pmu.c, &self.et.c, &self.bdu.c, &self.rs.c]
+            .iter()
+            .map(|c| c.items)
+            .sum::<u64>()
+            + self.ct.delivered
+            + self.pmu.delivered
+            + self.et.delivered
+            + self.bdu.delivered
+            + self.rs.delivered;
+        fifos + stages + self.steals + self.pixels_written
+    }
+
+    /// The cycle just ticked (`self.now - 1`) changed no state: every following cycle
+    /// repeats it exactly (same classifications, same FIFO occupancies, no event) until
+    /// time alone frees an issue port or readies a pipeline item. Account those cycles
+    /// in one step.
+    fn skip_quiescent(&mut self) {
+        let t = self.now - 1;
+        let mut end = [
+            self.ct.next_event(t),
+            self.pmu.next_event(t),
+            self.et.next_event(t),
+            self.bdu.next_event(t),
+            self.rs.next_event(t),
+        ]
+        .into_iter()
+        .min()
+        .unwrap_or(u64::MAX);
+        if end == u64::MAX {
+            return;
+        }
+        if let Some(v) = &self.vcd
+            && v.window.start < end
+            && v.window.end > self.now
+        {
+            end = end.min(v.window.start.max(self.now));
+        }
+        // Cycles `self.now .. end` are skipped.
+        if end <= self.now {
+            return;
+        }
+        let n = end - self.now;
+        self.ct.repeat_cycle(n);
+        if self.has_pmu {
+            self.pmu.repeat_cycle(n);
+        }
+        self.et.repeat_cycle(n);
+        self.bdu.repeat_cycle(n);
+        self.rs.repeat_cycle(n);
+        self.ctx_to_ct.trace(n);
+        self.ct_to_pmu.trace(n);
+        if self.has_pmu {
+            self.pmu_to_et.trace(n);
+        }
+        self.et_to_bdu.trace(n);
+        self.bdu_to_rs.trace(n);
+        self.rs_to_fb.trace(n);
+        let mut c = self.now.div_ceil(self.stride) * self.stride;
+        while c < end {
+            self.sample_history();
+            c = (c / self.stride + 1) * self.stride;
+        }
+        self.now = end;
+        self.last_progress = end;
+    }
+
+    /// One history row of FIFO occupancies (every `stride` cycles; the stride doubles
+    /// when the history is full).
+    fn sample_history(&mut self) {
+        let occ = [
+            self.ctx_to_ct.len() as u32,
+            self.ct_to_pmu.len() as u32,
+            self.pmu_to_et.len() as u32,
+            self.et_to_bdu.len() as u32,
+            self.bdu_to_rs.len() as u32,
+            self.rs_to_fb.len() as u32,
+        ];
+        let has_pmu = self.has_pmu;
+        let row: Vec<u32> = occ
+            .iter()
+            .enumerate()
+            .filter(|&(k, _)| has_pmu || k != 2)
+            .map(|(_, &v)| v)
+            .collect();
+        self.history.push(row);
+        if self.history.len() >= 4096 {
+            let kept: Vec<Vec<u32>> = self.history.iter().step_by(2).cloned().collect();
+            self.history = kept;
+            self.stride *= 2;
+        }
     }
 
     fn any_stalled(&self) -> bool {
@@ -540,16 +698,19 @@ impl<'w> Machine<'w> {
     /// another context's stack.
     fn dispatch(&mut self) {
         let n = self.contexts.len();
+        // Round-robin indices without a division per step.
+        let wrap = |i: usize| if i >= n { i - n } else { i };
         for k in 0..n {
-            let i = (self.rr + k) % n;
+            let i = wrap(self.rr + k);
             if self.contexts[i].in_flight || !self.contexts[i].stack.is_empty() {
                 continue;
             }
             for d in 1..n {
-                let j = (i + d) % n;
+                let j = wrap(i + d);
                 let need = if self.contexts[j].in_flight { 1 } else { 2 };
                 if self.contexts[j].stack.len() >= need {
                     let mut t = self.contexts[j].stack.remove(0);
+                    self.steals += 1;
                     t.ctx = i as u16;
                     self.contexts[i].stack.push(t);
                     break;
@@ -561,7 +722,7 @@ impl<'w> Machine<'w> {
             return;
         }
         for k in 0..n {
-            let i = (self.rr + k) % n;
+            let i = wrap(self.rr + k);
             let c = &mut self.contexts[i];
             if !c.in_flight
                 && let Some(mut t) = c.stack.pop()
@@ -569,7 +730,7 @@ impl<'w> Machine<'w> {
                 t.ctx = i as u16;
                 c.in_flight = true;
                 self.ctx_to_ct.push(t);
-                self.rr = (i + 1) % n;
+                self.rr = wrap(i + 1);
                 return;
             }
         }
@@ -593,19 +754,9 @@ impl<'w> Machine<'w> {
         self.et_to_bdu.trace(1);
         self.bdu_to_rs.trace(1);
         self.rs_to_fb.trace(1);
-        if self.now % self.stride == 0 {
-            let row: Vec<u32> = occ
-                .iter()
-                .enumerate()
-                .filter(|&(k, _)| has_pmu || k != 2)
-                .map(|(_, &v)| v)
-                .collect();
-            self.history.push(row);
-            if self.history.len() >= 4096 {
-                let kept: Vec<Vec<u32>> = self.history.iter().step_by(2).cloned().collect();
-                self.history = kept;
-                self.stride *= 2;
-            }
+        // The stride is a power of two.
+        if self.now & (self.stride - 1) == 0 {
+            self.sample_history();
         }
         if let Some(v) = self.vcd.as_mut()
             && v.window.contains(&self.now)
