@@ -41,8 +41,11 @@ pub fn interval<R: Real>(
     work: &mut DepthWork,
 ) -> Option<(u64, u64)> {
     let n = tree.len();
-    scratch.clear();
-    scratch.resize((levels as usize + 1) * n, coefs[0]);
+    // Levels below 0 are always written before they are read: only grow the buffer.
+    let need = (levels as usize + 1) * n;
+    if scratch.len() < need {
+        scratch.resize(need, coefs[0]);
+    }
     scratch[..n].copy_from_slice(&coefs[..n]);
     let ctx = Search {
         tree,
@@ -94,7 +97,15 @@ fn search<R: Real>(
         let (head, tail) = scratch.split_at_mut((level as usize + 1) * n);
         let parent = &head[level as usize * n..];
         let child = &mut tail[..n];
-        for q in 0..n {
+        // The base quadric's new coefficients stay in registers for the envelope test
+        // (reading them back from `child` stalls on the stores just made).
+        let mut base = if mask & 1 != 0 {
+            depth_child(&parent[0], k)
+        } else {
+            child[0]
+        };
+        child[0] = base;
+        for q in 1..n {
             if mask & (1 << q) != 0 {
                 child[q] = depth_child(&parent[q], k);
             }
@@ -102,6 +113,7 @@ fn search<R: Real>(
         work.steps += 1;
         if ctx.renormalize && super::coefficient_transformer::renormalize(child, tree, mask) {
             work.renormalizations += 1;
+            base = child[0];
         }
         let (r, m) = if n > 1 {
             work.pmu_runs += 1;
@@ -110,7 +122,7 @@ fn search<R: Real>(
             (ctx.pert, mask)
         };
         work.tests += 1;
-        if outside(upper_bound(&child[0], test), r) {
+        if outside(upper_bound(&base, test), r) {
             continue;
         }
         if let Some(found) = search(scratch, ctx, m, level + 1, c, front, work) {
