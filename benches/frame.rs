@@ -1,6 +1,6 @@
 //! Criterion benchmarks of whole frames: the golden model and the bit-accurate hardware
-//! model (`hw_model/default.toml`) on `scenes/fig8.toml`, and the golden model on
-//! `scenes/uniform.toml` (1000 small points). Sizes are small so a run stays short; the
+//! model (`hw_model/default.toml`) on `scenes/fig8.toml` and `scenes/uniform.toml` (1000
+//! small points). Sizes are small so a run stays short; the
 //! issue's targets (fig8 at 1024² golden) are the `golden/fig8/1024` row.
 //!
 //! The `timing/*` rows replay a recorded hardware-model frame in the timing model alone
@@ -31,10 +31,14 @@ fn frames(c: &mut Criterion) {
     let cfg = HwConfig::default_config();
     let cfg_path = Path::new("hw_model/default.toml");
     let mut g = c.benchmark_group("frame");
-    g.sample_size(10).warm_up_time(Duration::from_millis(500));
+    g.sample_size(10)
+        .warm_up_time(Duration::from_millis(300))
+        .measurement_time(Duration::from_secs(2));
+    // Sizes kept small enough for a few minutes on the shared 2-core machine: the
+    // hardware model runs to 128² only (it is ~10× the golden model).
     for (name, file, sizes) in [
-        ("fig8", "fig8.toml", &[64u32, 256, 1024][..]),
-        ("uniform", "uniform.toml", &[64, 256][..]),
+        ("fig8", "fig8.toml", &[64u32, 128, 256, 1024][..]),
+        ("uniform", "uniform.toml", &[64][..]),
     ] {
         for &n in sizes {
             let scene = load(file).with_size(n, n);
@@ -43,7 +47,7 @@ fn frames(c: &mut Criterion) {
             g.bench_function(format!("golden/{name}/{n}"), |b| {
                 b.iter(|| golden::render(&scene, &opts).expect("renders"))
             });
-            if n <= 256 {
+            if n <= 128 {
                 g.bench_function(format!("hw/{name}/{n}"), |b| {
                     b.iter(|| hw::render(&scene, &cfg, cfg_path, false).expect("renders"))
                 });

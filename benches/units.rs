@@ -166,5 +166,17 @@ fn fields(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, coefficient_steps, envelope, fields);
+/// Short runs: these are nanosecond operations, a second each is plenty.
+fn quick() -> Criterion {
+    Criterion::default()
+        .warm_up_time(std::time::Duration::from_millis(200))
+        .measurement_time(std::time::Duration::from_millis(800))
+        .sample_size(20)
+}
+
+criterion_group! {
+    name = benches;
+    config = quick();
+    targets = coefficient_steps, envelope, fields
+}
 criterion_main!(benches);

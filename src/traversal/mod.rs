@@ -127,7 +127,10 @@ pub struct Traversal<'s, R> {
 struct Block {
     x0: u32,
     y0: u32,
-    side: u32,
+    /// The block's part inside the image (its padding holds no pixels, so memory follows
+    /// the image, not the padded quadtree).
+    w: u32,
+    h: u32,
     pixels: Vec<Pixel>,
     counters: Counters,
     /// Work records of the block's tiles, `(level, index in level, work)`, when recording.
@@ -282,12 +285,9 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
             .collect();
         for b in results {
             total.add(&b.counters);
-            for dy in 0..b.side {
-                for dx in 0..b.side {
-                    let (x, y) = (b.x0 + dx, b.y0 + dy);
-                    if x < w && y < h {
-                        *frame.at_mut(x, y) = b.pixels[(dy * b.side + dx) as usize];
-                    }
+            for dy in 0..b.h {
+                for dx in 0..b.w {
+                    *frame.at_mut(b.x0 + dx, b.y0 + dy) = b.pixels[(dy * b.w + dx) as usize];
                 }
             }
             if let Some(t) = tree.as_mut() {
@@ -296,10 +296,10 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
                 }
                 if let Some(pw) = b.pixel_work {
                     let side = 1u32 << levels;
-                    for dy in 0..b.side {
-                        for dx in 0..b.side {
+                    for dy in 0..b.h {
+                        for dx in 0..b.w {
                             let (x, y) = (b.x0 + dx, b.y0 + dy);
-                            t.pixels[(y * side + x) as usize] = pw[(dy * b.side + dx) as usize];
+                            t.pixels[(y * side + x) as usize] = pw[(dy * b.w + dx) as usize];
                         }
                     }
                 }
@@ -312,14 +312,18 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
     fn block(&self, level: u32, bx: u32, by: u32, tile: &Tile<R>, record: bool) -> Block {
         let levels = self.setup.levels;
         let side = 1u32 << (levels - level);
+        let (x0, y0) = (bx * side, by * side);
+        let w = side.min(self.scene.image.width - x0);
+        let h = side.min(self.scene.image.height - y0);
         let mut out = Block {
-            x0: bx * side,
-            y0: by * side,
-            side,
-            pixels: vec![Pixel::miss(self.scene.image.background); (side * side) as usize],
+            x0,
+            y0,
+            w,
+            h,
+            pixels: vec![Pixel::miss(self.scene.image.background); (w * h) as usize],
             counters: Counters::default(),
             tiles: record.then(Vec::new),
-            pixel_work: record.then(|| vec![PixelWork::default(); (side * side) as usize]),
+            pixel_work: record.then(|| vec![PixelWork::default(); (w * h) as usize]),
         };
         let mut tiles: Vec<Tile<R>> = (0..=levels)
             .map(|_| Tile {
@@ -522,14 +526,14 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
         let hit = solver.solve(&rr, &w.spans, &mut w.root, &mut c.root);
         let dx = i - out.x0;
         let dy = j - out.y0;
-        let px = &mut out.pixels[(dy * out.side + dx) as usize];
+        let px = &mut out.pixels[(dy * out.w + dx) as usize];
         px.cost = PixelCost {
             tiles: self.setup.levels + 1,
             tests: (c.depth.tests - before.tests) as u32,
             field_evals: (c.root.field_evals - evals_before) as u32,
         };
         if let Some(pw) = out.pixel_work.as_mut() {
-            pw[(dy * out.side + dx) as usize] = PixelWork {
+            pw[(dy * out.w + dx) as usize] = PixelWork {
                 reached: true,
                 bdu_ops: (c.depth.steps - before.steps) as u32,
                 rs_ops: (c.root.field_evals - evals_before) as u32,
@@ -570,12 +574,10 @@ pub type Test = EnvelopeTest;
 impl Block {
     /// Record the level at which a region was culled, for the cost map.
     fn mark_culled(&mut self, x0: u32, y0: u32, side: u32, level: u32) {
-        for y in y0..y0 + side {
-            for x in x0..x0 + side {
+        for y in y0..(y0 + side).min(self.y0 + self.h) {
+            for x in x0..(x0 + side).min(self.x0 + self.w) {
                 let (dx, dy) = (x - self.x0, y - self.y0);
-                if dx < self.side && dy < self.side {
-                    self.pixels[(dy * self.side + dx) as usize].cost.tiles = level;
-                }
+                self.pixels[(dy * self.w + dx) as usize].cost.tiles = level;
             }
         }
     }
