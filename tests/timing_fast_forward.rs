@@ -9,7 +9,9 @@ use convpipe::traversal::{Datapaths, Setup, Traversal, WorkTree};
 use std::path::Path;
 
 fn work(name: &str, w: u32, h: u32) -> (WorkTree, bool) {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes").join(name);
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenes")
+        .join(name);
     let scene = Scene::load(&path).unwrap().with_size(w, h);
     let shells = convpipe::shell::scene_shells(&scene);
     let setup = Setup::new(&scene, &shells).unwrap();

@@ -431,27 +431,23 @@ impl<'w> Machine<'w> {
     /// Everything that changes the machine's state (not its statistics) bumps one of
     /// these: pushes, issues, deliveries, steals, framebuffer writes.
     fn events(&self) -> u64 {
-        let fifos = [
-            &self.ctx_to_ct.stats(),
-            &self.ct_to_pmu.stats(),
-            &self.pmu_to_et.stats(),
-            &self.et_to_bdu.stats(),
+        [
+            self.ctx_to_ct.stats().pushes,
+            self.ct_to_pmu.stats().pushes,
+            self.pmu_to_et.stats().pushes,
+            self.et_to_bdu.stats().pushes,
+            self.bdu_to_rs.stats().pushes,
+            self.rs_to_fb.stats().pushes,
+            self.ct.c.items + self.ct.delivered,
+            self.pmu.c.items + self.pmu.delivered,
+            self.et.c.items + self.et.delivered,
+            self.bdu.c.items + self.bdu.delivered,
+            self.rs.c.items + self.rs.delivered,
+            self.steals,
+            self.pixels_written,
         ]
         .iter()
-        .map(|s| s.pushes)
-        .sum::<u64>()
-            + self.bdu_to_rs.stats().pushes
-            + self.rs_to_fb.stats().pushes;
-        let stages = [&self.ct.c, &self.pmu.c, &self.et.c, &self.bdu.c, &self.rs.c]
-            .iter()
-            .map(|c| c.items)
-            .sum::<u64>()
-            + self.ct.delivered
-            + self.pmu.delivered
-            + self.et.delivered
-            + self.bdu.delivered
-            + self.rs.delivered;
-        fifos + stages + self.steals + self.pixels_written
+        .sum()
     }
 
     /// The cycle just ticked (`self.now - 1`) changed no state: every following cycle
