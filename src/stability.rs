@@ -384,7 +384,9 @@ datapaths that wrapped or saturated (and NaN inputs, `nan`), with counts. **fixe
 fired** lists every nonzero `extra` counter of the render stats that is not plain work,
 as golden/hw (e.g. `refinements`: adaptive root-solver splits; `bound_skips`: pieces
 skipped by a rigorous field bound; `extent_culls`, `depth_range_culls`: shells culled by
-their screen and depth extents). **ms** is host time of reference / golden / hw.
+their screen and depth extents; `field_clamps`, `root_checks_failed`, `tangent_roots`,
+`refine_budget_hits`: the root solver's stability measures, see `docs/stability.md`).
+**ms** is host time of reference / golden / hw.
 A scene **fails** when g↔ref coverage exceeds 0.2 % of the pixels or its depth p99
 exceeds 16 LSB16, or hw↔g coverage exceeds 0.2 % or its depth p99 exceeds 1 LSB16.
 ";

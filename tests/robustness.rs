@@ -518,10 +518,10 @@ proptest! {
 }
 
 /// A valid configuration whose worst case is 2^24 adaptive splits per piece: the root
-/// solver's refinement must be bounded per ray (issue 8: "bounded, counted"). Today a
-/// 5×4 image runs for minutes, hence ignored.
+/// solver's refinement must be bounded per ray (issue 8: "bounded, counted"); the per-ray
+/// budget (`root_solver.ray_refine_budget`, 4096) caps it (unbounded, a 5×4 image ran for
+/// minutes).
 #[test]
-#[ignore = "refine_tol = 1e-9 with max_refine = 24 runs for minutes on a 5x4 image"]
 fn tight_refinement_is_bounded_per_ray() {
     let text = hw::config::DEFAULT_TOML
         .replacen("refine_tol = 1e-3", "refine_tol = 1e-9", 1)
@@ -812,11 +812,10 @@ fn huge_images_and_bad_options_exit_2() {
     assert!(!png.exists());
 }
 
-/// `--width 65536 --height 65536` passes the option parser (each side is allowed) and,
-/// unlike the same size in the file, skips the 2^28-pixel check: the render then aborts
-/// allocating 240 GB. Ignored until the size overrides are validated like the file.
+/// `--width 65536 --height 65536` passes the option parser (each side is allowed); the
+/// size overrides must obey the 2^28-pixel limit like the file's `[image]` (unchecked,
+/// the render aborted allocating 240 GB).
 #[test]
-#[ignore = "--width/--height overrides skip the 2^28-pixel limit; the render aborts"]
 fn size_overrides_obey_the_pixel_limit() {
     let dir = temp_dir("override");
     let scene = dir.join("base.toml");
@@ -930,10 +929,9 @@ fn a_million_primitives_are_refused() {
 }
 
 /// The image limit (2^28 pixels) admits frames that need ~15 GB (56 bytes a pixel):
-/// such a render must fail cleanly rather than abort on allocation. Ignored until the
-/// renderers reserve their frame fallibly (issue 8); run under a memory limit.
+/// such a render must fail cleanly rather than abort on allocation (the command line
+/// reserves the frames fallibly first); run under a memory limit.
 #[test]
-#[ignore = "the frame allocation aborts (SIGABRT) instead of returning an error"]
 fn a_frame_too_big_for_memory_is_an_error() {
     let dir = temp_dir("bigframe");
     let scene = dir.join("base.toml");
@@ -1157,10 +1155,9 @@ fn sigint_while_rendering_leaves_no_files() {
 }
 
 /// SIGINT while an output is being written (its temporary exists) must leave neither
-/// the target nor the temporary. Today the default SIGINT action kills the process with
-/// the temporary in place; ignored until convpipe removes its temporaries on SIGINT.
+/// the target nor the temporary: the handler removes the registered temporaries and
+/// exits 130.
 #[test]
-#[ignore = "SIGINT during a write leaves .NAME.convpipe-tmp-PID behind (no signal handler yet)"]
 fn sigint_while_writing_leaves_no_temporaries() {
     let dir = temp_dir("sigint-write");
     let scene = dir.join("base.toml");

@@ -54,6 +54,9 @@ enum Command {
 
 /// Run the command line; returns the process exit code.
 pub fn main() -> i32 {
+    // SIGINT: remove the temporaries of files being written, then exit 130 (128 + SIGINT);
+    // finished outputs are complete (atomic renames), so nothing partial is left.
+    let _ = ctrlc::set_handler(|| convpipe::io::remove_temporaries_and_exit(130));
     let cli = match Cli::try_parse() {
         Ok(c) => c,
         Err(e) => {

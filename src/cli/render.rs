@@ -78,12 +78,24 @@ pub struct SizeArgs {
     pub height: Option<u32>,
 }
 
+/// Frames a command holds at once (two models compared, or a frame and its encoded copy).
+const FRAMES_HELD: u64 = 2;
+
 impl SizeArgs {
     /// Load `path` and apply the size overrides.
     pub fn load(&self, path: &Path) -> Result<Scene, Error> {
         let scene = Scene::load(path)?;
         let (w, h) = (scene.image.width, scene.image.height);
-        Ok(scene.with_size(self.width.unwrap_or(w), self.height.unwrap_or(h)))
+        let (w, h) = (self.width.unwrap_or(w), self.height.unwrap_or(h));
+        let cl = Path::new("<command line>");
+        if self.width.is_some() || self.height.is_some() {
+            // The same limit as the scene file's `[image]`.
+            convpipe::scene::check_image_size(w, h)
+                .map_err(|m| Error::input(cl, "image (--width, --height)", m))?;
+        }
+        // Fail cleanly now rather than abort on the frame allocation later.
+        convpipe::frame::preflight(w, h, FRAMES_HELD).map_err(|m| Error::input(cl, "image", m))?;
+        Ok(scene.with_size(w, h))
     }
 }
 

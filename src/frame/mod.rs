@@ -60,7 +60,43 @@ pub struct Frame {
     pub pixels: Vec<Pixel>,
 }
 
+/// Can `frames` frames of `width × height` be allocated now? Reserves and releases the
+/// memory fallibly, so that an image too big for memory is a clear error up front rather
+/// than an abort (SIGABRT) on the renderer's infallible allocation.
+pub fn preflight(width: u32, height: u32, frames: u64) -> Result<(), String> {
+    let pixels = u64::from(width) * u64::from(height);
+    let bytes = pixels
+        .saturating_mul(frames)
+        .saturating_mul(std::mem::size_of::<Pixel>() as u64);
+    let fail = || {
+        format!(
+            "{width} x {height} needs {:.1} GB for {frames} frame(s) of {} bytes a pixel; cannot allocate that",
+            bytes as f64 / 1e9,
+            std::mem::size_of::<Pixel>()
+        )
+    };
+    let n = usize::try_from(pixels.saturating_mul(frames)).map_err(|_| fail())?;
+    let mut v: Vec<Pixel> = Vec::new();
+    v.try_reserve_exact(n).map_err(|_| fail())?;
+    Ok(())
+}
+
 impl Frame {
+    /// A frame of misses, or an error when the memory cannot be allocated.
+    pub fn try_new(width: u32, height: u32, background: [f64; 3]) -> Result<Self, String> {
+        let n = width as usize * height as usize;
+        let mut pixels = Vec::new();
+        pixels
+            .try_reserve_exact(n)
+            .map_err(|_| format!("{width} x {height}: cannot allocate the frame ({n} pixels)"))?;
+        pixels.resize(n, Pixel::miss(background));
+        Ok(Self {
+            width,
+            height,
+            pixels,
+        })
+    }
+
     /// A frame of misses.
     pub fn new(width: u32, height: u32, background: [f64; 3]) -> Self {
         Self {

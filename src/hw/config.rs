@@ -119,6 +119,21 @@ impl HwConfig {
                 format!("must be at most 24, got {}", r.max_refine),
             );
         }
+        if !(1..=1 << 20).contains(&r.ray_refine_budget) {
+            return err(
+                "root_solver.ray_refine_budget",
+                format!("must be in 1..=1048576, got {}", r.ray_refine_budget),
+            );
+        }
+        if !(r.field_clamp == 0.0 || (r.field_clamp.is_finite() && r.field_clamp >= 1.0)) {
+            return err(
+                "root_solver.field_clamp",
+                format!(
+                    "must be 0 (off) or a finite number >= 1 (a multiple of T), got {}",
+                    r.field_clamp
+                ),
+            );
+        }
         if !(1..=40).contains(&r.root_levels) {
             return err(
                 "root_solver.root_levels",

@@ -5,6 +5,8 @@ pub mod file;
 pub(crate) mod locate;
 pub mod validate;
 
+pub use validate::check_image_size;
+
 use crate::field::Primitive;
 use crate::shell::FreeForm;
 use glam::DVec3;

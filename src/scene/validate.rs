@@ -270,6 +270,25 @@ fn camera(cx: &Ctx, c: &CameraFile) -> R<CameraSpec> {
     })
 }
 
+/// The image size limits of `[image]`, for size overrides too: each side in
+/// `1..=MAX_IMAGE_SIDE`, at most `MAX_IMAGE_PIXELS` in all. The message names the sizes.
+pub fn check_image_size(width: u32, height: u32) -> Result<(), String> {
+    for (name, v) in [("width", width), ("height", height)] {
+        if v < 1 || v > MAX_IMAGE_SIDE {
+            return Err(format!(
+                "{name} must be in 1..={MAX_IMAGE_SIDE} pixels, got {v}"
+            ));
+        }
+    }
+    let pixels = width as u64 * height as u64;
+    if pixels > MAX_IMAGE_PIXELS {
+        return Err(format!(
+            "{width} x {height} = {pixels} pixels; at most {MAX_IMAGE_PIXELS} (2^28) fit in memory with the per-pixel buffers"
+        ));
+    }
+    Ok(())
+}
+
 fn image(cx: &Ctx, i: &ImageFile) -> R<ImageSpec> {
     let side = |path: &str, v: i64| -> R<u32> {
         if v < 1 {
@@ -285,15 +304,7 @@ fn image(cx: &Ctx, i: &ImageFile) -> R<ImageSpec> {
     };
     let width = side("image.width", i.width)?;
     let height = side("image.height", i.height)?;
-    let pixels = width as u64 * height as u64;
-    if pixels > MAX_IMAGE_PIXELS {
-        return Err(cx.err(
-            "image",
-            format!(
-                "{width} x {height} = {pixels} pixels; at most {MAX_IMAGE_PIXELS} (2^28) fit in memory with the per-pixel buffers"
-            ),
-        ));
-    }
+    check_image_size(width, height).map_err(|m| cx.err("image", m))?;
     let background = cx.rgb("image.background", i.background)?;
     Ok(ImageSpec {
         width,

@@ -5,6 +5,7 @@ pub mod auto;
 pub mod bounds;
 pub mod certify;
 pub mod mvee;
+pub mod overlap;
 pub mod quadric;
 pub mod sample;
 pub mod support;
@@ -16,8 +17,8 @@ use crate::scene::Scene;
 /// Where a shell came from, which decides what it promises.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ShellOrigin {
-    /// Built for one primitive: contains `{ f_i >= shell_cutoff · T }`, so the field it cuts
-    /// off is at most ε.
+    /// Built for one primitive: contains `{ f_i >= ε k_i }` with `ε = shell_cutoff · T`
+    /// and `k_i <= 1` its cut factor, so the field it cuts off is at most `ε k_i <= ε`.
     Auto,
     /// `[[shell]]` number `k` of the scene file: contains the surface `{ f >= T }` of its
     /// primitives; what it cuts off is the user's choice.
@@ -36,7 +37,10 @@ pub struct Shell {
 }
 
 /// All shells of a scene: the explicit ones, then one automatic shell for each primitive
-/// no explicit shell lists. Primitives whose ε-support is empty get no shell at all (they
+/// no explicit shell lists. Primitive `i`'s shell cuts at `ε · k_i`, `k_i <= 1` from the
+/// number of cores its support reaches ([`overlap::cut_factors`]), so the truncations of
+/// all the shells that overlap where the surface lies stay near ε rather than `n ε`, and
+/// soft blends cut deeper ([`overlap::softness`]). Primitives whose ε-support is empty get no shell at all (they
 /// can never reach the threshold alone and contribute less than ε everywhere).
 pub fn scene_shells(scene: &Scene) -> Vec<Shell> {
     let mut covered = vec![false; scene.primitives.len()];
@@ -52,11 +56,13 @@ pub fn scene_shells(scene: &Scene) -> Vec<Shell> {
         });
     }
     let eps = scene.shell_cutoff * scene.threshold;
-    for (i, p) in scene.primitives.iter().enumerate() {
-        if covered[i] {
-            continue;
-        }
-        if let Some(form) = auto::shell_for(p, eps) {
+    let auto: Vec<usize> = (0..scene.primitives.len())
+        .filter(|&i| !covered[i])
+        .collect();
+    let factors = overlap::cut_factors(&scene.primitives, &auto, eps);
+    for (&i, &k) in auto.iter().zip(&factors) {
+        let p = &scene.primitives[i];
+        if let Some(form) = auto::shell_for(p, eps * k) {
             shells.push(Shell {
                 form,
                 primitives: vec![i],

@@ -5,6 +5,28 @@
 //! halving (shifts and adds). The paper's two sub-intervals are the default; an adaptive
 //! check against the exact field at each piece's midpoint splits pieces where one cubic
 //! is not accurate enough (stiff fields), bounded and counted.
+//!
+//! Stability measures (ALGORITHM.md §5, `docs/stability.md`), all exact or bounded:
+//!
+//! - **Field clamp.** Each primitive's contribution is clamped at `C = field_clamp · T`
+//!   (`C >= T`) before summing. This leaves the set `{ Σ f_i >= T }`, and so the first root,
+//!   exactly unchanged: if some `f_i >= C` the sum is `>= T` with or without the clamp,
+//!   otherwise nothing was clamped. It bounds the field datapath's range (a stiff
+//!   primitive's own field reaches `w ≈ T (1 + 1/B²)²`), and every kink it introduces lies
+//!   past the first root. Its derivative is clamped to `|df_i/dt| <= 2 s f_i`, which the
+//!   exact field satisfies (the kernel `(1 + s²r²)⁻²` has `|∇k| <= 2 s k` and each `f_i`
+//!   is a positive integral of it), and the value to the primitive's rigorous field bound
+//!   at the point: only values broken by the arithmetic are changed (stiff fields in
+//!   fixed point: a saturated denominator invents field far from the primitive).
+//! - **Root check.** A root found on an accepted piece is checked against the exact
+//!   field; when it is off by more than `refine_tol · T`, the piece is split at the root
+//!   (which brackets the true one) and solved again.
+//! - **Tangent roots.** A piece whose cubic stays below `T` but within the error bound
+//!   of it, or touches `T` without crossing, may hide a double root or invent one: the
+//!   exact field at the cubic's peak decides (`tangent_roots`).
+//! - **Per-ray budget.** All splits of one ray together are bounded by
+//!   `ray_refine_budget`; when it is spent the pieces are taken as they are
+//!   (`refine_budget_hits`), so no configuration makes a ray run unbounded.
 
 use crate::arith::{Dual, Real, V3};
 use crate::field::Primitive;
@@ -28,6 +50,14 @@ pub struct Options {
     pub max_piece_widths: f64,
     /// De Casteljau halvings that isolate a root (depth precision `piece / 2^levels`).
     pub root_levels: u32,
+    /// Most splits (adaptive, root check, tangent) of one ray, all pieces together.
+    pub ray_refine_budget: u32,
+    /// Each primitive's field is clamped at `field_clamp · T` (exact for `>= 1`; 0: off).
+    pub field_clamp: f64,
+    /// Check the exact field at each root and split there when it is off (adaptive only).
+    pub root_check: bool,
+    /// Decide near-tangent pieces by the exact field at the cubic's peak (adaptive only).
+    pub tangent_check: bool,
 }
 
 impl Default for Options {
@@ -39,6 +69,10 @@ impl Default for Options {
             max_refine: 12,
             max_piece_widths: 2.0,
             root_levels: 24,
+            ray_refine_budget: 4096,
+            field_clamp: 2.0,
+            root_check: true,
+            tangent_check: true,
         }
     }
 }
@@ -66,6 +100,54 @@ pub struct RootWork {
     pub bisections: u64,
     /// Pieces skipped because the primitives' field bounds sum below `T`.
     pub bound_skips: u64,
+    /// Rays whose refinement budget ran out.
+    pub refine_budget_hits: u64,
+    /// Near-tangent pieces decided by the exact field (a hit kept or refused).
+    pub tangent_roots: u64,
+    /// Roots whose exact field was off by more than the tolerance (piece split there).
+    pub root_checks_failed: u64,
+    /// Field values clamped at `field_clamp · T`, and derivatives clamped to `2 s f`.
+    pub field_clamps: u64,
+    /// Splits of the current ray (for the budget).
+    ray_refinements: u64,
+}
+
+impl RootWork {
+    /// Add another worker's counts.
+    pub fn add(&mut self, o: &RootWork) {
+        self.field_evals += o.field_evals;
+        self.pieces += o.pieces;
+        self.refinements += o.refinements;
+        self.bisections += o.bisections;
+        self.bound_skips += o.bound_skips;
+        self.refine_budget_hits += o.refine_budget_hits;
+        self.tangent_roots += o.tangent_roots;
+        self.root_checks_failed += o.root_checks_failed;
+        self.field_clamps += o.field_clamps;
+    }
+
+    /// The stability counters, under their stats names (`RenderStats::extra`).
+    pub fn stability_counters(&self) -> [(&'static str, u64); 4] {
+        [
+            ("refine_budget_hits", self.refine_budget_hits),
+            ("tangent_roots", self.tangent_roots),
+            ("root_checks_failed", self.root_checks_failed),
+            ("field_clamps", self.field_clamps),
+        ]
+    }
+
+    /// May the current ray split one more piece? Counts the first refusal per ray.
+    fn may_split(&mut self, budget: u32) -> bool {
+        if self.ray_refinements < u64::from(budget) {
+            self.ray_refinements += 1;
+            return true;
+        }
+        if self.ray_refinements == u64::from(budget) {
+            self.ray_refinements += 1;
+            self.refine_budget_hits += 1;
+        }
+        false
+    }
 }
 
 /// A ray in the field datapath's format.
@@ -109,6 +191,56 @@ pub fn eval_at<R: Real>(p: &Primitive, ray: &RayR<R>, t: R) -> (R, R) {
     );
     let f = p.field(q);
     (f.v, f.d[0])
+}
+
+/// [`eval_at`] with the stability clamp: the value in `[0, min(cap, U(x))]`, `U` the
+/// primitive's rigorous field bound at the point (the derivative 0 where `cap` binds), and
+/// `|df/dt| <= 2 s f` (the exact field's own bounds, see the module doc). On the exact
+/// field nothing changes; a value the arithmetic broke (a saturated denominator far from a
+/// stiff primitive reads as a field of 25 where it is 1e-10) is brought back into range.
+#[inline]
+fn eval_clamped<R: Real>(
+    p: &Primitive,
+    bound: &super::field_bound::Bound,
+    ray: &RayR<R>,
+    t: R,
+    cap: Option<R>,
+    work: &mut RootWork,
+) -> (R, R) {
+    let (f, d) = eval_at(p, ray, t);
+    let Some(cap) = cap else {
+        return (f, d);
+    };
+    let zero = f.zero_like();
+    // The bound first: a broken value above the cap must not pass as a clamped hit.
+    let x = ray.origin + ray.dir * t;
+    let u = bound.upper(x, zero);
+    let f = if f > u {
+        work.field_clamps += 1;
+        u
+    } else if f < zero {
+        // Every primitive's field is positive.
+        work.field_clamps += 1;
+        zero
+    } else {
+        f
+    };
+    if f >= cap {
+        if f > cap || d != zero {
+            work.field_clamps += 1;
+        }
+        return (cap, zero);
+    }
+    let lim = f * f.lit(2.0 * p.s);
+    if d > lim {
+        work.field_clamps += 1;
+        (f, lim)
+    } else if d < zero - lim {
+        work.field_clamps += 1;
+        (f, zero - lim)
+    } else {
+        (f, d)
+    }
 }
 
 /// Hermite cubic through `(t0, f0, d0)`, `(t1, f1, d1)`: value and derivative at `t`.
@@ -155,7 +287,9 @@ fn bernstein<R: Real>(a: R, b: R, pa: (R, R), pb: (R, R), t: R) -> [R; 4] {
 }
 
 /// First `t` in `[a, b]` where the cubic with control points `c` reaches 0 from below
-/// (or `a` if it starts at or above 0), by de Casteljau halving.
+/// (or `a` if it starts at or above 0), by de Casteljau halving. A leaf that touches 0
+/// without crossing is a tangent candidate: `touch` decides it (true: a hit there).
+#[allow(clippy::too_many_arguments)]
 fn first_root<R: Real>(
     c: [R; 4],
     a: R,
@@ -164,6 +298,7 @@ fn first_root<R: Real>(
     levels: u32,
     budget: &mut u32,
     work: &mut RootWork,
+    touch: &mut dyn FnMut(R, &mut RootWork) -> bool,
 ) -> Option<R> {
     let zero = a.zero_like();
     if c[0] >= zero {
@@ -178,20 +313,52 @@ fn first_root<R: Real>(
             let k = c[0] / (c[0] - c[3]);
             return Some(a + (b - a) * k);
         }
-        return Some(a + (b - a).shr(1));
+        let m = a + (b - a).shr(1);
+        return touch(m, work).then_some(m);
     }
     *budget -= 1;
     work.bisections += 1;
+    let (l, r) = split(c);
+    let m = a + (b - a).shr(1);
+    first_root(l, a, m, level + 1, levels, budget, work, touch)
+        .or_else(|| first_root(r, m, b, level + 1, levels, budget, work, touch))
+}
+
+/// De Casteljau halves of a cubic's control points.
+#[inline]
+fn split<R: Real>(c: [R; 4]) -> ([R; 4], [R; 4]) {
     let l1 = (c[0] + c[1]).shr(1);
     let m12 = (c[1] + c[2]).shr(1);
     let r2 = (c[2] + c[3]).shr(1);
     let l2 = (l1 + m12).shr(1);
     let r1 = (m12 + r2).shr(1);
     let mid = (l2 + r1).shr(1);
-    let m = a + (b - a).shr(1);
-    first_root([c[0], l1, l2, mid], a, m, level + 1, levels, budget, work)
-        .or_else(|| first_root([mid, r1, r2, c[3]], m, b, level + 1, levels, budget, work))
+    ([c[0], l1, l2, mid], [mid, r1, r2, c[3]])
 }
+
+/// Largest control point.
+#[inline]
+fn hull_max<R: Real>(c: &[R; 4]) -> R {
+    c[0].max(c[1]).max(c[2]).max(c[3])
+}
+
+/// Where on `[a, b]` the cubic `c` peaks, to `(b - a) / 2^PEAK_LEVELS`: halving, keeping
+/// the half whose control polygon reaches higher (shifts, adds and compares).
+fn peak<R: Real>(mut c: [R; 4], mut a: R, mut b: R) -> R {
+    for _ in 0..PEAK_LEVELS {
+        let (l, r) = split(c);
+        let m = a + (b - a).shr(1);
+        if hull_max(&l) >= hull_max(&r) {
+            (c, b) = (l, m);
+        } else {
+            (c, a) = (r, m);
+        }
+    }
+    a + (b - a).shr(1)
+}
+
+/// Halvings that locate a near-tangent piece's peak.
+const PEAK_LEVELS: u32 = 10;
 
 /// The solver for one scene: its primitives, threshold and parameters.
 pub struct RootSolver<'a> {
@@ -216,6 +383,8 @@ impl<'a> RootSolver<'a> {
         }
         let proto = spans[0].ta;
         let tt = proto.lit(self.threshold);
+        let cap = self.cap(proto);
+        work.ray_refinements = 0;
         let nsub = self.opts.subintervals.max(1) as usize;
         let stride = nsub + 1;
         // Per-span nodes: each primitive's own field at its own nodes (the paper's scheme).
@@ -232,7 +401,8 @@ impl<'a> RootSolver<'a> {
                 } else {
                     s.ta + len * proto.lit(k as f64 / nsub as f64)
                 };
-                let (f, d) = eval_at(p, ray, t);
+                let bound = &self.bounds[s.prim as usize];
+                let (f, d) = eval_clamped(p, bound, ray, t, cap, work);
                 work.field_evals += 1;
                 scratch.nodes.push((t, f, d));
                 scratch.breaks.push(t);
@@ -284,7 +454,13 @@ impl<'a> RootSolver<'a> {
         hit
     }
 
-    /// Exact sum of the active primitives' field and `df/dt` at `t`.
+    /// The clamp value `field_clamp · T` (never below `T`), or `None` when off.
+    fn cap<R: Real>(&self, proto: R) -> Option<R> {
+        let k = self.opts.field_clamp;
+        (k > 0.0 && k.is_finite()).then(|| proto.lit(self.threshold * k.max(1.0)))
+    }
+
+    /// Exact (clamped) sum of the active primitives' field and `df/dt` at `t`.
     fn exact<R: Real>(
         &self,
         ray: &RayR<R>,
@@ -294,9 +470,11 @@ impl<'a> RootSolver<'a> {
         work: &mut RootWork,
     ) -> (R, R) {
         let zero = t.zero_like();
+        let cap = self.cap(t);
         let mut sum = (zero, zero);
         for &k in active {
-            let (f, d) = eval_at(&self.prims[spans[k as usize].prim as usize], ray, t);
+            let i = spans[k as usize].prim as usize;
+            let (f, d) = eval_clamped(&self.prims[i], &self.bounds[i], ray, t, cap, work);
             sum = (sum.0 + f, sum.1 + d);
         }
         work.field_evals += active.len() as u64;
@@ -342,16 +520,12 @@ impl<'a> RootSolver<'a> {
                 let fm = self.exact(ray, spans, active, m, work);
                 let (pm, _) = hermite((a, pa.0, pa.1), (b, pb.0, pb.1), m);
                 let err = (fm.0 - pm).abs();
-                if long || err > tt * tt.lit(self.opts.refine_tol) {
+                if (long || err > tt * tt.lit(self.opts.refine_tol))
+                    && work.may_split(self.opts.ray_refine_budget)
+                {
                     work.refinements += 1;
-                    let (ea, eb) = if exact_ends {
-                        (pa, pb)
-                    } else {
-                        (
-                            self.exact(ray, spans, active, a, work),
-                            self.exact(ray, spans, active, b, work),
-                        )
-                    };
+                    let (ea, eb) =
+                        self.exact_ends(ray, spans, active, a, b, pa, pb, exact_ends, work);
                     return self
                         .piece(ray, spans, active, a, m, ea, fm, tt, level + 1, true, work)
                         .or_else(|| {
@@ -359,8 +533,99 @@ impl<'a> RootSolver<'a> {
                         });
                 }
             }
+            return self.accepted(
+                ray, spans, active, a, b, pa, pb, tt, c, level, exact_ends, work,
+            );
         }
         let mut budget = 16 * levels.max(1);
-        first_root(c, a, b, 0, levels, &mut budget, work)
+        first_root(c, a, b, 0, levels, &mut budget, work, &mut |_, _| true)
+    }
+
+    /// Exact field at both ends of a piece (as given when they already are).
+    #[allow(clippy::too_many_arguments)]
+    fn exact_ends<R: Real>(
+        &self,
+        ray: &RayR<R>,
+        spans: &[Span<R>],
+        active: &[u32],
+        a: R,
+        b: R,
+        pa: (R, R),
+        pb: (R, R),
+        exact_ends: bool,
+        work: &mut RootWork,
+    ) -> ((R, R), (R, R)) {
+        if exact_ends {
+            (pa, pb)
+        } else {
+            (
+                self.exact(ray, spans, active, a, work),
+                self.exact(ray, spans, active, b, work),
+            )
+        }
+    }
+
+    /// A piece the adaptive check accepted (adaptive mode): its first root, with the
+    /// tangent decision and the check of the root against the exact field.
+    #[allow(clippy::too_many_arguments)]
+    fn accepted<R: Real>(
+        &self,
+        ray: &RayR<R>,
+        spans: &[Span<R>],
+        active: &[u32],
+        a: R,
+        b: R,
+        pa: (R, R),
+        pb: (R, R),
+        tt: R,
+        c: [R; 4],
+        level: u32,
+        exact_ends: bool,
+        work: &mut RootWork,
+    ) -> Option<R> {
+        let zero = a.zero_like();
+        let tol = tt * tt.lit(self.opts.refine_tol);
+        if self.opts.tangent_check && c[0] < zero && c[3] < zero && hull_max(&c) < zero {
+            // Below T but within the error bound of it: a double root may hide here.
+            if hull_max(&c) + tol >= zero {
+                work.tangent_roots += 1;
+                let tp = peak(c, a, b);
+                let fp = self.exact(ray, spans, active, tp, work);
+                if fp.0 < tt {
+                    return None;
+                }
+                // The exact field reaches T by the peak: a crossing lies in [a, tp].
+                let (ea, _) = self.exact_ends(ray, spans, active, a, b, pa, pb, exact_ends, work);
+                let cl = bernstein(a, tp, ea, fp, tt);
+                let mut budget = 16 * self.opts.root_levels.max(1);
+                let levels = self.opts.root_levels;
+                return first_root(cl, a, tp, 0, levels, &mut budget, work, &mut |_, _| true);
+            }
+            return None;
+        }
+        let levels = self.opts.root_levels;
+        let mut budget = 16 * levels.max(1);
+        let tangent = self.opts.tangent_check;
+        let mut touch = |t: R, w: &mut RootWork| {
+            if !tangent {
+                return true;
+            }
+            w.tangent_roots += 1;
+            self.exact(ray, spans, active, t, w).0 >= tt
+        };
+        let r = first_root(c, a, b, 0, levels, &mut budget, work, &mut touch)?;
+        if !self.opts.root_check || !(r > a) || level >= self.opts.max_refine {
+            return Some(r);
+        }
+        let fr = self.exact(ray, spans, active, r, work);
+        if (fr.0 - tt).abs() <= tol || !work.may_split(self.opts.ray_refine_budget) {
+            return Some(r);
+        }
+        // Off by more than the tolerance: split at the root, which brackets the true one.
+        work.root_checks_failed += 1;
+        work.refinements += 1;
+        let (ea, eb) = self.exact_ends(ray, spans, active, a, b, pa, pb, exact_ends, work);
+        self.piece(ray, spans, active, a, r, ea, fr, tt, level + 1, true, work)
+            .or_else(|| self.piece(ray, spans, active, r, b, fr, eb, tt, level + 1, true, work))
     }
 }
