@@ -28,9 +28,9 @@ fn work(name: &str, w: u32, h: u32) -> (WorkTree, bool) {
 
 fn configs() -> Vec<TimingConfig> {
     let base = convpipe::hw::HwConfig::default_config().timing();
-    let mut v = vec![base.clone()];
+    let mut v = vec![base];
     for (contexts, depth, lanes, latency) in [(1, 1, 1, 1), (32, 64, 8, 40), (2, 3, 1, 7)] {
-        let mut c = base.clone();
+        let mut c = base;
         c.contexts = contexts;
         c.fifos = FifoDepths::uniform(depth);
         c.units.root_solver.lanes = lanes;

@@ -2,6 +2,8 @@
 //!
 //! `Dual<R, 3>` gives a closed form's gradient, `Dual<R, 1>` its derivative along a ray
 //! (`df/dt`), with no second hand-written formula to drift out of step with the first.
+// The derivative loops index two or three arrays in step; an index reads plainest.
+#![allow(clippy::needless_range_loop)]
 
 use super::Real;
 use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
@@ -36,7 +38,7 @@ impl<R: Real, const N: usize> Dual<R, N> {
     fn chain(self, gv: R, dg: R) -> Self {
         let mut d = self.d;
         for x in d.iter_mut() {
-            *x = *x * dg;
+            *x *= dg;
         }
         Self { v: gv, d }
     }
@@ -54,9 +56,9 @@ impl<R: Real, const N: usize> Add for Dual<R, N> {
     type Output = Self;
     #[inline]
     fn add(mut self, o: Self) -> Self {
-        self.v = self.v + o.v;
+        self.v += o.v;
         for i in 0..N {
-            self.d[i] = self.d[i] + o.d[i];
+            self.d[i] += o.d[i];
         }
         self
     }
@@ -66,9 +68,9 @@ impl<R: Real, const N: usize> Sub for Dual<R, N> {
     type Output = Self;
     #[inline]
     fn sub(mut self, o: Self) -> Self {
-        self.v = self.v - o.v;
+        self.v -= o.v;
         for i in 0..N {
-            self.d[i] = self.d[i] - o.d[i];
+            self.d[i] -= o.d[i];
         }
         self
     }

@@ -500,6 +500,7 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
             let z1 = -1.0 + 2.0 * (last + 1) as f64 / cells;
             let ta = self.setup.t_at_ndc(&ray, z0).max(ray.t_near);
             let tb = self.setup.t_at_ndc(&ray, z1).min(ray.t_far);
+            #[allow(clippy::neg_cmp_op_on_partial_ord)] // NaN-safe: a NaN bound skips too
             if !(tb > ta) {
                 continue;
             }

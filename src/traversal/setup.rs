@@ -148,6 +148,7 @@ fn extent(form: &FreeForm, world_to_root: &DMat4, side: u32) -> Option<ShellExte
             1.0,
         );
         let q = *world_to_root * p;
+        #[allow(clippy::neg_cmp_op_on_partial_ord)] // NaN-safe: a NaN `w` is behind too
         if !(q.w > 0.0) {
             return None;
         }

@@ -47,39 +47,6 @@ pub fn depth_child<R: Real>(a: &Coefs<R>, k: i8) -> Coefs<R> {
     c
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::arith::V3;
-    use crate::shell::Quadric;
-
-    fn lcg(state: &mut u64) -> f64 {
-        *state = state
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((*state >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-    }
-
-    #[test]
-    fn steps_equal_direct_substitution() {
-        let mut s = 7u64;
-        for _ in 0..200 {
-            let q = Quadric::new(std::array::from_fn(|_| lcg(&mut s) * 3.0));
-            let p = V3::new(lcg(&mut s), lcg(&mut s), lcg(&mut s));
-            for (i, j) in [(-1, -1), (-1, 1), (1, -1), (1, 1)] {
-                let c = Quadric::new(quad_child(&q.a, i, j));
-                let x = V3::new((p.x + i as f64) / 2.0, (p.y + j as f64) / 2.0, p.z);
-                assert!((c.eval(p) - q.eval(x)).abs() < 1e-12);
-            }
-            for k in [-1, 1] {
-                let c = Quadric::new(depth_child(&q.a, k));
-                let x = V3::new(p.x, p.y, (p.z + k as f64) / 2.0);
-                assert!((c.eval(p) - q.eval(x)).abs() < 1e-12);
-            }
-        }
-    }
-}
-
 /// Block floating point (ALGORITHM.md §5): when every live quadric of a shell has fallen
 /// below a quarter of full scale (its base) or a half (its perturbations), scale the base
 /// by 4 and the perturbations by 2 — shifts that keep `F + Σ Q²` scaled by one positive
@@ -117,4 +84,37 @@ pub fn renormalize<R: Real>(
         }
     }
     true
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::arith::V3;
+    use crate::shell::Quadric;
+
+    fn lcg(state: &mut u64) -> f64 {
+        *state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((*state >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+    }
+
+    #[test]
+    fn steps_equal_direct_substitution() {
+        let mut s = 7u64;
+        for _ in 0..200 {
+            let q = Quadric::new(std::array::from_fn(|_| lcg(&mut s) * 3.0));
+            let p = V3::new(lcg(&mut s), lcg(&mut s), lcg(&mut s));
+            for (i, j) in [(-1, -1), (-1, 1), (1, -1), (1, 1)] {
+                let c = Quadric::new(quad_child(&q.a, i, j));
+                let x = V3::new((p.x + i as f64) / 2.0, (p.y + j as f64) / 2.0, p.z);
+                assert!((c.eval(p) - q.eval(x)).abs() < 1e-12);
+            }
+            for k in [-1, 1] {
+                let c = Quadric::new(depth_child(&q.a, k));
+                let x = V3::new(p.x, p.y, (p.z + k as f64) / 2.0);
+                assert!((c.eval(p) - q.eval(x)).abs() < 1e-12);
+            }
+        }
+    }
 }
