@@ -274,7 +274,7 @@ fn camera(cx: &Ctx, c: &CameraFile) -> R<CameraSpec> {
 /// `1..=MAX_IMAGE_SIDE`, at most `MAX_IMAGE_PIXELS` in all. The message names the sizes.
 pub fn check_image_size(width: u32, height: u32) -> Result<(), String> {
     for (name, v) in [("width", width), ("height", height)] {
-        if v < 1 || v > MAX_IMAGE_SIDE {
+        if !(1..=MAX_IMAGE_SIDE).contains(&v) {
             return Err(format!(
                 "{name} must be in 1..={MAX_IMAGE_SIDE} pixels, got {v}"
             ));

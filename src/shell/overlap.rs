@@ -53,7 +53,7 @@ pub fn cut_factors(prims: &[Primitive], idx: &[usize], eps: f64) -> Vec<f64> {
     let n = idx.len();
     let mut div = vec![1u32; n];
     let mut blended = vec![false; n];
-    if n <= 1 || !(eps > 0.0) {
+    if n <= 1 || eps.is_nan() || eps <= 0.0 {
         return vec![1.0; n];
     }
     let balls: Vec<Option<(DVec3, f64)>> = idx

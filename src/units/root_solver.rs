@@ -614,7 +614,7 @@ impl<'a> RootSolver<'a> {
             self.exact(ray, spans, active, t, w).0 >= tt
         };
         let r = first_root(c, a, b, 0, levels, &mut budget, work, &mut touch)?;
-        if !self.opts.root_check || !(r > a) || level >= self.opts.max_refine {
+        if !self.opts.root_check || r <= a || level >= self.opts.max_refine {
             return Some(r);
         }
         let fr = self.exact(ray, spans, active, r, work);
