@@ -162,4 +162,3 @@ fn subdivision_evaluates_less_than_the_march_on_spread_points() {
     assert!(bv.field_evals * 10 < march.field_evals);
     assert_eq!(bv.shell_tests, 125 * 24 * 24);
 }
-

@@ -246,6 +246,34 @@ pub fn reset() {
     this_thread(true);
 }
 
+/// One task's raw counters, carried from the worker thread that ran the task to the
+/// thread that collects the render: a render that brackets its tasks with [`take_tally`]
+/// and [`absorb`] counts its own work only, whatever else shares the rayon pool (other
+/// renders in the same process, tests running side by side).
+pub struct Tally(Vec<Counter>);
+
+/// Takes (and resets) this thread's raw counters.
+pub fn take_tally() -> Tally {
+    Tally(this_thread(true))
+}
+
+/// Adds a [`Tally`] into this thread's counters (sums and min/max).
+pub fn absorb(t: &Tally) {
+    for (id, c) in t.0.iter().enumerate() {
+        if c.ops == 0 {
+            continue;
+        }
+        with(id as u32, |d| {
+            d.ops += c.ops;
+            d.wraps += c.wraps;
+            d.sats += c.sats;
+            d.invalid += c.invalid;
+            d.min = d.min.min(c.min);
+            d.max = d.max.max(c.max);
+        });
+    }
+}
+
 /// Takes the counters of this thread and of every thread of the current rayon pool.
 pub fn take_all() -> DatapathStats {
     let mut s = take();

@@ -1,9 +1,9 @@
 //! Running many configurations of one scene: each point in its own rayon pool, the golden
 //! frames shared between points with the same algorithm settings.
 //!
-//! The fixed-point counters are thread-local and collected over the current rayon pool
-//! ([`crate::arith::stats::take_all`]); two points rendering in one pool would mix them.
-//! So `jobs` points run at once, each inside a pool of its own (`threads / jobs` threads),
+//! The fixed-point counters are thread-local and travel with each render's blocks to the
+//! render's own thread ([`crate::arith::stats::Tally`]), so points cannot mix them.
+//! `jobs` points run at once, each inside a pool of its own (`threads / jobs` threads),
 //! and every result is a pure function of its point: the same numbers whatever `jobs`.
 
 use crate::Error;

@@ -86,10 +86,14 @@ pub fn render(
     let shells = crate::shell::scene_shells(scene);
     let setup = Setup::new(scene, &shells)?;
     let opts = cfg.options();
-    stats::reset_all();
+    // This thread's counters before the render are put back afterwards: the render's
+    // blocks bring their counts here (see `Traversal::render_recorded`), so `take` holds
+    // this render's work and nothing of renders sharing the rayon pool.
+    let outer = stats::take_tally();
     let t = Traversal::new(scene, &setup, &opts, dp);
     let (frame, counters, work) = t.render_recorded(record);
-    let datapaths = stats::take_all();
+    let datapaths = stats::take();
+    stats::absorb(&outer);
     let ms = start.elapsed().as_secs_f64() * 1e3;
     Ok(HwRender {
         frame,

@@ -10,6 +10,7 @@ pub mod setup;
 
 pub use setup::{BoxShell, Setup};
 
+use crate::arith::stats;
 use crate::arith::{Real, V3};
 use crate::frame::{Frame, Pixel, PixelCost, RenderStats};
 use crate::golden::{EnvelopeTest, Options};
@@ -58,11 +59,7 @@ impl Counters {
         self.depth.steps += o.depth.steps;
         self.depth.tests += o.depth.tests;
         self.depth.pmu_runs += o.depth.pmu_runs;
-        self.root.field_evals += o.root.field_evals;
-        self.root.pieces += o.root.pieces;
-        self.root.refinements += o.root.refinements;
-        self.root.bisections += o.root.bisections;
-        self.root.bound_skips += o.root.bound_skips;
+        self.root.add(&o.root);
         self.pixels_hit += o.pixels_hit;
         self.pixels_reached += o.pixels_reached;
         self.spans += o.spans;
@@ -90,6 +87,9 @@ impl Counters {
             self.renormalizations + self.depth.renormalizations,
         );
         extra.insert("depth_range_culls".into(), self.depth.range_culls);
+        for (k, v) in self.root.stability_counters() {
+            extra.insert(k.into(), v);
+        }
         RenderStats {
             model: model.into(),
             tiles_visited: self.tiles_visited,
@@ -279,11 +279,20 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
             }
             frontier = next;
         }
-        let results: Vec<Block> = frontier
+        // Each block's datapath counters travel with its result to this thread, so the
+        // render counts its own work only, whichever worker ran the block.
+        let results: Vec<(Block, stats::Tally)> = frontier
             .par_iter()
-            .map(|(bx, by, tile)| self.block(block_level, *bx, *by, tile, record))
+            .map(|(bx, by, tile)| {
+                let outer = stats::take_tally();
+                let b = self.block(block_level, *bx, *by, tile, record);
+                let mine = stats::take_tally();
+                stats::absorb(&outer);
+                (b, mine)
+            })
             .collect();
-        for b in results {
+        for (b, tally) in results {
+            stats::absorb(&tally);
             total.add(&b.counters);
             for dy in 0..b.h {
                 for dx in 0..b.w {

@@ -28,6 +28,10 @@
 //!   `ray_refine_budget`; when it is spent the pieces are taken as they are
 //!   (`refine_budget_hits`), so no configuration makes a ray run unbounded.
 
+// `!(a > b)` is deliberate here: a NaN compares false and must take the conservative
+// branch (no piece, no root), which `a <= b` would not.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 use crate::arith::{Dual, Real, V3};
 use crate::field::Primitive;
 
