@@ -170,7 +170,9 @@ fn narrow_is_clearly_worse_and_wide_no_worse_than_default() {
         compare(&g, &hw.frame, range).depth_p99_lsb16
     };
     let (narrow, default, wide) = (p99("narrow.toml"), p99("default.toml"), p99("wide.toml"));
-    assert!(narrow > 10.0, "narrow p99 {narrow} LSB16");
+    // Clearly above the 1 LSB16 the default meets (6.7 since the segment and arc closed
+    // forms divide early; it was > 10 while their products saturated the field datapath).
+    assert!(narrow > 4.0, "narrow p99 {narrow} LSB16");
     assert!(
         default <= 1.0 && wide <= default + 1e-9,
         "default {default}, wide {wide}"

@@ -93,21 +93,26 @@ impl Arc {
         let z2 = z * z;
         let b = one + s2 * (r * r + rho2 + z2);
         let k = two * r * s2; // c = k ρ
-        let c2 = k * k * rho2;
-        let near_axis = c2 < s.lit(0.25) * b * b;
+        // Everything of the order of b², b³ is carried divided by b (`…n` = ÷ b², ÷ b³):
+        // b grows like (s·distance)², so b² and b³ overflow a fixed-point field datapath a
+        // few kernel widths off a stiff arc, while the normalised forms stay in [0, 1].
+        let q = k / b; // c / (b ρ)
+        let c2n = q * q * rho2; // c² / b²
+        let near_axis = c2n < s.lit(0.25);
         // K² = b² - c²: directly near the axis (c < b/2), else as (b - c)(b + c) with
         // b - c = 1 + s²((ρ - r)² + z²) exact (it is ≥ 1 and may be tiny next to b).
-        let (k2, rho, bmc) = if near_axis {
-            (b * b - c2, s.zero_like(), s.zero_like())
+        let (k2n, rho, bmc) = if near_axis {
+            (one - c2n, s.zero_like(), s.zero_like())
         } else {
             let rho = rho2.sqrt();
             let bmc = one + s2 * ((rho - r) * (rho - r) + z2);
-            (bmc * (b + k * rho), rho, bmc)
+            (bmc / b * (one + q * rho), rho, bmc)
         };
-        let kk = k2.sqrt();
-        let k3 = k2 * kk;
+        let kkn = k2n.sqrt();
+        let kk = b * kkn;
+        let k3n = k2n * kkn;
         if self.full {
-            return s.lit(2.0 * PI) * r * b / k3;
+            return s.lit(2.0 * PI) * r / b / (b * k3n);
         }
         let (cs, sn) = (s.lit(self.cos), s.lit(self.sin));
         // ρ cos ψ2, ρ sin ψ2 with ψ2 = θ - φ0: the point seen from the last end's direction.
@@ -118,7 +123,7 @@ impl Arc {
         let e_end = one + s2 * ((x2 - r) * (x2 - r) + y2 * y2 + z2);
         let theta = if near_axis {
             let alpha = (b + kk) / two;
-            let gamma = k * k / (two * (b + kk));
+            let gamma = k * q / (two * (one + kkn));
             let w1 = arg(
                 alpha - k * x + gamma * (x * x - y * y),
                 k * y - two * gamma * x * y,
@@ -130,7 +135,7 @@ impl Arc {
             s.lit(self.angle) + w1 + w2
         } else if self.peak_outside(x, y) {
             let ends = [[x, -y], [x2, y2]];
-            return r * self.far_side(s, b, [b + k * rho, bmc], rho, k3, ends);
+            return r * self.far_side(s, b, [b + k * rho, bmc], rho, k3n, ends);
         } else {
             let kr2 = k * rho * rho;
             let a1 = (kk * y).atan2(b * x - kr2);
@@ -149,7 +154,8 @@ impl Arc {
             };
             if wrap { sum + s.lit(2.0 * PI) } else { sum }
         };
-        r * (k * y2 / (k2 * e_end) + k * y / (k2 * e_start) + b * theta / k3)
+        let bk2 = b * k2n;
+        r * (k * y2 / b / bk2 / e_end + k * y / b / bk2 / e_start + theta / b / (b * k3n))
     }
 }
 
@@ -177,7 +183,7 @@ impl Arc {
         b: R,
         [alpha, beta]: [R; 2],
         rho: R,
-        k3: R,
+        k3n: R,
         [e1, e2]: [[R; 2]; 2],
     ) -> R {
         let one = s.lit(1.0);
@@ -202,7 +208,8 @@ impl Arc {
             series::j_diff(-eps1, -eps2, de)
         };
         let dr = de * (one - eps1 * eps2) / ((one + eps1 * eps1) * (one + eps2 * eps2));
-        two / k3 * (two * b * dj + beta * dr)
+        // 2/K³ (2 b J + β R) with K³ = b³ k3n, divided early (see `field`).
+        two / b / (b * k3n) * (two * dj + beta / b * dr)
     }
 }
 

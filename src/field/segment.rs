@@ -63,8 +63,12 @@ impl Segment {
                 let eb = one + s2 * (rho2 + lx * lx);
                 let m = s2 * x * lx;
                 let two = s.lit(2.0);
-                l * (p2 + m) / (two * p2 * ea * eb)
-                    + (s * l * pp).atan2(p2 - m) / (two * s * p2 * pp)
+                // Divide as soon as possible: `p2 · ea · eb` and `s · p2 · pp` grow like
+                // (s·distance)⁶ and (s·distance)³ and overflow a fixed-point field datapath
+                // a few kernel widths off a stiff segment, while every quotient here stays
+                // of the order of the inputs.
+                l / (two * ea) * ((p2 + m) / p2) / eb
+                    + (s * l * pp).atan2(p2 - m) / (two * s) / p2 / pp
             }
         }
     }

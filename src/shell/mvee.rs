@@ -263,7 +263,13 @@ fn khachiyan_from(points: &[DVec3], u0: Vec<f64>, tol: f64) -> Option<(Ellipsoid
             }
         }
         let up = omega[j] / 4.0 - 1.0;
-        let down = 1.0 - omega[k] / 4.0;
+        // No point with weight left (weights that are all 0 or NaN, degenerate input): only
+        // the step towards `j` is possible.
+        let down = if k == usize::MAX {
+            f64::NEG_INFINITY
+        } else {
+            1.0 - omega[k] / 4.0
+        };
         if up.max(down) <= tol {
             break;
         }
