@@ -93,35 +93,39 @@ impl Measured {
     /// The reasons this scene fails the tolerances; empty when it passes.
     pub fn failures(&self) -> Vec<String> {
         let mut v = Vec::new();
-        let g = &self.golden_vs_reference;
-        if g.coverage_mismatch_frac > COVERAGE_TOL {
-            v.push(format!(
-                "golden vs reference: {} pixels of coverage differ ({:.2} %)",
-                g.coverage_mismatch,
-                100.0 * g.coverage_mismatch_frac
-            ));
-        }
-        if g.depth_p99_lsb16 > DEPTH_P99_LSB16_TOL {
-            v.push(format!(
-                "golden vs reference: depth p99 {:.3e} = {:.1} LSB16",
-                g.depth_p99_abs, g.depth_p99_lsb16
-            ));
-        }
-        let h = &self.hw_vs_golden;
-        if h.coverage_mismatch_frac > HW_COVERAGE_TOL {
-            v.push(format!(
-                "hw vs golden: {} pixels of coverage differ ({:.2} %)",
-                h.coverage_mismatch,
-                100.0 * h.coverage_mismatch_frac
-            ));
-        }
-        if h.depth_p99_lsb16 > HW_DEPTH_P99_LSB16_TOL {
-            v.push(format!(
-                "hw vs golden: depth p99 {:.3e} = {:.2} LSB16",
-                h.depth_p99_abs, h.depth_p99_lsb16
-            ));
-        }
+        let golden = (COVERAGE_TOL, DEPTH_P99_LSB16_TOL, 1);
+        exceeded(
+            &mut v,
+            "golden vs reference",
+            &self.golden_vs_reference,
+            golden,
+        );
+        let hw = (HW_COVERAGE_TOL, HW_DEPTH_P99_LSB16_TOL, 2);
+        exceeded(&mut v, "hw vs golden", &self.hw_vs_golden, hw);
         v
+    }
+}
+
+/// Pushes a line per tolerance `c` exceeds: `(coverage fraction, depth p99 in LSB16,
+/// digits of the LSB16 figure)`.
+fn exceeded(
+    v: &mut Vec<String>,
+    pair: &str,
+    c: &Comparison,
+    (cov, depth, digits): (f64, f64, usize),
+) {
+    if c.coverage_mismatch_frac > cov {
+        v.push(format!(
+            "{pair}: {} pixels of coverage differ ({:.2} %)",
+            c.coverage_mismatch,
+            100.0 * c.coverage_mismatch_frac
+        ));
+    }
+    if c.depth_p99_lsb16 > depth {
+        v.push(format!(
+            "{pair}: depth p99 {:.3e} = {:.digits$} LSB16",
+            c.depth_p99_abs, c.depth_p99_lsb16
+        ));
     }
 }
 
