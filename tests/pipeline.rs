@@ -55,10 +55,11 @@ fn perturbation_max_unit_runs_only_for_perturbations() {
 fn live_lists_only_shrink_going_down() {
     for name in ["fig5.toml", "fig8.toml"] {
         let (tree, _) = work(&scene(name, 64));
-        for l in 1..tree.levels as usize {
-            for (idx, t) in tree.tiles[l].iter().enumerate() {
-                let (tx, ty) = (idx % (1 << l), idx / (1 << l));
-                let parent = &tree.tiles[l - 1][(ty / 2) * (1 << (l - 1)) + tx / 2];
+        for l in 1..tree.levels {
+            let cols = tree.grid(l).0 as usize;
+            for (idx, t) in tree.tiles[l as usize].iter().enumerate() {
+                let (tx, ty) = ((idx % cols) as u32, (idx / cols) as u32);
+                let parent = tree.tile(l - 1, tx / 2, ty / 2);
                 assert!(t.live <= parent.live, "{name}: level {l} tile {tx},{ty}");
                 let k = (ty % 2) * 2 + tx % 2;
                 if t.live > 0 {
@@ -67,6 +68,36 @@ fn live_lists_only_shrink_going_down() {
             }
         }
     }
+}
+
+#[test]
+fn work_tree_holds_the_image_not_the_padded_square() {
+    // 100×3 pads to a 128×128 quadtree; only the tiles and pixels over the image are held.
+    let s = Scene::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/fig8.toml"))
+        .unwrap()
+        .with_size(100, 3);
+    let (tree, pmu) = work(&s);
+    assert_eq!(tree.levels, 7);
+    assert_eq!(tree.pixels.len(), 300);
+    for l in 0..tree.levels {
+        let (cols, rows) = tree.grid(l);
+        let side = 1u32 << (tree.levels - l);
+        assert_eq!((cols, rows), (100u32.div_ceil(side), 3u32.div_ceil(side)));
+        assert_eq!(tree.tiles[l as usize].len(), (cols * rows) as usize);
+        // Children outside the image are never computed, so never survive.
+        for (idx, t) in tree.tiles[l as usize].iter().enumerate() {
+            let (tx, ty) = ((idx % cols as usize) as u32, (idx / cols as usize) as u32);
+            for k in 0..4u32 {
+                let (cx, cy) = (2 * tx + k % 2, 2 * ty + k / 2);
+                if t.computed & (1 << k) != 0 {
+                    assert!(cx * side / 2 < 100 && cy * side / 2 < 3, "level {l} {tx},{ty}");
+                }
+            }
+        }
+    }
+    assert!(tree.pixels.iter().any(|p| p.reached));
+    let r = run(&tree, pmu, &TimingConfig::default());
+    assert!(r.cycles > 0);
 }
 
 #[test]

@@ -1,5 +1,7 @@
 //! A bounded FIFO with can-push / push / peek / pop, and the occupancy statistics its
-//! tracer gathers once per cycle.
+//! tracer gathers per cycle. The occupancy at a cycle's end only changes when an item
+//! enters or leaves, so the statistics are accounted at those changes for the cycles
+//! since the last one: a cycle in which nothing touches the FIFO costs nothing.
 
 use std::collections::VecDeque;
 
@@ -10,6 +12,8 @@ pub struct Fifo<T> {
     depth: usize,
     items: VecDeque<T>,
     stats: FifoStats,
+    /// First cycle whose end-of-cycle occupancy is not yet in `stats`.
+    since: u64,
 }
 
 /// Occupancy statistics of one FIFO over a run.
@@ -39,6 +43,7 @@ impl<T> Fifo<T> {
                 depth: depth as u32,
                 ..Default::default()
             },
+            since: 0,
         }
     }
     /// The link's name in reports.
@@ -50,10 +55,11 @@ impl<T> Fifo<T> {
     pub fn can_push(&self) -> bool {
         self.items.len() < self.depth
     }
-    /// Append an item; the caller must have checked [`Fifo::can_push`].
+    /// Append an item at cycle `now`; the caller must have checked [`Fifo::can_push`].
     #[inline]
-    pub fn push(&mut self, item: T) {
+    pub fn push(&mut self, item: T, now: u64) {
         debug_assert!(self.can_push(), "push into full FIFO {}", self.name);
+        self.settle(now);
         self.stats.pushes += 1;
         self.items.push_back(item);
     }
@@ -62,9 +68,13 @@ impl<T> Fifo<T> {
     pub fn peek(&self) -> Option<&T> {
         self.items.front()
     }
-    /// Remove the oldest item.
+    /// Remove the oldest item at cycle `now`.
     #[inline]
-    pub fn pop(&mut self) -> Option<T> {
+    pub fn pop(&mut self, now: u64) -> Option<T> {
+        if self.items.is_empty() {
+            return None;
+        }
+        self.settle(now);
         self.items.pop_front()
     }
     /// Items held.
@@ -77,17 +87,22 @@ impl<T> Fifo<T> {
     pub fn is_empty(&self) -> bool {
         self.items.is_empty()
     }
-    /// Sample the occupancy at a cycle's end, `cycles` times over (for skipped idle spans).
+    /// Account the cycles before `now` (whose end-of-cycle occupancy is the current one)
+    /// in the statistics.
     #[inline]
-    pub fn trace(&mut self, cycles: u64) {
-        let n = self.items.len() as u32;
-        self.stats.max_occupancy = self.stats.max_occupancy.max(n);
-        self.stats.occupancy_sum += n as u64 * cycles;
-        if n as usize >= self.depth {
-            self.stats.full_cycles += cycles;
+    pub fn settle(&mut self, now: u64) {
+        if now > self.since {
+            let cycles = now - self.since;
+            self.since = now;
+            let n = self.items.len() as u32;
+            self.stats.max_occupancy = self.stats.max_occupancy.max(n);
+            self.stats.occupancy_sum += n as u64 * cycles;
+            if n as usize >= self.depth {
+                self.stats.full_cycles += cycles;
+            }
         }
     }
-    /// The statistics so far.
+    /// The statistics of the cycles before the last [`Fifo::settle`].
     pub fn stats(&self) -> FifoStats {
         self.stats
     }
@@ -101,14 +116,29 @@ mod tests {
     fn bounded_and_in_order() {
         let mut f = Fifo::new("t", 2);
         assert!(f.can_push());
-        f.push(1);
-        f.push(2);
+        f.push(1, 0);
+        f.push(2, 0);
         assert!(!f.can_push());
-        f.trace(1);
         assert_eq!(f.peek(), Some(&1));
-        assert_eq!(f.pop(), Some(1));
-        f.trace(3);
+        assert_eq!(f.pop(1), Some(1));
+        f.settle(4);
+        // Ends of cycle 0: 2 (full); cycles 1, 2, 3: 1.
         let s = f.stats();
         assert_eq!((s.max_occupancy, s.occupancy_sum, s.full_cycles), (2, 5, 1));
+        assert_eq!(s.pushes, 2);
+    }
+
+    #[test]
+    fn changes_within_a_cycle_count_once() {
+        let mut f = Fifo::new("t", 1);
+        f.push(7, 3);
+        assert_eq!(f.pop(3), Some(7));
+        f.push(8, 3);
+        assert_eq!(f.pop(5), Some(8));
+        assert_eq!(f.pop(5), None);
+        f.settle(6);
+        // Cycles 0-2 empty, 3-4 one item (full), 5 empty.
+        let s = f.stats();
+        assert_eq!((s.max_occupancy, s.occupancy_sum, s.full_cycles), (1, 2, 2));
     }
 }

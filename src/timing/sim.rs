@@ -1,12 +1,24 @@
 //! The clocked machine: five units linked by bounded FIFOs, traversal contexts with
-//! depth-first stacks feeding the CT → PMU → ET loop, one clock that ticks every unit.
+//! depth-first stacks feeding the CT → PMU → ET loop, one clock.
 //!
 //! It replays the work the functional model recorded ([`WorkTree`]): the functional
 //! results are computed once, by the same units, so timing decides only *when* — no
 //! latency, depth, lane or context count can change a pixel.
+//!
+//! The clock is event driven. Each part of the machine (the framebuffer, each unit, the
+//! contexts' dispatch) keeps the next cycle at which it can act: its issue port frees,
+//! its oldest result becomes ready, or a neighbour pushed into its input or made room in
+//! its output. A cycle is simulated only if some part can act in it, and only those parts
+//! act; every other cycle repeats the one before it, and the counters that see it (unit
+//! busy / stalled / starved, FIFO occupancy) are accounted when the part next acts. The
+//! parts act in the same order as when every cycle ticks every part (the sink, then the
+//! units from the back of the pipeline to the front, so that a slot freed this cycle is
+//! filled this cycle, then dispatch), and a part that acts without cause changes
+//! nothing, so [`Machine::cycle_by_cycle`], which makes every part act every cycle, gives
+//! the same [`Run`]: it is the reference the event-driven clock is tested against.
 
 use super::config::{TimingConfig, UnitTiming};
-use super::fifo::Fifo;
+use super::fifo::{Fifo, FifoStats};
 use super::vcd::{Probe, VcdRecorder};
 use crate::traversal::{CHILDREN, WorkTree};
 use std::collections::VecDeque;
@@ -21,28 +33,47 @@ pub const UNIT_NAMES: [&str; 5] = [
     "root_solver",
 ];
 
-/// A tile waiting for the coefficient transformer.
-#[derive(Clone, Copy, Debug)]
-struct TileRef {
+/// Units by their index in [`UNIT_NAMES`].
+const CT: usize = 0;
+const PMU: usize = 1;
+const ET: usize = 2;
+const BDU: usize = 3;
+const RS: usize = 4;
+/// The two parts that are not units, after the units in the wake table.
+const FB: usize = 5;
+const DISPATCH: usize = 6;
+
+/// The links, by index: `(name, producer, consumer)`; the link after the coefficient
+/// transformer feeds the envelope tester when there is no perturbation max unit.
+const LINKS: [(&str, usize, usize); 6] = [
+    ("ctx_to_ct", DISPATCH, CT),
+    ("ct_to_pmu", CT, PMU),
+    ("pmu_to_et", PMU, ET),
+    ("et_to_bdu", ET, BDU),
+    ("bdu_to_rs", BDU, RS),
+    ("rs_to_fb", RS, FB),
+];
+const CTX_TO_CT: usize = 0;
+const CT_TO_PMU: usize = 1;
+const PMU_TO_ET: usize = 2;
+const ET_TO_BDU: usize = 3;
+const RS_TO_FB: usize = 5;
+
+/// Work in flight: a tile (its context, level and position; through the PMU and ET it
+/// stands for its four children, `next` the next child the envelope tester has to
+/// deliver) or a pixel leaf (`x`, `y`). The first unit to take it reads its record from
+/// the work tree once and carries what the later units need (`ops`: their operation
+/// counts; the survivors for the envelope tester).
+#[derive(Clone, Copy, Debug, Default)]
+struct Item {
     ctx: u16,
     level: u8,
-    tx: u32,
-    ty: u32,
-}
-
-/// A tile's four children on their way through the PMU and ET.
-#[derive(Clone, Copy, Debug)]
-struct SetRef {
-    tile: TileRef,
-    /// Next child the envelope tester has to deliver.
     next: u8,
-}
-
-/// A pixel leaf (binary-depth unit, root solver, framebuffer).
-#[derive(Clone, Copy, Debug)]
-struct PixRef {
+    survivors: u8,
     x: u32,
     y: u32,
+    /// PMU and ET operations of a tile; root-solver operations of a pixel (index 0).
+    ops: [u32; 2],
 }
 
 /// Per-unit cycle counters.
@@ -61,127 +92,113 @@ pub struct UnitCounters {
     pub starved: u64,
 }
 
+/// How a unit spent a cycle.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Class {
+    Busy,
+    Stalled,
+    Starved,
+}
+
 /// One pipelined unit: an issue port busy for `occupancy` cycles per item, and a
 /// pipeline of issued items that leave `latency` cycles after their last operation.
 #[derive(Debug)]
-struct Stage<T> {
+struct Stage {
     timing: UnitTiming,
+    /// Links it reads and writes.
+    input: usize,
+    output: usize,
     busy_until: u64,
-    pipe: VecDeque<(u64, T)>,
+    pipe: VecDeque<(u64, Item)>,
     capacity: usize,
+    /// `log2(lanes)` when the lane count is a power of two (no division per issue).
+    lane_shift: Option<u32>,
     c: UnitCounters,
-    /// Items that left the pipeline (for the fast-forward's quiescence check).
-    delivered: u64,
-    /// How the last cycle was counted: 0 busy, 1 stalled, 2 starved.
-    class: u8,
-    /// This cycle: issuing, blocked at the output.
+    /// How the cycles from `class_since` on are counted (until the unit next acts).
+    class: Class,
+    class_since: u64,
+    /// At the unit's last cycle: issuing, blocked at the output.
     busy_now: bool,
     stall_now: bool,
 }
 
-impl<T> Stage<T> {
-    fn new(timing: UnitTiming) -> Self {
+impl Stage {
+    fn new(timing: UnitTiming, input: usize, output: usize) -> Self {
         let capacity = (timing.latency.div_ceil(timing.interval.max(1)) as usize).max(1) + 1;
         Self {
             timing,
+            input,
+            output,
             busy_until: 0,
-            pipe: VecDeque::new(),
+            pipe: VecDeque::with_capacity(capacity),
             capacity,
+            lane_shift: timing
+                .lanes
+                .max(1)
+                .is_power_of_two()
+                .then(|| timing.lanes.max(1).trailing_zeros()),
             c: UnitCounters::default(),
-            delivered: 0,
-            class: 2,
+            class: Class::Starved,
+            class_since: 0,
             busy_now: false,
             stall_now: false,
         }
     }
 
-    /// Deliver finished items while `deliver` accepts them (it returns true when the
-    /// head item has fully left).
+    /// [`UnitTiming::occupancy`], without a division for power-of-two lane counts.
     #[inline]
-    fn drain(&mut self, now: u64, mut deliver: impl FnMut(&mut T) -> bool) {
-        self.stall_now = false;
-        while let Some((ready, item)) = self.pipe.front_mut() {
-            if *ready > now {
-                break;
+    fn occupancy(&self, ops: u32) -> u64 {
+        match self.lane_shift {
+            Some(s) => {
+                let n = ops.max(1) as u64;
+                ((n + (1 << s) - 1) >> s) * self.timing.interval.max(1) as u64
             }
-            if deliver(item) {
-                self.pipe.pop_front();
-                self.delivered += 1;
-            } else {
-                self.stall_now = true;
-                break;
-            }
+            None => self.timing.occupancy(ops),
         }
     }
 
-    /// Accept one item from `input` if the issue port is free and the pipeline has room.
+    /// Count the cycles before `now` since the unit last acted; they repeat its class.
     #[inline]
-    fn issue<I: Copy>(
-        &mut self,
-        now: u64,
-        input: &mut Fifo<I>,
-        ops: impl Fn(&I) -> u32,
-        make: impl Fn(I) -> T,
-    ) {
-        if now >= self.busy_until
-            && self.pipe.len() < self.capacity
-            && let Some(&item) = input.peek()
-        {
-            input.pop();
-            let n = ops(&item);
-            let occ = self.timing.occupancy(n);
-            self.busy_until = now + occ;
-            self.c.items += 1;
-            self.c.ops += n as u64;
-            self.pipe
-                .push_back((now + occ - 1 + self.timing.latency as u64, make(item)));
-        }
-        self.busy_now = now < self.busy_until;
-        if self.busy_now {
-            self.c.busy += 1;
-            self.class = 0;
-        } else if self.stall_now || self.pipe.len() >= self.capacity {
-            self.c.stalled += 1;
-            self.class = 1;
-        } else {
-            self.c.starved += 1;
-            self.class = 2;
-        }
-    }
-
-    fn idle(&self) -> bool {
-        self.pipe.is_empty()
-    }
-
-    /// The first cycle after `now` at which this unit's behaviour can change by time
-    /// alone: its issue port frees, or its oldest pipeline item becomes ready.
-    fn next_event(&self, now: u64) -> u64 {
-        let mut t = u64::MAX;
-        if self.busy_until > now {
-            t = self.busy_until;
-        }
-        if let Some(&(ready, _)) = self.pipe.front()
-            && ready > now
-        {
-            t = t.min(ready);
-        }
-        t
-    }
-
-    /// Count the last cycle's classification `n` more times.
-    fn repeat_cycle(&mut self, n: u64) {
+    fn settle(&mut self, now: u64) {
+        let n = now - self.class_since;
+        self.class_since = now;
         match self.class {
-            0 => self.c.busy += n,
-            1 => self.c.stalled += n,
-            _ => self.c.starved += n,
+            Class::Busy => self.c.busy += n,
+            Class::Stalled => self.c.stalled += n,
+            Class::Starved => self.c.starved += n,
         }
+    }
+
+    /// Classify cycle `now` after the unit acted in it, and the next cycle at which it
+    /// can act by time alone (its port frees or its oldest result becomes ready).
+    #[inline]
+    fn classify(&mut self, now: u64) -> u64 {
+        self.busy_now = now < self.busy_until;
+        self.class = if self.busy_now {
+            Class::Busy
+        } else if self.stall_now || self.pipe.len() >= self.capacity {
+            Class::Stalled
+        } else {
+            Class::Starved
+        };
+        let mut wake = if self.busy_now { self.busy_until } else { u64::MAX };
+        if let Some(&(ready, _)) = self.pipe.front() {
+            if ready > now {
+                wake = wake.min(ready);
+            } else if !self.stall_now {
+                // Issued this cycle with no latency: it leaves next cycle.
+                wake = wake.min(now + 1);
+            }
+            // A blocked result waits for its consumer to make room (a wake from outside).
+        }
+        wake
     }
 }
 
 /// A traversal context: one tile in flight at most, and its depth-first stack.
 #[derive(Clone, Debug, Default)]
 struct Context {
-    stack: Vec<TileRef>,
+    stack: Vec<Item>,
     in_flight: bool,
 }
 
@@ -193,7 +210,7 @@ pub struct Run {
     /// Counters per unit that exists, by name.
     pub units: Vec<(&'static str, UnitTiming, UnitCounters)>,
     /// Statistics per FIFO that exists, by name.
-    pub fifos: Vec<(&'static str, super::fifo::FifoStats)>,
+    pub fifos: Vec<(&'static str, FifoStats)>,
     /// FIFO occupancies sampled every `history_stride` cycles.
     pub history: Vec<Vec<u32>>,
     pub history_stride: u64,
@@ -204,37 +221,39 @@ pub struct Run {
 /// Why a run could not finish.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum SimError {
-    #[error("the pipeline made no progress for {0} cycles (deadlock) at cycle {1}")]
-    Deadlock(u64, u64),
+    #[error("the pipeline can make no further progress (deadlock) at cycle {0}")]
+    Deadlock(u64),
 }
 
 /// The machine for one frame's work.
 pub struct Machine<'w> {
     tree: &'w WorkTree,
-    has_pmu: bool,
+    /// The first cycle not simulated yet.
     now: u64,
     contexts: Vec<Context>,
     rr: usize,
-    ctx_to_ct: Fifo<TileRef>,
-    ct_to_pmu: Fifo<SetRef>,
-    pmu_to_et: Fifo<SetRef>,
-    et_to_bdu: Fifo<PixRef>,
-    bdu_to_rs: Fifo<PixRef>,
-    rs_to_fb: Fifo<PixRef>,
-    ct: Stage<SetRef>,
-    pmu: Stage<SetRef>,
-    et: Stage<SetRef>,
-    bdu: Stage<PixRef>,
-    rs: Stage<PixRef>,
+    /// Links by index ([`LINKS`]).
+    fifos: [Fifo<Item>; 6],
+    /// Units by index ([`UNIT_NAMES`]).
+    stages: [Stage; 5],
+    /// The units that exist, in pipeline order, and the links that exist.
+    units: Vec<usize>,
+    links: Vec<usize>,
+    /// The unit reading each link.
+    consumer: [usize; 6],
+    /// Per part (units, then [`FB`] and [`DISPATCH`]): the next cycle at which it can
+    /// act (`u64::MAX`: not until a neighbour wakes it).
+    wake: [u64; 7],
     pixels_written: u64,
-    last_progress: u64,
-    /// Stack steals between contexts (for the fast-forward's quiescence check).
-    steals: u64,
-    /// Skip runs of cycles in which nothing but time can change (exact; off only to
-    /// check that it is exact).
-    fast_forward: bool,
-    history: Vec<Vec<u32>>,
-    stride: u64,
+    /// Tiles not yet through the envelope tester plus pixels not yet written.
+    work_left: u64,
+    /// Simulate only the cycles and parts that can act (exact; off only to check that it
+    /// is exact).
+    event_driven: bool,
+    /// History rows of `links.len()` occupancies, one after the other.
+    history: Vec<u32>,
+    /// History stride minus one (the stride is a power of two).
+    stride_mask: u64,
     vcd: Option<VcdRecorder>,
 }
 
@@ -242,56 +261,70 @@ impl<'w> Machine<'w> {
     /// A machine ready to run `tree` with `cfg`; `has_pmu` when some shell has
     /// perturbations (otherwise the unit and its FIFO do not exist).
     pub fn new(tree: &'w WorkTree, cfg: &TimingConfig, has_pmu: bool) -> Self {
-        let n = cfg.contexts.max(1) as usize;
-        let mut contexts = vec![Context::default(); n];
         let u = &cfg.units;
         let f = &cfg.fifos;
+        let et_input = if has_pmu { PMU_TO_ET } else { CT_TO_PMU };
+        let depths = [
+            f.ctx_to_ct,
+            f.ct_to_pmu,
+            f.pmu_to_et,
+            f.et_to_bdu,
+            f.bdu_to_rs,
+            f.rs_to_fb,
+        ];
+        let fifos = std::array::from_fn(|k| {
+            let name = if k == CT_TO_PMU && !has_pmu {
+                "ct_to_et"
+            } else {
+                LINKS[k].0
+            };
+            Fifo::new(name, depths[k])
+        });
+        let mut consumer = LINKS.map(|l| l.2);
+        consumer[CT_TO_PMU] = if has_pmu { PMU } else { ET };
         let mut m = Self {
             tree,
-            has_pmu,
             now: 0,
-            contexts: Vec::new(),
+            contexts: vec![Context::default(); cfg.contexts.max(1) as usize],
             rr: 0,
-            ctx_to_ct: Fifo::new("ctx_to_ct", f.ctx_to_ct),
-            ct_to_pmu: Fifo::new(if has_pmu { "ct_to_pmu" } else { "ct_to_et" }, f.ct_to_pmu),
-            pmu_to_et: Fifo::new("pmu_to_et", f.pmu_to_et),
-            et_to_bdu: Fifo::new("et_to_bdu", f.et_to_bdu),
-            bdu_to_rs: Fifo::new("bdu_to_rs", f.bdu_to_rs),
-            rs_to_fb: Fifo::new("rs_to_fb", f.rs_to_fb),
-            ct: Stage::new(u.coefficient_transformer),
-            pmu: Stage::new(u.perturbation_max),
-            et: Stage::new(u.envelope_tester),
-            bdu: Stage::new(u.binary_depth),
-            rs: Stage::new(u.root_solver),
+            fifos,
+            stages: [
+                Stage::new(u.coefficient_transformer, CTX_TO_CT, CT_TO_PMU),
+                Stage::new(u.perturbation_max, CT_TO_PMU, PMU_TO_ET),
+                Stage::new(u.envelope_tester, et_input, ET_TO_BDU),
+                Stage::new(u.binary_depth, ET_TO_BDU, ET_TO_BDU + 1),
+                Stage::new(u.root_solver, ET_TO_BDU + 1, RS_TO_FB),
+            ],
+            units: (0..5).filter(|&k| has_pmu || k != PMU).collect(),
+            links: (0..6).filter(|&k| has_pmu || k != PMU_TO_ET).collect(),
+            consumer,
+            wake: [u64::MAX; 7],
             pixels_written: 0,
-            last_progress: 0,
-            steals: 0,
-            fast_forward: true,
+            work_left: 0,
+            event_driven: true,
             history: Vec::new(),
-            stride: 1,
+            stride_mask: 0,
             vcd: None,
         };
         if tree.levels == 0 {
             // A 1×1 image: the root is the pixel.
             if tree.pixels.first().is_some_and(|p| p.reached) {
-                m.et_to_bdu.push(PixRef { x: 0, y: 0 });
+                m.fifos[ET_TO_BDU].push(Item::default(), 0);
+                m.work_left = 1;
+                m.wake[BDU] = 0;
             }
         } else {
-            contexts[0].stack.push(TileRef {
-                ctx: 0,
-                level: 0,
-                tx: 0,
-                ty: 0,
-            });
+            m.contexts[0].stack.push(Item::default());
+            m.work_left = 1;
+            m.wake[DISPATCH] = 0;
         }
-        m.contexts = contexts;
         m
     }
 
-    /// Tick every cycle instead of skipping quiescent runs: the same [`Run`], slower
-    /// (the reference the fast-forward is checked against).
+    /// Let every part act in every cycle instead of only those that can: the same
+    /// [`Run`], slower (the reference the event-driven clock is checked against).
     pub fn cycle_by_cycle(mut self) -> Self {
-        self.fast_forward = false;
+        self.event_driven = false;
         self
     }
 
@@ -307,393 +340,214 @@ impl<'w> Machine<'w> {
 
     fn probe_names(&self) -> Vec<(String, Probe)> {
         let mut v = Vec::new();
-        for name in self.unit_names() {
+        for &k in &self.units {
             for (sig, p) in [
                 ("valid", Probe::Bit),
                 ("busy", Probe::Bit),
                 ("stall", Probe::Bit),
             ] {
-                v.push((format!("{name}.{sig}"), p));
+                v.push((format!("{}.{sig}", UNIT_NAMES[k]), p));
             }
         }
-        for f in self.fifo_names() {
-            v.push((format!("{f}.occupancy"), Probe::Count(8)));
+        for &l in &self.links {
+            v.push((format!("{}.occupancy", self.fifos[l].name()), Probe::Count(8)));
         }
         v
-    }
-
-    fn unit_names(&self) -> Vec<&'static str> {
-        UNIT_NAMES
-            .iter()
-            .copied()
-            .filter(|n| self.has_pmu || *n != "perturbation_max")
-            .collect()
-    }
-
-    fn fifo_names(&self) -> Vec<&'static str> {
-        let mut v = vec![self.ctx_to_ct.name(), self.ct_to_pmu.name()];
-        if self.has_pmu {
-            v.push(self.pmu_to_et.name());
-        }
-        v.extend([
-            self.et_to_bdu.name(),
-            self.bdu_to_rs.name(),
-            self.rs_to_fb.name(),
-        ]);
-        v
-    }
-
-    fn done(&self) -> bool {
-        self.contexts
-            .iter()
-            .all(|c| !c.in_flight && c.stack.is_empty())
-            && self.ctx_to_ct.is_empty()
-            && self.ct_to_pmu.is_empty()
-            && self.pmu_to_et.is_empty()
-            && self.et_to_bdu.is_empty()
-            && self.bdu_to_rs.is_empty()
-            && self.rs_to_fb.is_empty()
-            && self.ct.idle()
-            && self.pmu.idle()
-            && self.et.idle()
-            && self.bdu.idle()
-            && self.rs.idle()
     }
 
     /// Run to the end of the frame.
     pub fn run(mut self) -> Result<(Run, Option<VcdRecorder>), SimError> {
-        let limit = 10_000_000u64;
-        while !self.done() {
-            let before = (
-                self.ct.c.items + self.pmu.c.items + self.et.c.items + self.bdu.c.items,
-                self.rs.c.items,
-                self.pixels_written,
-                self.et_to_bdu.stats().pushes,
-            );
-            let events = self.events();
-            self.tick();
-            let after = (
-                self.ct.c.items + self.pmu.c.items + self.et.c.items + self.bdu.c.items,
-                self.rs.c.items,
-                self.pixels_written,
-                self.et_to_bdu.stats().pushes,
-            );
-            let busy = self.ct.busy_now
-                || self.pmu.busy_now
-                || self.et.busy_now
-                || self.bdu.busy_now
-                || self.rs.busy_now;
-            let pending = !self.ct.idle()
-                || !self.pmu.idle()
-                || !self.et.idle()
-                || !self.bdu.idle()
-                || !self.rs.idle();
-            if before != after || busy || pending && !self.any_stalled() {
-                self.last_progress = self.now;
-                if self.fast_forward && self.events() == events {
-                    self.skip_quiescent();
-                }
-            } else if self.now - self.last_progress > limit {
-                return Err(SimError::Deadlock(limit, self.now));
+        while self.work_left > 0 {
+            let mut next = self.wake.iter().copied().min().unwrap_or(u64::MAX);
+            if next == u64::MAX {
+                return Err(SimError::Deadlock(self.now));
             }
+            let mut every = !self.event_driven;
+            if every {
+                next = self.now;
+            }
+            if let Some(v) = &self.vcd
+                && v.window.end > self.now
+            {
+                next = next.min(v.window.start.max(self.now));
+                every |= v.window.contains(&next);
+            }
+            debug_assert!(next >= self.now, "a part woke in the past");
+            // Cycles `now .. next` repeat the last one.
+            self.sample_history(self.now, next);
+            self.cycle(next, every);
+            self.sample_history(next, next + 1);
+            if every
+                && let Some(v) = &self.vcd
+                && v.window.contains(&next)
+            {
+                self.sample_vcd(next);
+            }
+            self.now = next + 1;
         }
-        let mut units = vec![(UNIT_NAMES[0], self.ct.timing, self.ct.c)];
-        if self.has_pmu {
-            units.push((UNIT_NAMES[1], self.pmu.timing, self.pmu.c));
+        let end = self.now;
+        let mut units = Vec::new();
+        for &k in &self.units {
+            let s = &mut self.stages[k];
+            s.settle(end);
+            units.push((UNIT_NAMES[k], s.timing, s.c));
         }
-        units.push((UNIT_NAMES[2], self.et.timing, self.et.c));
-        units.push((UNIT_NAMES[3], self.bdu.timing, self.bdu.c));
-        units.push((UNIT_NAMES[4], self.rs.timing, self.rs.c));
-        let mut fifos = vec![
-            (self.ctx_to_ct.name(), self.ctx_to_ct.stats()),
-            (self.ct_to_pmu.name(), self.ct_to_pmu.stats()),
-        ];
-        if self.has_pmu {
-            fifos.push((self.pmu_to_et.name(), self.pmu_to_et.stats()));
+        let mut fifos = Vec::new();
+        for &l in &self.links {
+            let f = &mut self.fifos[l];
+            f.settle(end);
+            fifos.push((f.name(), f.stats()));
         }
-        fifos.push((self.et_to_bdu.name(), self.et_to_bdu.stats()));
-        fifos.push((self.bdu_to_rs.name(), self.bdu_to_rs.stats()));
-        fifos.push((self.rs_to_fb.name(), self.rs_to_fb.stats()));
         let vcd = self.vcd.take();
         Ok((
             Run {
-                cycles: self.now,
+                cycles: end,
                 units,
                 fifos,
-                history: std::mem::take(&mut self.history),
-                history_stride: self.stride,
+                history: self
+                    .history
+                    .chunks(self.links.len())
+                    .map(<[u32]>::to_vec)
+                    .collect(),
+                history_stride: self.stride_mask + 1,
                 pixels_written: self.pixels_written,
             },
             vcd,
         ))
     }
 
-    /// Everything that changes the machine's state (not its statistics) bumps one of
-    /// these: pushes, issues, deliveries, steals, framebuffer writes.
-    fn events(&self) -> u64 {
-        [
-            self.ctx_to_ct.stats().pushes,
-            self.ct_to_pmu.stats().pushes,
-            self.pmu_to_et.stats().pushes,
-            self.et_to_bdu.stats().pushes,
-            self.bdu_to_rs.stats().pushes,
-            self.rs_to_fb.stats().pushes,
-            self.ct.c.items + self.ct.delivered,
-            self.pmu.c.items + self.pmu.delivered,
-            self.et.c.items + self.et.delivered,
-            self.bdu.c.items + self.bdu.delivered,
-            self.rs.c.items + self.rs.delivered,
-            self.steals,
-            self.pixels_written,
-        ]
-        .iter()
-        .sum()
-    }
-
-    /// The cycle just ticked (`self.now - 1`) changed no state: every following cycle
-    /// repeats it exactly (same classifications, same FIFO occupancies, no event) until
-    /// time alone frees an issue port or readies a pipeline item. Account those cycles
-    /// in one step.
-    fn skip_quiescent(&mut self) {
-        let t = self.now - 1;
-        let mut end = [
-            self.ct.next_event(t),
-            self.pmu.next_event(t),
-            self.et.next_event(t),
-            self.bdu.next_event(t),
-            self.rs.next_event(t),
-        ]
-        .into_iter()
-        .min()
-        .unwrap_or(u64::MAX);
-        if end == u64::MAX {
-            return;
+    /// Simulate cycle `c`: the parts that can act in it (`every`: all of them), the sink
+    /// first, then the units from the back of the pipeline to the front, then dispatch.
+    #[inline]
+    fn cycle(&mut self, c: u64, every: bool) {
+        if every || self.wake[FB] <= c {
+            self.framebuffer(c);
         }
-        if let Some(v) = &self.vcd
-            && v.window.start < end
-            && v.window.end > self.now
-        {
-            end = end.min(v.window.start.max(self.now));
+        for i in (0..self.units.len()).rev() {
+            let k = self.units[i];
+            if every || self.wake[k] <= c {
+                self.step(k, c);
+            }
         }
-        // Cycles `self.now .. end` are skipped.
-        if end <= self.now {
-            return;
-        }
-        let n = end - self.now;
-        self.ct.repeat_cycle(n);
-        if self.has_pmu {
-            self.pmu.repeat_cycle(n);
-        }
-        self.et.repeat_cycle(n);
-        self.bdu.repeat_cycle(n);
-        self.rs.repeat_cycle(n);
-        self.ctx_to_ct.trace(n);
-        self.ct_to_pmu.trace(n);
-        if self.has_pmu {
-            self.pmu_to_et.trace(n);
-        }
-        self.et_to_bdu.trace(n);
-        self.bdu_to_rs.trace(n);
-        self.rs_to_fb.trace(n);
-        let mut c = self.now.div_ceil(self.stride) * self.stride;
-        while c < end {
-            self.sample_history();
-            c = (c / self.stride + 1) * self.stride;
-        }
-        self.now = end;
-        self.last_progress = end;
-    }
-
-    /// One history row of FIFO occupancies (every `stride` cycles; the stride doubles
-    /// when the history is full).
-    fn sample_history(&mut self) {
-        let occ = [
-            self.ctx_to_ct.len() as u32,
-            self.ct_to_pmu.len() as u32,
-            self.pmu_to_et.len() as u32,
-            self.et_to_bdu.len() as u32,
-            self.bdu_to_rs.len() as u32,
-            self.rs_to_fb.len() as u32,
-        ];
-        let has_pmu = self.has_pmu;
-        let row: Vec<u32> = occ
-            .iter()
-            .enumerate()
-            .filter(|&(k, _)| has_pmu || k != 2)
-            .map(|(_, &v)| v)
-            .collect();
-        self.history.push(row);
-        if self.history.len() >= 4096 {
-            let kept: Vec<Vec<u32>> = self.history.iter().step_by(2).cloned().collect();
-            self.history = kept;
-            self.stride *= 2;
+        if every || self.wake[DISPATCH] <= c {
+            self.dispatch(c);
         }
     }
 
-    fn any_stalled(&self) -> bool {
-        self.ct.stall_now
-            || self.pmu.stall_now
-            || self.et.stall_now
-            || self.bdu.stall_now
-            || self.rs.stall_now
+    /// Part `part` can act at cycle `c` (or earlier if it already could).
+    #[inline]
+    fn wake_at(wake: &mut [u64; 7], part: usize, c: u64) {
+        wake[part] = wake[part].min(c);
     }
 
-    /// One clock cycle: the sink, then each unit from the back of the pipeline to the
-    /// front (so a slot freed this cycle can be filled this cycle), then dispatch.
-    fn tick(&mut self) {
-        let now = self.now;
-        // Framebuffer: one pixel per cycle.
-        if self.rs_to_fb.pop().is_some() {
+    /// The framebuffer writes one pixel per cycle.
+    fn framebuffer(&mut self, c: u64) {
+        let f = &mut self.fifos[RS_TO_FB];
+        if f.pop(c).is_some() {
             self.pixels_written += 1;
+            self.work_left -= 1;
+            if self.stages[RS].stall_now {
+                Self::wake_at(&mut self.wake, RS, c);
+            }
         }
-        // Root solver.
-        {
-            let out = &mut self.rs_to_fb;
-            self.rs.drain(now, |p| {
-                if out.can_push() {
-                    out.push(*p);
-                    true
-                } else {
-                    false
-                }
-            });
-        }
+        self.wake[FB] = if f.is_empty() { u64::MAX } else { c + 1 };
+    }
+
+    /// Unit `k` at cycle `c`: deliver the results that are ready while the output takes
+    /// them, then issue the next item if the issue port is free and the pipeline has room.
+    fn step(&mut self, k: usize, c: u64) {
         let tree = self.tree;
-        let side = 1usize << tree.levels;
-        let pix_ops = |p: &PixRef, f: fn(&crate::traversal::PixelWork) -> u32| {
-            f(&tree.pixels[p.y as usize * side + p.x as usize])
+        let Self {
+            stages,
+            fifos,
+            wake,
+            contexts,
+            consumer,
+            work_left,
+            ..
+        } = self;
+        let (input, out) = (stages[k].input, stages[k].output);
+        // Neighbours are woken only when they can use what this unit does: the consumer
+        // when it could issue next cycle (otherwise its own wake comes first), the producer
+        // when a result of its waits for room (dispatch always looks).
+        let cons = consumer[out];
+        let cons_ready = cons == FB || {
+            let s = &stages[cons];
+            s.busy_until <= c + 1 && s.pipe.len() < s.capacity
         };
-        self.rs.issue(
-            now,
-            &mut self.bdu_to_rs,
-            |p| pix_ops(p, |w| w.rs_ops),
-            |p| p,
-        );
-        // Binary-depth unit.
-        {
-            let out = &mut self.bdu_to_rs;
-            self.bdu.drain(now, |p| {
-                if out.can_push() {
-                    out.push(*p);
-                    true
-                } else {
-                    false
+        let producer = LINKS[input].1;
+        let producer_waits = producer == DISPATCH || stages[producer].stall_now;
+        let st = &mut stages[k];
+        st.settle(c);
+        st.stall_now = false;
+        if k == ET {
+            while let Some((ready, set)) = st.pipe.front_mut() {
+                if *ready > c {
+                    break;
                 }
-            });
-        }
-        self.bdu.issue(
-            now,
-            &mut self.et_to_bdu,
-            |p| pix_ops(p, |w| w.bdu_ops),
-            |p| p,
-        );
-        // Envelope tester: pixel children to the binary-depth unit, tile children back to
-        // their context's stack.
-        {
-            let levels = tree.levels;
-            let out = &mut self.et_to_bdu;
-            let contexts = &mut self.contexts;
-            self.et.drain(now, |s| {
-                let t = s.tile;
-                let l = t.level as usize;
-                let w = tree.tiles[l][(t.ty as usize) * (1usize << l) + t.tx as usize];
-                let child_level = t.level as u32 + 1;
-                while s.next < 4 {
-                    let k = s.next as usize;
-                    if w.survivors & (1 << k) != 0 && child_level == levels {
-                        if !out.can_push() {
-                            return false;
-                        }
-                        let (i, j) = CHILDREN[k];
-                        out.push(PixRef {
-                            x: 2 * t.tx + (i > 0) as u32,
-                            y: 2 * t.ty + (j < 0) as u32,
-                        });
-                    }
-                    s.next += 1;
+                let f = &mut fifos[out];
+                if !deliver_set(tree.levels, set, f, contexts, c, work_left, wake, cons_ready) {
+                    st.stall_now = true;
+                    break;
                 }
-                let ctx = &mut contexts[t.ctx as usize];
-                if child_level < levels {
-                    for k in (0..4).rev() {
-                        if w.survivors & (1 << k) != 0 {
-                            let (i, j) = CHILDREN[k];
-                            ctx.stack.push(TileRef {
-                                ctx: t.ctx,
-                                level: child_level as u8,
-                                tx: 2 * t.tx + (i > 0) as u32,
-                                ty: 2 * t.ty + (j < 0) as u32,
-                            });
-                        }
-                    }
-                }
-                ctx.in_flight = false;
-                true
-            });
-        }
-        let tile_ops = |s: &SetRef, f: fn(&crate::traversal::TileWork) -> u32| {
-            let l = s.tile.level as usize;
-            f(&tree.tiles[l][(s.tile.ty as usize) * (1usize << l) + s.tile.tx as usize])
-        };
-        if self.has_pmu {
-            self.et.issue(
-                now,
-                &mut self.pmu_to_et,
-                |s| tile_ops(s, |w| w.et_ops),
-                |s| s,
-            );
-            let out = &mut self.pmu_to_et;
-            self.pmu.drain(now, |s| {
-                if out.can_push() {
-                    out.push(*s);
-                    true
-                } else {
-                    false
-                }
-            });
-            self.pmu.issue(
-                now,
-                &mut self.ct_to_pmu,
-                |s| tile_ops(s, |w| w.pmu_ops),
-                |s| s,
-            );
+                st.pipe.pop_front();
+            }
         } else {
-            self.et.issue(
-                now,
-                &mut self.ct_to_pmu,
-                |s| tile_ops(s, |w| w.et_ops),
-                |s| s,
-            );
-        }
-        // Coefficient transformer.
-        {
-            let out = &mut self.ct_to_pmu;
-            self.ct.drain(now, |s| {
-                if out.can_push() {
-                    out.push(*s);
-                    true
-                } else {
-                    false
+            while let Some(&(ready, item)) = st.pipe.front() {
+                if ready > c {
+                    break;
                 }
-            });
+                let f = &mut fifos[out];
+                if !f.can_push() {
+                    st.stall_now = true;
+                    break;
+                }
+                f.push(item, c);
+                st.pipe.pop_front();
+                if cons_ready {
+                    Self::wake_at(wake, cons, c + 1);
+                }
+            }
         }
-        self.ct.issue(
-            now,
-            &mut self.ctx_to_ct,
-            |t| {
-                let l = t.level as usize;
-                tree.tiles[l][(t.ty as usize) * (1usize << l) + t.tx as usize].ct_ops
-            },
-            |t| SetRef { tile: t, next: 0 },
-        );
-        self.dispatch();
-        self.trace();
-        self.now += 1;
+        if c >= st.busy_until
+            && st.pipe.len() < st.capacity
+            && let Some(item) = fifos[input].pop(c)
+        {
+            let mut item = item;
+            if producer_waits {
+                Self::wake_at(wake, producer, c);
+            }
+            let n = match k {
+                CT => {
+                    let w = tree.tile(item.level as u32, item.x, item.y);
+                    item.survivors = w.survivors;
+                    item.ops = [w.pmu_ops, w.et_ops];
+                    w.ct_ops
+                }
+                PMU => item.ops[0],
+                ET => item.ops[1],
+                BDU => {
+                    let w = tree.pixel(item.x, item.y);
+                    item.ops = [w.rs_ops, 0];
+                    w.bdu_ops
+                }
+                _ => item.ops[0],
+            };
+            let occ = st.occupancy(n);
+            st.busy_until = c + occ;
+            st.c.items += 1;
+            st.c.ops += n as u64;
+            st.pipe
+                .push_back((c + occ - 1 + st.timing.latency as u64, item));
+        }
+        wake[k] = st.classify(c);
     }
 
     /// One context issues its next tile; an idle context first steals the oldest tile of
     /// another context's stack.
-    fn dispatch(&mut self) {
+    fn dispatch(&mut self, c: u64) {
         let n = self.contexts.len();
+        let mut acted = false;
         // Round-robin indices without a division per step.
         let wrap = |i: usize| if i >= n { i - n } else { i };
         for k in 0..n {
@@ -706,7 +560,7 @@ impl<'w> Machine<'w> {
                 let need = if self.contexts[j].in_flight { 1 } else { 2 };
                 if self.contexts[j].stack.len() >= need {
                     let mut t = self.contexts[j].stack.remove(0);
-                    self.steals += 1;
+                    acted = true;
                     t.ctx = i as u16;
                     self.contexts[i].stack.push(t);
                     break;
@@ -714,81 +568,128 @@ impl<'w> Machine<'w> {
             }
             break;
         }
-        if !self.ctx_to_ct.can_push() {
-            return;
-        }
-        for k in 0..n {
-            let i = wrap(self.rr + k);
-            let c = &mut self.contexts[i];
-            if !c.in_flight
-                && let Some(mut t) = c.stack.pop()
-            {
-                t.ctx = i as u16;
-                c.in_flight = true;
-                self.ctx_to_ct.push(t);
-                self.rr = wrap(i + 1);
-                return;
+        if self.fifos[CTX_TO_CT].can_push() {
+            for k in 0..n {
+                let i = wrap(self.rr + k);
+                let ctx = &mut self.contexts[i];
+                if !ctx.in_flight
+                    && let Some(mut t) = ctx.stack.pop()
+                {
+                    t.ctx = i as u16;
+                    ctx.in_flight = true;
+                    self.fifos[CTX_TO_CT].push(t, c);
+                    Self::wake_at(&mut self.wake, CT, c + 1);
+                    self.rr = wrap(i + 1);
+                    acted = true;
+                    break;
+                }
             }
+        }
+        // Nothing changes for dispatch until it acts again or a neighbour wakes it (a
+        // tile back from the envelope tester, room in `ctx_to_ct`).
+        self.wake[DISPATCH] = if acted { c + 1 } else { u64::MAX };
+    }
+
+    /// History rows of FIFO occupancies for the multiples of the stride in `from .. to`
+    /// (the occupancies are those at the end of `from`; the stride doubles when the
+    /// history is full).
+    #[inline]
+    fn sample_history(&mut self, from: u64, to: u64) {
+        let mut c = (from + self.stride_mask) & !self.stride_mask;
+        let w = self.links.len();
+        while c < to {
+            for &l in &self.links {
+                self.history.push(self.fifos[l].len() as u32);
+            }
+            if self.history.len() >= 4096 * w {
+                // Keep every other row.
+                let rows = self.history.len() / w;
+                for r in 1..rows.div_ceil(2) {
+                    self.history.copy_within(2 * r * w..(2 * r + 1) * w, r * w);
+                }
+                self.history.truncate(rows.div_ceil(2) * w);
+                self.stride_mask = 2 * self.stride_mask + 1;
+            }
+            c = (c | self.stride_mask) + 1;
         }
     }
 
-    fn trace(&mut self) {
-        let has_pmu = self.has_pmu;
-        let occ = [
-            self.ctx_to_ct.len() as u32,
-            self.ct_to_pmu.len() as u32,
-            self.pmu_to_et.len() as u32,
-            self.et_to_bdu.len() as u32,
-            self.bdu_to_rs.len() as u32,
-            self.rs_to_fb.len() as u32,
-        ];
-        self.ctx_to_ct.trace(1);
-        self.ct_to_pmu.trace(1);
-        if has_pmu {
-            self.pmu_to_et.trace(1);
+    /// The waveform values at the end of cycle `c`, in which every part acted.
+    fn sample_vcd(&mut self, c: u64) {
+        let mut vals = Vec::with_capacity(24);
+        for &k in &self.units {
+            let s = &self.stages[k];
+            vals.extend([
+                !self.fifos[s.input].is_empty() as u64,
+                s.busy_now as u64,
+                s.stall_now as u64,
+            ]);
         }
-        self.et_to_bdu.trace(1);
-        self.bdu_to_rs.trace(1);
-        self.rs_to_fb.trace(1);
-        // The stride is a power of two.
-        if self.now & (self.stride - 1) == 0 {
-            self.sample_history();
+        for &l in &self.links {
+            vals.push(self.fifos[l].len() as u64);
         }
-        if let Some(v) = self.vcd.as_mut()
-            && v.window.contains(&self.now)
-        {
-            let mut vals = Vec::with_capacity(24);
-            let stages: [(&Stage<SetRef>, bool); 3] = [
-                (&self.ct, !self.ctx_to_ct.is_empty()),
-                (&self.pmu, !self.ct_to_pmu.is_empty()),
-                (
-                    &self.et,
-                    if has_pmu {
-                        !self.pmu_to_et.is_empty()
-                    } else {
-                        !self.ct_to_pmu.is_empty()
-                    },
-                ),
-            ];
-            for (k, (s, valid)) in stages.iter().enumerate() {
-                if k == 1 && !has_pmu {
-                    continue;
-                }
-                vals.extend([*valid as u64, s.busy_now as u64, s.stall_now as u64]);
-            }
-            for (s, valid) in [
-                (&self.bdu, !self.et_to_bdu.is_empty()),
-                (&self.rs, !self.bdu_to_rs.is_empty()),
-            ] {
-                vals.extend([valid as u64, s.busy_now as u64, s.stall_now as u64]);
-            }
-            for (k, &o) in occ.iter().enumerate() {
-                if k == 2 && !has_pmu {
-                    continue;
-                }
-                vals.push(o as u64);
-            }
-            v.sample(self.now, &vals);
+        if let Some(v) = self.vcd.as_mut() {
+            v.sample(c, &vals);
         }
     }
+}
+
+/// The envelope tester delivers tile `set`'s children at cycle `c`: surviving pixel
+/// children into `out` (false, with `set.next` at the first one not delivered, when `out`
+/// is full), surviving tile children onto their context's stack.
+#[allow(clippy::too_many_arguments)]
+fn deliver_set(
+    levels: u32,
+    set: &mut Item,
+    out: &mut Fifo<Item>,
+    contexts: &mut [Context],
+    c: u64,
+    work_left: &mut u64,
+    wake: &mut [u64; 7],
+    bdu_ready: bool,
+) -> bool {
+    let child_level = set.level as u32 + 1;
+    if child_level == levels {
+        while set.next < 4 {
+            let k = set.next as usize;
+            if set.survivors & (1 << k) != 0 {
+                if !out.can_push() {
+                    return false;
+                }
+                let (i, j) = CHILDREN[k];
+                out.push(
+                    Item {
+                        x: 2 * set.x + (i > 0) as u32,
+                        y: 2 * set.y + (j < 0) as u32,
+                        ..Item::default()
+                    },
+                    c,
+                );
+                *work_left += 1;
+                if bdu_ready {
+                    Machine::wake_at(wake, BDU, c + 1);
+                }
+            }
+            set.next += 1;
+        }
+    } else {
+        let ctx = &mut contexts[set.ctx as usize];
+        for k in (0..4).rev() {
+            if set.survivors & (1 << k) != 0 {
+                let (i, j) = CHILDREN[k];
+                ctx.stack.push(Item {
+                    ctx: set.ctx,
+                    level: child_level as u8,
+                    x: 2 * set.x + (i > 0) as u32,
+                    y: 2 * set.y + (j < 0) as u32,
+                    ..Item::default()
+                });
+                *work_left += 1;
+            }
+        }
+    }
+    contexts[set.ctx as usize].in_flight = false;
+    *work_left -= 1;
+    Machine::wake_at(wake, DISPATCH, c);
+    true
 }

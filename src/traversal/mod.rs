@@ -133,8 +133,8 @@ struct Block {
     h: u32,
     pixels: Vec<Pixel>,
     counters: Counters,
-    /// Work records of the block's tiles, `(level, index in level, work)`, when recording.
-    tiles: Option<Vec<(u32, u32, TileWork)>>,
+    /// Work records of the block's tiles, `(level, tx, ty, work)`, when recording.
+    tiles: Option<Vec<(u32, u32, u32, TileWork)>>,
     /// Work records of the block's pixels, row-major within the block, when recording.
     pixel_work: Option<Vec<PixelWork>>,
 }
@@ -170,7 +170,9 @@ pub struct PixelWork {
 }
 
 /// The traversal's work, tile by tile and pixel by pixel, recorded by the functional
-/// model so the timing model can schedule it without recomputing it.
+/// model so the timing model can schedule it without recomputing it. Only tiles and
+/// pixels that intersect the image are stored (the traversal never visits the padding of
+/// the square quadtree), so its size follows the image, not the padded square.
 #[derive(Clone, Debug, Default)]
 pub struct WorkTree {
     /// Quadtree levels to the pixel.
@@ -178,10 +180,66 @@ pub struct WorkTree {
     /// Image size.
     pub width: u32,
     pub height: u32,
-    /// Per level `l < levels`, `4^l` tiles, index `ty · 2^l + tx`.
+    /// Per level `l < levels`, the tiles that intersect the image, row-major over the
+    /// level's grid ([`WorkTree::grid`], [`WorkTree::tile_index`]).
     pub tiles: Vec<Vec<TileWork>>,
-    /// `2^levels` squared pixels, index `y · 2^levels + x`.
+    /// `width · height` pixels, row-major ([`WorkTree::pixel_index`]).
     pub pixels: Vec<PixelWork>,
+}
+
+impl WorkTree {
+    /// Empty records for an image of `width × height` pixels under `levels` levels.
+    pub fn new(levels: u32, width: u32, height: u32) -> Self {
+        let mut t = Self {
+            levels,
+            width,
+            height,
+            tiles: Vec::new(),
+            pixels: vec![PixelWork::default(); width as usize * height as usize],
+        };
+        t.tiles = (0..levels)
+            .map(|l| {
+                let (cols, rows) = t.grid(l);
+                vec![TileWork::default(); cols as usize * rows as usize]
+            })
+            .collect();
+        t
+    }
+
+    /// Columns and rows of level `level`'s tiles that intersect the image.
+    #[inline]
+    pub fn grid(&self, level: u32) -> (u32, u32) {
+        let shift = self.levels - level;
+        let side = 1u64 << shift;
+        (
+            ((self.width as u64 + side - 1) >> shift) as u32,
+            ((self.height as u64 + side - 1) >> shift) as u32,
+        )
+    }
+
+    /// Index in `tiles[level]` of tile `(tx, ty)`, which must intersect the image.
+    #[inline]
+    pub fn tile_index(&self, level: u32, tx: u32, ty: u32) -> usize {
+        ty as usize * self.grid(level).0 as usize + tx as usize
+    }
+
+    /// The work of tile `(tx, ty)` at `level`.
+    #[inline]
+    pub fn tile(&self, level: u32, tx: u32, ty: u32) -> &TileWork {
+        &self.tiles[level as usize][self.tile_index(level, tx, ty)]
+    }
+
+    /// Index in `pixels` of pixel `(x, y)`.
+    #[inline]
+    pub fn pixel_index(&self, x: u32, y: u32) -> usize {
+        y as usize * self.width as usize + x as usize
+    }
+
+    /// The work of pixel `(x, y)`.
+    #[inline]
+    pub fn pixel(&self, x: u32, y: u32) -> &PixelWork {
+        &self.pixels[self.pixel_index(x, y)]
+    }
 }
 
 /// Children of a tile in the order the units produce them: `(i, j)` of eq. (9).
@@ -233,15 +291,7 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
         let block_level = levels.min(4);
         let (w, h) = (self.scene.image.width, self.scene.image.height);
         let mut total = Counters::default();
-        let mut tree = record.then(|| WorkTree {
-            levels,
-            width: w,
-            height: h,
-            tiles: (0..levels)
-                .map(|l| vec![TileWork::default(); 1usize << (2 * l)])
-                .collect(),
-            pixels: vec![PixelWork::default(); 1usize << (2 * levels)],
-        });
+        let mut tree = record.then(|| WorkTree::new(levels, w, h));
         let mut frame = Frame::new(w, h, self.scene.image.background);
         // Top levels, once: the live tiles at the block level.
         let mut frontier = vec![(0u32, 0u32, self.root.clone())];
@@ -274,7 +324,8 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
                     }
                 }
                 if let Some(t) = tree.as_mut() {
-                    t.tiles[l as usize][(ty * (1 << l) + tx) as usize] = work;
+                    let i = t.tile_index(l, *tx, *ty);
+                    t.tiles[l as usize][i] = work;
                 }
             }
             frontier = next;
@@ -300,16 +351,15 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
                 }
             }
             if let Some(t) = tree.as_mut() {
-                for (l, idx, work) in b.tiles.unwrap_or_default() {
-                    t.tiles[l as usize][idx as usize] = work;
+                for (l, tx, ty, work) in b.tiles.unwrap_or_default() {
+                    let i = t.tile_index(l, tx, ty);
+                    t.tiles[l as usize][i] = work;
                 }
                 if let Some(pw) = b.pixel_work {
-                    let side = 1u32 << levels;
                     for dy in 0..b.h {
-                        for dx in 0..b.w {
-                            let (x, y) = (b.x0 + dx, b.y0 + dy);
-                            t.pixels[(y * side + x) as usize] = pw[(dy * b.w + dx) as usize];
-                        }
+                        let i = t.pixel_index(b.x0, b.y0 + dy);
+                        let row = (dy * b.w) as usize;
+                        t.pixels[i..i + b.w as usize].copy_from_slice(&pw[row..row + b.w as usize]);
                     }
                 }
             }
@@ -466,7 +516,7 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
             self.visit(level + 1, cx, cy, tiles, out, w);
         }
         if let Some(t) = out.tiles.as_mut() {
-            t.push((level, ty * (1 << level) + tx, work));
+            t.push((level, tx, ty, work));
         }
     }
 
