@@ -31,6 +31,9 @@ pub(crate) struct Info {
     pub frac: i32,
     pub lo: i128,
     pub hi: i128,
+    /// `lo` and `hi` as `i64`, for the fast paths (not for an unsigned 64-bit word).
+    pub lo64: i64,
+    pub hi64: i64,
     /// Unsigned 64-bit word: `raw` holds the bit pattern, read it as `u64`.
     pub u64word: bool,
     pub recip: RecipKernel,
@@ -141,6 +144,8 @@ fn intern(
         frac: format.frac as i32,
         lo: format.min_raw(),
         hi: format.max_raw(),
+        lo64: format.min_raw() as i64,
+        hi64: format.max_raw() as i64,
         u64word: !format.signed && format.bits == 64,
         recip: units.recip.build(),
         rsqrt: units.sqrt.build(),

@@ -13,6 +13,7 @@
 
 use super::Real;
 use super::format::pow2;
+use super::stats::{ADD, CONST, MUL, OTHER};
 use std::cmp::Ordering;
 use std::fmt;
 use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
@@ -100,7 +101,7 @@ fn shl_small(x: i128, k: u32) -> Option<i128> {
 
 /// The exact value `x · 2^-f` into `dp`.
 #[inline(always)]
-fn finish(x: i128, f: i32, dp: Datapath) -> Fx {
+fn finish(x: i128, f: i32, dp: Datapath, class: usize) -> Fx {
     let i = dp.info();
     let s = f - i.frac;
     let q = if s == 0 {
@@ -117,19 +118,51 @@ fn finish(x: i128, f: i32, dp: Datapath) -> Fx {
             }
         }
     };
-    fit(q, dp)
+    fit(q, dp, class)
 }
 
-/// A rounded raw integer `q` into the word of `dp`.
+/// A rounded raw integer `q` into the word of `dp`, counted in `class`.
 #[inline(always)]
-fn fit(q: i128, dp: Datapath) -> Fx {
+fn fit(q: i128, dp: Datapath, class: usize) -> Fx {
     let i = dp.info();
     if q >= i.lo && q <= i.hi {
-        stats::record(i.id, q);
+        if i.u64word {
+            stats::record(i.id, q);
+        } else {
+            stats::record_fit(i.id, q as i64, class);
+        }
         Fx { raw: q as i64, dp }
     } else {
         overflow(q, dp)
     }
+}
+
+/// [`fit`] for a result already in an `i64`, into a datapath whose word is held in an
+/// `i64` (every format but unsigned 64-bit): the fast paths' exit.
+#[inline(always)]
+fn fit64(q: i64, dp: Datapath, class: usize) -> Fx {
+    let i = dp.info();
+    debug_assert!(!i.u64word);
+    if q >= i.lo64 && q <= i.hi64 {
+        stats::record_fit(i.id, q, class);
+        Fx { raw: q, dp }
+    } else {
+        overflow(q as i128, dp)
+    }
+}
+
+/// `x · 2^-s` rounded to an integer by `mode`, for `1 ≤ s ≤ 63` and a mode other than
+/// `rnd_conv` (the fast paths' rounding; [`round_shr`] in `i64`).
+#[inline(always)]
+fn round_shr64(x: i64, s: u32, mode: Round) -> i64 {
+    // `rnd` adds one when the first dropped bit is set (the remainder is ≥ half an LSB).
+    (x >> s) + (mode == Round::Rnd && (x >> (s - 1)) & 1 != 0) as i64
+}
+
+/// Whether a result needs [`round_shr`]'s general path rather than the fast ones.
+#[inline(always)]
+fn general_round(mode: Round) -> bool {
+    mode == Round::RndConv
 }
 
 /// The low `bits` bits of `w`, sign- or zero-extended as the format says.
@@ -190,7 +223,7 @@ fn finish_u128(p: u128, f: i32, dp: Datapath) -> Fx {
     let s = f - dp.info().frac;
     if s >= 3 {
         // Jamming one bit keeps the rounding exact (s − 1 ≥ 2) and makes p fit an i128.
-        return finish(((p >> 1) | (p & 1)) as i128, f - 1, dp);
+        return finish(((p >> 1) | (p & 1)) as i128, f - 1, dp, MUL);
     }
     // At most 2 bits go: the result is at least 2^125 LSBs and overflows any word.
     let low = if s > 0 {
@@ -215,13 +248,13 @@ fn finish_u128(p: u128, f: i32, dp: Datapath) -> Fx {
 #[inline(always)]
 fn add_aligned(xa: i128, fa: i32, xb: i128, fb: i32, dp: Datapath) -> Fx {
     if fb == fa {
-        return fit(xa + xb, dp);
+        return fit(xa + xb, dp, ADD);
     }
     if fb < fa {
         // b is coarser: scale it up to a's LSB, exactly.
         let d = (fa - fb).unsigned_abs().min(MAX_SHIFT);
         match shl_small(xb, d) {
-            Some(b) => fit(xa + b, dp),
+            Some(b) => fit(xa + b, dp, ADD),
             None => {
                 let b = if d < 128 { (xb as u128) << d } else { 0 };
                 overflow_big((xa as u128).wrapping_add(b), xb < 0, dp)
@@ -231,12 +264,19 @@ fn add_aligned(xa: i128, fa: i32, xb: i128, fb: i32, dp: Datapath) -> Fx {
         // b is finer: keep at most 62 of its bits below a's LSB, the rest sticky.
         let d = (fb - fa) as u32;
         if d <= 62 {
-            finish((xa << d) + xb, fb, dp)
+            finish((xa << d) + xb, fb, dp, ADD)
         } else {
             let b = jam(xb, (d - 62).min(MAX_SHIFT));
-            finish((xa << 62) + b, fa + 62, dp)
+            finish((xa << 62) + b, fa + 62, dp, ADD)
         }
     }
+}
+
+/// `a + xb · 2^-frac(b)`: [`add_aligned`] out of line, for the cases the fast path of
+/// `+` and `-` leaves (other formats, 64-bit overflow).
+#[inline(never)]
+fn add_general(a: Fx, xb: i128, b: Datapath) -> Fx {
+    add_aligned(a.raw(), a.dp.info().frac, xb, b.info().frac, a.dp)
 }
 
 /// Compares `x · 2^d` with `y` (`d ≥ 0`; `x`, `y` within ±2^64).
@@ -280,15 +320,40 @@ impl Fx {
     /// The integer `raw` as a raw value of `dp`, overflowed as its format says.
     #[inline]
     pub fn from_raw(raw: i128, dp: Datapath) -> Self {
-        fit(raw, dp)
+        fit(raw, dp, OTHER)
     }
 
     /// `x` into `dp`: the float's exact value, rounded and overflowed as `dp`'s format
     /// says; ±∞ saturate (in either overflow mode), NaN gives 0 and counts as invalid.
+    #[inline]
     pub fn from_f64(x: f64, dp: Datapath) -> Self {
+        let i = dp.info();
+        if !i.u64word && x.is_finite() && !general_round(i.format.round) {
+            let b = x.to_bits();
+            let e = ((b >> 52) & 0x7ff) as i32;
+            if e != 0 {
+                // A normal float: `m · 2^(e − 1075)`, that is `m · 2^t` LSBs.
+                let m = ((b & ((1u64 << 52) - 1)) | 1u64 << 52) as i64;
+                let m = if x < 0.0 { -m } else { m };
+                let t = e - 1075 + i.frac;
+                if (0..=9).contains(&t) {
+                    return fit64(m << t, dp, CONST);
+                }
+                if (-63..0).contains(&t) {
+                    return fit64(round_shr64(m, t.unsigned_abs(), i.format.round), dp, CONST);
+                }
+            } else if x == 0.0 {
+                return fit64(0, dp, CONST);
+            }
+        }
+        Self::from_f64_general(x, dp)
+    }
+
+    #[inline(never)]
+    fn from_f64_general(x: f64, dp: Datapath) -> Self {
         if x == 0.0 {
             // The units' most frequent constant: the same result and count as below.
-            return fit(0, dp);
+            return fit(0, dp, CONST);
         }
         if x.is_nan() {
             stats::record_invalid(dp.info().id);
@@ -309,13 +374,13 @@ impl Fx {
             (m | 1u64 << 52, e - 1075)
         };
         let m = if x < 0.0 { -(m as i128) } else { m as i128 };
-        finish(m, -e, dp)
+        finish(m, -e, dp, CONST)
     }
 
     /// This value in `dp`'s format (rounded and overflowed as that format says).
     #[inline]
     pub fn to(self, dp: Datapath) -> Self {
-        finish(self.raw(), self.dp.info().frac, dp)
+        finish(self.raw(), self.dp.info().frac, dp, OTHER)
     }
 
     /// The datapath the value belongs to.
@@ -333,7 +398,11 @@ impl Fx {
     /// Exact comparison of the values, whatever the formats.
     #[inline]
     pub fn cmp_value(self, o: Self) -> Ordering {
-        let (fa, fb) = (self.dp.info().frac, o.dp.info().frac);
+        let (a, b) = (self.dp.info(), o.dp.info());
+        if a.frac == b.frac && !(a.u64word | b.u64word) {
+            return self.raw.cmp(&o.raw);
+        }
+        let (fa, fb) = (a.frac, b.frac);
         let (xa, xb) = (self.raw(), o.raw());
         match fa.cmp(&fb) {
             Ordering::Equal => xa.cmp(&xb),
@@ -353,7 +422,7 @@ impl Fx {
         }
         let (dm, e) = normalise_even(x as u64, i.frac);
         let r = i.rsqrt.eval(dm) as i128;
-        finish(r, 62 + e / 2, dest)
+        finish(r, 62 + e / 2, dest, OTHER)
     }
 }
 
@@ -378,7 +447,11 @@ impl Real for Fx {
 
     #[inline]
     fn zero_like(self) -> Self {
-        fit(0, self.dp)
+        if self.dp.info().u64word {
+            fit(0, self.dp, CONST)
+        } else {
+            fit64(0, self.dp, CONST)
+        }
     }
 
     #[inline]
@@ -394,19 +467,28 @@ impl Real for Fx {
 
     #[inline]
     fn shr(self, n: u32) -> Self {
+        let i = self.dp.info();
+        if !i.u64word && (1..=63).contains(&n) && !general_round(i.format.round) {
+            return fit64(round_shr64(self.raw, n, i.format.round), self.dp, OTHER);
+        }
         let n = n.min(MAX_SHIFT) as i32;
-        finish(self.raw(), self.dp.info().frac + n, self.dp)
+        finish(self.raw(), self.dp.info().frac + n, self.dp, OTHER)
     }
 
     #[inline]
     fn shl(self, n: u32) -> Self {
         let n = n.min(MAX_SHIFT) as i32;
-        finish(self.raw(), self.dp.info().frac - n, self.dp)
+        finish(self.raw(), self.dp.info().frac - n, self.dp, OTHER)
     }
 
     #[inline]
     fn abs(self) -> Self {
-        fit(self.raw().abs(), self.dp)
+        if !self.dp.info().u64word {
+            if let Some(q) = self.raw.checked_abs() {
+                return fit64(q, self.dp, OTHER);
+            }
+        }
+        fit(self.raw().abs(), self.dp, OTHER)
     }
 
     /// By the reciprocal-square-root unit: `d · r`; `self ≤ 0` gives 0.
@@ -415,11 +497,11 @@ impl Real for Fx {
         let dest = i.sqrt_out.unwrap_or(self.dp);
         let x = self.raw();
         if x <= 0 {
-            return fit(0, dest);
+            return fit(0, dest, OTHER);
         }
         let (dm, e) = normalise_even(x as u64, i.frac);
         let s = i.rsqrt.eval_sqrt(dm) as i128;
-        finish(s, 62 - e / 2, dest)
+        finish(s, 62 - e / 2, dest, OTHER)
     }
 
     /// By the reciprocal unit, into its output format; `1/0` gives the largest value (a
@@ -436,7 +518,7 @@ impl Real for Fx {
         let y = i.recip.eval(mag << lz) as i128;
         // |x| = (m / 2^64) · 2^(64 − lz − frac), so 1/|x| = y · 2^-62 · 2^-(64 − lz − frac).
         let f = 62 + 64 - lz as i32 - i.frac;
-        finish(if x < 0 { -y } else { y }, f, dest)
+        finish(if x < 0 { -y } else { y }, f, dest, OTHER)
     }
 
     /// By the CORDIC unit of `self`'s datapath, into its output format. Both operands
@@ -447,7 +529,7 @@ impl Real for Fx {
         let (yr, yf) = (self.raw(), i.frac);
         let (xr, xf) = (x.raw(), x.dp.info().frac);
         if yr == 0 && xr == 0 {
-            return fit(0, dest);
+            return fit(0, dest, OTHER);
         }
         let top = |r: i128, f: i32| 128 - r.unsigned_abs().leading_zeros() as i32 - f;
         let emax = match (yr != 0, xr != 0) {
@@ -466,7 +548,7 @@ impl Real for Fx {
             }
         };
         let z = i.cordic.eval(scale(yr, yf), scale(xr, xf)) as i128;
-        finish(z, 60, dest)
+        finish(z, 60, dest, OTHER)
     }
 }
 
@@ -488,13 +570,13 @@ impl Add for Fx {
     type Output = Fx;
     #[inline]
     fn add(self, o: Fx) -> Fx {
-        add_aligned(
-            self.raw(),
-            self.dp.info().frac,
-            o.raw(),
-            o.dp.info().frac,
-            self.dp,
-        )
+        let (a, b) = (self.dp.info(), o.dp.info());
+        if a.frac == b.frac && !(a.u64word | b.u64word) {
+            if let Some(q) = self.raw.checked_add(o.raw) {
+                return fit64(q, self.dp, ADD);
+            }
+        }
+        add_general(self, o.raw(), o.dp)
     }
 }
 
@@ -502,13 +584,13 @@ impl Sub for Fx {
     type Output = Fx;
     #[inline]
     fn sub(self, o: Fx) -> Fx {
-        add_aligned(
-            self.raw(),
-            self.dp.info().frac,
-            -o.raw(),
-            o.dp.info().frac,
-            self.dp,
-        )
+        let (a, b) = (self.dp.info(), o.dp.info());
+        if a.frac == b.frac && !(a.u64word | b.u64word) {
+            if let Some(q) = self.raw.checked_sub(o.raw) {
+                return fit64(q, self.dp, ADD);
+            }
+        }
+        add_general(self, -o.raw(), o.dp)
     }
 }
 
@@ -517,19 +599,45 @@ impl Mul for Fx {
     #[inline]
     fn mul(self, o: Fx) -> Fx {
         let (a, b) = (self.dp.info(), o.dp.info());
-        let f = a.frac + b.frac;
-        if !(a.u64word || b.u64word) {
-            return finish(self.raw as i128 * o.raw as i128, f, self.dp);
+        // The product has `a.frac + b.frac` fractional bits and goes into `a`'s format:
+        // `b.frac` bits are rounded off.
+        if !(a.u64word | b.u64word) && (1..=63).contains(&b.frac) && !general_round(a.format.round)
+        {
+            let p = self.raw as i128 * o.raw as i128;
+            let s = b.frac as u32;
+            // `p · 2^-s` in 64 bits (`q`), the bits above them (`top`), the rounding bit.
+            let (lo, hi) = (p as u64, (p >> 64) as i64);
+            let q = ((lo >> s) | ((hi as u64) << (64 - s))) as i64;
+            let top = hi >> s;
+            let up = a.format.round == Round::Rnd && (lo >> (s - 1)) & 1 != 0;
+            if top == q >> 63 {
+                if let Some(q) = q.checked_add(up as i64) {
+                    return fit64(q, self.dp, MUL);
+                }
+            }
+            return overflow((p >> s) + up as i128, self.dp);
         }
-        let p = self.raw().unsigned_abs() * o.raw().unsigned_abs();
-        let negative = (self.raw() < 0) != (o.raw() < 0);
-        if p <= i128::MAX as u128 {
-            let p = p as i128;
-            finish(if negative { -p } else { p }, f, self.dp)
-        } else {
-            // Only two unsigned 64-bit words multiply to 2^127 or more: p is positive.
-            finish_u128(p, f, self.dp)
-        }
+        mul_general(self, o)
+    }
+}
+
+/// `a · b` for the cases the fast path of `*` leaves (unsigned 64-bit words, products
+/// with no or more than 63 bits to round off, `rnd_conv`).
+#[inline(never)]
+fn mul_general(x: Fx, y: Fx) -> Fx {
+    let (a, b) = (x.dp.info(), y.dp.info());
+    let f = a.frac + b.frac;
+    if !(a.u64word || b.u64word) {
+        return finish(x.raw as i128 * y.raw as i128, f, x.dp, MUL);
+    }
+    let p = x.raw().unsigned_abs() * y.raw().unsigned_abs();
+    let negative = (x.raw() < 0) != (y.raw() < 0);
+    if p <= i128::MAX as u128 {
+        let p = p as i128;
+        finish(if negative { -p } else { p }, f, x.dp, MUL)
+    } else {
+        // Only two unsigned 64-bit words multiply to 2^127 or more: p is positive.
+        finish_u128(p, f, x.dp)
     }
 }
 
@@ -547,7 +655,12 @@ impl Neg for Fx {
     type Output = Fx;
     #[inline]
     fn neg(self) -> Fx {
-        fit(-self.raw(), self.dp)
+        if !self.dp.info().u64word {
+            if let Some(q) = self.raw.checked_neg() {
+                return fit64(q, self.dp, OTHER);
+            }
+        }
+        fit(-self.raw(), self.dp, OTHER)
     }
 }
 

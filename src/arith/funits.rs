@@ -315,16 +315,14 @@ impl CordicKernel {
             (-y, x, -c.half_pi)
         };
         for (i, &a) in self.angles.iter().enumerate() {
+            // Rotate toward y = 0: by +a when y ≥ 0, by −a otherwise. Branch-free (the
+            // direction is a coin toss to a branch predictor): `(v ^ m) − m` is `v` when
+            // the mask `m` is 0 and `−v` when it is −1.
+            let m = y >> 63;
             let (dx, dy) = (y >> i, x >> i);
-            if y >= 0 {
-                x += dx;
-                y -= dy;
-                z += a;
-            } else {
-                x -= dx;
-                y += dy;
-                z -= a;
-            }
+            x += (dx ^ m) - m;
+            y -= (dy ^ m) - m;
+            z += (a ^ m) - m;
         }
         z.clamp(-c.pi, c.pi)
     }

@@ -13,9 +13,19 @@ use std::cell::{RefCell, UnsafeCell};
 use std::collections::BTreeMap;
 
 /// One datapath's raw counters; `min`/`max` are at the datapath's own LSB.
+///
+/// The hot part comes first, in one cache line: results that fitted a word held in an
+/// `i64` (every format but unsigned 64-bit) count in `ops` by operation class and in
+/// `fit_min`/`fit_max`; the rest (overflows, invalid inputs, unsigned 64-bit words) in
+/// the `i128` fields. Classes split the count over independent memory words, so
+/// back-to-back operations of one datapath do not wait on each other's increment; the
+/// totals are their sum.
 #[derive(Clone, Copy)]
+#[repr(C, align(64))]
 struct Counter {
-    ops: u64,
+    ops: [u64; CLASSES],
+    fit_min: i64,
+    fit_max: i64,
     wraps: u64,
     sats: u64,
     invalid: u64,
@@ -23,14 +33,44 @@ struct Counter {
     max: i128,
 }
 
+/// Operation classes for [`record_fit`]: additions and subtractions.
+pub(crate) const ADD: usize = 0;
+/// Products.
+pub(crate) const MUL: usize = 1;
+/// Constants and zeros.
+pub(crate) const CONST: usize = 2;
+/// Everything else (shifts, conversions, function units, negations).
+pub(crate) const OTHER: usize = 3;
+const CLASSES: usize = 4;
+
 const EMPTY: Counter = Counter {
-    ops: 0,
+    ops: [0; CLASSES],
+    fit_min: i64::MAX,
+    fit_max: i64::MIN,
     wraps: 0,
     sats: 0,
     invalid: 0,
     min: i128::MAX,
     max: i128::MIN,
 };
+
+impl Counter {
+    fn total_ops(&self) -> u64 {
+        self.ops.iter().sum()
+    }
+
+    /// The smallest and largest result over both kinds of record.
+    fn range(&self) -> (i128, i128) {
+        if self.fit_min <= self.fit_max {
+            (
+                self.min.min(self.fit_min as i128),
+                self.max.max(self.fit_max as i128),
+            )
+        } else {
+            (self.min, self.max)
+        }
+    }
+}
 
 /// Datapaths with ids below this count in a fixed array (no destructor, so the
 /// thread-local costs one offset); the rest in a growable table.
@@ -87,11 +127,28 @@ fn this_thread(reset: bool) -> Vec<Counter> {
     v
 }
 
-/// A result `q` (raw, before overflow handling) that fitted.
-#[inline]
+/// A result `q` (raw, before overflow handling) that fitted a word held in an `i64`,
+/// formed by an operation of class `class`.
+#[inline(always)]
+pub(crate) fn record_fit(id: u32, q: i64, class: usize) {
+    with(id, |c| {
+        c.ops[class] += 1;
+        // Branches, not min/max: a new extreme is rare, and no store means no chain of
+        // store-to-load waits from one operation to the next.
+        if q < c.fit_min {
+            c.fit_min = q;
+        }
+        if q > c.fit_max {
+            c.fit_max = q;
+        }
+    });
+}
+
+/// A result `q` (raw, before overflow handling) that fitted an unsigned 64-bit word.
+#[cold]
 pub(crate) fn record(id: u32, q: i128) {
     with(id, |c| {
-        c.ops += 1;
+        c.ops[OTHER] += 1;
         c.min = c.min.min(q);
         c.max = c.max.max(q);
     });
@@ -101,7 +158,7 @@ pub(crate) fn record(id: u32, q: i128) {
 #[cold]
 pub(crate) fn record_overflow(id: u32, q: i128, sat: bool) {
     with(id, |c| {
-        c.ops += 1;
+        c.ops[OTHER] += 1;
         if sat {
             c.sats += 1;
         } else {
@@ -116,7 +173,7 @@ pub(crate) fn record_overflow(id: u32, q: i128, sat: bool) {
 #[cold]
 pub(crate) fn record_invalid(id: u32) {
     with(id, |c| {
-        c.ops += 1;
+        c.ops[OTHER] += 1;
         c.invalid += 1;
         c.min = c.min.min(0);
         c.max = c.max.max(0);
@@ -208,21 +265,23 @@ impl DatapathStats {
 fn collect(table: &[Counter]) -> DatapathStats {
     let mut s = DatapathStats::default();
     for (id, c) in table.iter().enumerate() {
-        if c.ops == 0 {
+        let ops = c.total_ops();
+        if ops == 0 {
             continue;
         }
         let Some(dp) = Datapath::by_id(id as u32) else {
             continue;
         };
         let lsb = dp.format().lsb();
+        let (min, max) = c.range();
         let counts = Counts {
             format: dp.format(),
-            ops: c.ops,
+            ops,
             wraps: c.wraps,
             saturations: c.sats,
             invalid: c.invalid,
-            min: c.min as f64 * lsb,
-            max: c.max as f64 * lsb,
+            min: min as f64 * lsb,
+            max: max as f64 * lsb,
         };
         s.merge(&DatapathStats {
             datapaths: BTreeMap::from([(dp.name().to_string(), counts)]),
@@ -260,11 +319,15 @@ pub fn take_tally() -> Tally {
 /// Adds a [`Tally`] into this thread's counters (sums and min/max).
 pub fn absorb(t: &Tally) {
     for (id, c) in t.0.iter().enumerate() {
-        if c.ops == 0 {
+        if c.total_ops() == 0 {
             continue;
         }
         with(id as u32, |d| {
-            d.ops += c.ops;
+            for (d, c) in d.ops.iter_mut().zip(c.ops) {
+                *d += c;
+            }
+            d.fit_min = d.fit_min.min(c.fit_min);
+            d.fit_max = d.fit_max.max(c.fit_max);
             d.wraps += c.wraps;
             d.sats += c.sats;
             d.invalid += c.invalid;
