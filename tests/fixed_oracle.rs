@@ -438,3 +438,175 @@ fn formats_fixed_cannot_express_match_the_reference() {
         }
     }
 }
+
+/// `num · 2^-den` rounded into `to`'s LSB, before overflow handling (what the counters'
+/// ranges record); `None` from 2^125 LSBs on (the model records those as ±∞).
+fn rounded(num: i128, den: i32, to: Format) -> Option<i128> {
+    let s = den - to.frac as i32;
+    let q = if s <= 0 {
+        num.checked_mul(2i128.checked_pow((-s) as u32)?)?
+    } else {
+        rounded_down(num, s as u32, to.round)
+    };
+    (q.unsigned_abs() < 1 << 125).then_some(q)
+}
+
+fn rounded_down(num: i128, s: u32, round: Round) -> i128 {
+    let d = 2i128.pow(s);
+    let (q, r) = (num.div_euclid(d), num.rem_euclid(d));
+    match round {
+        Round::Trn => q,
+        Round::Rnd => q + (r >= d / 2) as i128,
+        Round::RndConv => q + (r > d / 2 || (r == d / 2 && q.rem_euclid(2) == 1)) as i128,
+    }
+}
+
+/// The expected counters of one datapath: every result formed, in order.
+#[derive(Default)]
+struct Expect {
+    ops: u64,
+    wraps: u64,
+    sats: u64,
+    range: Option<(i128, i128)>,
+}
+
+impl Expect {
+    /// One result formed in format `f` from the exact value `num · 2^-den`: its raw word,
+    /// `None` (and not counted) when the reference cannot hold it.
+    fn result(&mut self, num: Option<i128>, den: i32, f: Format) -> Option<i128> {
+        let q = rounded(num?, den, f)?;
+        self.ops += 1;
+        let (lo, hi) = self.range.unwrap_or((q, q));
+        self.range = Some((lo.min(q), hi.max(q)));
+        if (f.min_raw()..=f.max_raw()).contains(&q) {
+            return Some(q);
+        }
+        Some(match f.overflow {
+            Overflow::Sat => {
+                self.sats += 1;
+                q.clamp(f.min_raw(), f.max_raw())
+            }
+            Overflow::Wrap => {
+                self.wraps += 1;
+                (q - f.min_raw()).rem_euclid(f.max_raw() - f.min_raw() + 1) + f.min_raw()
+            }
+        })
+    }
+}
+
+/// A wide format (33..=64 bits, where the fast `i64` paths and their edges are): every
+/// mode, `frac` from −4 to 70 with 0, 1, 63, 64 and `bits` likely.
+fn wide_format(rng: &mut Rng) -> Format {
+    let round = [Round::Trn, Round::Rnd, Round::RndConv][rng.below(3) as usize];
+    let overflow = [Overflow::Wrap, Overflow::Sat][rng.below(2) as usize];
+    let bits = [33, 47, 48, 63, 64, 64][rng.below(6) as usize];
+    let frac = match rng.below(6) {
+        0 => 0,
+        1 => 1,
+        2 => [63, 64][rng.below(2) as usize],
+        3 => bits as i8,
+        _ => rng.below(75) as i8 - 4,
+    };
+    Format {
+        bits,
+        frac,
+        signed: rng.below(4) != 0,
+        round,
+        overflow,
+    }
+}
+
+/// A raw word of `f`: its limits, ±1, 0, or random.
+fn wide_raw(rng: &mut Rng, f: Format) -> i128 {
+    match rng.below(4) {
+        0 => [
+            f.min_raw(),
+            f.max_raw(),
+            0,
+            1,
+            -1,
+            f.max_raw() - 1,
+            f.min_raw() + 1,
+        ][rng.below(7) as usize]
+            .clamp(f.min_raw(), f.max_raw()),
+        _ => random_raw(rng, f),
+    }
+}
+
+/// The operations with fast paths (`+`, `-`, `*`, `neg`, `abs`, `shr`, constants,
+/// comparisons) on wide formats against the reference, bit for bit, and the counters
+/// (operations, wraps, saturations, ranges) they leave against the ones expected.
+#[test]
+fn wide_formats_and_their_counters_match_the_reference() {
+    use convpipe::arith::fixed::stats;
+    let mut rng = Rng(0x64_64);
+    for case in 0..300 {
+        let (fa, fb) = (wide_format(&mut rng), wide_format(&mut rng));
+        // Same format half the time (the fast paths), else another one, whose sums with
+        // the first stay within the reference's i128.
+        let near = (fa.frac as i32 - fb.frac as i32).abs() <= 56;
+        let fb = if rng.below(2) == 0 || !near { fa } else { fb };
+        let a = Datapath::with_format("oracle_wide_a", fa).unwrap();
+        let b = Datapath::with_format("oracle_wide_b", fb).unwrap();
+        let (da, db) = (fa.frac as i32, fb.frac as i32);
+        stats::reset();
+        let mut expect = Expect::default();
+        for _ in 0..40 {
+            let (ra, rb) = (wide_raw(&mut rng, fa), wide_raw(&mut rng, fb));
+            let (x, y) = (Fx::from_bits(ra as u64, a), Fx::from_bits(rb as u64, b));
+            assert_eq!((x.raw(), y.raw()), (ra, rb), "operands, case {case}");
+            let ctx = format!("case {case}: {fa} {ra} ∘ {fb} {rb}");
+            let d = da.max(db);
+            let (na, nb) = (
+                ra * 2i128.pow((d - da) as u32),
+                rb * 2i128.pow((d - db) as u32),
+            );
+            if let Some(e) = expect.result(Some(na + nb), d, fa) {
+                assert_eq!((x + y).raw(), e, "add {ctx}");
+            }
+            if let Some(e) = expect.result(Some(na - nb), d, fa) {
+                assert_eq!((x - y).raw(), e, "sub {ctx}");
+            }
+            if let Some(e) = expect.result(ra.checked_mul(rb), da + db, fa) {
+                assert_eq!((x * y).raw(), e, "mul {ctx}");
+            }
+            if let Some(e) = expect.result(Some(-ra), da, fa) {
+                assert_eq!((-x).raw(), e, "neg {ctx}");
+            }
+            if let Some(e) = expect.result(Some(ra.abs()), da, fa) {
+                assert_eq!(x.abs().raw(), e, "abs {ctx}");
+            }
+            let k = [0, 1, 2, 62, 63, 64, 65, rng.below(70) as u32][rng.below(8) as usize];
+            if let Some(e) = expect.result(Some(ra), da + k as i32, fa) {
+                assert_eq!(x.shr(k).raw(), e, "shr {k} {ctx}");
+            }
+            assert_eq!(x.partial_cmp(&y), na.partial_cmp(&nb), "cmp {ctx}");
+            // A constant with its LSB 0..=11 bits above or 1..=66 bits below `a`'s LSB.
+            let m = (rng.next() >> (11 + rng.below(50))) as i128
+                * if rng.below(2) == 0 { 1 } else { -1 };
+            let t = [0, 9, 10, 11, -1, -62, -63, -64, -66][rng.below(9) as usize];
+            let xf = m as f64 * 2f64.powi(t - da);
+            if let Some(e) = expect.result(Some(m), da - t, fa) {
+                assert_eq!(Fx::from_f64(xf, a).raw(), e, "from_f64 {xf:e} {ctx}");
+            }
+            if let Some(e) = expect.result(Some(0), 0, fa) {
+                assert_eq!(x.zero_like().raw(), e, "zero {ctx}");
+            }
+        }
+        let st = stats::take();
+        let c = st.get("oracle_wide_a").expect("counted");
+        let (lo, hi) = expect.range.unwrap();
+        assert_eq!(
+            (c.ops, c.wraps, c.saturations, c.invalid),
+            (expect.ops, expect.wraps, expect.sats, 0),
+            "counts, case {case}: {fa} · {fb}"
+        );
+        let lsb = fa.lsb();
+        assert_eq!(
+            (c.min, c.max),
+            (lo as f64 * lsb, hi as f64 * lsb),
+            "range, case {case}: {fa} · {fb}"
+        );
+        assert!(st.get("oracle_wide_b").is_none(), "b formed no results");
+    }
+}
