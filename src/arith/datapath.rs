@@ -12,7 +12,7 @@
 //! [`Fx`]: super::fixed::Fx
 
 use super::fixed::Fx;
-use super::format::{Format, FormatError};
+use super::format::{Format, FormatError, Round};
 use super::funits::{CordicKernel, FunctionUnits, RecipKernel, RsqrtKernel};
 use std::fmt;
 use std::sync::Mutex;
@@ -36,6 +36,15 @@ pub(crate) struct Info {
     pub hi64: i64,
     /// Unsigned 64-bit word: `raw` holds the bit pattern, read it as `u64`.
     pub u64word: bool,
+    /// The fast paths may round into this format: its word is held in an `i64` and it
+    /// rounds by `trn` or `rnd` (each fast path still checks its operands).
+    pub fast: bool,
+    /// Added to a right shift's result when its first dropped bit is set: 1 for `rnd`,
+    /// 0 for `trn` (what `fast` formats need).
+    pub rnd_bit: u64,
+    /// As the right operand of a product: the bits its fast path rounds off (`frac`),
+    /// or 0 when that path does not apply (`frac` outside 1..=63, unsigned 64-bit word).
+    pub mul_shift: u32,
     pub recip: RecipKernel,
     pub rsqrt: RsqrtKernel,
     pub cordic: CordicKernel,
@@ -147,6 +156,13 @@ fn intern(
         lo64: format.min_raw() as i64,
         hi64: format.max_raw() as i64,
         u64word: !format.signed && format.bits == 64,
+        fast: !(!format.signed && format.bits == 64) && format.round != Round::RndConv,
+        rnd_bit: (format.round == Round::Rnd) as u64,
+        mul_shift: if !(!format.signed && format.bits == 64) && (1..=63).contains(&format.frac) {
+            format.frac as u32
+        } else {
+            0
+        },
         recip: units.recip.build(),
         rsqrt: units.sqrt.build(),
         cordic: units.atan2.build(),

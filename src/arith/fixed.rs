@@ -151,18 +151,12 @@ fn fit64(q: i64, dp: Datapath, class: usize) -> Fx {
     }
 }
 
-/// `x · 2^-s` rounded to an integer by `mode`, for `1 ≤ s ≤ 63` and a mode other than
-/// `rnd_conv` (the fast paths' rounding; [`round_shr`] in `i64`).
+/// `x · 2^-s` rounded to an integer, `1 ≤ s ≤ 63`, in a `fast` format whose `rnd_bit`
+/// is given ([`round_shr`] in `i64`): `rnd` adds one when the first dropped bit is set
+/// (the remainder is at least half an LSB).
 #[inline(always)]
-fn round_shr64(x: i64, s: u32, mode: Round) -> i64 {
-    // `rnd` adds one when the first dropped bit is set (the remainder is ≥ half an LSB).
-    (x >> s) + (mode == Round::Rnd && (x >> (s - 1)) & 1 != 0) as i64
-}
-
-/// Whether a result needs [`round_shr`]'s general path rather than the fast ones.
-#[inline(always)]
-fn general_round(mode: Round) -> bool {
-    mode == Round::RndConv
+fn round_shr64(x: i64, s: u32, rnd_bit: u64) -> i64 {
+    (x >> s) + ((x >> (s - 1)) & rnd_bit as i64)
 }
 
 /// The low `bits` bits of `w`, sign- or zero-extended as the format says.
@@ -325,10 +319,10 @@ impl Fx {
 
     /// `x` into `dp`: the float's exact value, rounded and overflowed as `dp`'s format
     /// says; ±∞ saturate (in either overflow mode), NaN gives 0 and counts as invalid.
-    #[inline]
+    #[inline(always)]
     pub fn from_f64(x: f64, dp: Datapath) -> Self {
         let i = dp.info();
-        if !i.u64word && x.is_finite() && !general_round(i.format.round) {
+        if i.fast && x.is_finite() {
             let b = x.to_bits();
             let e = ((b >> 52) & 0x7ff) as i32;
             if e != 0 {
@@ -340,7 +334,7 @@ impl Fx {
                     return fit64(m << t, dp, CONST);
                 }
                 if (-63..0).contains(&t) {
-                    return fit64(round_shr64(m, t.unsigned_abs(), i.format.round), dp, CONST);
+                    return fit64(round_shr64(m, t.unsigned_abs(), i.rnd_bit), dp, CONST);
                 }
             } else if x == 0.0 {
                 return fit64(0, dp, CONST);
@@ -440,12 +434,12 @@ fn normalise_even(x: u64, frac: i32) -> (u128, i32) {
 }
 
 impl Real for Fx {
-    #[inline]
+    #[inline(always)]
     fn lit(self, x: f64) -> Self {
         Fx::from_f64(x, self.dp)
     }
 
-    #[inline]
+    #[inline(always)]
     fn zero_like(self) -> Self {
         if self.dp.info().u64word {
             fit(0, self.dp, CONST)
@@ -468,8 +462,8 @@ impl Real for Fx {
     #[inline]
     fn shr(self, n: u32) -> Self {
         let i = self.dp.info();
-        if !i.u64word && (1..=63).contains(&n) && !general_round(i.format.round) {
-            return fit64(round_shr64(self.raw, n, i.format.round), self.dp, OTHER);
+        if i.fast && (1..=63).contains(&n) {
+            return fit64(round_shr64(self.raw, n, i.rnd_bit), self.dp, OTHER);
         }
         let n = n.min(MAX_SHIFT) as i32;
         finish(self.raw(), self.dp.info().frac + n, self.dp, OTHER)
@@ -601,15 +595,14 @@ impl Mul for Fx {
         let (a, b) = (self.dp.info(), o.dp.info());
         // The product has `a.frac + b.frac` fractional bits and goes into `a`'s format:
         // `b.frac` bits are rounded off.
-        if !(a.u64word | b.u64word) && (1..=63).contains(&b.frac) && !general_round(a.format.round)
-        {
+        if a.fast && b.mul_shift != 0 {
             let p = self.raw as i128 * o.raw as i128;
-            let s = b.frac as u32;
+            let s = b.mul_shift;
             // `p · 2^-s` in 64 bits (`q`), the bits above them (`top`), the rounding bit.
             let (lo, hi) = (p as u64, (p >> 64) as i64);
             let q = ((lo >> s) | ((hi as u64) << (64 - s))) as i64;
             let top = hi >> s;
-            let up = a.format.round == Round::Rnd && (lo >> (s - 1)) & 1 != 0;
+            let up = (lo >> (s - 1)) & a.rnd_bit;
             if top == q >> 63 {
                 if let Some(q) = q.checked_add(up as i64) {
                     return fit64(q, self.dp, MUL);

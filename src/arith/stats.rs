@@ -131,17 +131,32 @@ fn this_thread(reset: bool) -> Vec<Counter> {
 /// formed by an operation of class `class`.
 #[inline(always)]
 pub(crate) fn record_fit(id: u32, q: i64, class: usize) {
-    with(id, |c| {
-        c.ops[class] += 1;
-        // Branches, not min/max: a new extreme is rare, and no store means no chain of
-        // store-to-load waits from one operation to the next.
-        if q < c.fit_min {
-            c.fit_min = q;
-        }
-        if q > c.fit_max {
-            c.fit_max = q;
-        }
-    });
+    let i = id as usize;
+    if i < FAST {
+        // SAFETY: as in `with`.
+        TABLE.with(|t| fit_into(unsafe { &mut (*t.get())[i] }, q, class));
+    } else {
+        record_fit_more(i - FAST, q, class);
+    }
+}
+
+#[cold]
+#[inline(never)]
+fn record_fit_more(i: usize, q: i64, class: usize) {
+    with_more(i, move |c| fit_into(c, q, class));
+}
+
+#[inline(always)]
+fn fit_into(c: &mut Counter, q: i64, class: usize) {
+    c.ops[class] += 1;
+    // Branches, not min/max: a new extreme is rare, and no store means no chain of
+    // store-to-load waits from one operation to the next.
+    if q < c.fit_min {
+        c.fit_min = q;
+    }
+    if q > c.fit_max {
+        c.fit_max = q;
+    }
 }
 
 /// A result `q` (raw, before overflow handling) that fitted an unsigned 64-bit word.
