@@ -539,7 +539,7 @@ fn wide_raw(rng: &mut Rng, f: Format) -> i128 {
 #[test]
 fn wide_formats_and_their_counters_match_the_reference() {
     use convpipe::arith::fixed::stats;
-    let mut rng = Rng(0x64_64);
+    let mut rng = Rng(0x6464);
     for case in 0..300 {
         let (fa, fb) = (wide_format(&mut rng), wide_format(&mut rng));
         // Same format half the time (the fast paths), else another one, whose sums with

@@ -145,6 +145,7 @@ fn intern(
     let recip_out = out("recip", units.recip.out);
     let sqrt_out = out("sqrt", units.sqrt.out);
     let atan2_out = out("atan2", units.atan2.out);
+    let u64word = !format.signed && format.bits == 64;
     let info: &'static Info = Box::leak(Box::new(Info {
         name: name.to_string(),
         id: reg.len() as u32,
@@ -155,10 +156,10 @@ fn intern(
         hi: format.max_raw(),
         lo64: format.min_raw() as i64,
         hi64: format.max_raw() as i64,
-        u64word: !format.signed && format.bits == 64,
-        fast: !(!format.signed && format.bits == 64) && format.round != Round::RndConv,
+        u64word,
+        fast: !u64word && format.round != Round::RndConv,
         rnd_bit: (format.round == Round::Rnd) as u64,
-        mul_shift: if !(!format.signed && format.bits == 64) && (1..=63).contains(&format.frac) {
+        mul_shift: if !u64word && (1..=63).contains(&format.frac) {
             format.frac as u32
         } else {
             0

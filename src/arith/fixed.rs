@@ -477,10 +477,10 @@ impl Real for Fx {
 
     #[inline]
     fn abs(self) -> Self {
-        if !self.dp.info().u64word {
-            if let Some(q) = self.raw.checked_abs() {
-                return fit64(q, self.dp, OTHER);
-            }
+        if !self.dp.info().u64word
+            && let Some(q) = self.raw.checked_abs()
+        {
+            return fit64(q, self.dp, OTHER);
         }
         fit(self.raw().abs(), self.dp, OTHER)
     }
@@ -565,10 +565,11 @@ impl Add for Fx {
     #[inline]
     fn add(self, o: Fx) -> Fx {
         let (a, b) = (self.dp.info(), o.dp.info());
-        if a.frac == b.frac && !(a.u64word | b.u64word) {
-            if let Some(q) = self.raw.checked_add(o.raw) {
-                return fit64(q, self.dp, ADD);
-            }
+        if a.frac == b.frac
+            && !(a.u64word | b.u64word)
+            && let Some(q) = self.raw.checked_add(o.raw)
+        {
+            return fit64(q, self.dp, ADD);
         }
         add_general(self, o.raw(), o.dp)
     }
@@ -579,10 +580,11 @@ impl Sub for Fx {
     #[inline]
     fn sub(self, o: Fx) -> Fx {
         let (a, b) = (self.dp.info(), o.dp.info());
-        if a.frac == b.frac && !(a.u64word | b.u64word) {
-            if let Some(q) = self.raw.checked_sub(o.raw) {
-                return fit64(q, self.dp, ADD);
-            }
+        if a.frac == b.frac
+            && !(a.u64word | b.u64word)
+            && let Some(q) = self.raw.checked_sub(o.raw)
+        {
+            return fit64(q, self.dp, ADD);
         }
         add_general(self, -o.raw(), o.dp)
     }
@@ -603,10 +605,10 @@ impl Mul for Fx {
             let q = ((lo >> s) | ((hi as u64) << (64 - s))) as i64;
             let top = hi >> s;
             let up = (lo >> (s - 1)) & a.rnd_bit;
-            if top == q >> 63 {
-                if let Some(q) = q.checked_add(up as i64) {
-                    return fit64(q, self.dp, MUL);
-                }
+            if top == q >> 63
+                && let Some(q) = q.checked_add(up as i64)
+            {
+                return fit64(q, self.dp, MUL);
             }
             return overflow((p >> s) + up as i128, self.dp);
         }
@@ -648,10 +650,10 @@ impl Neg for Fx {
     type Output = Fx;
     #[inline]
     fn neg(self) -> Fx {
-        if !self.dp.info().u64word {
-            if let Some(q) = self.raw.checked_neg() {
-                return fit64(q, self.dp, OTHER);
-            }
+        if !self.dp.info().u64word
+            && let Some(q) = self.raw.checked_neg()
+        {
+            return fit64(q, self.dp, OTHER);
         }
         fit(-self.raw(), self.dp, OTHER)
     }
