@@ -12,7 +12,7 @@
 //! [`Fx`]: super::fixed::Fx
 
 use super::fixed::Fx;
-use super::format::{Format, FormatError};
+use super::format::{Format, FormatError, Round};
 use super::funits::{CordicKernel, FunctionUnits, RecipKernel, RsqrtKernel};
 use std::fmt;
 use std::sync::Mutex;
@@ -36,6 +36,15 @@ pub(crate) struct Info {
     pub hi64: i64,
     /// Unsigned 64-bit word: `raw` holds the bit pattern, read it as `u64`.
     pub u64word: bool,
+    /// The fast paths may round into this format: its word is held in an `i64` and it
+    /// rounds by `trn` or `rnd` (each fast path still checks its operands).
+    pub fast: bool,
+    /// Added to a right shift's result when its first dropped bit is set: 1 for `rnd`,
+    /// 0 for `trn` (what `fast` formats need).
+    pub rnd_bit: u64,
+    /// As the right operand of a product: the bits its fast path rounds off (`frac`),
+    /// or 0 when that path does not apply (`frac` outside 1..=63, unsigned 64-bit word).
+    pub mul_shift: u32,
     pub recip: RecipKernel,
     pub rsqrt: RsqrtKernel,
     pub cordic: CordicKernel,
@@ -136,6 +145,7 @@ fn intern(
     let recip_out = out("recip", units.recip.out);
     let sqrt_out = out("sqrt", units.sqrt.out);
     let atan2_out = out("atan2", units.atan2.out);
+    let u64word = !format.signed && format.bits == 64;
     let info: &'static Info = Box::leak(Box::new(Info {
         name: name.to_string(),
         id: reg.len() as u32,
@@ -146,7 +156,14 @@ fn intern(
         hi: format.max_raw(),
         lo64: format.min_raw() as i64,
         hi64: format.max_raw() as i64,
-        u64word: !format.signed && format.bits == 64,
+        u64word,
+        fast: !u64word && format.round != Round::RndConv,
+        rnd_bit: (format.round == Round::Rnd) as u64,
+        mul_shift: if !u64word && (1..=63).contains(&format.frac) {
+            format.frac as u32
+        } else {
+            0
+        },
         recip: units.recip.build(),
         rsqrt: units.sqrt.build(),
         cordic: units.atan2.build(),
