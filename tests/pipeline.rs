@@ -90,7 +90,10 @@ fn work_tree_holds_the_image_not_the_padded_square() {
             for k in 0..4u32 {
                 let (cx, cy) = (2 * tx + k % 2, 2 * ty + k / 2);
                 if t.computed & (1 << k) != 0 {
-                    assert!(cx * side / 2 < 100 && cy * side / 2 < 3, "level {l} {tx},{ty}");
+                    assert!(
+                        cx * side / 2 < 100 && cy * side / 2 < 3,
+                        "level {l} {tx},{ty}"
+                    );
                 }
             }
         }

@@ -181,7 +181,11 @@ impl Stage {
         } else {
             Class::Starved
         };
-        let mut wake = if self.busy_now { self.busy_until } else { u64::MAX };
+        let mut wake = if self.busy_now {
+            self.busy_until
+        } else {
+            u64::MAX
+        };
         if let Some(&(ready, _)) = self.pipe.front() {
             if ready > now {
                 wake = wake.min(ready);
@@ -350,7 +354,10 @@ impl<'w> Machine<'w> {
             }
         }
         for &l in &self.links {
-            v.push((format!("{}.occupancy", self.fifos[l].name()), Probe::Count(8)));
+            v.push((
+                format!("{}.occupancy", self.fifos[l].name()),
+                Probe::Count(8),
+            ));
         }
         v
     }
@@ -486,7 +493,16 @@ impl<'w> Machine<'w> {
                     break;
                 }
                 let f = &mut fifos[out];
-                if !deliver_set(tree.levels, set, f, contexts, c, work_left, wake, cons_ready) {
+                if !deliver_set(
+                    tree.levels,
+                    set,
+                    f,
+                    contexts,
+                    c,
+                    work_left,
+                    wake,
+                    cons_ready,
+                ) {
                     st.stall_now = true;
                     break;
                 }
