@@ -28,6 +28,10 @@ fn load(name: &str) -> Scene {
 
 fn frames(c: &mut Criterion) {
     let opts = golden::Options::default();
+    let coherent = golden::Options {
+        depth_tile_levels: 2,
+        ..golden::Options::default()
+    };
     let cfg = HwConfig::default_config();
     let cfg_path = Path::new("hw_model/default.toml");
     let mut g = c.benchmark_group("frame");
@@ -47,6 +51,12 @@ fn frames(c: &mut Criterion) {
             g.bench_function(format!("golden/{name}/{n}"), |b| {
                 b.iter(|| golden::render(&scene, &opts).expect("renders"))
             });
+            // Depth coherence (`depth.tile_levels = 2`): 4×4-pixel tiles search depth first.
+            if n >= 128 {
+                g.bench_function(format!("golden-tile2/{name}/{n}"), |b| {
+                    b.iter(|| golden::render(&scene, &coherent).expect("renders"))
+                });
+            }
             if n <= 128 {
                 g.bench_function(format!("hw/{name}/{n}"), |b| {
                     b.iter(|| hw::render(&scene, &cfg, cfg_path, false).expect("renders"))

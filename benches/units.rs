@@ -1,7 +1,8 @@
 //! Criterion benchmarks of the hot paths, golden (`f64`) and hardware (fixed point of
 //! `hw_model/default.toml`): the coefficient transformer's quadtree and depth steps, the
 //! envelope test, the perturbation max unit, and the field of each primitive kind (at a
-//! point, and with `df/dt` along a ray as the root solver takes it).
+//! point, and with `df/dt` along a ray as the root solver takes it), and each kind's field
+//! bound for the safe skip (over a ball, and over a piece with `segment_bound`).
 //!
 //! Run with `cargo bench --bench units`; inputs are the shells and primitives of
 //! `scenes/fig8.toml` (all five kinds). Not part of the test suite.
@@ -13,6 +14,7 @@ use convpipe::golden::EnvelopeTest;
 use convpipe::hw::{self, HwConfig};
 use convpipe::scene::Scene;
 use convpipe::traversal::Setup;
+use convpipe::units::field_bound::Bound;
 use convpipe::units::root_solver::{RayR, eval_at};
 use convpipe::units::{
     Coefs, coefficient_transformer as ct, envelope_tester as et, perturbation_max,
@@ -166,6 +168,38 @@ fn fields(c: &mut Criterion) {
     g.finish();
 }
 
+fn bounds(c: &mut Criterion) {
+    let scene = fig8();
+    let mut g = c.benchmark_group("field_bound");
+    for kind in Kind::ALL {
+        let Some(p) = scene.primitives.iter().find(|p| p.kind() == kind) else {
+            continue;
+        };
+        let b = Bound::new(p);
+        // A piece of length 0.5 along a ray from the eye passing near the primitive.
+        let (q, n) = p.reference_point();
+        let q = q + n * 0.05;
+        let dir = (q - scene.camera.eye).normalize();
+        let (xa, xb) = (V3::from(q - dir * 0.25), V3::from(q + dir * 0.25));
+        let mid = V3::from(q);
+        let name = kind.name();
+        g.bench_function(format!("{name}/ball_f64"), |bn| {
+            bn.iter(|| b.upper(black_box(mid), black_box(0.25)))
+        });
+        g.bench_function(format!("{name}/piece_f64"), |bn| {
+            bn.iter(|| {
+                b.upper_on(
+                    black_box(xa),
+                    black_box(xb),
+                    black_box(mid),
+                    black_box(0.25),
+                )
+            })
+        });
+    }
+    g.finish();
+}
+
 /// Short runs: these are nanosecond operations, a second each is plenty.
 fn quick() -> Criterion {
     Criterion::default()
@@ -177,6 +211,6 @@ fn quick() -> Criterion {
 criterion_group! {
     name = benches;
     config = quick();
-    targets = coefficient_steps, envelope, fields
+    targets = coefficient_steps, envelope, fields, bounds
 }
 criterion_main!(benches);

@@ -28,6 +28,10 @@ pub struct Options {
     /// Block floating point per shell after each step (see
     /// [`crate::units::coefficient_transformer::renormalize`]).
     pub renormalize: bool,
+    /// Depth coherence: each quadtree tile this many levels above the pixel (2: 4×4
+    /// pixels) searches the depth tree once for its whole box, and its pixels search only
+    /// below that interval (0: every pixel searches alone, the paper's scheme).
+    pub depth_tile_levels: u32,
 }
 
 impl Default for Options {
@@ -37,6 +41,7 @@ impl Default for Options {
             depth_levels: 12,
             root: RootOptions::default(),
             renormalize: false,
+            depth_tile_levels: 0,
         }
     }
 }
@@ -59,4 +64,31 @@ pub fn render(scene: &Scene, opts: &Options) -> Result<(Frame, RenderStats), cra
     let (frame, counters) = t.render();
     let ms = start.elapsed().as_secs_f64() * 1e3;
     Ok((frame, counters.to_stats("golden", ms)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Depth coherence only narrows each pixel's search to what its tile could not cull:
+    /// no pixel loses its hit, and the depth search does less work.
+    #[test]
+    fn depth_coherence_keeps_every_hit() {
+        let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/fig8.toml");
+        let scene = Scene::load(&p).expect("fig8 loads").with_size(48, 40);
+        let alone = render(&scene, &Options::default()).expect("renders");
+        let tiled = Options {
+            depth_tile_levels: 2,
+            ..Options::default()
+        };
+        let coherent = render(&scene, &tiled).expect("renders");
+        for (a, b) in alone.0.pixels.iter().zip(&coherent.0.pixels) {
+            if a.t.is_finite() {
+                assert!(b.t.is_finite(), "a pixel lost its hit");
+                assert!((a.t - b.t).abs() <= 1e-6 * a.t.abs().max(1.0));
+            }
+        }
+        let tests = |s: &RenderStats| s.extra["depth_tests"];
+        assert!(tests(&coherent.1) < tests(&alone.1));
+    }
 }

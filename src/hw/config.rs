@@ -29,6 +29,10 @@ pub struct AlgorithmConfig {
 pub struct DepthConfig {
     /// Halvings of the depth range per pixel, 1..=30.
     pub levels: u32,
+    /// Depth coherence: quadtree levels above the pixel of the tile that searches depth
+    /// first (0: off), see `golden::Options::depth_tile_levels`.
+    #[serde(default)]
+    pub tile_levels: u32,
 }
 
 /// `[formats]`: one fixed-point format per datapath.
@@ -98,6 +102,12 @@ impl HwConfig {
             return err(
                 "depth.levels",
                 format!("must be in 1..=30, got {}", self.depth.levels),
+            );
+        }
+        if self.depth.tile_levels > 8 {
+            return err(
+                "depth.tile_levels",
+                format!("must be in 0..=8, got {}", self.depth.tile_levels),
             );
         }
         let r = &self.root_solver;
@@ -205,6 +215,7 @@ impl HwConfig {
             depth_levels: self.depth.levels,
             root: self.root_solver.clone(),
             renormalize: self.algorithm.renormalize,
+            depth_tile_levels: self.depth.tile_levels,
         }
     }
 

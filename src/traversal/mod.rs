@@ -345,6 +345,8 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
             depth: Vec::new(),
             spans: Vec::new(),
             root: Scratch::new(),
+            tile_depth: vec![None; self.setup.shells.len()],
+            tile_searched: false,
         };
         self.visit(level, bx, by, &mut tiles, &mut out, &mut scratch);
         out
@@ -430,8 +432,11 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
     ) {
         let levels = self.setup.levels;
         if level == levels {
-            self.pixel(tx, ty, &tiles[level as usize], out, w);
+            self.pixel(tx, ty, tiles, out, w);
             return;
+        }
+        if Some(level) == self.coherence_level() {
+            w.tile_searched = false;
         }
         let (iw, ih) = (self.scene.image.width, self.scene.image.height);
         let cside = 1u32 << (levels - level - 1);
@@ -470,8 +475,54 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
         }
     }
 
-    /// A pixel's binary-depth searches and root solve.
-    fn pixel(&self, i: u32, j: u32, tile: &Tile<R>, out: &mut Block, w: &mut Walker<R>) {
+    /// The quadtree level of the depth-coherence tiles, when on: `depth_tile_levels` above
+    /// the pixel, but not above the block level (blocks are walked independently).
+    fn coherence_level(&self) -> Option<u32> {
+        let levels = self.setup.levels;
+        let k = self.opts.depth_tile_levels;
+        let l = levels.saturating_sub(k).max(levels.min(4));
+        (k > 0 && l < levels).then_some(l)
+    }
+
+    /// The shell's depth range as leaf cells (its extent, or every cell).
+    fn leaves(&self, shell: &BoxShell) -> (u64, u64) {
+        let depth_levels = self.opts.depth_levels;
+        let cells = (1u64 << depth_levels) as f64;
+        match &shell.extent {
+            Some(e) => {
+                let leaf =
+                    |z: f64| ((z + 1.0) * 0.5 * cells).floor().clamp(0.0, cells - 1.0) as u64;
+                (leaf(e.z[0]), leaf(e.z[1]))
+            }
+            None => (0, (1u64 << depth_levels) - 1),
+        }
+    }
+
+    /// Depth coherence: the depth search of every shell live at the coherence tile, over
+    /// the tile's box (which holds each of its pixels' boxes, so a cell culled here is
+    /// outside the shell for all of them).
+    fn tile_depth(&self, tile: &Tile<R>, c: &mut Counters, w: &mut Walker<R>) {
+        for &(s, mask, off) in &tile.live {
+            let shell = &self.setup.shells[s as usize];
+            let n = shell.tree.len();
+            w.tile_depth[s as usize] = binary_depth::interval(
+                &tile.coefs[off as usize..off as usize + n],
+                &shell.tree,
+                mask,
+                self.opts.depth_levels,
+                self.leaves(shell),
+                (self.opts.envelope, self.opts.renormalize),
+                self.dp.pert,
+                &mut w.depth,
+                &mut c.depth,
+            );
+        }
+        w.tile_searched = true;
+    }
+
+    /// A pixel's binary-depth searches and root solve; its live shells are in
+    /// `tiles[levels]`.
+    fn pixel(&self, i: u32, j: u32, tiles: &[Tile<R>], out: &mut Block, w: &mut Walker<R>) {
         let c = &mut out.counters;
         c.pixels_reached += 1;
         let ray = self.setup.ray(i, j);
@@ -480,29 +531,47 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
         let fp = self.dp.field;
         w.spans.clear();
         let before = c.depth;
+        let coherence = self.coherence_level();
+        if let Some(l) = coherence
+            && !w.tile_searched
+        {
+            self.tile_depth(&tiles[l as usize], c, w);
+        }
+        let tile = &tiles[self.setup.levels as usize];
         for &(s, mask, off) in &tile.live {
             let shell = &self.setup.shells[s as usize];
             let n = shell.tree.len();
             let coefs = &tile.coefs[off as usize..off as usize + n];
-            let leaves = match &shell.extent {
-                Some(e) => {
-                    let leaf =
-                        |z: f64| ((z + 1.0) * 0.5 * cells).floor().clamp(0.0, cells - 1.0) as u64;
-                    (leaf(e.z[0]), leaf(e.z[1]))
-                }
-                None => (0, (1u64 << depth_levels) - 1),
+            let leaves = self.leaves(shell);
+            let found = if coherence.is_some() {
+                let Some((f, l)) = w.tile_depth[s as usize] else {
+                    continue;
+                };
+                binary_depth::interval_within(
+                    coefs,
+                    &shell.tree,
+                    mask,
+                    depth_levels,
+                    (leaves.0.max(f), leaves.1.min(l)),
+                    (self.opts.envelope, self.opts.renormalize),
+                    self.dp.pert,
+                    &mut w.depth,
+                    &mut c.depth,
+                )
+            } else {
+                binary_depth::interval(
+                    coefs,
+                    &shell.tree,
+                    mask,
+                    depth_levels,
+                    leaves,
+                    (self.opts.envelope, self.opts.renormalize),
+                    self.dp.pert,
+                    &mut w.depth,
+                    &mut c.depth,
+                )
             };
-            let Some((first, last)) = binary_depth::interval(
-                coefs,
-                &shell.tree,
-                mask,
-                depth_levels,
-                leaves,
-                (self.opts.envelope, self.opts.renormalize),
-                self.dp.pert,
-                &mut w.depth,
-                &mut c.depth,
-            ) else {
+            let Some((first, last)) = found else {
                 continue;
             };
             let z0 = -1.0 + 2.0 * first as f64 / cells;
@@ -576,6 +645,13 @@ struct Walker<R> {
     depth: Vec<Coefs<R>>,
     spans: Vec<Span<R>>,
     root: Scratch<R>,
+    /// Depth coherence: per shell, the current coherence tile's depth interval (`None`:
+    /// culled for the whole tile); valid for the shells live at that tile once
+    /// `tile_searched`.
+    tile_depth: Vec<Option<(u64, u64)>>,
+    /// Whether the current coherence tile has searched depth yet (it does so for its
+    /// first reached pixel, which carries that work in its record).
+    tile_searched: bool,
 }
 
 /// Which envelope test; re-exported for callers that build options.

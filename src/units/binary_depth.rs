@@ -3,7 +3,7 @@
 //! first entry, back to front its last exit, each to `levels` halvings.
 
 use super::coefficient_transformer::{Coefs, depth_child};
-use super::envelope_tester::{outside, upper_bound};
+use super::envelope_tester::{outside, upper_bound, upper_bound_of};
 use super::perturbation_max::{self, Tree};
 use crate::arith::Real;
 use crate::golden::EnvelopeTest;
@@ -55,8 +55,87 @@ pub fn interval<R: Real>(
         renormalize,
         pert,
     };
+    if n == 1 && mask & 1 != 0 {
+        // A lone base quadric (no perturbations): the same steps and tests, with each
+        // level's coefficients on the stack instead of the shared scratch.
+        let first = search_base(&coefs[0], &ctx, 0, 0, true, work)?;
+        let last = search_base(&coefs[0], &ctx, 0, 0, false, work)?;
+        return Some((first, last));
+    }
     let first = search(scratch, &ctx, mask, 0, 0, true, work)?;
     let last = search(scratch, &ctx, mask, 0, 0, false, work)?;
+    Some((first, last))
+}
+
+/// [`interval`] for a pixel whose quadtree tile already bounded the shell to the leaf
+/// cells `leaves` (the tile's own depth search, a box containing the pixel's): the pixel's
+/// search starts at the deepest depth cell holding all of `leaves`, whose coefficients
+/// are stepped down the path from the pixel's root without envelope tests (skipping a
+/// test only culls less), and cells outside `leaves` are culled by range as in
+/// [`interval`]. The path's steps are counted as depth steps, not tests.
+#[allow(clippy::too_many_arguments)]
+pub fn interval_within<R: Real>(
+    coefs: &[Coefs<R>],
+    tree: &Tree,
+    mask: u64,
+    levels: u32,
+    leaves: (u64, u64),
+    (test, renormalize): (EnvelopeTest, bool),
+    pert: R,
+    scratch: &mut Vec<Coefs<R>>,
+    work: &mut DepthWork,
+) -> Option<(u64, u64)> {
+    let (lo, hi) = leaves;
+    if lo > hi || levels == 0 {
+        return None;
+    }
+    // Depth level of the common ancestor of `lo` and `hi`, and its index there.
+    let differ = (64 - (lo ^ hi).leading_zeros()).min(levels);
+    let start = levels - differ;
+    let cell = lo >> differ;
+    let n = tree.len();
+    let need = (levels as usize + 1) * n;
+    if scratch.len() < need {
+        scratch.resize(need, coefs[0]);
+    }
+    scratch[..n].copy_from_slice(&coefs[..n]);
+    for l in 0..start {
+        let k: i8 = if (cell >> (start - 1 - l)) & 1 != 0 {
+            1
+        } else {
+            -1
+        };
+        let (head, tail) = scratch.split_at_mut((l as usize + 1) * n);
+        let parent = &head[l as usize * n..];
+        let child = &mut tail[..n];
+        for q in 0..n {
+            child[q] = if mask & (1 << q) != 0 {
+                depth_child(&parent[q], k)
+            } else {
+                parent[q]
+            };
+        }
+        work.steps += 1;
+        if renormalize && super::coefficient_transformer::renormalize(child, tree, mask) {
+            work.renormalizations += 1;
+        }
+    }
+    let ctx = Search {
+        tree,
+        levels,
+        leaves,
+        test,
+        renormalize,
+        pert,
+    };
+    if n == 1 && mask & 1 != 0 {
+        let base = scratch[start as usize];
+        let first = search_base(&base, &ctx, start, cell, true, work)?;
+        let last = search_base(&base, &ctx, start, cell, false, work)?;
+        return Some((first, last));
+    }
+    let first = search(scratch, &ctx, mask, start, cell, true, work)?;
+    let last = search(scratch, &ctx, mask, start, cell, false, work)?;
     Some((first, last))
 }
 
@@ -68,6 +147,52 @@ struct Search<'a, R> {
     test: EnvelopeTest,
     renormalize: bool,
     pert: R,
+}
+
+/// [`search`] for a shell of one live quadric: no perturbation bound, so `R` is the
+/// datapath's zero (`ctx.pert`) and the mask never changes.
+fn search_base<R: Real>(
+    parent: &Coefs<R>,
+    ctx: &Search<R>,
+    level: u32,
+    cell: u64,
+    front: bool,
+    work: &mut DepthWork,
+) -> Option<u64> {
+    let levels = ctx.levels;
+    if level == levels {
+        return Some(cell);
+    }
+    let order: [i8; 2] = if front { [-1, 1] } else { [1, -1] };
+    let span = levels - level - 1;
+    for k in order {
+        let c = 2 * cell + if k > 0 { 1 } else { 0 };
+        if (c << span) > ctx.leaves.1 || (((c + 1) << span) - 1) < ctx.leaves.0 {
+            work.range_culls += 1;
+            continue;
+        }
+        let mut child = depth_child(parent, k);
+        work.steps += 1;
+        let upper = if ctx.renormalize
+            && super::coefficient_transformer::renormalize(
+                std::slice::from_mut(&mut child),
+                ctx.tree,
+                1,
+            ) {
+            work.renormalizations += 1;
+            upper_bound(&child, ctx.test)
+        } else {
+            upper_bound_of(child, ctx.test)
+        };
+        work.tests += 1;
+        if outside(upper, ctx.pert) {
+            continue;
+        }
+        if let Some(found) = search_base(&child, ctx, level + 1, c, front, work) {
+            return Some(found);
+        }
+    }
+    None
 }
 
 /// Depth-first search from the cell at `level` whose coefficients are in

@@ -34,16 +34,26 @@ pub fn quad_child<R: Real>(a: &Coefs<R>, i: i8, j: i8) -> Coefs<R> {
 }
 
 /// The binary depth step: coefficients of depth child `k = ±1` (`k = -1` the near half).
-#[inline]
+/// Formed element by element (no copy of the parent), so the result can stay in registers.
+#[inline(always)]
 pub fn depth_child<R: Real>(a: &Coefs<R>, k: i8) -> Coefs<R> {
-    let mut c = *a;
-    c[A33] = a[A33].shr(2);
-    c[A13] = a[A13].shr(1);
-    c[A23] = a[A23].shr(1);
-    c[A34] = a[A34].shr(1) + signed(a[A33].shr(1), k);
-    c[A14] = a[A14] + signed(a[A13].shr(1), k);
-    c[A24] = a[A24] + signed(a[A23].shr(1), k);
-    c[A44] = a[A44] + signed(a[A34].shr(1), k) + a[A33].shr(2);
+    let c33 = a[A33].shr(2);
+    let c13 = a[A13].shr(1);
+    let c23 = a[A23].shr(1);
+    let c34 = a[A34].shr(1) + signed(a[A33].shr(1), k);
+    let c14 = a[A14] + signed(a[A13].shr(1), k);
+    let c24 = a[A24] + signed(a[A23].shr(1), k);
+    let c44 = a[A44] + signed(a[A34].shr(1), k) + a[A33].shr(2);
+    let mut c = [c33; 10];
+    c[A11] = a[A11];
+    c[A22] = a[A22];
+    c[A12] = a[A12];
+    c[A13] = c13;
+    c[A23] = c23;
+    c[A34] = c34;
+    c[A14] = c14;
+    c[A24] = c24;
+    c[A44] = c44;
     c
 }
 

@@ -11,6 +11,13 @@ use crate::shell::quadric::idx::*;
 /// `max(0, Aii)`.
 #[inline]
 pub fn upper_bound<R: Real>(a: &Coefs<R>, test: EnvelopeTest) -> R {
+    upper_bound_of(*a, test)
+}
+
+/// [`upper_bound`] of coefficients given by value (the same operations), so a caller that
+/// has just formed them can test them from registers.
+#[inline(always)]
+pub fn upper_bound_of<R: Real>(a: Coefs<R>, test: EnvelopeTest) -> R {
     let zero = a[A44].zero_like();
     let lin =
         a[A12].abs() + a[A13].abs() + a[A23].abs() + a[A14].abs() + a[A24].abs() + a[A34].abs();

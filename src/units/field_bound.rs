@@ -87,48 +87,107 @@ impl Bound {
     }
 
     /// An upper bound of the primitive's field over the ball of radius `rad` around `p`.
+    #[inline]
     pub fn upper<R: Real>(&self, p: V3<R>, rad: R) -> R {
         let z = rad.zero_like();
+        let d = self.distance(p, z);
+        self.at_distance(d, rad, z)
+    }
+
+    /// The distance from `p` to the skeleton as the bound measures it (to the
+    /// circumscribed shapes of the module doc).
+    #[inline]
+    fn distance<R: Real>(&self, p: V3<R>, z: R) -> R {
+        match &self.kind {
+            BoundKind::Point { c } => (p - V3::lit(z, *c)).length_squared().sqrt(),
+            BoundKind::Segment { a, u, l } => {
+                let dp = p - V3::lit(z, *a);
+                let x = dp.dot(V3::lit(z, *u)).max(z).min(z.lit(*l));
+                let foot = V3::lit(z, *u) * x;
+                (dp - foot).length_squared().sqrt()
+            }
+            BoundKind::Triangle { o, n, c, r } => {
+                let dn = (p - V3::lit(z, *o)).dot(V3::lit(z, *n)).abs();
+                let dc = (p - V3::lit(z, *c)).length_squared().sqrt() - z.lit(*r);
+                dn.max(dc)
+            }
+            BoundKind::Arc { c, n, r, .. } => {
+                let dp = p - V3::lit(z, *c);
+                let h = dp.dot(V3::lit(z, *n));
+                let rho = (dp.length_squared() - h * h).max(z).sqrt();
+                let e = rho - z.lit(*r);
+                (e * e + h * h).sqrt()
+            }
+            BoundKind::Plane { o, n } => (p - V3::lit(z, *o)).dot(V3::lit(z, *n)).abs(),
+        }
+    }
+
+    /// The bound over a ball of radius `rad` whose centre is at distance `d` from the
+    /// skeleton: the kernel's monotone bound at `max(d - rad, 0)`.
+    #[inline]
+    fn at_distance<R: Real>(&self, d: R, rad: R, z: R) -> R {
         let one = rad.lit(1.0);
         let s = rad.lit(self.s);
         let s2 = s * s;
         let w = rad.lit(self.w);
         let pi = rad.lit(std::f64::consts::PI);
-        let near = |d: R| (d - rad).max(z);
+        let d = (d - rad).max(z);
         match &self.kind {
-            BoundKind::Point { c } => {
-                let d = near((p - V3::lit(rad, *c)).length_squared().sqrt());
+            BoundKind::Point { .. } => {
                 let q = one + s2 * d * d;
                 w * (q * q).recip()
             }
-            BoundKind::Segment { a, u, l } => {
-                let dp = p - V3::lit(rad, *a);
-                let x = dp.dot(V3::lit(rad, *u)).max(z).min(rad.lit(*l));
-                let foot = V3::lit(rad, *u) * x;
-                let d = near((dp - foot).length_squared().sqrt());
+            BoundKind::Segment { .. } => {
                 let q = one + s2 * d * d;
                 w * pi * (s.shl(1) * q * q.sqrt()).recip()
             }
-            BoundKind::Triangle { o, n, c, r } => {
-                let dn = (p - V3::lit(rad, *o)).dot(V3::lit(rad, *n)).abs();
-                let dc = (p - V3::lit(rad, *c)).length_squared().sqrt() - rad.lit(*r);
-                let d = near(dn.max(dc));
+            BoundKind::Triangle { .. } | BoundKind::Plane { .. } => {
                 w * pi * (s2 * (one + s2 * d * d)).recip()
             }
-            BoundKind::Arc { c, n, r, len } => {
-                let dp = p - V3::lit(rad, *c);
-                let h = dp.dot(V3::lit(rad, *n));
-                let rho = (dp.length_squared() - h * h).max(z).sqrt();
-                let e = rho - rad.lit(*r);
-                let d = near((e * e + h * h).sqrt());
+            BoundKind::Arc { len, .. } => {
                 let q = one + s2 * d * d;
                 w * rad.lit(*len) * (q * q).recip()
             }
-            BoundKind::Plane { o, n } => {
-                let d = near((p - V3::lit(rad, *o)).dot(V3::lit(rad, *n)).abs());
-                w * pi * (s2 * (one + s2 * d * d)).recip()
-            }
         }
+    }
+
+    /// An upper bound of the primitive's field on the straight piece from `xa` to `xb`
+    /// (midpoint `mid`, half length `half`): the ball bound of [`Bound::upper`], tightened
+    /// by the piece's own least distance where it has a closed form — to a point (the
+    /// point–segment distance), to a plane, a triangle's plane or an arc's plane (an
+    /// affine distance is least at an end unless it changes sign). A long piece passing
+    /// far from a skeleton is then known empty at once instead of after halvings.
+    pub fn upper_on<R: Real>(&self, xa: V3<R>, xb: V3<R>, mid: V3<R>, half: R) -> R {
+        let z = half.zero_like();
+        let ball = (self.distance(mid, z) - half).max(z);
+        let signed_least = |o: &DVec3, n: &DVec3| {
+            let (o, n) = (V3::lit(z, *o), V3::lit(z, *n));
+            let (ha, hb) = ((xa - o).dot(n), (xb - o).dot(n));
+            if (ha < z) != (hb < z) {
+                z
+            } else {
+                ha.abs().min(hb.abs())
+            }
+        };
+        let least = match &self.kind {
+            BoundKind::Point { c } => {
+                let c = V3::lit(z, *c);
+                let v = xb - xa;
+                let w0 = c - xa;
+                let vv = v.length_squared();
+                let k = if vv > z {
+                    (w0.dot(v) * vv.recip()).max(z).min(z.lit(1.0))
+                } else {
+                    z
+                };
+                (w0 - v * k).length_squared().sqrt()
+            }
+            BoundKind::Plane { o, n } => signed_least(o, n),
+            BoundKind::Triangle { o, n, .. } => signed_least(o, n),
+            BoundKind::Arc { c, n, .. } => signed_least(c, n),
+            BoundKind::Segment { .. } => z,
+        };
+        self.at_distance(ball.max(least), z, z)
     }
 }
 
@@ -196,11 +255,26 @@ mod tests {
                 let c = DVec3::new(rnd(&mut seed), rnd(&mut seed), rnd(&mut seed)) * 2.0;
                 let rad = rnd(&mut seed).abs() * 0.5;
                 let u = b.upper(V3::from(c), rad);
+                let d = DVec3::new(rnd(&mut seed), rnd(&mut seed), rnd(&mut seed));
+                let d = d.normalize_or_zero();
+                let (xa, xb) = (c - d * rad, c + d * rad);
+                let up = b.upper_on(V3::from(xa), V3::from(xb), V3::from(c), rad);
+                assert!(
+                    up <= u * (1.0 + 1e-12),
+                    "{kind:?}: piece bound {up} above ball {u}"
+                );
                 for _ in 0..20 {
                     let d = DVec3::new(rnd(&mut seed), rnd(&mut seed), rnd(&mut seed));
                     let q = c + d.normalize_or_zero() * rad * rnd(&mut seed).abs();
                     let f = p.field(V3::from(q));
                     assert!(f <= u * (1.0 + 1e-9), "{kind:?}: field {f} above bound {u}");
+                    // Samples on the piece itself, against the piece bound.
+                    let x = xa + (xb - xa) * (0.5 + 0.5 * rnd(&mut seed));
+                    let f = p.field(V3::from(x));
+                    assert!(
+                        f <= up * (1.0 + 1e-9),
+                        "{kind:?}: field {f} above piece bound {up}"
+                    );
                 }
             }
         }

@@ -62,6 +62,10 @@ pub struct Options {
     pub root_check: bool,
     /// Decide near-tangent pieces by the exact field at the cubic's peak (adaptive only).
     pub tangent_check: bool,
+    /// The safe skip bounds each primitive on the piece itself (its least distance to a
+    /// point, plane, triangle's or arc's plane) rather than on the ball around its
+    /// midpoint only: long empty pieces are skipped without halving them.
+    pub segment_bound: bool,
 }
 
 impl Default for Options {
@@ -77,6 +81,7 @@ impl Default for Options {
             field_clamp: 2.0,
             root_check: true,
             tangent_check: true,
+            segment_bound: false,
         }
     }
 }
@@ -510,9 +515,16 @@ impl<'a> RootSolver<'a> {
             let mid = ray.origin + ray.dir * m;
             let mut upper = a.zero_like();
             let mut stiff = 0.0f64;
+            let ends = self
+                .opts
+                .segment_bound
+                .then(|| (ray.origin + ray.dir * a, ray.origin + ray.dir * b));
             for &k in active {
                 let p = spans[k as usize].prim as usize;
-                upper += self.bounds[p].upper(mid, half);
+                upper += match ends {
+                    Some((xa, xb)) => self.bounds[p].upper_on(xa, xb, mid, half),
+                    None => self.bounds[p].upper(mid, half),
+                };
                 stiff = stiff.max(self.prims[p].s);
             }
             if upper < tt {
