@@ -81,7 +81,7 @@ impl Default for Options {
             field_clamp: 2.0,
             root_check: true,
             tangent_check: true,
-            segment_bound: false,
+            segment_bound: true,
         }
     }
 }
