@@ -155,11 +155,11 @@ impl Bound {
     /// (midpoint `mid`, half length `half`): the ball bound of [`Bound::upper`], tightened
     /// by the piece's own least distance where it has a closed form — to a point (the
     /// point–segment distance), to a plane, a triangle's plane or an arc's plane (an
-    /// affine distance is least at an end unless it changes sign). A long piece passing
-    /// far from a skeleton is then known empty at once instead of after halvings.
+    /// affine distance is least at an end unless it changes sign); for a point or a plane
+    /// that least distance is exact, so the ball is not formed. A long piece passing far
+    /// from a skeleton is then known empty at once instead of after halvings.
     pub fn upper_on<R: Real>(&self, xa: V3<R>, xb: V3<R>, mid: V3<R>, half: R) -> R {
         let z = half.zero_like();
-        let ball = (self.distance(mid, z) - half).max(z);
         let signed_least = |o: &DVec3, n: &DVec3| {
             let (o, n) = (V3::lit(z, *o), V3::lit(z, *n));
             let (ha, hb) = ((xa - o).dot(n), (xb - o).dot(n));
@@ -180,13 +180,15 @@ impl Bound {
                 } else {
                     z
                 };
-                (w0 - v * k).length_squared().sqrt()
+                return self.at_distance((w0 - v * k).length_squared().sqrt(), z, z);
             }
-            BoundKind::Plane { o, n } => signed_least(o, n),
+            // Exact least distances: at least the ball's, which is not needed.
+            BoundKind::Plane { o, n } => return self.at_distance(signed_least(o, n), z, z),
             BoundKind::Triangle { o, n, .. } => signed_least(o, n),
             BoundKind::Arc { c, n, .. } => signed_least(c, n),
             BoundKind::Segment { .. } => z,
         };
+        let ball = (self.distance(mid, z) - half).max(z);
         self.at_distance(ball.max(least), z, z)
     }
 }
