@@ -160,6 +160,35 @@ fn degenerate_images_and_the_eye_inside_agree_with_the_reference() {
     assert_eq!(m.hw_vs_golden.pixels_both_hit, 128 * 128);
 }
 
+/// Blends at the format's default cutoff (1e-2): the truncations of the few shells that
+/// meet where the surface lies share [`convpipe::shell::overlap::BLEND_LOSS`], and a
+/// primitive cut off on a soft neighbour's surface cuts by that neighbour's softness
+/// (before: near_plane_cross 56, eye_in_shell 43 LSB16 at 48², both from shells cut at
+/// ε each, seen at grazing incidence and on a B = 3 floor).
+#[test]
+fn few_blending_shells_keep_golden_within_the_depth_bar() {
+    let cfg = HwConfig::default_config();
+    for file in ["near_plane_cross.toml", "eye_in_shell.toml"] {
+        let scene = Scene::load(&suite_dir().join(file))
+            .unwrap()
+            .with_size(48, 48);
+        let (g, _) = convpipe::golden::render(&scene, &cfg.options()).unwrap();
+        let (r, _) = convpipe::reference::render_with(&scene, &Default::default());
+        let c = convpipe::report::compare(&g, &r, scene.camera.far - scene.camera.near);
+        assert!(c.pixels_both_hit > 100, "{file}: nothing hit");
+        assert!(
+            c.depth_p99_lsb16 <= stability::DEPTH_P99_LSB16_TOL,
+            "{file}: depth p99 {} LSB16",
+            c.depth_p99_lsb16
+        );
+        assert!(
+            c.coverage_mismatch_frac <= stability::COVERAGE_TOL,
+            "{file}: {} pixels of coverage differ",
+            c.coverage_mismatch
+        );
+    }
+}
+
 /// The command writes the document atomically, exits 0 when every scene ran and 1 when
 /// one could not (here: a scene that does not load), and refuses impossible sizes.
 #[test]

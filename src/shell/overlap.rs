@@ -6,7 +6,10 @@
 //! `ε_i = ε / ⌈m_i / CROWD⌉`, `m_i` the number of primitive cores (where the surface can
 //! lie) that primitive `i`'s support ball meets, the loss where the surface lies stays
 //! below about `CROWD · ε`; 1000 coincident points cut at `ε / 125 < T / 1000`, so their
-//! surface lies inside every shell and nothing is lost there. The count is a fixed point: a
+//! surface lies inside every shell and nothing is lost there. A few blending primitives
+//! (`m_i <= 64`) also cut at most at `BLEND_LOSS · T / m_i`, so that together they lose
+//! at most [`BLEND_LOSS`] `· T` however coarse the scene's cutoff (a grazing ray turns a
+//! field loss into a depth error `1 / cos` times larger). The count is a fixed point: a
 //! smaller cut grows the shells, which may meet more neighbours, so it is iterated a few
 //! rounds (non-decreasing), capped at [`MAX_DIVISOR`].
 
@@ -44,18 +47,44 @@ fn skeleton_ball(sk: &Skeleton) -> Option<(DVec3, f64)> {
     }
 }
 
-/// Factor (`<= 1`) of the cut of each primitive `prims[idx[k]]`, in the order of `idx`:
-/// `1 / ⌈m / CROWD⌉` (times [`softness`] when `m >= 2`), `m` the number of primitive cores (skeleton ball grown by `CORE · R`, where the surface
-/// lies) that its support ball at the cut `ε / n_i` meets, its own included. Only there
-/// does its truncation move the surface; counting every support-support overlap instead
-/// made dense but separate scenes (1000 small points) draw 10× more spans for nothing.
-pub fn cut_factors(prims: &[Primitive], idx: &[usize], eps: f64) -> Vec<f64> {
+/// Together, the few blending primitives whose supports reach a core lose at most this
+/// fraction of T there (the divisor from it is capped at [`CROWD`], so crowds keep
+/// `⌈m / CROWD⌉`). At the format's default cutoff 1e-2, `⌈m / CROWD⌉` let five blending
+/// shells lose 0.025 T on `near_plane_cross`, 63 LSB16 of depth at grazing incidence;
+/// `scenes/uniform.toml` (cutoff 1e-3) already meets this bound.
+pub const BLEND_LOSS: f64 = 8e-3;
+
+/// The cut's divisor for a primitive whose support reaches `c` cores, with the scene's
+/// cutoff `ratio = ε / (BLEND_LOSS · T)`: `⌈c / CROWD⌉`, and for a blend (`c >= 2`) at
+/// least `⌈c · ratio⌉` up to [`CROWD`].
+fn divisor(c: u32, ratio: f64) -> u32 {
+    let crowd = c.div_ceil(CROWD);
+    let blend = if c >= 2 && ratio.is_finite() && ratio > 0.0 {
+        // The margin keeps exact multiples (uniform.toml: c / 8) from rounding up.
+        (f64::from(c) * ratio - 1e-9)
+            .ceil()
+            .clamp(1.0, f64::from(CROWD)) as u32
+    } else {
+        1
+    };
+    crowd.max(blend).clamp(1, MAX_DIVISOR)
+}
+
+/// Factor (`<= 1`) of the cut of each primitive `prims[idx[k]]`, in the order of `idx`,
+/// for the cut `eps` at threshold `threshold`: `1 / divisor(m)` (times the [`softness`]
+/// of the softest core it reaches when `m >= 2`), `m` the number of primitive cores
+/// (skeleton ball grown by `CORE · R`, where the surface lies) that its support ball at
+/// its current cut meets, its own included. Only there does its truncation move the
+/// surface; counting every support-support overlap instead made dense but separate
+/// scenes (1000 small points) draw 10× more spans for nothing.
+pub fn cut_factors(prims: &[Primitive], idx: &[usize], eps: f64, threshold: f64) -> Vec<f64> {
     let n = idx.len();
     let mut div = vec![1u32; n];
-    let mut blended = vec![false; n];
+    let mut soft = vec![1.0f64; n];
     if n <= 1 || eps.is_nan() || eps <= 0.0 {
         return vec![1.0; n];
     }
+    let ratio = eps / (BLEND_LOSS * threshold);
     let balls: Vec<Option<(DVec3, f64)>> = idx
         .iter()
         .map(|&i| skeleton_ball(&prims[i].skeleton))
@@ -63,7 +92,20 @@ pub fn cut_factors(prims: &[Primitive], idx: &[usize], eps: f64) -> Vec<f64> {
     let core: Vec<f64> = (0..n)
         .map(|k| balls[k].map_or(0.0, |b| b.1 + CORE * prims[idx[k]].material.radius))
         .collect();
-    let unbounded = balls.iter().filter(|b| b.is_none()).count() as u32;
+    let own_soft: Vec<f64> = idx.iter().map(|&i| softness(&prims[i])).collect();
+    let planes: Vec<Slab> = (0..n)
+        .filter_map(|k| match prims[idx[k]].skeleton {
+            Skeleton::Plane { point, normal } => Some(Slab {
+                point,
+                normal,
+                half: CORE * prims[idx[k]].material.radius,
+                soft: own_soft[k],
+            }),
+            _ => None,
+        })
+        .collect();
+    // A plane's support meets every core, so it blends with the softest of them all.
+    let softest = own_soft.iter().copied().fold(1.0, f64::min);
     for _ in 0..ROUNDS {
         // Support balls at the current cuts (a primitive that never reaches its cut has
         // no shell and truncates nothing).
@@ -71,27 +113,27 @@ pub fn cut_factors(prims: &[Primitive], idx: &[usize], eps: f64) -> Vec<f64> {
             .map(|k| {
                 let p = &prims[idx[k]];
                 let ball = balls[k]?;
-                let cut = eps * factor(p, div[k], blended[k]);
+                let cut = eps * soft[k] / f64::from(div[k]);
                 let d = support_radius_of(&p.skeleton, p.s, p.w, cut)?;
                 d.is_finite().then_some((ball.0, ball.1 + d, core[k]))
             })
             .collect();
-        let counts = count_overlaps(&support, unbounded);
+        let (counts, reached_soft) = count_overlaps(&support, &own_soft, &planes);
         let mut changed = false;
         for k in 0..n {
-            let c = if balls[k].is_none() {
-                // A plane's support meets every core.
-                n as u32
+            let (c, sk) = if balls[k].is_none() {
+                (n as u32, softest)
             } else {
-                counts[k]
+                (counts[k], reached_soft[k])
             };
-            if c >= 2 && !blended[k] {
-                blended[k] = true;
+            let sk = if c >= 2 { sk } else { 1.0 };
+            if sk < soft[k] {
+                soft[k] = sk;
                 changed = true;
             }
-            let c = c.div_ceil(CROWD).clamp(1, MAX_DIVISOR);
-            if c > div[k] {
-                div[k] = c;
+            let d = divisor(c, ratio);
+            if d > div[k] {
+                div[k] = d;
                 changed = true;
             }
         }
@@ -99,22 +141,23 @@ pub fn cut_factors(prims: &[Primitive], idx: &[usize], eps: f64) -> Vec<f64> {
             break;
         }
     }
-    (0..n)
-        .map(|k| factor(&prims[idx[k]], div[k], blended[k]))
-        .collect()
+    (0..n).map(|k| soft[k] / f64::from(div[k])).collect()
 }
 
-/// The cut's factor: `1 / divisor`, times [`softness`] when the primitive blends with
-/// another (alone, its truncation below ε < T never moves its own surface).
-fn factor(p: &Primitive, div: u32, blended: bool) -> f64 {
-    let soft = if blended { softness(p) } else { 1.0 };
-    soft / f64::from(div)
+/// A plane's core: the slab `|n·(x − point)| <= half`, and the plane's [`softness`].
+struct Slab {
+    point: DVec3,
+    normal: DVec3,
+    half: f64,
+    soft: f64,
 }
 
 /// The cut's factor for a primitive of roundness `B`: `min(1, 2 / (1 + B²))`. A cut `ε`
 /// where the surface lies moves it by about `ε / |∇f|`, and at a primitive's own surface
 /// `R |∇f| / T = 4 / (1 + B²)` (2 at the default `B = 1`, 0.06 at `B = 8`): scaling the cut
-/// by this keeps the depth error of soft blends at that of `B = 1`.
+/// by this keeps the depth error of soft blends at that of `B = 1`. A primitive takes the
+/// factor of the softest core its support reaches: a stiff point's tail cut off on a soft
+/// floor moves the floor's surface.
 pub fn softness(p: &Primitive) -> f64 {
     let b = p.material.roundness;
     if b.is_finite() && b > 1.0 {
@@ -129,20 +172,31 @@ pub fn softness(p: &Primitive) -> f64 {
 const CORE: f64 = 2.0;
 
 /// For each ball `(centre, support radius, core radius)`, how many cores its support
-/// meets (its own included), plus `extra` unbounded ones; a ball stops counting at
-/// [`MAX_DIVISOR`]. Sweep over x: scattered scenes cost ~`n log n`.
-fn count_overlaps(balls: &[Option<(DVec3, f64, f64)>], extra: u32) -> Vec<u32> {
+/// meets (its own included, plus one per plane), and the smallest `soft` of the cores it
+/// meets (balls and the `planes` slabs). A ball stops counting at [`MAX_DIVISOR`]. Sweep
+/// over x: scattered scenes cost ~`n log n`.
+fn count_overlaps(
+    balls: &[Option<(DVec3, f64, f64)>],
+    soft: &[f64],
+    planes: &[Slab],
+) -> (Vec<u32>, Vec<f64>) {
     let mut order: Vec<usize> = (0..balls.len()).filter(|&k| balls[k].is_some()).collect();
     let reach = |k: usize| balls[k].map_or(0.0, |(_, r, c)| r.max(c));
     let lo = |k: usize| balls[k].map_or(f64::INFINITY, |(c, _, _)| c.x - reach(k));
     order.sort_by(|&a, &b| lo(a).total_cmp(&lo(b)));
-    let mut counts = vec![extra; balls.len()];
+    let mut counts = vec![planes.len() as u32; balls.len()];
+    let mut softest = soft.to_vec();
     let cap = MAX_DIVISOR;
     for (pos, &k) in order.iter().enumerate() {
         let Some((ck, sk, rk)) = balls[k] else {
             continue;
         };
         counts[k] = counts[k].saturating_add(1);
+        for pl in planes {
+            if pl.normal.dot(ck - pl.point).abs() <= sk + pl.half {
+                softest[k] = softest[k].min(pl.soft);
+            }
+        }
         for &j in &order[pos + 1..] {
             let Some((cj, sj, rj)) = balls[j] else {
                 continue;
@@ -157,13 +211,15 @@ fn count_overlaps(balls: &[Option<(DVec3, f64, f64)>], extra: u32) -> Vec<u32> {
             let d2 = (ck - cj).length_squared();
             if d2 <= (sk + rj) * (sk + rj) {
                 counts[k] = counts[k].saturating_add(1);
+                softest[k] = softest[k].min(soft[j]);
             }
             if d2 <= (sj + rk) * (sj + rk) {
                 counts[j] = counts[j].saturating_add(1);
+                softest[j] = softest[j].min(soft[k]);
             }
         }
     }
-    counts
+    (counts, softest)
 }
 
 #[cfg(test)]
@@ -176,14 +232,52 @@ mod tests {
             Some((DVec3::ZERO, 1.0, 0.5)),
             Some((DVec3::new(10.0, 0.0, 0.0), 1.0, 0.5)),
         ];
-        assert_eq!(count_overlaps(&far, 0), vec![1, 1]);
+        assert_eq!(count_overlaps(&far, &[1.0; 2], &[]).0, vec![1, 1]);
         let same = vec![Some((DVec3::ONE, 0.5, 0.2)); 5];
-        assert_eq!(count_overlaps(&same, 1), vec![6; 5]);
+        let floor = Slab {
+            point: DVec3::new(0.0, -6.0, 0.0),
+            normal: DVec3::Y,
+            half: 0.2,
+            soft: 0.2,
+        };
+        assert_eq!(
+            count_overlaps(&same, &[1.0; 5], std::slice::from_ref(&floor)).0,
+            vec![6; 5]
+        );
         // A wide support reaches a small core; the small support does not reach back.
         let pair = [
             Some((DVec3::ZERO, 5.0, 0.5)),
             Some((DVec3::new(4.0, 0.0, 0.0), 1.0, 0.5)),
         ];
-        assert_eq!(count_overlaps(&pair, 0), vec![2, 1]);
+        let (c, soft) = count_overlaps(&pair, &[1.0, 0.5], &[]);
+        assert_eq!(c, vec![2, 1]);
+        // The wide support takes the small core's softness, not the other way round.
+        assert_eq!(soft, vec![0.5, 0.5]);
+        let (_, soft) = count_overlaps(&pair, &[1.0, 1.0], &[floor]);
+        assert_eq!(soft, vec![1.0, 1.0], "the floor's core is out of reach");
+        let near_floor = Slab {
+            point: DVec3::new(0.0, -5.1, 0.0),
+            normal: DVec3::Y,
+            half: 0.2,
+            soft: 0.2,
+        };
+        let (_, soft) = count_overlaps(&pair, &[1.0, 1.0], &[near_floor]);
+        assert_eq!(soft, vec![0.2, 1.0]);
+    }
+
+    #[test]
+    fn few_blends_share_the_blend_loss_and_crowds_keep_their_divisor() {
+        // Cutoff 1e-2: five blending shells cut 7× deeper, a lone one not at all.
+        let r = 1e-2 / BLEND_LOSS;
+        assert_eq!(divisor(1, r), 1);
+        assert_eq!(divisor(2, r), 3);
+        assert_eq!(divisor(5, r), 7);
+        assert_eq!(divisor(40, r), CROWD);
+        assert_eq!(divisor(1000, r), 125);
+        // Cutoff 1e-3 (scenes/uniform.toml): exactly ⌈m / 8⌉ as before.
+        let r = (1e-3 * 0.5) / (BLEND_LOSS * 0.5);
+        for m in 1..200 {
+            assert_eq!(divisor(m, r), m.div_ceil(CROWD), "m = {m}");
+        }
     }
 }
