@@ -181,21 +181,29 @@ impl Primitive {
     /// Unit-density integral `F(p; s)` of the kernel over the skeleton.
     #[inline]
     pub fn unit_field<R: Real>(&self, p: V3<R>) -> R {
-        let s = p.x.lit(self.s);
-        match &self.eval {
-            Eval::Point(e) => e.field(p, s),
-            Eval::Segment(e) => e.field(p, s),
-            Eval::Arc(e) => e.field(p, s),
-            Eval::Triangle(e) => e.field(p, s),
-            Eval::Plane(e) => e.field(p, s),
-        }
+        self.scaled_field(p, 1.0)
     }
 
-    /// The primitive's field `f_i = w · F`.
+    /// The primitive's field `f_i = w · F`. Point, plane and triangle fold `w` into their
+    /// closed forms' constants (see [`point::Point::field`]): their unit fields and
+    /// derivatives underflow a fixed-point field datapath on stiff primitives.
     #[inline]
     pub fn field<R: Real>(&self, p: V3<R>) -> R {
-        let w = p.x.lit(self.w);
-        w * self.unit_field(p)
+        self.scaled_field(p, self.w)
+    }
+
+    /// `c · F`, with `c` folded into the closed form where the kind allows.
+    #[inline]
+    fn scaled_field<R: Real>(&self, p: V3<R>, c: f64) -> R {
+        let s = p.x.lit(self.s);
+        let times = |f: R| if c == 1.0 { f } else { s.lit(c) * f };
+        match &self.eval {
+            Eval::Point(e) => e.field(p, s, c),
+            Eval::Segment(e) => times(e.field(p, s)),
+            Eval::Arc(e) => times(e.field(p, s)),
+            Eval::Triangle(e) => e.field(p, s, self.s, c),
+            Eval::Plane(e) => e.field(p, s, self.s, c),
+        }
     }
 
     /// `f_i` and its exact gradient at a float point.

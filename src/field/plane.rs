@@ -11,11 +11,13 @@ pub struct Plane {
 }
 
 impl Plane {
-    /// Unit-density field at `p` for kernel width `s`.
+    /// `c` times the unit-density field at `p` for kernel width `s` (`sf` its value), with
+    /// `c π / s²` one constant: the reciprocal of `s² (1 + s² δ²)` and its derivative
+    /// vanish in a fixed-point field datapath on stiff planes.
     #[inline]
-    pub fn field<R: Real>(&self, p: V3<R>, s: R) -> R {
+    pub fn field<R: Real>(&self, p: V3<R>, s: R, sf: f64, c: f64) -> R {
         let delta = (p - V3::lit(s, self.point)).dot(V3::lit(s, self.normal));
         let s2 = s * s;
-        s.lit(std::f64::consts::PI) * (s2 * (s.lit(1.0) + s2 * delta * delta)).recip()
+        s.lit(c * std::f64::consts::PI / (sf * sf)) * (s.lit(1.0) + s2 * delta * delta).recip()
     }
 }

@@ -121,10 +121,12 @@ impl Triangle {
         0.5 * (self.a1 + self.a2) * self.h
     }
 
-    /// Unit-density field at `p` for kernel width `s`.
-    pub fn field<R: Real>(&self, p: V3<R>, s: R) -> R {
+    /// `c` times the unit-density field at `p` for kernel width `s` (`sf` its value). `c`
+    /// and `1 / (2 s⁴)` are folded into one constant: on a stiff triangle `s⁴` alone
+    /// overflows a fixed-point field datapath.
+    pub fn field<R: Real>(&self, p: V3<R>, s: R, sf: f64, c: f64) -> R {
         if (p - V3::lit(s, self.centroid)).length_squared() >= s.lit(self.far2) {
-            return self.far_field(p, s);
+            return self.far_field(p, s, c);
         }
         let d = p - V3::lit(s, self.foot);
         let u = d.dot(V3::lit(s, self.u));
@@ -155,15 +157,15 @@ impl Triangle {
         });
         let margin = s.lit(-EXTERIOR_MARGIN * (self.a1 + self.a2));
         let outside = geo.iter().any(|g| g.delta < margin);
-        let two = s.lit(2.0);
+        let k = s.lit(c / (2.0 * sf.powi(4)));
         if outside {
             let sum = geo.iter().fold(s.zero_like(), |acc, g| acc + g.integral(q));
-            -sum / (two * s2 * s2)
+            -(sum * k)
         } else {
             let sum = geo
                 .iter()
                 .fold(s.zero_like(), |acc, g| acc + g.delta / g.w * g.b);
-            sum / (two * q * s2 * s2)
+            sum * k / q
         }
     }
 }
@@ -172,12 +174,12 @@ impl Triangle {
     /// Far from the triangle the edge terms cancel (a loss of `(L/h)·(D/L)²` ulps); there the
     /// kernel is analytic over the triangle with a complex radius ≥ 0.41 D, so a fixed
     /// Gauss rule converges like `(0.67 L / 0.41 D)^(2m)` — below 1e-16 at `D ≥ 8 L`.
-    fn far_field<R: Real>(&self, p: V3<R>, s: R) -> R {
+    fn far_field<R: Real>(&self, p: V3<R>, s: R, c: f64) -> R {
         let one = s.lit(1.0);
         let s2 = s * s;
         self.rule.iter().fold(s.zero_like(), |acc, &(x, w)| {
             let e = one + s2 * (p - V3::lit(s, x)).length_squared();
-            acc + s.lit(w) / (e * e)
+            acc + s.lit(c * w) / e / e
         })
     }
 }
