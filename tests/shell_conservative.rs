@@ -148,6 +148,44 @@ fn other_cutoffs_and_thresholds_have_no_violations() {
     }
 }
 
+/// Tiny radii 1e4 from the origin (`scenes/stress/tiny_far.toml`): the world-space quadric
+/// mixes terms of order `(c / r)² = 1e11` into the value at its boundary, so the shell is
+/// grown by `auto::far_pad` (before: 4 samples with `f >= ε` outside the point's sphere).
+/// In the scene the three blend, so each shell is held to its own, smaller cut.
+#[test]
+fn shells_far_from_the_origin_hold_their_cut() {
+    let t = 0.5;
+    let point = Skeleton::Point {
+        center: DVec3::new(10000.012, 10000.008, 10000.0),
+    };
+    let segment = Skeleton::Segment {
+        a: DVec3::new(9999.97, 9999.975, 10000.01),
+        b: DVec3::new(10000.03, 9999.985, 10000.02),
+    };
+    for (sk, r) in [(point, 0.008), (segment, 0.006)] {
+        let p = prim(sk, r, 1.0, t);
+        let sc = scene(vec![p], vec![], t, 0.01);
+        let c = sample::check_shell(&sc, &scene_shells(&sc)[0], 20_000, 7);
+        assert_eq!(c.violations, 0, "{c:?}");
+        assert!(c.max_field_outside < 0.01, "{c:?}");
+    }
+    assert!(auto::far_pad(1.0, 0.5) == 1.0, "no padding near the origin");
+    let file = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes/stress/tiny_far.toml");
+    let sc = Scene::load(&file).unwrap();
+    for (k, sh) in scene_shells(&sc).iter().enumerate() {
+        assert!(
+            sh.level < sc.shell_cutoff * sc.threshold,
+            "shell {k} blends"
+        );
+        let c = sample::check_shell(&sc, sh, 20_000, 7);
+        assert_eq!(c.violations, 0, "shell {k}: {c:?}");
+        assert!(
+            c.max_field_outside * sc.threshold < sh.level,
+            "shell {k}: {c:?}"
+        );
+    }
+}
+
 #[test]
 fn exact_kinds_are_exact() {
     for (sk, name) in [

@@ -92,8 +92,29 @@ fn cache_key(p: &Primitive, eps: f64) -> Vec<u64> {
 fn build(p: &Primitive, eps: f64) -> Option<FreeForm> {
     let d = support::support_radius(p, eps)?;
     match certify::certified_ellipsoid(p, eps, d) {
-        Some(e) => Some(FreeForm::plain(e.quadric())),
+        Some(e) => {
+            let small = e.radii.iter().copied().fold(f64::INFINITY, f64::min);
+            Some(FreeForm::plain(
+                e.scaled(far_pad(e.center.length(), small)).quadric(),
+            ))
+        }
         None => shell_for_skeleton(&p.skeleton, d),
+    }
+}
+
+/// Factor (`>= 1`) that grows a quadric shell of radius `r` centred `c` from the origin so
+/// that its world-space coefficients, which mix terms of order `(c / r)²` into a value of
+/// order 1 at the boundary, still put the region inside after rounding: the relative error
+/// of the value is a few `ulp · (c / r + 1)²`, of the radius half that (`tiny_far`: a point
+/// of R = 8e-3 at 1.7e4 from the origin, `(c / r)² = 1.2e11`, lost 1e-5 of its field).
+/// Exactly 1 where the padding would be below 1e-12 (every scene near the origin).
+pub fn far_pad(c: f64, r: f64) -> f64 {
+    let k = c.abs() / r + 1.0;
+    let eta = 8.0 * f64::EPSILON * k * k;
+    if eta.is_finite() && eta >= 1e-12 {
+        1.0 + eta
+    } else {
+        1.0
     }
 }
 
@@ -120,9 +141,13 @@ pub fn candidates(skeleton: &Skeleton, d: f64) -> Vec<FreeForm> {
     }
     match skeleton {
         Skeleton::Point { center } => {
+            let d = d * far_pad(center.length(), d);
             vec![FreeForm::plain(Ellipsoid::sphere(*center, d).quadric())]
         }
-        Skeleton::Plane { point, normal } => vec![FreeForm::plain(slab(*point, *normal, d))],
+        Skeleton::Plane { point, normal } => {
+            let d = d * far_pad(normal.normalize().dot(*point), d);
+            vec![FreeForm::plain(slab(*point, *normal, d))]
+        }
         Skeleton::Segment { a, b } => (1..=4)
             .filter_map(|n| {
                 let pieces: Vec<Piece> = (0..n)

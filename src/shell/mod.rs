@@ -34,6 +34,9 @@ pub struct Shell {
     pub primitives: Vec<usize>,
     /// Automatic or explicit.
     pub origin: ShellOrigin,
+    /// The level the shell promises to contain: `ε k_i` (its primitive's `{ f_i >= ε k_i }`)
+    /// for an automatic shell, `T` (the surface of its primitives) for an explicit one.
+    pub level: f64,
 }
 
 /// All shells of a scene: the explicit ones, then one automatic shell for each primitive
@@ -53,6 +56,7 @@ pub fn scene_shells(scene: &Scene) -> Vec<Shell> {
             form: e.form.clone(),
             primitives: e.primitives.clone(),
             origin: ShellOrigin::Explicit(k),
+            level: scene.threshold,
         });
     }
     let eps = scene.shell_cutoff * scene.threshold;
@@ -67,6 +71,7 @@ pub fn scene_shells(scene: &Scene) -> Vec<Shell> {
                 form,
                 primitives: vec![i],
                 origin: ShellOrigin::Auto,
+                level: eps * k,
             });
         }
     }

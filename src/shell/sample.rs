@@ -1,8 +1,9 @@
 //! Measuring a shell against the region it must contain, by seeded sampling (what
 //! `convpipe check` reports).
 //!
-//! - Automatic shell of primitive `i`: the region is `{ f_i >= ε }`, `ε = shell_cutoff · T`;
-//!   a sample outside the shell with `f_i >= ε` is a violation.
+//! - Automatic shell of primitive `i`: the region is `{ f_i >= ε k_i }`, `ε = shell_cutoff · T`
+//!   and `k_i` its cut factor ([`super::overlap`]); a sample outside the shell with
+//!   `f_i >= ε k_i` is a violation.
 //! - Explicit shell: the region is the surface's inside `{ Σ_j f_j >= T }` over its
 //!   primitives; a sample outside with that sum `>= T` is a violation, and the largest sum
 //!   found outside is what the shell cuts off.
@@ -79,10 +80,11 @@ pub fn check_shell(scene: &Scene, shell: &Shell, samples: u64, seed: u64) -> She
         .iter()
         .filter_map(|&i| scene.primitives.get(i))
         .collect();
+    // An automatic shell is held to its own cut (`ε k_i`, below ε where shells blend).
     let (kind, level) = match shell.origin {
         ShellOrigin::Auto => {
             let k = prims.first().map_or("none", |p| p.kind().name());
-            (format!("auto:{k}"), scene.shell_cutoff * t)
+            (format!("auto:{k}"), shell.level)
         }
         ShellOrigin::Explicit(_) => ("explicit".to_string(), t),
     };
