@@ -1,7 +1,8 @@
 //! Stiff primitives (B = 0.05) in the hardware's field format (`s64.32`, saturating): the
 //! field and its derivative along a ray keep their digits at and around the primitive's
 //! own surface (issue 8: a stiff point's `1/q²` and its derivative `-(1/q²)²·…` underflowed
-//! the format, a stiff triangle's `s⁴` overflowed it).
+//! the format, a stiff triangle's `s⁴` overflowed it, a stiff arc's far-side form
+//! overflowed beyond its ends).
 
 use convpipe::arith::fixed::{Datapath, Format, Fx};
 use convpipe::arith::format::Overflow;
@@ -86,5 +87,42 @@ fn stiff_fields_and_their_derivatives_keep_their_digits_in_fixed_point() {
             "{:?}: {dfx}",
             p.kind()
         );
+    }
+}
+
+/// Beyond the ends of a stiff arc (the kernel's peak just off the arc), where the far-side
+/// form's `tan(χ/2)` grows without bound: value and derivative match `f64`.
+#[test]
+fn a_stiff_arc_beyond_its_ends_keeps_its_digits_in_fixed_point() {
+    let t_iso = 0.5;
+    let (center, normal, r) = (DVec3::new(0.0, -0.9, 0.3), DVec3::Y, 1.0);
+    let start = DVec3::new(r, 0.0, 0.0);
+    let angle = 220f64.to_radians();
+    let sk = Skeleton::Arc {
+        center,
+        normal,
+        start,
+        angle,
+    };
+    let p = stiff(Kind::Arc, sk, 0.15);
+    let dp = field_format();
+    let e1 = start / r;
+    let e2 = normal.cross(e1);
+    let d = DVec3::new(0.3, -0.5, 0.8).normalize();
+    for past in [1e-4, 1e-3, 1e-2, 5e-2] {
+        for phi in [angle + past, -past] {
+            for (radial, up) in [(1.15, 0.0), (1.0, 0.14), (0.9, -0.11)] {
+                let x = center + r * radial * (phi.cos() * e1 + phi.sin() * e2) + up * normal;
+                let (f, df) = p.field_dt(x, d, 0.0);
+                let (fx, dfx) = field_dt_fixed(&p, x, d, 0.0, dp);
+                let what = format!("{past} rad past an end, {radial} r, {up} up");
+                assert!(f > 1e-3 * t_iso, "{what}: the point sees the arc ({f})");
+                assert!((fx - f).abs() <= 1e-5 * t_iso, "{what}: f {fx} vs {f}");
+                assert!(
+                    (dfx - df).abs() <= 1e-4 * df.abs() + 1e-5 * t_iso * p.s,
+                    "{what}: df/dt {dfx} vs {df}"
+                );
+            }
+        }
     }
 }

@@ -79,8 +79,11 @@ impl Arc {
         self.r * self.angle
     }
 
-    /// Unit-density field at `p` for kernel width `s`.
-    pub fn field<R: Real>(&self, p: V3<R>, s: R) -> R {
+    /// `c` times the unit-density field at `p` for kernel width `s`. `c r` multiplies each
+    /// term before its divisions by `b`: a stiff arc's `2 / (b² k3n)` is ~4e-7, a few
+    /// thousand LSBs of a fixed-point field datapath, and the weight `c = w ~ 3e5` then
+    /// turned that into 5e-4 of its field.
+    pub fn field<R: Real>(&self, p: V3<R>, s: R, c: f64) -> R {
         let one = s.lit(1.0);
         let two = s.lit(2.0);
         let r = s.lit(self.r);
@@ -109,10 +112,9 @@ impl Arc {
             (bmc / b * (one + q * rho), rho, bmc)
         };
         let kkn = k2n.sqrt();
-        let kk = b * kkn;
         let k3n = k2n * kkn;
         if self.full {
-            return s.lit(2.0 * PI) * r / b / (b * k3n);
+            return s.lit(2.0 * PI * c * self.r) / b / (b * k3n);
         }
         let (cs, sn) = (s.lit(self.cos), s.lit(self.sin));
         // ρ cos ψ2, ρ sin ψ2 with ψ2 = θ - φ0: the point seen from the last end's direction.
@@ -121,25 +123,28 @@ impl Arc {
         // b - c cos ψ at the ends: 1 + s²|p - end|².
         let e_start = one + s2 * ((x - r) * (x - r) + y * y + z2);
         let e_end = one + s2 * ((x2 - r) * (x2 - r) + y2 * y2 + z2);
+        // The atan2 arguments are carried divided by b (atan2 is scale-free): their squares
+        // (b²) overflowed a fixed-point field datapath in the derivative's x² + y².
         let theta = if near_axis {
-            let alpha = (b + kk) / two;
-            let gamma = k * q / (two * (one + kkn));
+            let alpha = (one + kkn) / two;
+            let gamma = q * q / (two * (one + kkn));
             let w1 = arg(
-                alpha - k * x + gamma * (x * x - y * y),
-                k * y - two * gamma * x * y,
+                alpha - q * x + gamma * (x * x - y * y),
+                q * y - two * gamma * x * y,
             );
             let w2 = arg(
-                alpha - k * x2 + gamma * (x2 * x2 - y2 * y2),
-                k * y2 - two * gamma * x2 * y2,
+                alpha - q * x2 + gamma * (x2 * x2 - y2 * y2),
+                q * y2 - two * gamma * x2 * y2,
             );
             s.lit(self.angle) + w1 + w2
         } else if self.peak_outside(x, y) {
             let ends = [[x, -y], [x2, y2]];
-            return r * self.far_side(s, b, [b + k * rho, bmc], rho, k3n, ends);
+            let cr = s.lit(c * self.r);
+            return self.far_side(s, cr, b, [b + k * rho, bmc], rho, k3n, ends);
         } else {
-            let kr2 = k * rho * rho;
-            let a1 = (kk * y).atan2(b * x - kr2);
-            let a2 = (kk * y2).atan2(b * x2 - kr2);
+            let qr2 = q * rho * rho;
+            let a1 = (kkn * y).atan2(x - qr2);
+            let a2 = (kkn * y2).atan2(x2 - qr2);
             let sum = a1 + a2;
             // The unwrapped angle lies in (0, 2π], so the odd-multiple-of-π correction is
             // +2π exactly when the principal sum is ≤ 0; a sum within 1e-6 of 0 means the
@@ -155,7 +160,10 @@ impl Arc {
             if wrap { sum + s.lit(2.0 * PI) } else { sum }
         };
         let bk2 = b * k2n;
-        r * (k * y2 / b / bk2 / e_end + k * y / b / bk2 / e_start + theta / b / (b * k3n))
+        let cr = s.lit(c * self.r);
+        (k * y2 / b) * cr / bk2 / e_end
+            + (k * y / b) * cr / bk2 / e_start
+            + theta * cr / b / (b * k3n)
     }
 }
 
@@ -168,7 +176,7 @@ impl Arc {
         phi0 > self.angle + PEAK_MARGIN && phi0 < 2.0 * PI - PEAK_MARGIN
     }
 
-    /// `∫ dψ / (b - c cos ψ)²` over the arc when the arc lies on the far side of the peak.
+    /// `cr · ∫ dψ / (b - c cos ψ)²` over the arc when the arc lies on the far side of the peak.
     ///
     /// There the spec's `G(ψ2) - G(ψ1)` is a difference of two values of the order of the
     /// whole circle's integral (a loss of up to `(s r)²·…` ulps for thin arcs). With
@@ -180,6 +188,7 @@ impl Arc {
     fn far_side<R: Real>(
         &self,
         s: R,
+        cr: R,
         b: R,
         [alpha, beta]: [R; 2],
         rho: R,
@@ -190,26 +199,91 @@ impl Arc {
         let two = s.lit(2.0);
         let zero = s.zero_like();
         let ratio = (beta / alpha).sqrt();
-        let tau = |[xx, yy]: [R; 2]| {
-            if xx < zero {
-                -yy / (rho - xx)
+        // Each end as ε = τ √(β/α) (|ε| <= 1) or as 1/ε, chosen on values: τ → ∞ at an
+        // end next to the peak, and τ², ε⁴ and their derivatives overflowed a fixed-point
+        // field datapath there (a stiff arc, beyond its ends). τ itself is never formed.
+        let ends = [e1, e2].map(|[xx, yy]| {
+            let (xf, yf, rf) = (xx.to_f64(), yy.to_f64(), rho.to_f64());
+            let eps_f = if xf < 0.0 {
+                -yf / (rf - xf)
             } else {
-                -(rho + xx) / yy
+                -(rf + xf) / yf
+            } * ratio.to_f64();
+            if eps_f.abs() <= 1.0 {
+                End::Eps(if xx < zero {
+                    -(yy * ratio) / (rho - xx)
+                } else {
+                    -((rho + xx) * ratio) / yy
+                })
+            } else {
+                End::Inv(if xx < zero {
+                    -(rho - xx) / (yy * ratio)
+                } else {
+                    -yy / ((rho + xx) * ratio)
+                })
+            }
+        });
+        let (dj, dr) = match ends {
+            [End::Eps(eps1), End::Eps(eps2)] => {
+                // ε2 - ε1 = ratio sin(θ/2) √((1 + τ1²)(1 + τ2²)), exact, in ε.
+                let r2 = ratio * ratio;
+                let de =
+                    s.lit(self.half_sin) * ((r2 + eps1 * eps1) * (r2 + eps2 * eps2)).sqrt() / ratio;
+                let dj = if eps1 < zero && eps2 > zero {
+                    series::j(eps2) + series::j(-eps1)
+                } else if eps1 >= zero {
+                    series::j_diff(eps2, eps1, de)
+                } else {
+                    series::j_diff(-eps1, -eps2, de)
+                };
+                let dr = de * (one - eps1 * eps2) / ((one + eps1 * eps1) * (one + eps2 * eps2));
+                (dj, dr)
+            }
+            [end1, end2] => {
+                // At least one end next to the peak: J(ε) = ±(π/4 − K(1/|ε|)) there, and
+                // ε/(1 + ε²) = u/(1 + u²) with u = 1/ε; the two ends lie apart in χ, so the
+                // plain differences lose nothing that matters.
+                let (j1, g1) = end1.j_and_ratio(s);
+                let (j2, g2) = end2.j_and_ratio(s);
+                (j2 - j1, g2 - g1)
             }
         };
-        let (t1, t2) = (tau(e1), tau(e2));
-        let (eps1, eps2) = (t1 * ratio, t2 * ratio);
-        let de = ratio * s.lit(self.half_sin) * ((one + t1 * t1) * (one + t2 * t2)).sqrt();
-        let dj = if eps1 < zero && eps2 > zero {
-            series::j(eps2) + series::j(-eps1)
-        } else if eps1 >= zero {
-            series::j_diff(eps2, eps1, de)
-        } else {
-            series::j_diff(-eps1, -eps2, de)
-        };
-        let dr = de * (one - eps1 * eps2) / ((one + eps1 * eps1) * (one + eps2 * eps2));
         // 2/K³ (2 b J + β R) with K³ = b³ k3n, divided early (see `field`).
-        two / b / (b * k3n) * (two * dj + beta / b * dr)
+        two * cr / b / (b * k3n) * (two * dj + beta / b * dr)
+    }
+}
+
+/// One end of the far-side integral: `ε` (`|ε| <= 1`) or `1/ε`.
+#[derive(Clone, Copy)]
+enum End<R> {
+    Eps(R),
+    Inv(R),
+}
+
+impl<R: Real> End<R> {
+    /// `J(ε)` and `ε / (1 + ε²)`.
+    fn j_and_ratio(self, s: R) -> (R, R) {
+        let one = s.lit(1.0);
+        let zero = s.zero_like();
+        match self {
+            End::Eps(e) => {
+                let j = if e >= zero {
+                    series::j(e)
+                } else {
+                    -series::j(-e)
+                };
+                (j, e / (one + e * e))
+            }
+            End::Inv(u) => {
+                let quarter = s.lit(PI / 4.0);
+                let j = if u >= zero {
+                    quarter - series::k(u)
+                } else {
+                    series::k(-u) - quarter
+                };
+                (j, u / (one + u * u))
+            }
+        }
     }
 }
 

@@ -184,7 +184,7 @@ impl Primitive {
         self.scaled_field(p, 1.0)
     }
 
-    /// The primitive's field `f_i = w · F`. Point, plane and triangle fold `w` into their
+    /// The primitive's field `f_i = w · F`. Point, arc, plane and triangle fold `w` into their
     /// closed forms' constants (see [`point::Point::field`]): their unit fields and
     /// derivatives underflow a fixed-point field datapath on stiff primitives.
     #[inline]
@@ -200,7 +200,7 @@ impl Primitive {
         match &self.eval {
             Eval::Point(e) => e.field(p, s, c),
             Eval::Segment(e) => times(e.field(p, s)),
-            Eval::Arc(e) => times(e.field(p, s)),
+            Eval::Arc(e) => e.field(p, s, c),
             Eval::Triangle(e) => e.field(p, s, self.s, c),
             Eval::Plane(e) => e.field(p, s, self.s, c),
         }

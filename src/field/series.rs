@@ -42,3 +42,10 @@ pub(crate) fn j_diff<R: Real>(hi: R, lo: R, d: R) -> R {
 pub(crate) fn j<R: Real>(y: R) -> R {
     j_diff(y, y.zero_like(), y)
 }
+
+/// `K(y) = ∫_0^y dt/(1 + t²)² = (atan y + y/(1 + y²))/2` for `0 ≤ y ≤ 1` (both parts
+/// positive): `J(1/y) = π/4 - K(y)`, the tail of `J` without its large argument.
+pub(crate) fn k<R: Real>(y: R) -> R {
+    let one = y.lit(1.0);
+    (y.atan() + y / (one + y * y)) / y.lit(2.0)
+}
