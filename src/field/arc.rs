@@ -185,6 +185,7 @@ impl Arc {
     /// `J` from [`series`] and `ε2 - ε1 = √(β/α) sin(θ/2) √((1 + τ1²)(1 + τ2²))` exact.
     /// `ends` are `(ρ cos ψ, ρ sin ψ)` at `ψ1 = -φ0` and `ψ2 = θ - φ0`; `β` is computed
     /// by the caller as `1 + s²((ρ - r)² + z²)`, exact also where it is tiny next to `b`.
+    #[allow(clippy::too_many_arguments)]
     fn far_side<R: Real>(
         &self,
         s: R,
