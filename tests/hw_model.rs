@@ -170,9 +170,10 @@ fn narrow_is_clearly_worse_and_wide_no_worse_than_default() {
         compare(&g, &hw.frame, range).depth_p99_lsb16
     };
     let (narrow, default, wide) = (p99("narrow.toml"), p99("default.toml"), p99("wide.toml"));
-    // Clearly above the 1 LSB16 the default meets (6.7 since the segment and arc closed
-    // forms divide early; it was > 10 while their products saturated the field datapath).
-    assert!(narrow > 4.0, "narrow p99 {narrow} LSB16");
+    // Clearly above the 1 LSB16 the default meets (3.8 since every closed form keeps its
+    // digits in the field datapath, 6.7 with only the segment and arc dividing early, > 10
+    // while their products saturated it).
+    assert!(narrow > 2.0, "narrow p99 {narrow} LSB16");
     assert!(
         default <= 1.0 && wide <= default + 1e-9,
         "default {default}, wide {wide}"
