@@ -569,6 +569,7 @@ mod tests {
             source: "zoo.toml".into(),
             threshold: 0.5,
             shell_cutoff: 0.01,
+            blend_loss: crate::shell::overlap::BLEND_LOSS,
             camera: CameraSpec {
                 projection: Projection::Perspective,
                 eye: DVec3::new(0.0, 0.0, -6.0),

@@ -356,6 +356,24 @@ fn malformed_scenes_exit_2_with_one_line_naming_the_field() {
             "shell_cutoff",
             "(0, 1)",
         ),
+        (
+            "blend_loss",
+            variant(
+                "shell_cutoff = 0.01",
+                "shell_cutoff = 0.01\nblend_loss = 0.0",
+            ),
+            "blend_loss",
+            "(0, 1]",
+        ),
+        (
+            "blend_loss_nan",
+            variant(
+                "shell_cutoff = 0.01",
+                "shell_cutoff = 0.01\nblend_loss = nan",
+            ),
+            "blend_loss",
+            "finite",
+        ),
     ];
     for (stem, text, field, word) in &cases {
         let name = format!("{stem}.toml");

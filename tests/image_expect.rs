@@ -47,6 +47,7 @@ fn scene(projection: Projection, eye: DVec3, primitives: Vec<Primitive>) -> Scen
         source: "expect.toml".into(),
         threshold: T,
         shell_cutoff: 0.01,
+        blend_loss: convpipe::shell::overlap::BLEND_LOSS,
         camera: CameraSpec {
             projection,
             eye,

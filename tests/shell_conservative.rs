@@ -19,6 +19,7 @@ fn scene(
         source: PathBuf::from("test.toml"),
         threshold,
         shell_cutoff: cutoff,
+        blend_loss: convpipe::shell::overlap::BLEND_LOSS,
         camera: CameraSpec {
             projection: Projection::Perspective,
             eye: DVec3::new(0.0, 0.0, -12.0),

@@ -189,6 +189,38 @@ fn few_blending_shells_keep_golden_within_the_depth_bar() {
     }
 }
 
+/// `blend_loss` trades error for work: without the blend limit (`blend_loss = 1`) the
+/// shells of blending primitives are narrower, so the frame takes fewer field
+/// evaluations, and its depth error against the reference is larger (at 48²: fig8 2.6
+/// against 11.6 LSB16, near_plane_cross 2.0 against 44).
+#[test]
+fn blend_loss_trades_depth_error_for_field_evaluations() {
+    let cfg = HwConfig::default_config();
+    let fig8 = suite_dir().join("../fig8.toml");
+    for path in [fig8, suite_dir().join("near_plane_cross.toml")] {
+        let base = Scene::load(&path).unwrap().with_size(48, 48);
+        let (r, _) = convpipe::reference::render_with(&base, &Default::default());
+        let run = |blend_loss: f64| {
+            let mut scene = base.clone();
+            scene.blend_loss = blend_loss;
+            let (g, stats) = convpipe::golden::render(&scene, &cfg.options()).unwrap();
+            let c = convpipe::report::compare(&g, &r, scene.camera.far - scene.camera.near);
+            (c.depth_p99_lsb16, stats.field_evals)
+        };
+        let (tight_err, tight_work) = run(convpipe::shell::overlap::BLEND_LOSS);
+        let (loose_err, loose_work) = run(1.0);
+        let name = path.display();
+        assert!(
+            tight_work > loose_work,
+            "{name}: {tight_work} vs {loose_work} field evaluations"
+        );
+        assert!(
+            tight_err < loose_err,
+            "{name}: {tight_err} vs {loose_err} LSB16"
+        );
+    }
+}
+
 /// The command writes the document atomically, exits 0 when every scene ran and 1 when
 /// one could not (here: a scene that does not load), and refuses impossible sizes.
 #[test]

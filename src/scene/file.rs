@@ -53,6 +53,10 @@ fn default_shell_cutoff() -> f64 {
     0.01
 }
 
+fn default_blend_loss() -> f64 {
+    crate::shell::overlap::BLEND_LOSS
+}
+
 /// The whole file.
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -64,6 +68,9 @@ pub struct SceneFile {
     /// `ε / T` of the automatic shells.
     #[serde(default = "default_shell_cutoff")]
     pub shell_cutoff: f64,
+    /// Fraction of `T` a blend of a few automatic shells may lose together.
+    #[serde(default = "default_blend_loss")]
+    pub blend_loss: f64,
     pub camera: CameraFile,
     pub image: ImageFile,
     #[serde(default)]

@@ -75,6 +75,9 @@ pub struct Scene {
     pub threshold: f64,
     /// `ε / T`, in `(0, 1)`.
     pub shell_cutoff: f64,
+    /// What a blend of a few automatic shells may lose together, as a fraction of `T`
+    /// in `(0, 1]` (`shell::overlap`): smaller is more exact blends, wider shells.
+    pub blend_loss: f64,
     pub camera: CameraSpec,
     pub image: ImageSpec,
     pub light: Light,

@@ -150,6 +150,16 @@ pub fn validate(raw: SceneFile, source: &Path) -> R<Scene> {
             ),
         ));
     }
+    let blend_loss = cx.finite("blend_loss", raw.blend_loss)?;
+    if !(blend_loss > 0.0 && blend_loss <= 1.0) {
+        return Err(cx.err(
+            "blend_loss",
+            format!(
+                "must be in (0, 1] (a fraction of threshold), got {}",
+                Num(blend_loss)
+            ),
+        ));
+    }
     let camera = camera(&cx, &raw.camera)?;
     let image = image(&cx, &raw.image)?;
     let light = light(&cx, &raw.light)?;
@@ -181,6 +191,7 @@ pub fn validate(raw: SceneFile, source: &Path) -> R<Scene> {
         source: source.to_path_buf(),
         threshold,
         shell_cutoff,
+        blend_loss,
         camera,
         image,
         light,

@@ -63,7 +63,12 @@ pub fn scene_shells(scene: &Scene) -> Vec<Shell> {
     let auto: Vec<usize> = (0..scene.primitives.len())
         .filter(|&i| !covered[i])
         .collect();
-    let factors = overlap::cut_factors(&scene.primitives, &auto, eps, scene.threshold);
+    let factors = overlap::cut_factors(
+        &scene.primitives,
+        &auto,
+        eps,
+        scene.blend_loss * scene.threshold,
+    );
     for (&i, &k) in auto.iter().zip(&factors) {
         let p = &scene.primitives[i];
         if let Some(form) = auto::shell_for(p, eps * k) {

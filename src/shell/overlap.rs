@@ -47,8 +47,8 @@ fn skeleton_ball(sk: &Skeleton) -> Option<(DVec3, f64)> {
     }
 }
 
-/// Together, the few blending primitives whose supports reach a core lose at most this
-/// fraction of T there (the divisor from it is capped at [`CROWD`], so crowds keep
+/// The default of the scene's `blend_loss`: together, the few blending primitives whose
+/// supports reach a core lose at most this fraction of T there (the divisor from it is capped at [`CROWD`], so crowds keep
 /// `⌈m / CROWD⌉`). At the format's default cutoff 1e-2, `⌈m / CROWD⌉` let five blending
 /// shells lose 0.025 T on `near_plane_cross`, 63 LSB16 of depth at grazing incidence;
 /// `scenes/uniform.toml` (cutoff 1e-3) already meets this bound.
@@ -71,20 +71,21 @@ fn divisor(c: u32, ratio: f64) -> u32 {
 }
 
 /// Factor (`<= 1`) of the cut of each primitive `prims[idx[k]]`, in the order of `idx`,
-/// for the cut `eps` at threshold `threshold`: `1 / divisor(m)` (times the [`softness`]
+/// for the cut `eps`, a blend of a few losing at most `blend` (the scene's `blend_loss · T`,
+/// [`BLEND_LOSS`] by default): `1 / divisor(m)` (times the [`softness`]
 /// of the softest core it reaches when `m >= 2`), `m` the number of primitive cores
 /// (skeleton ball grown by `CORE · R`, where the surface lies) that its support ball at
 /// its current cut meets, its own included. Only there does its truncation move the
 /// surface; counting every support-support overlap instead made dense but separate
 /// scenes (1000 small points) draw 10× more spans for nothing.
-pub fn cut_factors(prims: &[Primitive], idx: &[usize], eps: f64, threshold: f64) -> Vec<f64> {
+pub fn cut_factors(prims: &[Primitive], idx: &[usize], eps: f64, blend: f64) -> Vec<f64> {
     let n = idx.len();
     let mut div = vec![1u32; n];
     let mut soft = vec![1.0f64; n];
     if n <= 1 || eps.is_nan() || eps <= 0.0 {
         return vec![1.0; n];
     }
-    let ratio = eps / (BLEND_LOSS * threshold);
+    let ratio = eps / blend;
     let balls: Vec<Option<(DVec3, f64)>> = idx
         .iter()
         .map(|&i| skeleton_ball(&prims[i].skeleton))
