@@ -528,24 +528,12 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
     /// The quadtree level of the depth-coherence tiles, when on: `depth_tile_levels` above
     /// the pixel, but not above the block level (blocks are walked independently).
     fn coherence_level(&self) -> Option<u32> {
-        let levels = self.setup.levels;
-        let k = self.opts.depth_tile_levels;
-        let l = levels.saturating_sub(k).max(levels.min(4));
-        (k > 0 && l < levels).then_some(l)
+        coherence_level(self.setup.levels, self.opts.depth_tile_levels)
     }
 
     /// The shell's depth range as leaf cells (its extent, or every cell).
     fn leaves(&self, shell: &BoxShell) -> (u64, u64) {
-        let depth_levels = self.opts.depth_levels;
-        let cells = (1u64 << depth_levels) as f64;
-        match &shell.extent {
-            Some(e) => {
-                let leaf =
-                    |z: f64| ((z + 1.0) * 0.5 * cells).floor().clamp(0.0, cells - 1.0) as u64;
-                (leaf(e.z[0]), leaf(e.z[1]))
-            }
-            None => (0, (1u64 << depth_levels) - 1),
-        }
+        depth_leaves(shell, self.opts.depth_levels)
     }
 
     /// Depth coherence: the depth search of every shell live at the coherence tile, over
@@ -687,6 +675,28 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
         px.t = t;
         px.normal = normal;
         px.rgb = crate::frame::shade(self.scene, normal, &weights);
+    }
+}
+
+/// The quadtree level of the depth-coherence tiles of a quadtree of `levels` levels with
+/// `depth.tile_levels = k`: `k` levels above the pixel, but not above the block level
+/// (blocks are walked independently); `None` when off. Public so the test-vector walk
+/// places the tile searches where the traversal does.
+pub fn coherence_level(levels: u32, k: u32) -> Option<u32> {
+    let l = levels.saturating_sub(k).max(levels.min(4));
+    (k > 0 && l < levels).then_some(l)
+}
+
+/// A shell's depth range as leaf cells at `depth_levels` halvings (its extent, or every
+/// cell); shared with the test-vector walk.
+pub fn depth_leaves(shell: &BoxShell, depth_levels: u32) -> (u64, u64) {
+    let cells = (1u64 << depth_levels) as f64;
+    match &shell.extent {
+        Some(e) => {
+            let leaf = |z: f64| ((z + 1.0) * 0.5 * cells).floor().clamp(0.0, cells - 1.0) as u64;
+            (leaf(e.z[0]), leaf(e.z[1]))
+        }
+        None => (0, (1u64 << depth_levels) - 1),
     }
 }
 

@@ -224,6 +224,8 @@ pub fn generate(
         limit,
     };
     let tx = walk.run();
+    let coherent =
+        crate::traversal::coherence_level(setup.levels, options.depth_tile_levels).is_some();
     let coef = dp.coef.format();
     let pert = dp.pert.format();
     let field = dp.field.format();
@@ -235,7 +237,13 @@ pub fn generate(
             Unit::CoefficientTransformer => pack::coefficient_transformer(&tx, coef),
             Unit::PerturbationMax => pack::perturbation_max(&tx, coef, pert, nmax),
             Unit::EnvelopeTester => pack::envelope_tester(&tx, coef, pert),
-            Unit::BinaryDepth => pack::binary_depth(&tx, coef, nmax, options.depth_levels),
+            Unit::BinaryDepth => pack::binary_depth(
+                &tx,
+                coef,
+                nmax,
+                options.depth_levels,
+                coherent,
+            ),
             Unit::RootSolver => pack::root_solver(&tx, field, scene.primitives.len()),
         })
         .collect();
@@ -279,7 +287,13 @@ pub fn generate(
                 (-1, 1), (1, 1), (-1, -1), (1, -1) (top left, top right, bottom left, bottom \
                 right); within a tile, shells in scene order and nodes in tree pre-order; \
                 a pixel's binary-depth searches precede its root solve"
-            .into(),
+            .to_string()
+            + if coherent {
+                "; a depth-coherence tile's own binary-depth searches precede those of the \
+                 first pixel of it that is reached"
+            } else {
+                ""
+            },
         instantiated,
         units: entries,
     };

@@ -206,11 +206,22 @@ pub fn perturbation_max(t: &Transactions, coef: Format, pert: Format, nmax: usiz
 
 /// The binary-depth unit: a pixel's column coefficients of one shell and the leaf range
 /// in; the first and last leaf cell out (`found = 0`, cells 0, when every leaf is culled).
-pub fn binary_depth(t: &Transactions, coef: Format, nmax: usize, levels: u32) -> UnitVectors {
+/// With depth coherence (`coherent`), two flags follow `py`: `tile` (the coherence tile's
+/// own search) and `within` (a pixel search inside its tile's interval); without it the
+/// word is as before, so vectors of the paper's scheme do not change.
+pub fn binary_depth(
+    t: &Transactions,
+    coef: Format,
+    nmax: usize,
+    levels: u32,
+    coherent: bool,
+) -> UnitVectors {
     let mut s = Layout::new();
-    s.uint("px", XY_BITS)
-        .uint("py", XY_BITS)
-        .flag("tight")
+    s.uint("px", XY_BITS).uint("py", XY_BITS);
+    if coherent {
+        s.flag("tile").flag("within");
+    }
+    s.flag("tight")
         .uint("levels", LEVEL_BITS)
         .uint("leaf_lo", levels)
         .uint("leaf_hi", levels);
@@ -222,9 +233,11 @@ pub fn binary_depth(t: &Transactions, coef: Format, nmax: usize, levels: u32) ->
     for x in &t.bdu {
         sv.clear();
         rv.clear();
+        sv.extend([x.px as u64, x.py as u64]);
+        if coherent {
+            sv.extend([x.tile as u64, x.within as u64]);
+        }
         sv.extend([
-            x.px as u64,
-            x.py as u64,
             tight(x.test),
             x.levels as u64,
             x.leaves.0,

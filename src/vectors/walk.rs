@@ -4,16 +4,17 @@
 //! entered, and the walk stops once every wanted unit has its fill.
 //!
 //! It repeats the traversal's steps (pad and skip, extent culls, the mask-gated
-//! transforms, block floating point, the depth range of a shell) rather than calling it, because the traversal
-//! keeps unit inputs only transiently; `tests/rtl_vectors.rs` checks that both agree
-//! pixel for pixel.
+//! transforms, block floating point) rather than calling it, because the traversal
+//! keeps unit inputs only transiently; the depth range of a shell and the level of the
+//! depth-coherence tiles come from the traversal's own functions. `tests/rtl_vectors.rs`
+//! checks that both agree pixel for pixel.
 
 use super::Unit;
 use crate::arith::fixed::Fx;
 use crate::arith::{Real, V3};
 use crate::golden::{EnvelopeTest, Options};
 use crate::scene::Scene;
-use crate::traversal::{CHILDREN, Datapaths, Setup};
+use crate::traversal::{CHILDREN, Datapaths, Setup, coherence_level, depth_leaves};
 use crate::units::binary_depth::{self, DepthWork};
 use crate::units::field_bound::Bound;
 use crate::units::root_solver::{RayR, RootSolver, RootWork, Scratch, Span};
@@ -55,17 +56,25 @@ pub struct EtTx {
     pub upper: Fx,
 }
 
-/// One shell's depth search in one pixel's column.
+/// One shell's depth search in one pixel's column, or (depth coherence) over one
+/// coherence tile's box.
 #[derive(Clone, Debug)]
 pub struct BduTx {
+    /// The pixel; for a tile search, the tile's top-left pixel.
     pub px: u32,
     pub py: u32,
+    /// The coherence tile's own search (an ordinary search over the tile's box).
+    pub tile: bool,
+    /// A pixel search inside its coherence tile's interval: `leaves` is that interval,
+    /// the search starts at the deepest cell holding it, stepped there without tests.
+    pub within: bool,
     pub test: EnvelopeTest,
     pub levels: u32,
     pub nodes: Vec<Coefs<Fx>>,
     pub parents: Vec<u8>,
     pub mask: u64,
-    /// The leaf cells the search may return (the shell's depth range).
+    /// The leaf cells the search may return (the shell's depth range; with `within`, its
+    /// part inside the tile's interval).
     pub leaves: (u64, u64),
     pub result: Option<(u64, u64)>,
 }
@@ -120,6 +129,10 @@ struct State {
     depth: Vec<Coefs<Fx>>,
     root: Scratch<Fx>,
     spans: Vec<Span<Fx>>,
+    /// Depth coherence, as the traversal's walker: per shell, the current coherence
+    /// tile's interval (`None`: culled there), valid once `tile_searched`.
+    tile_depth: Vec<Option<(u64, u64)>>,
+    tile_searched: bool,
 }
 
 impl Walk<'_> {
@@ -145,8 +158,10 @@ impl Walk<'_> {
             depth: Vec::new(),
             root: Scratch::new(),
             spans: Vec::new(),
+            tile_depth: vec![None; self.setup.shells.len()],
+            tile_searched: false,
         };
-        self.visit(0, 0, 0, &root, &mut st);
+        self.visit(0, 0, 0, &root, None, &mut st);
         st.tx
     }
 
@@ -179,14 +194,31 @@ impl Walk<'_> {
             .any(|u| matches!(u, Unit::BinaryDepth | Unit::RootSolver))
     }
 
-    fn visit(&self, level: u32, tx: u32, ty: u32, tile: &Tile, st: &mut State) {
+    /// `coherent` is the current depth-coherence tile and its top-left pixel, once the
+    /// walk is below its level.
+    fn visit(
+        &self,
+        level: u32,
+        tx: u32,
+        ty: u32,
+        tile: &Tile,
+        coherent: Option<(&Tile, u32, u32)>,
+        st: &mut State,
+    ) {
         let levels = self.setup.levels;
         if level == levels {
             if self.wants_pixels() {
-                self.pixel(tx, ty, tile, st);
+                self.pixel(tx, ty, tile, coherent, st);
             }
             return;
         }
+        let coherent = if Some(level) == coherence_level(levels, self.opts.depth_tile_levels) {
+            st.tile_searched = false;
+            let side = 1u32 << (levels - level);
+            Some((tile, tx * side, ty * side))
+        } else {
+            coherent
+        };
         let (iw, ih) = (self.scene.image.width, self.scene.image.height);
         let cside = 1u32 << (levels - level - 1);
         let mut child = Tile {
@@ -214,7 +246,7 @@ impl Walk<'_> {
             }
             self.child(tile, &mut child, (i, j), rect, (level, tx, ty), st);
             if !child.live.is_empty() {
-                self.visit(level + 1, cx, cy, &child, st);
+                self.visit(level + 1, cx, cy, &child, coherent, st);
             }
         }
     }
@@ -303,27 +335,16 @@ impl Walk<'_> {
         }
     }
 
-    /// A pixel's depth searches and root solve, as `Traversal::pixel` runs them.
-    fn pixel(&self, px: u32, py: u32, tile: &Tile, st: &mut State) {
-        let ray = self.setup.ray(px, py);
+    /// Depth coherence: the coherence tile's search of each of its live shells, over its
+    /// box, as `Traversal::tile_depth` runs it (when its first pixel is reached).
+    fn tile_depth(&self, (tile, x0, y0): (&Tile, u32, u32), st: &mut State) {
         let depth_levels = self.opts.depth_levels;
-        let cells = (1u64 << depth_levels) as f64;
-        let fp = self.dp.field;
-        let want_rs = self.want.contains(&Unit::RootSolver);
-        st.spans.clear();
         let mut dw = DepthWork::default();
         for &(s, mask, off) in &tile.live {
             let shell = &self.setup.shells[s as usize];
             let n = shell.tree.len();
             let coefs = &tile.coefs[off as usize..off as usize + n];
-            let leaves = match &shell.extent {
-                Some(e) => {
-                    let leaf =
-                        |z: f64| ((z + 1.0) * 0.5 * cells).floor().clamp(0.0, cells - 1.0) as u64;
-                    (leaf(e.z[0]), leaf(e.z[1]))
-                }
-                None => (0, (1u64 << depth_levels) - 1),
-            };
+            let leaves = depth_leaves(shell, depth_levels);
             let result = binary_depth::interval(
                 coefs,
                 &shell.tree,
@@ -335,10 +356,89 @@ impl Walk<'_> {
                 &mut st.depth,
                 &mut dw,
             );
+            st.tile_depth[s as usize] = result;
+            if self.take(st, Unit::BinaryDepth) {
+                st.tx.bdu.push(BduTx {
+                    px: x0,
+                    py: y0,
+                    tile: true,
+                    within: false,
+                    test: self.opts.envelope,
+                    levels: depth_levels,
+                    nodes: coefs.to_vec(),
+                    parents: shell.tree.parent.clone(),
+                    mask,
+                    leaves,
+                    result,
+                });
+            }
+        }
+        st.tile_searched = true;
+    }
+
+    /// A pixel's depth searches and root solve, as `Traversal::pixel` runs them.
+    fn pixel(
+        &self,
+        px: u32,
+        py: u32,
+        tile: &Tile,
+        coherent: Option<(&Tile, u32, u32)>,
+        st: &mut State,
+    ) {
+        if let Some(c) = coherent
+            && !st.tile_searched
+        {
+            self.tile_depth(c, st);
+        }
+        let ray = self.setup.ray(px, py);
+        let depth_levels = self.opts.depth_levels;
+        let cells = (1u64 << depth_levels) as f64;
+        let fp = self.dp.field;
+        let want_rs = self.want.contains(&Unit::RootSolver);
+        st.spans.clear();
+        let mut dw = DepthWork::default();
+        for &(s, mask, off) in &tile.live {
+            let shell = &self.setup.shells[s as usize];
+            let n = shell.tree.len();
+            let coefs = &tile.coefs[off as usize..off as usize + n];
+            let mut leaves = depth_leaves(shell, depth_levels);
+            let within = coherent.is_some();
+            let result = if within {
+                // A shell its coherence tile culled is dropped: no search, no transaction.
+                let Some((f, l)) = st.tile_depth[s as usize] else {
+                    continue;
+                };
+                leaves = (leaves.0.max(f), leaves.1.min(l));
+                binary_depth::interval_within(
+                    coefs,
+                    &shell.tree,
+                    mask,
+                    depth_levels,
+                    leaves,
+                    (self.opts.envelope, self.opts.renormalize),
+                    self.dp.pert,
+                    &mut st.depth,
+                    &mut dw,
+                )
+            } else {
+                binary_depth::interval(
+                    coefs,
+                    &shell.tree,
+                    mask,
+                    depth_levels,
+                    leaves,
+                    (self.opts.envelope, self.opts.renormalize),
+                    self.dp.pert,
+                    &mut st.depth,
+                    &mut dw,
+                )
+            };
             if self.take(st, Unit::BinaryDepth) {
                 st.tx.bdu.push(BduTx {
                     px,
                     py,
+                    tile: false,
+                    within,
                     test: self.opts.envelope,
                     levels: depth_levels,
                     nodes: coefs.to_vec(),
