@@ -430,7 +430,8 @@ fn tiles_restrict_the_walk_and_writing_is_atomic() {
 
 /// The vectors' walk and the hardware render agree pixel for pixel: the same hits at the
 /// same bits, on fig8 with the default configuration and on a scene with perturbations
-/// under narrow coefficients with block floating point.
+/// under narrow coefficients with block floating point, each also with depth coherence
+/// (`depth.tile_levels = 2`).
 #[test]
 fn root_solver_vectors_match_the_hardware_render() {
     use convpipe::vectors::{Options, Unit, generate};
@@ -448,15 +449,32 @@ fn root_solver_vectors_match_the_hardware_render() {
             ),
         ],
     );
+    let fig8_tiles = config(&dir, "tiles2.toml", &[("tile_levels", "2")]);
+    let narrow_tiles = config(
+        &dir,
+        "narrow-renorm-tiles2.toml",
+        &[
+            ("renormalize", "true"),
+            (
+                "coefficient",
+                "{ bits = 28, frac = 24, overflow = \"sat\" }",
+            ),
+            ("tile_levels", "2"),
+        ],
+    );
     for (scene, hw) in [
         (repo("scenes/fig8.toml"), repo("hw_model/default.toml")),
-        (mid, narrow),
+        (mid.clone(), narrow),
+        (repo("scenes/fig8.toml"), fig8_tiles),
+        (mid, narrow_tiles),
     ] {
         let text = std::fs::read_to_string(&hw).unwrap();
         let cfg = convpipe::hw::HwConfig::parse(&text, &hw).unwrap();
+        // 48 x 40: six quadtree levels, so the coherence tiles (4 x 4 pixels, at the
+        // 16 x 16 block level's child) lie below the blocks.
         let scene = convpipe::scene::Scene::load(&scene)
             .unwrap()
-            .with_size(24, 20);
+            .with_size(48, 40);
         let opts = Options {
             units: Some(vec![Unit::RootSolver]),
             ..Options::default()
@@ -494,6 +512,136 @@ fn root_solver_vectors_match_the_hardware_render() {
             "{}: every hit has a root-solver transaction",
             scene.name
         );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Every binary-depth transaction, replayed from its stimulus word alone through the
+/// bit-accurate unit (`units::binary_depth`), gives its response word; with depth coherence
+/// the vectors hold the coherence tiles' searches (`tile`) and the pixels' searches inside
+/// them (`within`), each tile's before its pixels'. Default configuration and
+/// `depth.tile_levels = 2`, on fig8 and on a scene with perturbations.
+#[test]
+fn binary_depth_vectors_replay_on_the_hw_model_with_and_without_depth_coherence() {
+    use convpipe::units::binary_depth;
+    use convpipe::units::perturbation_max::Tree;
+    use convpipe::vectors::{Options, Unit, generate};
+    let dir = temp_dir("bdu");
+    let mid = dir.join("mid.toml");
+    std::fs::write(&mid, MID_DEPTH).unwrap();
+    let tiles2 = config(&dir, "tiles2.toml", &[("tile_levels", "2")]);
+    let mid_tiles2 = config(
+        &dir,
+        "renorm-tiles2.toml",
+        &[("renormalize", "true"), ("tile_levels", "2")],
+    );
+    let names = [
+        "a11", "a22", "a33", "a12", "a13", "a23", "a14", "a24", "a34", "a44",
+    ];
+    for (scene, hw, coherent) in [
+        (
+            repo("scenes/fig8.toml"),
+            repo("hw_model/default.toml"),
+            false,
+        ),
+        (repo("scenes/fig8.toml"), tiles2, true),
+        (mid, mid_tiles2, true),
+    ] {
+        let text = std::fs::read_to_string(&hw).unwrap();
+        let cfg = convpipe::hw::HwConfig::parse(&text, &hw).unwrap();
+        let options = cfg.options();
+        let dp = convpipe::hw::datapaths(&cfg, &hw).unwrap();
+        let cdp = dp.coef.datapath();
+        let scene = convpipe::scene::Scene::load(&scene)
+            .unwrap()
+            .with_size(48, 40);
+        let opts = Options {
+            units: Some(vec![Unit::BinaryDepth]),
+            ..Options::default()
+        };
+        let set = generate(&scene, &text, &hw, &opts).unwrap();
+        let v = &set.units[0];
+        let has = |n: &str| v.stim.fields().iter().any(|f| f.name == n);
+        assert_eq!(has("tile") && has("within"), coherent, "{}", hw.display());
+        let get = |l: &convpipe::vectors::layout::Layout, line: &str, n: &str| {
+            let f = l.fields().iter().find(|f| f.name == n).unwrap();
+            field(line, f.offset as u64, f.width as u64)
+        };
+        let (mut tiles, mut within, mut found) = (0, 0, 0);
+        let mut searched = std::collections::HashSet::new();
+        let (mut scratch, mut work) = (Vec::new(), binary_depth::DepthWork::default());
+        for (k, (s, r)) in v.stim_hex.lines().zip(v.resp_hex.lines()).enumerate() {
+            let g = |n: &str| get(&v.stim, s, n);
+            let nodes = g("nodes") as usize;
+            let mut parent = vec![0u8];
+            parent.extend((1..nodes).map(|q| g(&format!("parent{q}")) as u8));
+            let tree = Tree { parent };
+            let coefs: Vec<[Fx; 10]> = (0..nodes)
+                .map(|q| names.map(|n| Fx::from_bits(g(&format!("node{q}_{n}")), cdp)))
+                .collect();
+            let test = if g("tight") == 1 {
+                convpipe::golden::EnvelopeTest::Tight
+            } else {
+                convpipe::golden::EnvelopeTest::Paper
+            };
+            let (tile, inside) = if coherent {
+                (g("tile") == 1, g("within") == 1)
+            } else {
+                (false, false)
+            };
+            assert!(!(tile && inside), "transaction {k}: both tile and within");
+            // A coherence tile at quadtree level L - 2 holds the 4 x 4 pixels from its
+            // top-left one.
+            let key = (g("px") / 4, g("py") / 4);
+            if tile {
+                tiles += 1;
+                searched.insert(key);
+            } else if inside {
+                within += 1;
+                assert!(
+                    searched.contains(&key),
+                    "transaction {k}: a pixel search before its tile's"
+                );
+            }
+            let args = (g("mask"), g("levels") as u32, (g("leaf_lo"), g("leaf_hi")));
+            let modes = (test, options.renormalize);
+            let got = if inside {
+                binary_depth::interval_within(
+                    &coefs,
+                    &tree,
+                    args.0,
+                    args.1,
+                    args.2,
+                    modes,
+                    dp.pert,
+                    &mut scratch,
+                    &mut work,
+                )
+            } else {
+                binary_depth::interval(
+                    &coefs,
+                    &tree,
+                    args.0,
+                    args.1,
+                    args.2,
+                    modes,
+                    dp.pert,
+                    &mut scratch,
+                    &mut work,
+                )
+            };
+            let want = (get(&v.resp, r, "found") == 1)
+                .then(|| (get(&v.resp, r, "first"), get(&v.resp, r, "last")));
+            assert_eq!(got, want, "{}: transaction {k}", hw.display());
+            found += want.is_some() as usize;
+        }
+        assert!(found > 0, "{}: no depth interval found", hw.display());
+        if coherent {
+            assert!(
+                tiles > 0 && within > 0,
+                "{tiles} tile, {within} pixel searches"
+            );
+        }
     }
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -237,13 +237,9 @@ pub fn generate(
             Unit::CoefficientTransformer => pack::coefficient_transformer(&tx, coef),
             Unit::PerturbationMax => pack::perturbation_max(&tx, coef, pert, nmax),
             Unit::EnvelopeTester => pack::envelope_tester(&tx, coef, pert),
-            Unit::BinaryDepth => pack::binary_depth(
-                &tx,
-                coef,
-                nmax,
-                options.depth_levels,
-                coherent,
-            ),
+            Unit::BinaryDepth => {
+                pack::binary_depth(&tx, coef, nmax, options.depth_levels, coherent)
+            }
             Unit::RootSolver => pack::root_solver(&tx, field, scene.primitives.len()),
         })
         .collect();

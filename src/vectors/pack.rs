@@ -237,12 +237,7 @@ pub fn binary_depth(
         if coherent {
             sv.extend([x.tile as u64, x.within as u64]);
         }
-        sv.extend([
-            tight(x.test),
-            x.levels as u64,
-            x.leaves.0,
-            x.leaves.1,
-        ]);
+        sv.extend([tight(x.test), x.levels as u64, x.leaves.0, x.leaves.1]);
         push_tree(&mut sv, (&x.nodes, &x.parents, x.mask), nmax, coef);
         match x.result {
             Some((a, b)) => rv.extend([1, a, b]),
