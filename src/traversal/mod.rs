@@ -532,10 +532,6 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
     }
 
     /// The shell's depth range as leaf cells (its extent, or every cell).
-    fn leaves(&self, shell: &BoxShell) -> (u64, u64) {
-        depth_leaves(shell, self.opts.depth_levels)
-    }
-
     /// Depth coherence: the depth search of every shell live at the coherence tile, over
     /// the tile's box (which holds each of its pixels' boxes, so a cell culled here is
     /// outside the shell for all of them).
@@ -543,17 +539,18 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
         for &(s, mask, off) in &tile.live {
             let shell = &self.setup.shells[s as usize];
             let n = shell.tree.len();
-            w.tile_depth[s as usize] = binary_depth::interval(
-                &tile.coefs[off as usize..off as usize + n],
-                &shell.tree,
+            let coefs = &tile.coefs[off as usize..off as usize + n];
+            let (_, found) = shell_depth(
+                coefs,
+                shell,
                 mask,
-                self.opts.depth_levels,
-                self.leaves(shell),
-                (self.opts.envelope, self.opts.renormalize),
+                self.opts,
+                None,
                 self.dp.pert,
                 &mut w.depth,
                 &mut c.depth,
             );
+            w.tile_depth[s as usize] = found;
         }
         w.tile_searched = true;
     }
@@ -580,35 +577,25 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
             let shell = &self.setup.shells[s as usize];
             let n = shell.tree.len();
             let coefs = &tile.coefs[off as usize..off as usize + n];
-            let leaves = self.leaves(shell);
-            let found = if coherence.is_some() {
-                let Some((f, l)) = w.tile_depth[s as usize] else {
+            let within = if coherence.is_some() {
+                // A shell its coherence tile culled is dropped for the tile's pixels.
+                let Some(t) = w.tile_depth[s as usize] else {
                     continue;
                 };
-                binary_depth::interval_within(
-                    coefs,
-                    &shell.tree,
-                    mask,
-                    depth_levels,
-                    (leaves.0.max(f), leaves.1.min(l)),
-                    (self.opts.envelope, self.opts.renormalize),
-                    self.dp.pert,
-                    &mut w.depth,
-                    &mut c.depth,
-                )
+                Some(t)
             } else {
-                binary_depth::interval(
-                    coefs,
-                    &shell.tree,
-                    mask,
-                    depth_levels,
-                    leaves,
-                    (self.opts.envelope, self.opts.renormalize),
-                    self.dp.pert,
-                    &mut w.depth,
-                    &mut c.depth,
-                )
+                None
             };
+            let (_, found) = shell_depth(
+                coefs,
+                shell,
+                mask,
+                self.opts,
+                within,
+                self.dp.pert,
+                &mut w.depth,
+                &mut c.depth,
+            );
             let Some((first, last)) = found else {
                 continue;
             };
@@ -697,6 +684,58 @@ pub fn depth_leaves(shell: &BoxShell, depth_levels: u32) -> (u64, u64) {
             (leaf(e.z[0]), leaf(e.z[1]))
         }
         None => (0, (1u64 << depth_levels) - 1),
+    }
+}
+
+/// One shell's binary-depth search over a column (a pixel's, or a coherence tile's box):
+/// over the shell's depth range, or with `within = Some(tile interval)` (depth coherence)
+/// only inside the pixel's coherence tile's interval, from the deepest cell holding it.
+/// Returns the leaf cells searched and the interval found. Shared with the test-vector
+/// walk, so the vectors search as the traversal does.
+#[allow(clippy::too_many_arguments)]
+pub fn shell_depth<R: Real>(
+    coefs: &[Coefs<R>],
+    shell: &BoxShell,
+    mask: u64,
+    opts: &Options,
+    within: Option<(u64, u64)>,
+    pert: R,
+    scratch: &mut Vec<Coefs<R>>,
+    work: &mut DepthWork,
+) -> ((u64, u64), Option<(u64, u64)>) {
+    let levels = opts.depth_levels;
+    let leaves = depth_leaves(shell, levels);
+    let modes = (opts.envelope, opts.renormalize);
+    match within {
+        None => {
+            let found = binary_depth::interval(
+                coefs,
+                &shell.tree,
+                mask,
+                levels,
+                leaves,
+                modes,
+                pert,
+                scratch,
+                work,
+            );
+            (leaves, found)
+        }
+        Some((f, l)) => {
+            let cut = (leaves.0.max(f), leaves.1.min(l));
+            let found = binary_depth::interval_within(
+                coefs,
+                &shell.tree,
+                mask,
+                levels,
+                cut,
+                modes,
+                pert,
+                scratch,
+                work,
+            );
+            (cut, found)
+        }
     }
 }
 

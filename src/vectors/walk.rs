@@ -5,8 +5,8 @@
 //!
 //! It repeats the traversal's steps (pad and skip, extent culls, the mask-gated
 //! transforms, block floating point) rather than calling it, because the traversal
-//! keeps unit inputs only transiently; the depth range of a shell and the level of the
-//! depth-coherence tiles come from the traversal's own functions. `tests/rtl_vectors.rs`
+//! keeps unit inputs only transiently; the depth searches (with or without depth
+//! coherence) and the level of the coherence tiles are the traversal's own functions. `tests/rtl_vectors.rs`
 //! checks that both agree pixel for pixel.
 
 use super::Unit;
@@ -14,8 +14,8 @@ use crate::arith::fixed::Fx;
 use crate::arith::{Real, V3};
 use crate::golden::{EnvelopeTest, Options};
 use crate::scene::Scene;
-use crate::traversal::{CHILDREN, Datapaths, Setup, coherence_level, depth_leaves};
-use crate::units::binary_depth::{self, DepthWork};
+use crate::traversal::{CHILDREN, Datapaths, Setup, coherence_level, shell_depth};
+use crate::units::binary_depth::DepthWork;
 use crate::units::field_bound::Bound;
 use crate::units::root_solver::{RayR, RootSolver, RootWork, Scratch, Span};
 use crate::units::{Coefs, coefficient_transformer as ct, envelope_tester as et, perturbation_max};
@@ -344,14 +344,12 @@ impl Walk<'_> {
             let shell = &self.setup.shells[s as usize];
             let n = shell.tree.len();
             let coefs = &tile.coefs[off as usize..off as usize + n];
-            let leaves = depth_leaves(shell, depth_levels);
-            let result = binary_depth::interval(
+            let (leaves, result) = shell_depth(
                 coefs,
-                &shell.tree,
+                shell,
                 mask,
-                depth_levels,
-                leaves,
-                (self.opts.envelope, self.opts.renormalize),
+                self.opts,
+                None,
                 self.dp.pert,
                 &mut st.depth,
                 &mut dw,
@@ -401,38 +399,26 @@ impl Walk<'_> {
             let shell = &self.setup.shells[s as usize];
             let n = shell.tree.len();
             let coefs = &tile.coefs[off as usize..off as usize + n];
-            let mut leaves = depth_leaves(shell, depth_levels);
             let within = coherent.is_some();
-            let result = if within {
+            let tile_interval = if within {
                 // A shell its coherence tile culled is dropped: no search, no transaction.
-                let Some((f, l)) = st.tile_depth[s as usize] else {
+                let Some(t) = st.tile_depth[s as usize] else {
                     continue;
                 };
-                leaves = (leaves.0.max(f), leaves.1.min(l));
-                binary_depth::interval_within(
-                    coefs,
-                    &shell.tree,
-                    mask,
-                    depth_levels,
-                    leaves,
-                    (self.opts.envelope, self.opts.renormalize),
-                    self.dp.pert,
-                    &mut st.depth,
-                    &mut dw,
-                )
+                Some(t)
             } else {
-                binary_depth::interval(
-                    coefs,
-                    &shell.tree,
-                    mask,
-                    depth_levels,
-                    leaves,
-                    (self.opts.envelope, self.opts.renormalize),
-                    self.dp.pert,
-                    &mut st.depth,
-                    &mut dw,
-                )
+                None
             };
+            let (leaves, result) = shell_depth(
+                coefs,
+                shell,
+                mask,
+                self.opts,
+                tile_interval,
+                self.dp.pert,
+                &mut st.depth,
+                &mut dw,
+            );
             if self.take(st, Unit::BinaryDepth) {
                 st.tx.bdu.push(BduTx {
                     px,
