@@ -528,26 +528,10 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
     /// The quadtree level of the depth-coherence tiles, when on: `depth_tile_levels` above
     /// the pixel, but not above the block level (blocks are walked independently).
     fn coherence_level(&self) -> Option<u32> {
-        let levels = self.setup.levels;
-        let k = self.opts.depth_tile_levels;
-        let l = levels.saturating_sub(k).max(levels.min(4));
-        (k > 0 && l < levels).then_some(l)
+        coherence_level(self.setup.levels, self.opts.depth_tile_levels)
     }
 
     /// The shell's depth range as leaf cells (its extent, or every cell).
-    fn leaves(&self, shell: &BoxShell) -> (u64, u64) {
-        let depth_levels = self.opts.depth_levels;
-        let cells = (1u64 << depth_levels) as f64;
-        match &shell.extent {
-            Some(e) => {
-                let leaf =
-                    |z: f64| ((z + 1.0) * 0.5 * cells).floor().clamp(0.0, cells - 1.0) as u64;
-                (leaf(e.z[0]), leaf(e.z[1]))
-            }
-            None => (0, (1u64 << depth_levels) - 1),
-        }
-    }
-
     /// Depth coherence: the depth search of every shell live at the coherence tile, over
     /// the tile's box (which holds each of its pixels' boxes, so a cell culled here is
     /// outside the shell for all of them).
@@ -555,17 +539,18 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
         for &(s, mask, off) in &tile.live {
             let shell = &self.setup.shells[s as usize];
             let n = shell.tree.len();
-            w.tile_depth[s as usize] = binary_depth::interval(
-                &tile.coefs[off as usize..off as usize + n],
-                &shell.tree,
+            let coefs = &tile.coefs[off as usize..off as usize + n];
+            let (_, found) = shell_depth(
+                coefs,
+                shell,
                 mask,
-                self.opts.depth_levels,
-                self.leaves(shell),
-                (self.opts.envelope, self.opts.renormalize),
+                self.opts,
+                None,
                 self.dp.pert,
                 &mut w.depth,
                 &mut c.depth,
             );
+            w.tile_depth[s as usize] = found;
         }
         w.tile_searched = true;
     }
@@ -592,35 +577,25 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
             let shell = &self.setup.shells[s as usize];
             let n = shell.tree.len();
             let coefs = &tile.coefs[off as usize..off as usize + n];
-            let leaves = self.leaves(shell);
-            let found = if coherence.is_some() {
-                let Some((f, l)) = w.tile_depth[s as usize] else {
+            let within = if coherence.is_some() {
+                // A shell its coherence tile culled is dropped for the tile's pixels.
+                let Some(t) = w.tile_depth[s as usize] else {
                     continue;
                 };
-                binary_depth::interval_within(
-                    coefs,
-                    &shell.tree,
-                    mask,
-                    depth_levels,
-                    (leaves.0.max(f), leaves.1.min(l)),
-                    (self.opts.envelope, self.opts.renormalize),
-                    self.dp.pert,
-                    &mut w.depth,
-                    &mut c.depth,
-                )
+                Some(t)
             } else {
-                binary_depth::interval(
-                    coefs,
-                    &shell.tree,
-                    mask,
-                    depth_levels,
-                    leaves,
-                    (self.opts.envelope, self.opts.renormalize),
-                    self.dp.pert,
-                    &mut w.depth,
-                    &mut c.depth,
-                )
+                None
             };
+            let (_, found) = shell_depth(
+                coefs,
+                shell,
+                mask,
+                self.opts,
+                within,
+                self.dp.pert,
+                &mut w.depth,
+                &mut c.depth,
+            );
             let Some((first, last)) = found else {
                 continue;
             };
@@ -687,6 +662,80 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
         px.t = t;
         px.normal = normal;
         px.rgb = crate::frame::shade(self.scene, normal, &weights);
+    }
+}
+
+/// The quadtree level of the depth-coherence tiles of a quadtree of `levels` levels with
+/// `depth.tile_levels = k`: `k` levels above the pixel, but not above the block level
+/// (blocks are walked independently); `None` when off. Public so the test-vector walk
+/// places the tile searches where the traversal does.
+pub fn coherence_level(levels: u32, k: u32) -> Option<u32> {
+    let l = levels.saturating_sub(k).max(levels.min(4));
+    (k > 0 && l < levels).then_some(l)
+}
+
+/// A shell's depth range as leaf cells at `depth_levels` halvings (its extent, or every
+/// cell); shared with the test-vector walk.
+pub fn depth_leaves(shell: &BoxShell, depth_levels: u32) -> (u64, u64) {
+    let cells = (1u64 << depth_levels) as f64;
+    match &shell.extent {
+        Some(e) => {
+            let leaf = |z: f64| ((z + 1.0) * 0.5 * cells).floor().clamp(0.0, cells - 1.0) as u64;
+            (leaf(e.z[0]), leaf(e.z[1]))
+        }
+        None => (0, (1u64 << depth_levels) - 1),
+    }
+}
+
+/// One shell's binary-depth search over a column (a pixel's, or a coherence tile's box):
+/// over the shell's depth range, or with `within = Some(tile interval)` (depth coherence)
+/// only inside the pixel's coherence tile's interval, from the deepest cell holding it.
+/// Returns the leaf cells searched and the interval found. Shared with the test-vector
+/// walk, so the vectors search as the traversal does.
+#[allow(clippy::too_many_arguments)]
+pub fn shell_depth<R: Real>(
+    coefs: &[Coefs<R>],
+    shell: &BoxShell,
+    mask: u64,
+    opts: &Options,
+    within: Option<(u64, u64)>,
+    pert: R,
+    scratch: &mut Vec<Coefs<R>>,
+    work: &mut DepthWork,
+) -> ((u64, u64), Option<(u64, u64)>) {
+    let levels = opts.depth_levels;
+    let leaves = depth_leaves(shell, levels);
+    let modes = (opts.envelope, opts.renormalize);
+    match within {
+        None => {
+            let found = binary_depth::interval(
+                coefs,
+                &shell.tree,
+                mask,
+                levels,
+                leaves,
+                modes,
+                pert,
+                scratch,
+                work,
+            );
+            (leaves, found)
+        }
+        Some((f, l)) => {
+            let cut = (leaves.0.max(f), leaves.1.min(l));
+            let found = binary_depth::interval_within(
+                coefs,
+                &shell.tree,
+                mask,
+                levels,
+                cut,
+                modes,
+                pert,
+                scratch,
+                work,
+            );
+            (cut, found)
+        }
     }
 }
 
