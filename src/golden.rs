@@ -41,7 +41,7 @@ impl Default for Options {
             depth_levels: 12,
             root: RootOptions::default(),
             renormalize: false,
-            depth_tile_levels: 0,
+            depth_tile_levels: 2,
         }
     }
 }
@@ -76,7 +76,11 @@ mod tests {
     fn depth_coherence_keeps_every_hit() {
         let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/fig8.toml");
         let scene = Scene::load(&p).expect("fig8 loads").with_size(48, 40);
-        let alone = render(&scene, &Options::default()).expect("renders");
+        let per_pixel = Options {
+            depth_tile_levels: 0,
+            ..Options::default()
+        };
+        let alone = render(&scene, &per_pixel).expect("renders");
         let tiled = Options {
             depth_tile_levels: 2,
             ..Options::default()

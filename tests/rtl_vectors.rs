@@ -447,8 +447,10 @@ fn root_solver_vectors_match_the_hardware_render() {
                 "coefficient",
                 "{ bits = 28, frac = 24, overflow = \"sat\" }",
             ),
+            ("tile_levels", "0"),
         ],
     );
+    let fig8_per_pixel = config(&dir, "tiles0.toml", &[("tile_levels", "0")]);
     let fig8_tiles = config(&dir, "tiles2.toml", &[("tile_levels", "2")]);
     let narrow_tiles = config(
         &dir,
@@ -464,6 +466,7 @@ fn root_solver_vectors_match_the_hardware_render() {
     );
     for (scene, hw) in [
         (repo("scenes/fig8.toml"), repo("hw_model/default.toml")),
+        (repo("scenes/fig8.toml"), fig8_per_pixel),
         (mid.clone(), narrow),
         (repo("scenes/fig8.toml"), fig8_tiles),
         (mid, narrow_tiles),
@@ -519,8 +522,8 @@ fn root_solver_vectors_match_the_hardware_render() {
 /// Every binary-depth transaction, replayed from its stimulus word alone through the
 /// bit-accurate unit (`units::binary_depth`), gives its response word; with depth coherence
 /// the vectors hold the coherence tiles' searches (`tile`) and the pixels' searches inside
-/// them (`within`), each tile's before its pixels'. Default configuration and
-/// `depth.tile_levels = 2`, on fig8 and on a scene with perturbations.
+/// them (`within`), each tile's before its pixels'. `depth.tile_levels` 0 and 2 (the
+/// default), on fig8 and on a scene with perturbations.
 #[test]
 fn binary_depth_vectors_replay_on_the_hw_model_with_and_without_depth_coherence() {
     use convpipe::units::binary_depth;
@@ -529,6 +532,7 @@ fn binary_depth_vectors_replay_on_the_hw_model_with_and_without_depth_coherence(
     let dir = temp_dir("bdu");
     let mid = dir.join("mid.toml");
     std::fs::write(&mid, MID_DEPTH).unwrap();
+    let tiles0 = config(&dir, "tiles0.toml", &[("tile_levels", "0")]);
     let tiles2 = config(&dir, "tiles2.toml", &[("tile_levels", "2")]);
     let mid_tiles2 = config(
         &dir,
@@ -539,10 +543,11 @@ fn binary_depth_vectors_replay_on_the_hw_model_with_and_without_depth_coherence(
         "a11", "a22", "a33", "a12", "a13", "a23", "a14", "a24", "a34", "a44",
     ];
     for (scene, hw, coherent) in [
+        (repo("scenes/fig8.toml"), tiles0, false),
         (
             repo("scenes/fig8.toml"),
             repo("hw_model/default.toml"),
-            false,
+            true,
         ),
         (repo("scenes/fig8.toml"), tiles2, true),
         (mid, mid_tiles2, true),

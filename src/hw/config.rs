@@ -30,9 +30,15 @@ pub struct DepthConfig {
     /// Halvings of the depth range per pixel, 1..=30.
     pub levels: u32,
     /// Depth coherence: quadtree levels above the pixel of the tile that searches depth
-    /// first (0: off), see `golden::Options::depth_tile_levels`.
-    #[serde(default)]
+    /// first (0: off, the paper's per-pixel search), see
+    /// `golden::Options::depth_tile_levels`. Omitted: 2, which gave 1.4–1.6× the frame
+    /// rate on fig5, fig8 and uniform with the same images.
+    #[serde(default = "default_tile_levels")]
     pub tile_levels: u32,
+}
+
+fn default_tile_levels() -> u32 {
+    2
 }
 
 /// `[formats]`: one fixed-point format per datapath.
