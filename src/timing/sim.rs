@@ -163,6 +163,12 @@ impl Stage {
         let n = now - self.class_since;
         self.class_since = now;
         match self.class {
+            // Past the port's free cycle only when it was not woken there (its input was
+            // empty and nothing else was due): starved from then on.
+            Class::Busy if now > self.busy_until => {
+                self.c.starved += now - self.busy_until;
+                self.c.busy += n - (now - self.busy_until);
+            }
             Class::Busy => self.c.busy += n,
             Class::Stalled => self.c.stalled += n,
             Class::Starved => self.c.starved += n,
@@ -170,9 +176,12 @@ impl Stage {
     }
 
     /// Classify cycle `now` after the unit acted in it, and the next cycle at which it
-    /// can act by time alone (its port frees or its oldest result becomes ready).
+    /// can act by time alone (its port frees or its oldest result becomes ready). A port
+    /// that frees while the input is empty and nothing else is due wakes nothing: the
+    /// unit only turns starved there ([`Stage::settle`]), and a producer pushing into the
+    /// input wakes it ([`Stage::wake_for_input`]).
     #[inline]
-    fn classify(&mut self, now: u64) -> u64 {
+    fn classify(&mut self, now: u64, input_empty: bool) -> u64 {
         self.busy_now = now < self.busy_until;
         self.class = if self.busy_now {
             Class::Busy
@@ -181,7 +190,8 @@ impl Stage {
         } else {
             Class::Starved
         };
-        let mut wake = if self.busy_now {
+        let lazy = input_empty && !self.stall_now && self.pipe.len() < self.capacity;
+        let mut wake = if self.busy_now && !lazy {
             self.busy_until
         } else {
             u64::MAX
@@ -196,6 +206,13 @@ impl Stage {
             // A blocked result waits for its consumer to make room (a wake from outside).
         }
         wake
+    }
+
+    /// The cycle at which an item pushed into the input at cycle `c` can be taken, if the
+    /// unit has room for it (a full pipeline wakes the unit by itself).
+    #[inline]
+    fn wake_for_input(&self, c: u64) -> Option<u64> {
+        (self.pipe.len() < self.capacity).then(|| self.busy_until.max(c + 1))
     }
 }
 
@@ -478,9 +495,10 @@ impl<'w> Machine<'w> {
         // when it could issue next cycle (otherwise its own wake comes first), the producer
         // when a result of its waits for room (dispatch always looks).
         let cons = consumer[out];
-        let cons_ready = cons == FB || {
-            let s = &stages[cons];
-            s.busy_until <= c + 1 && s.pipe.len() < s.capacity
+        let cons_wake = if cons == FB {
+            Some(c + 1)
+        } else {
+            stages[cons].wake_for_input(c)
         };
         let producer = LINKS[input].1;
         let producer_waits = producer == DISPATCH || stages[producer].stall_now;
@@ -493,16 +511,7 @@ impl<'w> Machine<'w> {
                     break;
                 }
                 let f = &mut fifos[out];
-                if !deliver_set(
-                    tree.levels,
-                    set,
-                    f,
-                    contexts,
-                    c,
-                    work_left,
-                    wake,
-                    cons_ready,
-                ) {
+                if !deliver_set(tree.levels, set, f, contexts, c, work_left, wake, cons_wake) {
                     st.stall_now = true;
                     break;
                 }
@@ -520,8 +529,8 @@ impl<'w> Machine<'w> {
                 }
                 f.push(item, c);
                 st.pipe.pop_front();
-                if cons_ready {
-                    Self::wake_at(wake, cons, c + 1);
+                if let Some(w) = cons_wake {
+                    Self::wake_at(wake, cons, w);
                 }
             }
         }
@@ -556,7 +565,7 @@ impl<'w> Machine<'w> {
             st.pipe
                 .push_back((c + occ - 1 + st.timing.latency as u64, item));
         }
-        wake[k] = st.classify(c);
+        wake[k] = st.classify(c, fifos[input].is_empty());
     }
 
     /// One context issues its next tile; an idle context first steals the oldest tile of
@@ -662,7 +671,7 @@ fn deliver_set(
     c: u64,
     work_left: &mut u64,
     wake: &mut [u64; 7],
-    bdu_ready: bool,
+    bdu_wake: Option<u64>,
 ) -> bool {
     let child_level = set.level as u32 + 1;
     if child_level == levels {
@@ -682,8 +691,8 @@ fn deliver_set(
                     c,
                 );
                 *work_left += 1;
-                if bdu_ready {
-                    Machine::wake_at(wake, BDU, c + 1);
+                if let Some(w) = bdu_wake {
+                    Machine::wake_at(wake, BDU, w);
                 }
             }
             set.next += 1;
