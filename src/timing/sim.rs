@@ -618,9 +618,18 @@ impl<'w> Machine<'w> {
     /// History rows of FIFO occupancies for the multiples of the stride in `from .. to`
     /// (the occupancies are those at the end of `from`; the stride doubles when the
     /// history is full).
-    #[inline]
+    #[inline(always)]
     fn sample_history(&mut self, from: u64, to: u64) {
-        let mut c = (from + self.stride_mask) & !self.stride_mask;
+        // Most simulated cycles are no multiple of the stride: no call for them.
+        let c = (from + self.stride_mask) & !self.stride_mask;
+        if c < to {
+            self.history_rows(c, to);
+        }
+    }
+
+    /// The history rows for the multiples of the stride in `c .. to`, `c` the first.
+    #[inline(never)]
+    fn history_rows(&mut self, mut c: u64, to: u64) {
         let w = self.links.len();
         while c < to {
             for &l in &self.links {
