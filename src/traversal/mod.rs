@@ -531,7 +531,6 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
         coherence_level(self.setup.levels, self.opts.depth_tile_levels)
     }
 
-    /// The shell's depth range as leaf cells (its extent, or every cell).
     /// Depth coherence: the depth search of every shell live at the coherence tile, over
     /// the tile's box (which holds each of its pixels' boxes, so a cell culled here is
     /// outside the shell for all of them).

@@ -40,13 +40,7 @@ pub fn interval<R: Real>(
     scratch: &mut Vec<Coefs<R>>,
     work: &mut DepthWork,
 ) -> Option<(u64, u64)> {
-    let n = tree.len();
-    // Levels below 0 are always written before they are read: only grow the buffer.
-    let need = (levels as usize + 1) * n;
-    if scratch.len() < need {
-        scratch.resize(need, coefs[0]);
-    }
-    scratch[..n].copy_from_slice(&coefs[..n]);
+    load_root(coefs, tree.len(), levels, scratch);
     let ctx = Search {
         tree,
         levels,
@@ -55,15 +49,39 @@ pub fn interval<R: Real>(
         renormalize,
         pert,
     };
-    if n == 1 && mask & 1 != 0 {
+    both_ends(scratch, &ctx, mask, (0, 0), work)
+}
+
+/// Put the pixel's root coefficients at level 0 of `scratch`, grown to `levels + 1`
+/// levels of `n` quadrics (levels below 0 are always written before they are read, so
+/// the buffer is only grown, never cleared).
+fn load_root<R: Real>(coefs: &[Coefs<R>], n: usize, levels: u32, scratch: &mut Vec<Coefs<R>>) {
+    let need = (levels as usize + 1) * n;
+    if scratch.len() < need {
+        scratch.resize(need, coefs[0]);
+    }
+    scratch[..n].copy_from_slice(&coefs[..n]);
+}
+
+/// First entry and last exit from the depth cell `(level, cell)`, whose coefficients are
+/// at `scratch[level * n ..]`.
+fn both_ends<R: Real>(
+    scratch: &mut [Coefs<R>],
+    ctx: &Search<R>,
+    mask: u64,
+    (level, cell): (u32, u64),
+    work: &mut DepthWork,
+) -> Option<(u64, u64)> {
+    if ctx.tree.len() == 1 && mask & 1 != 0 {
         // A lone base quadric (no perturbations): the same steps and tests, with each
         // level's coefficients on the stack instead of the shared scratch.
-        let first = search_base(&coefs[0], &ctx, 0, 0, true, work)?;
-        let last = search_base(&coefs[0], &ctx, 0, 0, false, work)?;
+        let base = scratch[level as usize];
+        let first = search_base(&base, ctx, level, cell, true, work)?;
+        let last = search_base(&base, ctx, level, cell, false, work)?;
         return Some((first, last));
     }
-    let first = search(scratch, &ctx, mask, 0, 0, true, work)?;
-    let last = search(scratch, &ctx, mask, 0, 0, false, work)?;
+    let first = search(scratch, ctx, mask, level, cell, true, work)?;
+    let last = search(scratch, ctx, mask, level, cell, false, work)?;
     Some((first, last))
 }
 
@@ -94,11 +112,7 @@ pub fn interval_within<R: Real>(
     let start = levels - differ;
     let cell = lo >> differ;
     let n = tree.len();
-    let need = (levels as usize + 1) * n;
-    if scratch.len() < need {
-        scratch.resize(need, coefs[0]);
-    }
-    scratch[..n].copy_from_slice(&coefs[..n]);
+    load_root(coefs, n, levels, scratch);
     for l in 0..start {
         let k: i8 = if (cell >> (start - 1 - l)) & 1 != 0 {
             1
@@ -128,15 +142,7 @@ pub fn interval_within<R: Real>(
         renormalize,
         pert,
     };
-    if n == 1 && mask & 1 != 0 {
-        let base = scratch[start as usize];
-        let first = search_base(&base, &ctx, start, cell, true, work)?;
-        let last = search_base(&base, &ctx, start, cell, false, work)?;
-        return Some((first, last));
-    }
-    let first = search(scratch, &ctx, mask, start, cell, true, work)?;
-    let last = search(scratch, &ctx, mask, start, cell, false, work)?;
-    Some((first, last))
+    both_ends(scratch, &ctx, mask, (start, cell), work)
 }
 
 /// What stays fixed during one search.
