@@ -1,0 +1,180 @@
+//! convpipe's golden model side by side with fidget on the same scene.
+//!
+//! fidget (github.com/mkeeter/fidget) renders an implicit surface `f(x, y, z) < 0` into a
+//! heightmap: JIT-compiled `f32` code, interval arithmetic that proves tiles of the voxel
+//! column empty or full, then point evaluation of the voxels left. We give it the scene's
+//! total field `T − Σ wᵢ F(sᵢ |p − cᵢ|)` in the camera's NDC cube (so its voxel columns are
+//! our pixels' rays and its voxels our depth cells) and compare its depth and coverage with
+//! the golden model's, and the two wall times, each from the scene to the image.
+//!
+//! Point primitives only (their closed form is arithmetic; fidget has no atan2 interval
+//! bounds tight enough for the others to be a fair comparison): `scenes/fig1.toml`,
+//! `scenes/uniform.toml`.
+
+use anyhow::{Context, Result, bail};
+use clap::Parser;
+use convpipe::camera::Camera;
+use convpipe::field::Skeleton;
+use convpipe::scene::Scene;
+use fidget::context::Tree;
+use fidget::jit::JitShape;
+use fidget::raster::voxel::{RenderConfig, RenderSize};
+use fidget::shape::ShapeVars;
+use glam::{DMat4, DVec4};
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// Command line.
+#[derive(Parser)]
+struct Args {
+    /// A scene of point primitives.
+    scene: PathBuf,
+    /// Image width and height (square).
+    #[arg(long, default_value_t = 1024)]
+    size: u32,
+    /// fidget's voxels per pixel column (its depth resolution, uniform in NDC depth).
+    #[arg(long, default_value_t = 1024)]
+    depth: u32,
+    /// Timed runs of each renderer; the best is reported.
+    #[arg(long, default_value_t = 3)]
+    runs: u32,
+}
+
+fn main() -> Result<()> {
+    let args = Args::parse();
+    let scene = Scene::load(&args.scene)
+        .map_err(|e| anyhow::anyhow!("{e}"))?
+        .with_size(args.size, args.size);
+    let cam = Camera::new(&scene.camera, args.size, args.size);
+    let field = total_field(&scene)?;
+    let model = ndc_cube_to_world(&cam, args.size, args.depth);
+
+    // fidget: build (JIT) and render, best of `runs`.
+    let mut fidget_ms = f64::INFINITY;
+    let mut heights = Vec::new();
+    let vars = ShapeVars::new();
+    for _ in 0..args.runs {
+        let start = Instant::now();
+        let shape = JitShape::from(field.clone());
+        let bound = shape
+            .bind(&vars)
+            .map_err(|e| anyhow::anyhow!("fidget: {e}"))?;
+        let cfg = RenderConfig {
+            image_size: RenderSize::new(args.size, args.size, args.depth),
+            world_to_model: model,
+        };
+        let image = cfg.run(bound);
+        fidget_ms = fidget_ms.min(start.elapsed().as_secs_f64() * 1e3);
+        heights = image.iter().map(|p| p.depth).collect();
+    }
+
+    // convpipe golden, best of `runs` (its wall includes building the shells).
+    let mut golden_ms = f64::INFINITY;
+    let mut frame = None;
+    for _ in 0..args.runs {
+        let start = Instant::now();
+        let (f, _) = convpipe::golden::render(&scene, &Default::default())
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
+        golden_ms = golden_ms.min(start.elapsed().as_secs_f64() * 1e3);
+        frame = Some(f);
+    }
+    let frame = frame.context("no run")?;
+
+    // Agreement: fidget's surface (between its top filled voxel `k − 1` and `k`) against
+    // the golden hit, in scene units; `voxel(k)` is minus the NDC depth there.
+    let dz = 2.0 / args.depth as f64;
+    let voxel = |k: u32| (k as f64 - 0.5) * dz - 1.0;
+    let (mut only_f, mut only_g, mut errs, mut voxel_sizes) = (0usize, 0usize, vec![], vec![]);
+    for j in 0..args.size {
+        for i in 0..args.size {
+            let idx = (j * args.size + i) as usize;
+            let k = heights[idx];
+            let g = &frame.pixels[idx];
+            match (k > 0, g.hit()) {
+                (true, false) => only_f += 1,
+                (false, true) => only_g += 1,
+                (true, true) => {
+                    let ray = cam.ray(i, j);
+                    // fidget's z grows towards the eye; NDC depth grows away from it.
+                    let t_of = |zf: f64| cam.t_at_eye_z(&ray, cam.ndc_to_eye_z(-zf));
+                    let t = t_of(voxel(k));
+                    errs.push((t - g.t).abs());
+                    voxel_sizes.push((t_of(voxel(k) - dz) - t_of(voxel(k))).abs() * 0.5);
+                }
+                (false, false) => {}
+            }
+        }
+    }
+    let p99 = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v.get((v.len() as f64 * 0.99) as usize).copied().unwrap_or(0.0)
+    };
+    let n = (args.size * args.size) as f64;
+    println!(
+        "{}: {} points, {}² pixels, fidget {} voxels per column",
+        scene.name,
+        scene.primitives.len(),
+        args.size,
+        args.depth
+    );
+    println!("renderer | wall ms (best of {}) | pixels hit", args.runs);
+    println!(
+        "fidget (JIT, f32, interval-pruned voxels) | {fidget_ms:.1} | {}",
+        heights.iter().filter(|&&k| k > 0).count()
+    );
+    println!(
+        "convpipe golden (f64, shells + subdivision + root solver) | {golden_ms:.1} | {}",
+        frame.pixels.iter().filter(|p| p.hit()).count()
+    );
+    println!(
+        "golden ÷ fidget wall: {:.2}; coverage: {only_f} pixels only fidget, {only_g} only golden ({:.4} %)",
+        golden_ms / fidget_ms,
+        100.0 * (only_f + only_g) as f64 / n
+    );
+    println!(
+        "depth |fidget − golden| p99 {:.3e} scene units (fidget's half voxel there: p99 {:.3e})",
+        p99(&mut errs),
+        p99(&mut voxel_sizes)
+    );
+    Ok(())
+}
+
+/// `T − Σ wᵢ / (1 + sᵢ² |p − cᵢ|²)²`: negative inside, as fidget expects.
+fn total_field(scene: &Scene) -> Result<Tree> {
+    let (x, y, z) = Tree::axes();
+    let mut sum = Tree::constant(0.0);
+    for (i, p) in scene.primitives.iter().enumerate() {
+        let Skeleton::Point { center: c } = p.skeleton else {
+            bail!(
+                "{}: primitive {i} is a {}: this comparison takes point primitives only",
+                scene.source.display(),
+                p.declared.name()
+            );
+        };
+        let d2 = (x.clone() - c.x as f32).square()
+            + (y.clone() - c.y as f32).square()
+            + (z.clone() - c.z as f32).square();
+        let q = d2 * (p.s * p.s) as f32 + 1.0f32;
+        sum = sum + Tree::constant(p.w as f32) / q.square();
+    }
+    Ok(Tree::constant(scene.threshold as f32) - sum)
+}
+
+/// fidget's render cube (after its screen map `(i − W/2) · 2/m`, `m = min(W, H, D)`: y up,
+/// z towards the eye, rows offset by one) to world space through the camera's NDC, with the half-pixel
+/// shift that puts fidget's sample columns on our pixel centres.
+fn ndc_cube_to_world(cam: &Camera, size: u32, depth: u32) -> nalgebra::Matrix4<f32> {
+    let world_to_ndc = cam.eye_to_ndc() * cam.world_to_eye();
+    // fidget scales all three axes by 2 / min(W, H, D).
+    let m = size.min(depth) as f64;
+    let (sx, sz, h) = (m / size as f64, m / depth as f64, 1.0 / size as f64);
+    let cube_to_ndc = DMat4::from_cols(
+        DVec4::new(sx, 0.0, 0.0, 0.0),
+        DVec4::new(0.0, sx, 0.0, 0.0),
+        DVec4::new(0.0, 0.0, -sz, 0.0),
+        DVec4::new(h, h, 0.0, 1.0),
+    );
+    let m = world_to_ndc.inverse() * cube_to_ndc;
+    let c = m.to_cols_array();
+    nalgebra::Matrix4::from_column_slice(&c.map(|v| v as f32))
+}
