@@ -202,10 +202,17 @@ impl Simulation {
             self.cost.total
         );
         let ovf = self.hw.datapaths.overflows();
+        s += &format!("overflows: {ovf}\n");
+        // Where the host time went: the functional models dominate; the timing model's own
+        // rate is what a longer trace of the same work would run at.
         s += &format!(
-            "overflows: {ovf}; simulator {:.0} ms ({:.1} M simulated cycles/s in the timing model)\n",
+            "simulator {:.0} ms: golden {:.0} ms, bit-accurate {:.0} ms, timing model {:.1} ms ({:.1} M simulated cycles/s; {:.2} M/s over the whole run)\n",
             self.wall_ms,
-            t.sim_cycles_per_s / 1e6
+            self.golden_stats.wall_ms,
+            self.hw.stats.wall_ms,
+            self.timing_ms,
+            t.sim_cycles_per_s / 1e6,
+            t.cycles as f64 / (self.wall_ms / 1e3).max(1e-9) / 1e6
         );
         s
     }
