@@ -56,6 +56,9 @@ pub trait Real:
     fn recip(self) -> Self;
     /// Four-quadrant arctangent of `self / x`, in `(-π, π]`; a function unit in hardware.
     fn atan2(self, x: Self) -> Self;
+    /// Floating point: relative rounding only, never saturating, so a closed form stays
+    /// within rounding of the exact field (the root solver then skips its repair).
+    const FLOAT: bool = false;
 
     /// Zero in the format of `self`.
     #[inline]
@@ -88,6 +91,7 @@ pub trait Real:
 }
 
 impl Real for f64 {
+    const FLOAT: bool = true;
     #[inline]
     fn lit(self, x: f64) -> Self {
         x

@@ -17,7 +17,10 @@
 //!   exact field satisfies (the kernel `(1 + s²r²)⁻²` has `|∇k| <= 2 s k` and each `f_i`
 //!   is a positive integral of it), and the value to the primitive's rigorous field bound
 //!   at the point: only values broken by the arithmetic are changed (stiff fields in
-//!   fixed point: a saturated denominator invents field far from the primitive).
+//!   fixed point: a saturated denominator invents field far from the primitive). A float
+//!   arithmetic (`Real::FLOAT`) skips the bound: its value is within rounding of the exact
+//!   field, so the bound binds only by rounding (points and planes, whose bound is their
+//!   closed form), which no image or depth map sees.
 //! - **Root check.** A root found on an accepted piece is checked against the exact
 //!   field; when it is off by more than `refine_tol · T`, the piece is split at the root
 //!   (which brackets the true one) and solved again.
@@ -221,9 +224,13 @@ fn eval_clamped<R: Real>(
         return (f, d);
     };
     let zero = f.zero_like();
-    // The bound first: a broken value above the cap must not pass as a clamped hit.
-    let x = ray.origin + ray.dir * t;
-    let u = bound.upper(x, zero);
+    // The bound first: a broken value above the cap must not pass as a clamped hit. A
+    // float closed form is within rounding of the exact field, which the bound bounds.
+    let u = if R::FLOAT {
+        f
+    } else {
+        bound.upper(ray.origin + ray.dir * t, zero)
+    };
     let f = if f > u {
         work.field_clamps += 1;
         u
