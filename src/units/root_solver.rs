@@ -303,18 +303,16 @@ fn bernstein<R: Real>(a: R, b: R, pa: (R, R), pb: (R, R), t: R) -> [R; 4] {
 }
 
 /// First `t` in `[a, b]` where the cubic with control points `c` reaches 0 from below
-/// (or `a` if it starts at or above 0), by de Casteljau halving. A leaf that touches 0
-/// without crossing is a tangent candidate: `touch` decides it (true: a hit there).
-#[allow(clippy::too_many_arguments)]
-fn first_root<R: Real>(
+/// (or `a` if it starts at or above 0), by de Casteljau halving: at most `levels` deep and
+/// `budget` halvings in all (each one spent is a bisection). A leaf that touches 0 without
+/// crossing is a tangent candidate: `touch` decides it (true: a hit there).
+fn first_root<R: Real, F: FnMut(R) -> bool>(
     c: [R; 4],
     a: R,
     b: R,
-    level: u32,
     levels: u32,
     budget: &mut u32,
-    work: &mut RootWork,
-    touch: &mut dyn FnMut(R, &mut RootWork) -> bool,
+    touch: &mut F,
 ) -> Option<R> {
     let zero = a.zero_like();
     if c[0] >= zero {
@@ -323,21 +321,36 @@ fn first_root<R: Real>(
     if c[1] < zero && c[2] < zero && c[3] < zero {
         return None;
     }
-    if level >= levels || *budget == 0 {
+    if levels == 0 || *budget == 0 {
         // Nearly linear here: the chord's crossing, or the middle for a touching root.
         if c[3] >= zero {
             let k = c[0] / (c[0] - c[3]);
             return Some(a + (b - a) * k);
         }
         let m = a + (b - a).shr(1);
-        return touch(m, work).then_some(m);
+        return touch(m).then_some(m);
     }
     *budget -= 1;
-    work.bisections += 1;
     let (l, r) = split(c);
     let m = a + (b - a).shr(1);
-    first_root(l, a, m, level + 1, levels, budget, work, touch)
-        .or_else(|| first_root(r, m, b, level + 1, levels, budget, work, touch))
+    first_root(l, a, m, levels - 1, budget, touch)
+        .or_else(|| first_root(r, m, b, levels - 1, budget, touch))
+}
+
+/// [`first_root`] with the solver's depth and a fresh budget, the halvings counted.
+fn isolate<R: Real, F: FnMut(R) -> bool>(
+    c: [R; 4],
+    a: R,
+    b: R,
+    levels: u32,
+    bisections: &mut u64,
+    touch: &mut F,
+) -> Option<R> {
+    let full = 16 * levels.max(1);
+    let mut budget = full;
+    let r = first_root(c, a, b, levels, &mut budget, touch);
+    *bisections += u64::from(full - budget);
+    r
 }
 
 /// De Casteljau halves of a cubic's control points.
@@ -429,27 +442,38 @@ impl<'a> RootSolver<'a> {
             .sort_by(|x, y| x.partial_cmp(y).unwrap_or(std::cmp::Ordering::Equal));
         scratch.breaks.dedup_by(|x, y| !(*x > *y));
         let breaks = std::mem::take(&mut scratch.breaks);
+        let mut ctx = RayCtx {
+            solver: self,
+            ray,
+            spans,
+            nodes: &scratch.nodes,
+            active: std::mem::take(&mut scratch.active),
+            work,
+            tt,
+            tol: tt * tt.lit(self.opts.refine_tol),
+            cap,
+        };
         let mut hit = None;
         for w in breaks.windows(2) {
             let (a, b) = (w[0], w[1]);
             if !(b > a) {
                 continue;
             }
-            scratch.active.clear();
+            ctx.active.clear();
             for (k, s) in spans.iter().enumerate() {
                 if !(s.ta > a) && !(s.tb < b) {
-                    scratch.active.push(k as u32);
+                    ctx.active.push(k as u32);
                 }
             }
-            if scratch.active.is_empty() {
+            if ctx.active.is_empty() {
                 continue;
             }
-            work.pieces += 1;
+            ctx.work.pieces += 1;
             // Sum of the active primitives' cubics on this piece.
             let zero = a.zero_like();
             let (mut pa, mut pb) = ((zero, zero), (zero, zero));
-            for &k in &scratch.active {
-                let nodes = &scratch.nodes[k as usize * stride..(k as usize + 1) * stride];
+            for &k in &ctx.active {
+                let nodes = &ctx.nodes[k as usize * stride..(k as usize + 1) * stride];
                 let m = (0..nsub)
                     .find(|&m| !(nodes[m + 1].0 < b))
                     .unwrap_or(nsub - 1);
@@ -458,14 +482,13 @@ impl<'a> RootSolver<'a> {
                 pa = (pa.0 + va, pa.1 + da);
                 pb = (pb.0 + vb, pb.1 + db);
             }
-            let active = std::mem::take(&mut scratch.active);
-            let found = self.piece(ray, spans, &active, a, b, pa, pb, tt, 0, false, work);
-            scratch.active = active;
+            let found = ctx.piece(a, b, pa, pb, 0, false);
             if found.is_some() {
                 hit = found;
                 break;
             }
         }
+        scratch.active = ctx.active;
         scratch.breaks = breaks;
         hit
     }
@@ -475,180 +498,167 @@ impl<'a> RootSolver<'a> {
         let k = self.opts.field_clamp;
         (k > 0.0 && k.is_finite()).then(|| proto.lit(self.threshold * k.max(1.0)))
     }
+}
 
+/// One ray being solved: what every piece of it reads (the ray, its spans and nodes, the
+/// threshold and tolerances), the primitives active on the current piece, and its counts.
+struct RayCtx<'s, 'r, R> {
+    solver: &'s RootSolver<'s>,
+    ray: &'r RayR<R>,
+    spans: &'r [Span<R>],
+    /// Per-span node data, as in [`Scratch`].
+    nodes: &'r [(R, R, R)],
+    /// Spans active on the current piece.
+    active: Vec<u32>,
+    work: &'r mut RootWork,
+    /// Threshold `T`, accepted error `refine_tol · T`, clamp value.
+    tt: R,
+    tol: R,
+    cap: Option<R>,
+}
+
+impl<R: Real> RayCtx<'_, '_, R> {
     /// Exact (clamped) sum of the active primitives' field and `df/dt` at `t`.
-    fn exact<R: Real>(
-        &self,
-        ray: &RayR<R>,
-        spans: &[Span<R>],
-        active: &[u32],
-        t: R,
-        work: &mut RootWork,
-    ) -> (R, R) {
+    fn exact(&mut self, t: R) -> (R, R) {
         let zero = t.zero_like();
-        let cap = self.cap(t);
         let mut sum = (zero, zero);
-        for &k in active {
-            let i = spans[k as usize].prim as usize;
-            let (f, d) = eval_clamped(&self.prims[i], &self.bounds[i], ray, t, cap, work);
+        let (prims, bounds) = (self.solver.prims, self.solver.bounds);
+        for &k in &self.active {
+            let i = self.spans[k as usize].prim as usize;
+            let (f, d) = eval_clamped(&prims[i], &bounds[i], self.ray, t, self.cap, self.work);
             sum = (sum.0 + f, sum.1 + d);
         }
-        work.field_evals += active.len() as u64;
+        self.work.field_evals += self.active.len() as u64;
         sum
     }
 
-    /// One piece with cubic end data `pa`, `pb` (exact when `exact_ends`).
-    #[allow(clippy::too_many_arguments)]
-    fn piece<R: Real>(
-        &self,
-        ray: &RayR<R>,
-        spans: &[Span<R>],
-        active: &[u32],
-        a: R,
-        b: R,
-        pa: (R, R),
-        pb: (R, R),
-        tt: R,
-        level: u32,
-        exact_ends: bool,
-        work: &mut RootWork,
-    ) -> Option<R> {
-        let c = bernstein(a, b, pa, pb, tt);
-        let levels = self.opts.root_levels;
-        if self.opts.adaptive {
-            let half = (b - a).shr(1);
-            let m = a + half;
-            // Safe skip: the field cannot reach T anywhere on the piece.
-            let mid = ray.origin + ray.dir * m;
-            let mut upper = a.zero_like();
-            let mut stiff = 0.0f64;
-            let ends = self
-                .opts
-                .segment_bound
-                .then(|| (ray.origin + ray.dir * a, ray.origin + ray.dir * b));
-            for &k in active {
-                let p = spans[k as usize].prim as usize;
-                upper += match ends {
-                    Some((xa, xb)) => self.bounds[p].upper_on(xa, xb, mid, half),
-                    None => self.bounds[p].upper(mid, half),
-                };
-                stiff = stiff.max(self.prims[p].s);
-            }
-            if upper < tt {
-                work.bound_skips += 1;
-                return None;
-            }
-            if level < self.opts.max_refine {
-                let long = (b - a).to_f64() * stiff > self.opts.max_piece_widths;
-                let fm = self.exact(ray, spans, active, m, work);
-                let (pm, _) = hermite((a, pa.0, pa.1), (b, pb.0, pb.1), m);
-                let err = (fm.0 - pm).abs();
-                if (long || err > tt * tt.lit(self.opts.refine_tol))
-                    && work.may_split(self.opts.ray_refine_budget)
-                {
-                    work.refinements += 1;
-                    let (ea, eb) =
-                        self.exact_ends(ray, spans, active, a, b, pa, pb, exact_ends, work);
-                    return self
-                        .piece(ray, spans, active, a, m, ea, fm, tt, level + 1, true, work)
-                        .or_else(|| {
-                            self.piece(ray, spans, active, m, b, fm, eb, tt, level + 1, true, work)
-                        });
-                }
-            }
-            return self.accepted(
-                ray, spans, active, a, b, pa, pb, tt, c, level, exact_ends, work,
-            );
+    /// Exact field at both ends of a piece (as given when they already are).
+    fn exact_ends(&mut self, a: R, b: R, pa: (R, R), pb: (R, R), exact: bool) -> [(R, R); 2] {
+        if exact {
+            [pa, pb]
+        } else {
+            [self.exact(a), self.exact(b)]
         }
-        let mut budget = 16 * levels.max(1);
-        first_root(c, a, b, 0, levels, &mut budget, work, &mut |_, _| true)
     }
 
-    /// Exact field at both ends of a piece (as given when they already are).
-    #[allow(clippy::too_many_arguments)]
-    fn exact_ends<R: Real>(
-        &self,
-        ray: &RayR<R>,
-        spans: &[Span<R>],
-        active: &[u32],
+    /// One piece with cubic end data `pa`, `pb` (exact when `exact_ends`).
+    fn piece(
+        &mut self,
         a: R,
         b: R,
         pa: (R, R),
         pb: (R, R),
+        level: u32,
         exact_ends: bool,
-        work: &mut RootWork,
-    ) -> ((R, R), (R, R)) {
-        if exact_ends {
-            (pa, pb)
-        } else {
-            (
-                self.exact(ray, spans, active, a, work),
-                self.exact(ray, spans, active, b, work),
-            )
+    ) -> Option<R> {
+        let opts = self.solver.opts;
+        let tt = self.tt;
+        let c = bernstein(a, b, pa, pb, tt);
+        if !opts.adaptive {
+            return isolate(
+                c,
+                a,
+                b,
+                opts.root_levels,
+                &mut self.work.bisections,
+                &mut |_| true,
+            );
         }
+        let half = (b - a).shr(1);
+        let m = a + half;
+        // Safe skip: the field cannot reach T anywhere on the piece.
+        let ray = self.ray;
+        let mid = ray.origin + ray.dir * m;
+        let mut upper = a.zero_like();
+        let mut stiff = 0.0f64;
+        let ends = opts
+            .segment_bound
+            .then(|| (ray.origin + ray.dir * a, ray.origin + ray.dir * b));
+        for &k in &self.active {
+            let p = self.spans[k as usize].prim as usize;
+            let bound = &self.solver.bounds[p];
+            upper += match ends {
+                Some((xa, xb)) => bound.upper_on(xa, xb, mid, half),
+                None => bound.upper(mid, half),
+            };
+            stiff = stiff.max(self.solver.prims[p].s);
+        }
+        if upper < tt {
+            self.work.bound_skips += 1;
+            return None;
+        }
+        if level < opts.max_refine {
+            let long = (b - a).to_f64() * stiff > opts.max_piece_widths;
+            let fm = self.exact(m);
+            let (pm, _) = hermite((a, pa.0, pa.1), (b, pb.0, pb.1), m);
+            let err = (fm.0 - pm).abs();
+            if (long || err > self.tol) && self.work.may_split(opts.ray_refine_budget) {
+                self.work.refinements += 1;
+                let [ea, eb] = self.exact_ends(a, b, pa, pb, exact_ends);
+                return self
+                    .piece(a, m, ea, fm, level + 1, true)
+                    .or_else(|| self.piece(m, b, fm, eb, level + 1, true));
+            }
+        }
+        self.accepted(a, b, pa, pb, c, level, exact_ends)
     }
 
     /// A piece the adaptive check accepted (adaptive mode): its first root, with the
     /// tangent decision and the check of the root against the exact field.
     #[allow(clippy::too_many_arguments)]
-    fn accepted<R: Real>(
-        &self,
-        ray: &RayR<R>,
-        spans: &[Span<R>],
-        active: &[u32],
+    fn accepted(
+        &mut self,
         a: R,
         b: R,
         pa: (R, R),
         pb: (R, R),
-        tt: R,
         c: [R; 4],
         level: u32,
         exact_ends: bool,
-        work: &mut RootWork,
     ) -> Option<R> {
+        let opts = self.solver.opts;
+        let (tt, tol) = (self.tt, self.tol);
         let zero = a.zero_like();
-        let tol = tt * tt.lit(self.opts.refine_tol);
-        if self.opts.tangent_check && c[0] < zero && c[3] < zero && hull_max(&c) < zero {
+        let levels = opts.root_levels;
+        if opts.tangent_check && c[0] < zero && c[3] < zero && hull_max(&c) < zero {
             // Below T but within the error bound of it: a double root may hide here.
             if hull_max(&c) + tol >= zero {
-                work.tangent_roots += 1;
+                self.work.tangent_roots += 1;
                 let tp = peak(c, a, b);
-                let fp = self.exact(ray, spans, active, tp, work);
+                let fp = self.exact(tp);
                 if fp.0 < tt {
                     return None;
                 }
                 // The exact field reaches T by the peak: a crossing lies in [a, tp].
-                let (ea, _) = self.exact_ends(ray, spans, active, a, b, pa, pb, exact_ends, work);
+                let [ea, _] = self.exact_ends(a, b, pa, pb, exact_ends);
                 let cl = bernstein(a, tp, ea, fp, tt);
-                let mut budget = 16 * self.opts.root_levels.max(1);
-                let levels = self.opts.root_levels;
-                return first_root(cl, a, tp, 0, levels, &mut budget, work, &mut |_, _| true);
+                return isolate(cl, a, tp, levels, &mut self.work.bisections, &mut |_| true);
             }
             return None;
         }
-        let levels = self.opts.root_levels;
-        let mut budget = 16 * levels.max(1);
-        let tangent = self.opts.tangent_check;
-        let mut touch = |t: R, w: &mut RootWork| {
+        let tangent = opts.tangent_check;
+        let mut bisections = 0;
+        let r = isolate(c, a, b, levels, &mut bisections, &mut |t| {
             if !tangent {
                 return true;
             }
-            w.tangent_roots += 1;
-            self.exact(ray, spans, active, t, w).0 >= tt
-        };
-        let r = first_root(c, a, b, 0, levels, &mut budget, work, &mut touch)?;
-        if !self.opts.root_check || r <= a || level >= self.opts.max_refine {
+            self.work.tangent_roots += 1;
+            self.exact(t).0 >= tt
+        });
+        self.work.bisections += bisections;
+        let r = r?;
+        if !opts.root_check || r <= a || level >= opts.max_refine {
             return Some(r);
         }
-        let fr = self.exact(ray, spans, active, r, work);
-        if (fr.0 - tt).abs() <= tol || !work.may_split(self.opts.ray_refine_budget) {
+        let fr = self.exact(r);
+        if (fr.0 - tt).abs() <= tol || !self.work.may_split(opts.ray_refine_budget) {
             return Some(r);
         }
         // Off by more than the tolerance: split at the root, which brackets the true one.
-        work.root_checks_failed += 1;
-        work.refinements += 1;
-        let (ea, eb) = self.exact_ends(ray, spans, active, a, b, pa, pb, exact_ends, work);
-        self.piece(ray, spans, active, a, r, ea, fr, tt, level + 1, true, work)
-            .or_else(|| self.piece(ray, spans, active, r, b, fr, eb, tt, level + 1, true, work))
+        self.work.root_checks_failed += 1;
+        self.work.refinements += 1;
+        let [ea, eb] = self.exact_ends(a, b, pa, pb, exact_ends);
+        self.piece(a, r, ea, fr, level + 1, true)
+            .or_else(|| self.piece(r, b, fr, eb, level + 1, true))
     }
 }
