@@ -178,6 +178,8 @@ pub struct Scratch<R> {
     breaks: Vec<R>,
     /// Spans active on the current piece.
     active: Vec<u32>,
+    /// Per span, its last exact `(t, f, df/dt)` at a piece end.
+    last: Vec<(R, R, R)>,
 }
 
 impl<R> Scratch<R> {
@@ -187,6 +189,7 @@ impl<R> Scratch<R> {
             nodes: Vec::new(),
             breaks: Vec::new(),
             active: Vec::new(),
+            last: Vec::new(),
         }
     }
 }
@@ -419,6 +422,7 @@ impl<'a> RootSolver<'a> {
         // Per-span nodes: each primitive's own field at its own nodes (the paper's scheme).
         scratch.nodes.clear();
         scratch.breaks.clear();
+        scratch.last.clear();
         for s in spans {
             let p = &self.prims[s.prim as usize];
             let len = s.tb - s.ta;
@@ -436,6 +440,9 @@ impl<'a> RootSolver<'a> {
                 scratch.nodes.push((t, f, d));
                 scratch.breaks.push(t);
             }
+            scratch
+                .last
+                .push(scratch.nodes[scratch.nodes.len() - stride]);
         }
         scratch
             .breaks
@@ -447,6 +454,8 @@ impl<'a> RootSolver<'a> {
             ray,
             spans,
             nodes: &scratch.nodes,
+            stride,
+            last: &mut scratch.last,
             active: std::mem::take(&mut scratch.active),
             work,
             tt,
@@ -506,8 +515,11 @@ struct RayCtx<'s, 'r, R> {
     solver: &'s RootSolver<'s>,
     ray: &'r RayR<R>,
     spans: &'r [Span<R>],
-    /// Per-span node data, as in [`Scratch`].
+    /// Per-span node data, `stride` per span, and the last exact piece end (as in
+    /// [`Scratch`]).
     nodes: &'r [(R, R, R)],
+    stride: usize,
+    last: &'r mut [(R, R, R)],
     /// Spans active on the current piece.
     active: Vec<u32>,
     work: &'r mut RootWork,
@@ -532,13 +544,34 @@ impl<R: Real> RayCtx<'_, '_, R> {
         sum
     }
 
-    /// Exact field at both ends of a piece (as given when they already are).
-    fn exact_ends(&mut self, a: R, b: R, pa: (R, R), pb: (R, R), exact: bool) -> [(R, R); 2] {
+    /// Exact field at a piece end (`given` when it already is). An end is a node of
+    /// every span that starts or ends there, and often the end of the piece before: the
+    /// values known there are taken, not evaluated again (the same values, bit for bit).
+    fn exact_end(&mut self, t: R, given: (R, R), exact: bool) -> (R, R) {
         if exact {
-            [pa, pb]
-        } else {
-            [self.exact(a), self.exact(b)]
+            return given;
         }
+        let zero = t.zero_like();
+        let mut sum = (zero, zero);
+        let (prims, bounds) = (self.solver.prims, self.solver.bounds);
+        for &k in &self.active {
+            let k = k as usize;
+            let nodes = &self.nodes[k * self.stride..(k + 1) * self.stride];
+            let known = nodes.iter().chain([&self.last[k]]).find(|n| n.0 == t);
+            let (f, d) = match known {
+                Some(&(_, f, d)) => (f, d),
+                None => {
+                    let i = self.spans[k].prim as usize;
+                    let (f, d) =
+                        eval_clamped(&prims[i], &bounds[i], self.ray, t, self.cap, self.work);
+                    self.work.field_evals += 1;
+                    self.last[k] = (t, f, d);
+                    (f, d)
+                }
+            };
+            sum = (sum.0 + f, sum.1 + d);
+        }
+        sum
     }
 
     /// One piece with cubic end data `pa`, `pb` (exact when `exact_ends`).
@@ -594,7 +627,8 @@ impl<R: Real> RayCtx<'_, '_, R> {
             let err = (fm.0 - pm).abs();
             if (long || err > self.tol) && self.work.may_split(opts.ray_refine_budget) {
                 self.work.refinements += 1;
-                let [ea, eb] = self.exact_ends(a, b, pa, pb, exact_ends);
+                let ea = self.exact_end(a, pa, exact_ends);
+                let eb = self.exact_end(b, pb, exact_ends);
                 return self
                     .piece(a, m, ea, fm, level + 1, true)
                     .or_else(|| self.piece(m, b, fm, eb, level + 1, true));
@@ -630,7 +664,7 @@ impl<R: Real> RayCtx<'_, '_, R> {
                     return None;
                 }
                 // The exact field reaches T by the peak: a crossing lies in [a, tp].
-                let [ea, _] = self.exact_ends(a, b, pa, pb, exact_ends);
+                let ea = self.exact_end(a, pa, exact_ends);
                 let cl = bernstein(a, tp, ea, fp, tt);
                 return isolate(cl, a, tp, levels, &mut self.work.bisections, &mut |_| true);
             }
@@ -657,7 +691,8 @@ impl<R: Real> RayCtx<'_, '_, R> {
         // Off by more than the tolerance: split at the root, which brackets the true one.
         self.work.root_checks_failed += 1;
         self.work.refinements += 1;
-        let [ea, eb] = self.exact_ends(a, b, pa, pb, exact_ends);
+        let ea = self.exact_end(a, pa, exact_ends);
+        let eb = self.exact_end(b, pb, exact_ends);
         self.piece(a, r, ea, fr, level + 1, true)
             .or_else(|| self.piece(r, b, fr, eb, level + 1, true))
     }
