@@ -491,7 +491,7 @@ impl<'a> RootSolver<'a> {
                 pa = (pa.0 + va, pa.1 + da);
                 pb = (pb.0 + vb, pb.1 + db);
             }
-            let found = ctx.piece(a, b, pa, pb, 0, false);
+            let found = ctx.piece(a, b, End::Cubic(pa), End::Cubic(pb), 0);
             if found.is_some() {
                 hit = found;
                 break;
@@ -544,13 +544,10 @@ impl<R: Real> RayCtx<'_, '_, R> {
         sum
     }
 
-    /// Exact field at a piece end (`given` when it already is). An end is a node of
-    /// every span that starts or ends there, and often the end of the piece before: the
-    /// values known there are taken, not evaluated again (the same values, bit for bit).
-    fn exact_end(&mut self, t: R, given: (R, R), exact: bool) -> (R, R) {
-        if exact {
-            return given;
-        }
+    /// Exact field at a piece end. An end is a node of every span that starts or ends
+    /// there, and often the end of the piece before: the values known there are taken,
+    /// not evaluated again (the same values, bit for bit).
+    fn exact_end(&mut self, t: R) -> (R, R) {
         let zero = t.zero_like();
         let mut sum = (zero, zero);
         let (prims, bounds) = (self.solver.prims, self.solver.bounds);
@@ -574,28 +571,35 @@ impl<R: Real> RayCtx<'_, '_, R> {
         sum
     }
 
-    /// One piece with cubic end data `pa`, `pb` (exact when `exact_ends`).
-    fn piece(
-        &mut self,
-        a: R,
-        b: R,
-        pa: (R, R),
-        pb: (R, R),
-        level: u32,
-        exact_ends: bool,
-    ) -> Option<R> {
+    /// The end data a piece's cubic uses at `t` (formed now if it was deferred).
+    fn value(&mut self, t: R, e: &mut End<R>) -> (R, R) {
+        match *e {
+            End::Cubic(v) | End::Exact(v) => v,
+            End::Deferred => {
+                let v = self.exact_end(t);
+                *e = End::Exact(v);
+                v
+            }
+        }
+    }
+
+    /// The exact field at an end.
+    fn exact_at(&mut self, t: R, e: End<R>) -> (R, R) {
+        match e {
+            End::Exact(v) => v,
+            End::Cubic(_) | End::Deferred => self.exact_end(t),
+        }
+    }
+
+    /// One piece with end data `ea`, `eb`.
+    fn piece(&mut self, a: R, b: R, mut ea: End<R>, mut eb: End<R>, level: u32) -> Option<R> {
         let opts = self.solver.opts;
         let tt = self.tt;
-        let c = bernstein(a, b, pa, pb, tt);
         if !opts.adaptive {
-            return isolate(
-                c,
-                a,
-                b,
-                opts.root_levels,
-                &mut self.work.bisections,
-                &mut |_| true,
-            );
+            let (pa, pb) = (self.value(a, &mut ea), self.value(b, &mut eb));
+            let c = bernstein(a, b, pa, pb, tt);
+            let bisections = &mut self.work.bisections;
+            return isolate(c, a, b, opts.root_levels, bisections, &mut |_| true);
         }
         let half = (b - a).shr(1);
         let m = a + half;
@@ -622,36 +626,43 @@ impl<R: Real> RayCtx<'_, '_, R> {
         }
         if level < opts.max_refine {
             let long = (b - a).to_f64() * stiff > opts.max_piece_widths;
-            let fm = self.exact(m);
-            let (pm, _) = hermite((a, pa.0, pa.1), (b, pb.0, pb.1), m);
-            let err = (fm.0 - pm).abs();
-            if (long || err > self.tol) && self.work.may_split(opts.ray_refine_budget) {
+            if long && self.work.may_split(opts.ray_refine_budget) {
+                // Split whatever the midpoint says: nothing is evaluated until a part
+                // survives its own bound and needs its ends.
                 self.work.refinements += 1;
-                let ea = self.exact_end(a, pa, exact_ends);
-                let eb = self.exact_end(b, pb, exact_ends);
+                let exact = |e: End<R>| match e {
+                    End::Cubic(_) => End::Deferred,
+                    e => e,
+                };
+                let (ea, eb) = (exact(ea), exact(eb));
                 return self
-                    .piece(a, m, ea, fm, level + 1, true)
-                    .or_else(|| self.piece(m, b, fm, eb, level + 1, true));
+                    .piece(a, m, ea, End::Deferred, level + 1)
+                    .or_else(|| self.piece(m, b, End::Deferred, eb, level + 1));
+            }
+            if !long {
+                let (pa, pb) = (self.value(a, &mut ea), self.value(b, &mut eb));
+                let fm = self.exact(m);
+                let (pm, _) = hermite((a, pa.0, pa.1), (b, pb.0, pb.1), m);
+                let err = (fm.0 - pm).abs();
+                if err > self.tol && self.work.may_split(opts.ray_refine_budget) {
+                    self.work.refinements += 1;
+                    let (xa, xb) = (self.exact_at(a, ea), self.exact_at(b, eb));
+                    return self
+                        .piece(a, m, End::Exact(xa), End::Exact(fm), level + 1)
+                        .or_else(|| self.piece(m, b, End::Exact(fm), End::Exact(xb), level + 1));
+                }
             }
         }
-        self.accepted(a, b, pa, pb, c, level, exact_ends)
+        self.accepted(a, b, ea, eb, level)
     }
 
     /// A piece the adaptive check accepted (adaptive mode): its first root, with the
     /// tangent decision and the check of the root against the exact field.
-    #[allow(clippy::too_many_arguments)]
-    fn accepted(
-        &mut self,
-        a: R,
-        b: R,
-        pa: (R, R),
-        pb: (R, R),
-        c: [R; 4],
-        level: u32,
-        exact_ends: bool,
-    ) -> Option<R> {
+    fn accepted(&mut self, a: R, b: R, mut ea: End<R>, mut eb: End<R>, level: u32) -> Option<R> {
         let opts = self.solver.opts;
         let (tt, tol) = (self.tt, self.tol);
+        let (pa, pb) = (self.value(a, &mut ea), self.value(b, &mut eb));
+        let c = bernstein(a, b, pa, pb, tt);
         let zero = a.zero_like();
         let levels = opts.root_levels;
         if opts.tangent_check && c[0] < zero && c[3] < zero && hull_max(&c) < zero {
@@ -664,8 +675,8 @@ impl<R: Real> RayCtx<'_, '_, R> {
                     return None;
                 }
                 // The exact field reaches T by the peak: a crossing lies in [a, tp].
-                let ea = self.exact_end(a, pa, exact_ends);
-                let cl = bernstein(a, tp, ea, fp, tt);
+                let xa = self.exact_at(a, ea);
+                let cl = bernstein(a, tp, xa, fp, tt);
                 return isolate(cl, a, tp, levels, &mut self.work.bisections, &mut |_| true);
             }
             return None;
@@ -691,9 +702,20 @@ impl<R: Real> RayCtx<'_, '_, R> {
         // Off by more than the tolerance: split at the root, which brackets the true one.
         self.work.root_checks_failed += 1;
         self.work.refinements += 1;
-        let ea = self.exact_end(a, pa, exact_ends);
-        let eb = self.exact_end(b, pb, exact_ends);
-        self.piece(a, r, ea, fr, level + 1, true)
-            .or_else(|| self.piece(r, b, fr, eb, level + 1, true))
+        let (xa, xb) = (self.exact_at(a, ea), self.exact_at(b, eb));
+        self.piece(a, r, End::Exact(xa), End::Exact(fr), level + 1)
+            .or_else(|| self.piece(r, b, End::Exact(fr), End::Exact(xb), level + 1))
     }
+}
+
+/// What a piece knows of the field at one of its ends.
+#[derive(Clone, Copy, Debug)]
+enum End<R> {
+    /// The sum of the active primitives' cubics (a piece between two breakpoints).
+    Cubic((R, R)),
+    /// The exact (clamped) field and `df/dt`.
+    Exact((R, R)),
+    /// The exact field, not formed yet: a long piece's split point, formed only when a
+    /// part next to it survives its bound.
+    Deferred,
 }
