@@ -126,7 +126,7 @@ impl Real for f64 {
     }
     #[inline]
     fn atan2(self, x: Self) -> Self {
-        f64::atan2(self, x)
+        crate::field::atan::atan2(self, x)
     }
     #[inline]
     fn atan(self) -> Self {
