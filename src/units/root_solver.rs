@@ -613,12 +613,15 @@ impl<R: Real> RayCtx<'_, '_, R> {
             .then(|| (ray.origin + ray.dir * a, ray.origin + ray.dir * b));
         for &k in &self.active {
             let p = self.spans[k as usize].prim as usize;
-            let bound = &self.solver.bounds[p];
-            upper += match ends {
-                Some((xa, xb)) => bound.upper_on(xa, xb, mid, half),
-                None => bound.upper(mid, half),
-            };
             stiff = stiff.max(self.solver.prims[p].s);
+            // Bounds are positive: once the sum reaches T the rest cannot skip the piece.
+            if upper < tt {
+                let bound = &self.solver.bounds[p];
+                upper += match ends {
+                    Some((xa, xb)) => bound.upper_on(xa, xb, mid, half),
+                    None => bound.upper(mid, half),
+                };
+            }
         }
         if upper < tt {
             self.work.bound_skips += 1;
