@@ -178,8 +178,10 @@ pub struct Scratch<R> {
     breaks: Vec<R>,
     /// Spans active on the current piece.
     active: Vec<u32>,
+    /// Per node, whether its field is formed (nodes are evaluated when first used).
+    formed: Vec<bool>,
     /// Per span, its last exact `(t, f, df/dt)` at a piece end.
-    last: Vec<(R, R, R)>,
+    last: Vec<Option<(R, R, R)>>,
 }
 
 impl<R> Scratch<R> {
@@ -189,6 +191,7 @@ impl<R> Scratch<R> {
             nodes: Vec::new(),
             breaks: Vec::new(),
             active: Vec::new(),
+            formed: Vec::new(),
             last: Vec::new(),
         }
     }
@@ -419,12 +422,14 @@ impl<'a> RootSolver<'a> {
         work.ray_refinements = 0;
         let nsub = self.opts.subintervals.max(1) as usize;
         let stride = nsub + 1;
-        // Per-span nodes: each primitive's own field at its own nodes (the paper's scheme).
+        // Per-span nodes: each primitive's own field at its own nodes (the paper's scheme),
+        // formed when a piece first needs them.
         scratch.nodes.clear();
+        scratch.formed.clear();
         scratch.breaks.clear();
         scratch.last.clear();
+        let zero = proto.zero_like();
         for s in spans {
-            let p = &self.prims[s.prim as usize];
             let len = s.tb - s.ta;
             for k in 0..stride {
                 let t = if k == 0 {
@@ -434,15 +439,11 @@ impl<'a> RootSolver<'a> {
                 } else {
                     s.ta + len * proto.lit(k as f64 / nsub as f64)
                 };
-                let bound = &self.bounds[s.prim as usize];
-                let (f, d) = eval_clamped(p, bound, ray, t, cap, work);
-                work.field_evals += 1;
-                scratch.nodes.push((t, f, d));
+                scratch.nodes.push((t, zero, zero));
+                scratch.formed.push(false);
                 scratch.breaks.push(t);
             }
-            scratch
-                .last
-                .push(scratch.nodes[scratch.nodes.len() - stride]);
+            scratch.last.push(None);
         }
         scratch
             .breaks
@@ -453,7 +454,8 @@ impl<'a> RootSolver<'a> {
             solver: self,
             ray,
             spans,
-            nodes: &scratch.nodes,
+            nodes: &mut scratch.nodes,
+            formed: &mut scratch.formed,
             stride,
             last: &mut scratch.last,
             active: std::mem::take(&mut scratch.active),
@@ -478,20 +480,7 @@ impl<'a> RootSolver<'a> {
                 continue;
             }
             ctx.work.pieces += 1;
-            // Sum of the active primitives' cubics on this piece.
-            let zero = a.zero_like();
-            let (mut pa, mut pb) = ((zero, zero), (zero, zero));
-            for &k in &ctx.active {
-                let nodes = &ctx.nodes[k as usize * stride..(k as usize + 1) * stride];
-                let m = (0..nsub)
-                    .find(|&m| !(nodes[m + 1].0 < b))
-                    .unwrap_or(nsub - 1);
-                let (va, da) = hermite(nodes[m], nodes[m + 1], a);
-                let (vb, db) = hermite(nodes[m], nodes[m + 1], b);
-                pa = (pa.0 + va, pa.1 + da);
-                pb = (pb.0 + vb, pb.1 + db);
-            }
-            let found = ctx.piece(a, b, End::Cubic(pa), End::Cubic(pb), 0);
+            let found = ctx.piece(a, b, End::Cubic(b), End::Cubic(b), 0);
             if found.is_some() {
                 hit = found;
                 break;
@@ -517,9 +506,10 @@ struct RayCtx<'s, 'r, R> {
     spans: &'r [Span<R>],
     /// Per-span node data, `stride` per span, and the last exact piece end (as in
     /// [`Scratch`]).
-    nodes: &'r [(R, R, R)],
+    nodes: &'r mut [(R, R, R)],
+    formed: &'r mut [bool],
     stride: usize,
-    last: &'r mut [(R, R, R)],
+    last: &'r mut [Option<(R, R, R)>],
     /// Spans active on the current piece.
     active: Vec<u32>,
     work: &'r mut RootWork,
@@ -550,19 +540,15 @@ impl<R: Real> RayCtx<'_, '_, R> {
     fn exact_end(&mut self, t: R) -> (R, R) {
         let zero = t.zero_like();
         let mut sum = (zero, zero);
-        let (prims, bounds) = (self.solver.prims, self.solver.bounds);
-        for &k in &self.active {
-            let k = k as usize;
-            let nodes = &self.nodes[k * self.stride..(k + 1) * self.stride];
-            let known = nodes.iter().chain([&self.last[k]]).find(|n| n.0 == t);
-            let (f, d) = match known {
-                Some(&(_, f, d)) => (f, d),
-                None => {
-                    let i = self.spans[k].prim as usize;
-                    let (f, d) =
-                        eval_clamped(&prims[i], &bounds[i], self.ray, t, self.cap, self.work);
-                    self.work.field_evals += 1;
-                    self.last[k] = (t, f, d);
+        for i in 0..self.active.len() {
+            let k = self.active[i] as usize;
+            let node = (0..self.stride).find(|&j| self.nodes[k * self.stride + j].0 == t);
+            let (f, d) = match (node, self.last[k]) {
+                (Some(j), _) => self.node(k * self.stride + j),
+                (None, Some((tl, f, d))) if tl == t => (f, d),
+                (None, _) => {
+                    let (f, d) = self.eval(k, t);
+                    self.last[k] = Some((t, f, d));
                     (f, d)
                 }
             };
@@ -571,10 +557,56 @@ impl<R: Real> RayCtx<'_, '_, R> {
         sum
     }
 
+    /// Span `k`'s primitive's exact (clamped) field and `df/dt` at `t`, counted.
+    #[inline]
+    fn eval(&mut self, k: usize, t: R) -> (R, R) {
+        let i = self.spans[k].prim as usize;
+        let (p, bound) = (&self.solver.prims[i], &self.solver.bounds[i]);
+        self.work.field_evals += 1;
+        eval_clamped(p, bound, self.ray, t, self.cap, self.work)
+    }
+
+    /// Node `n`'s field and `df/dt`, formed now if it was not yet.
+    fn node(&mut self, n: usize) -> (R, R) {
+        if !self.formed[n] {
+            let (t, k) = (self.nodes[n].0, n / self.stride);
+            let (f, d) = self.eval(k, t);
+            self.nodes[n] = (t, f, d);
+            self.formed[n] = true;
+        }
+        (self.nodes[n].1, self.nodes[n].2)
+    }
+
+    /// Sum of the active primitives' cubics at `t` on the piece between two breakpoints
+    /// that ends at `b`.
+    fn cubic_at(&mut self, t: R, b: R) -> (R, R) {
+        let zero = t.zero_like();
+        let mut sum = (zero, zero);
+        let nsub = self.stride - 1;
+        for i in 0..self.active.len() {
+            let k = self.active[i] as usize;
+            let first = k * self.stride;
+            let m = (0..nsub)
+                .find(|&m| !(self.nodes[first + m + 1].0 < b))
+                .unwrap_or(nsub - 1);
+            let (n0, n1) = (first + m, first + m + 1);
+            let ((f0, d0), (f1, d1)) = (self.node(n0), self.node(n1));
+            let (t0, t1) = (self.nodes[n0].0, self.nodes[n1].0);
+            let (v, d) = hermite((t0, f0, d0), (t1, f1, d1), t);
+            sum = (sum.0 + v, sum.1 + d);
+        }
+        sum
+    }
+
     /// The end data a piece's cubic uses at `t` (formed now if it was deferred).
     fn value(&mut self, t: R, e: &mut End<R>) -> (R, R) {
         match *e {
-            End::Cubic(v) | End::Exact(v) => v,
+            End::Sum(v) | End::Exact(v) => v,
+            End::Cubic(b) => {
+                let v = self.cubic_at(t, b);
+                *e = End::Sum(v);
+                v
+            }
             End::Deferred => {
                 let v = self.exact_end(t);
                 *e = End::Exact(v);
@@ -587,7 +619,7 @@ impl<R: Real> RayCtx<'_, '_, R> {
     fn exact_at(&mut self, t: R, e: End<R>) -> (R, R) {
         match e {
             End::Exact(v) => v,
-            End::Cubic(_) | End::Deferred => self.exact_end(t),
+            End::Cubic(_) | End::Sum(_) | End::Deferred => self.exact_end(t),
         }
     }
 
@@ -634,7 +666,7 @@ impl<R: Real> RayCtx<'_, '_, R> {
                 // survives its own bound and needs its ends.
                 self.work.refinements += 1;
                 let exact = |e: End<R>| match e {
-                    End::Cubic(_) => End::Deferred,
+                    End::Cubic(_) | End::Sum(_) => End::Deferred,
                     e => e,
                 };
                 let (ea, eb) = (exact(ea), exact(eb));
@@ -714,8 +746,11 @@ impl<R: Real> RayCtx<'_, '_, R> {
 /// What a piece knows of the field at one of its ends.
 #[derive(Clone, Copy, Debug)]
 enum End<R> {
-    /// The sum of the active primitives' cubics (a piece between two breakpoints).
-    Cubic((R, R)),
+    /// The sum of the active primitives' cubics on the piece between two breakpoints
+    /// ending at the given one, not formed yet (nor the nodes it needs).
+    Cubic(R),
+    /// That sum, formed.
+    Sum((R, R)),
     /// The exact (clamped) field and `df/dt`.
     Exact((R, R)),
     /// The exact field, not formed yet: a long piece's split point, formed only when a
