@@ -757,3 +757,65 @@ enum End<R> {
     /// part next to it survives its bound.
     Deferred,
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::field::{Kind, Material, Skeleton};
+    use crate::units::field_bound::Bound;
+    use glam::DVec3;
+
+    /// Point primitives at `centers`, and the first hit along +z from the origin with the
+    /// given spans `(prim, ta, tb)`.
+    fn solve_points(centers: &[DVec3], spans: &[(u32, f64, f64)]) -> (Option<f64>, RootWork) {
+        let m = Material {
+            radius: 0.3,
+            roundness: 0.7,
+            color: [0.5; 3],
+        };
+        let prims: Vec<Primitive> = centers
+            .iter()
+            .map(|&center| Primitive::new(Kind::Point, Skeleton::Point { center }, m, 0.5).unwrap())
+            .collect();
+        let bounds: Vec<Bound> = prims.iter().map(Bound::new).collect();
+        let opts = Options::default();
+        let solver = RootSolver {
+            prims: &prims,
+            bounds: &bounds,
+            threshold: 0.5,
+            opts: &opts,
+        };
+        let ray = RayR {
+            origin: V3::from(DVec3::ZERO),
+            dir: V3::from(DVec3::Z),
+        };
+        let spans: Vec<Span<f64>> = spans
+            .iter()
+            .map(|&(prim, ta, tb)| Span { prim, ta, tb })
+            .collect();
+        let mut work = RootWork::default();
+        let hit = solver.solve(&ray, &spans, &mut Scratch::new(), &mut work);
+        (hit, work)
+    }
+
+    #[test]
+    fn spans_past_the_hit_cost_no_field_evaluation() {
+        let centers = [DVec3::new(0.0, 0.01, 2.0), DVec3::new(0.0, 0.01, 6.0)];
+        let (alone, w1) = solve_points(&centers, &[(0, 1.0, 3.0)]);
+        let (both, w2) = solve_points(&centers, &[(0, 1.0, 3.0), (1, 5.0, 7.0)]);
+        let t = alone.expect("the near point is hit");
+        assert!((1.6..2.0).contains(&t), "hit at {t}");
+        assert_eq!(alone, both, "a span behind the hit changes nothing");
+        assert!(w1.field_evals > 0);
+        assert_eq!(w1.field_evals, w2.field_evals);
+    }
+
+    #[test]
+    fn pieces_skipped_by_their_bound_form_no_node() {
+        // A point 3 radii off the ray: its field stays below T on the whole span.
+        let (hit, w) = solve_points(&[DVec3::new(0.9, 0.0, 2.0)], &[(0, 1.0, 3.0)]);
+        assert_eq!(hit, None);
+        assert!(w.bound_skips > 0);
+        assert_eq!(w.field_evals, 0);
+    }
+}
