@@ -11,6 +11,9 @@
 //! `refine_tol · T = 1e-3 T`. Zeros, infinities and NaN take `f64::atan2` itself.
 //! The hardware model's arctangent is its CORDIC unit and does not come here.
 
+// The constants are written as published (fdlibm), more digits than a double holds.
+#![allow(clippy::excessive_precision)]
+
 /// fdlibm `atan` coefficients on `|z| <= 7/16`: `atan z = z - z³ (A0 + A1 z² + …)`.
 const A: [f64; 11] = [
     3.333_333_333_333_293_18e-1,
@@ -28,10 +31,10 @@ const A: [f64; 11] = [
 
 /// `atan(1/2)` and `atan(1)` = π/4 as a high part and the rest.
 const ATAN_HALF: (f64, f64) = (4.636_476_090_008_060_935e-1, 2.269_877_745_296_168_709e-17);
-const QUARTER_PI: (f64, f64) = (7.853_981_633_974_482_790e-1, 3.061_616_997_868_383_018e-17);
+const QUARTER_PI: (f64, f64) = (std::f64::consts::FRAC_PI_4, 3.061_616_997_868_383_018e-17);
 /// π/2 and π as a high part and the rest.
-const HALF_PI: (f64, f64) = (1.570_796_326_794_896_558e0, 6.123_233_995_736_766_036e-17);
-const PI: (f64, f64) = (3.141_592_653_589_793_116e0, 1.224_646_799_147_353_207e-16);
+const HALF_PI: (f64, f64) = (std::f64::consts::FRAC_PI_2, 6.123_233_995_736_766_036e-17);
+const PI: (f64, f64) = (std::f64::consts::PI, 1.224_646_799_147_353_207e-16);
 
 /// `atan z - z` for `|z| <= 7/16`; the polynomial in `z²` by Estrin's scheme (short
 /// dependency chains).
