@@ -125,12 +125,23 @@ fn finish(x: i128, f: i32, dp: Datapath, class: usize) -> Fx {
 #[inline(always)]
 fn fit(q: i128, dp: Datapath, class: usize) -> Fx {
     let i = dp.info();
+    if !i.u64word {
+        // Every word but the unsigned 64-bit one lies within `i64`.
+        return match i64::try_from(q) {
+            Ok(q) => fit64(q, dp, class),
+            Err(_) => overflow(q, dp),
+        };
+    }
+    fit_u64word(q, dp)
+}
+
+/// [`fit`] into an unsigned 64-bit word.
+#[cold]
+#[inline(never)]
+fn fit_u64word(q: i128, dp: Datapath) -> Fx {
+    let i = dp.info();
     if q >= i.lo && q <= i.hi {
-        if i.u64word {
-            stats::record(i.id, q);
-        } else {
-            stats::record_fit(i.id, q as i64, class);
-        }
+        stats::record(i.id, q);
         Fx { raw: q as i64, dp }
     } else {
         overflow(q, dp)
@@ -138,11 +149,23 @@ fn fit(q: i128, dp: Datapath, class: usize) -> Fx {
 }
 
 /// [`fit`] for a result already in an `i64`, into a datapath whose word is held in an
-/// `i64` (every format but unsigned 64-bit): the fast paths' exit.
+/// `i64` (every format but unsigned 64-bit): the fast paths' exit. A result within the
+/// range of earlier results is only counted; the rest goes to [`fit64_new`].
 #[inline(always)]
 fn fit64(q: i64, dp: Datapath, class: usize) -> Fx {
     let i = dp.info();
     debug_assert!(!i.u64word);
+    if stats::count_seen(i.id, q, class) {
+        return Fx { raw: q, dp };
+    }
+    fit64_new(q, dp, class)
+}
+
+/// [`fit64`] for a result outside the range seen so far: the format's range check.
+#[cold]
+#[inline(never)]
+fn fit64_new(q: i64, dp: Datapath, class: usize) -> Fx {
+    let i = dp.info();
     if q >= i.lo64 && q <= i.hi64 {
         stats::record_fit(i.id, q, class);
         Fx { raw: q, dp }

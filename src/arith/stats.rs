@@ -20,10 +20,17 @@ use std::collections::BTreeMap;
 /// the `i128` fields. Classes split the count over independent memory words, so
 /// back-to-back operations of one datapath do not wait on each other's increment; the
 /// totals are their sum.
+///
+/// `seen_lo`/`seen_len` are `fit_min..=fit_max` as one unsigned range check (empty while
+/// `seen_len` is 0): a result inside it fits the word (both ends did) and changes no
+/// extreme, so [`count_seen`] only counts it; the format's range check and the min/max
+/// update run only for a result outside it, which is rare.
 #[derive(Clone, Copy)]
 #[repr(C, align(64))]
 struct Counter {
     ops: [u64; CLASSES],
+    seen_lo: i64,
+    seen_len: u64,
     fit_min: i64,
     fit_max: i64,
     wraps: u64,
@@ -45,6 +52,8 @@ const CLASSES: usize = 4;
 
 const EMPTY: Counter = Counter {
     ops: [0; CLASSES],
+    seen_lo: 0,
+    seen_len: 0,
     fit_min: i64::MAX,
     fit_max: i64::MIN,
     wraps: 0,
@@ -57,6 +66,18 @@ const EMPTY: Counter = Counter {
 impl Counter {
     fn total_ops(&self) -> u64 {
         self.ops.iter().sum()
+    }
+
+    /// `seen_lo`/`seen_len` from `fit_min`/`fit_max` (empty when nothing fitted; also when
+    /// the range is all 2^64 values of a 64-bit word, which only costs speed).
+    #[inline]
+    fn reseen(&mut self) {
+        if self.fit_min <= self.fit_max {
+            self.seen_lo = self.fit_min;
+            self.seen_len = (self.fit_max.wrapping_sub(self.fit_min) as u64).wrapping_add(1);
+        } else {
+            self.seen_len = 0;
+        }
     }
 
     /// The smallest and largest result over both kinds of record.
@@ -127,9 +148,32 @@ fn this_thread(reset: bool) -> Vec<Counter> {
     v
 }
 
-/// A result `q` (raw, before overflow handling) that fitted a word held in an `i64`,
-/// formed by an operation of class `class`.
+/// Counts a result `q` of class `class` if it lies within the range of results that
+/// already fitted (so it fits too and changes no extreme); `false` (nothing counted)
+/// otherwise, when the caller checks the format's range and calls [`record_fit`] or
+/// records the overflow.
 #[inline(always)]
+pub(crate) fn count_seen(id: u32, q: i64, class: usize) -> bool {
+    let i = id as usize;
+    if i < FAST {
+        // SAFETY: as in `with`.
+        TABLE.with(|t| {
+            let c = unsafe { &mut (*t.get())[i] };
+            let inside = (q.wrapping_sub(c.seen_lo) as u64) < c.seen_len;
+            if inside {
+                c.ops[class] += 1;
+            }
+            inside
+        })
+    } else {
+        false
+    }
+}
+
+/// A result `q` (raw, before overflow handling) that fitted a word held in an `i64`,
+/// formed by an operation of class `class`, outside the range [`count_seen`] takes.
+#[cold]
+#[inline(never)]
 pub(crate) fn record_fit(id: u32, q: i64, class: usize) {
     let i = id as usize;
     if i < FAST {
@@ -140,8 +184,6 @@ pub(crate) fn record_fit(id: u32, q: i64, class: usize) {
     }
 }
 
-#[cold]
-#[inline(never)]
 fn record_fit_more(i: usize, q: i64, class: usize) {
     with_more(i, move |c| fit_into(c, q, class));
 }
@@ -149,14 +191,9 @@ fn record_fit_more(i: usize, q: i64, class: usize) {
 #[inline(always)]
 fn fit_into(c: &mut Counter, q: i64, class: usize) {
     c.ops[class] += 1;
-    // Branches, not min/max: a new extreme is rare, and no store means no chain of
-    // store-to-load waits from one operation to the next.
-    if q < c.fit_min {
-        c.fit_min = q;
-    }
-    if q > c.fit_max {
-        c.fit_max = q;
-    }
+    c.fit_min = c.fit_min.min(q);
+    c.fit_max = c.fit_max.max(q);
+    c.reseen();
 }
 
 /// A result `q` (raw, before overflow handling) that fitted an unsigned 64-bit word.
@@ -343,6 +380,7 @@ pub fn absorb(t: &Tally) {
             }
             d.fit_min = d.fit_min.min(c.fit_min);
             d.fit_max = d.fit_max.max(c.fit_max);
+            d.reseen();
             d.wraps += c.wraps;
             d.sats += c.sats;
             d.invalid += c.invalid;
