@@ -14,6 +14,7 @@
 use super::fixed::Fx;
 use super::format::{Format, FormatError, Round};
 use super::funits::{CordicKernel, FunctionUnits, RecipKernel, RsqrtKernel};
+use super::stats::Slot;
 use std::fmt;
 use std::sync::Mutex;
 
@@ -26,6 +27,8 @@ pub struct Datapath(&'static Info);
 pub(crate) struct Info {
     pub name: String,
     pub id: u32,
+    /// Where this thread's counter of `id` is (see [`Slot`]).
+    pub slot: Slot,
     pub format: Format,
     pub units: FunctionUnits,
     pub frac: i32,
@@ -149,6 +152,7 @@ fn intern(
     let info: &'static Info = Box::leak(Box::new(Info {
         name: name.to_string(),
         id: reg.len() as u32,
+        slot: Slot::of(reg.len() as u32),
         format,
         units: *units,
         frac: format.frac as i32,

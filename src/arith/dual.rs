@@ -19,7 +19,7 @@ pub struct Dual<R, const N: usize> {
 
 impl<R: Real, const N: usize> Dual<R, N> {
     /// A constant (all derivatives zero).
-    #[inline]
+    #[inline(always)]
     pub fn constant(v: R) -> Self {
         Self {
             v,
@@ -54,7 +54,7 @@ impl<R: Real, const N: usize> PartialOrd for Dual<R, N> {
 
 impl<R: Real, const N: usize> Add for Dual<R, N> {
     type Output = Self;
-    #[inline]
+    #[inline(always)]
     fn add(mut self, o: Self) -> Self {
         self.v += o.v;
         for i in 0..N {
@@ -66,7 +66,7 @@ impl<R: Real, const N: usize> Add for Dual<R, N> {
 
 impl<R: Real, const N: usize> Sub for Dual<R, N> {
     type Output = Self;
-    #[inline]
+    #[inline(always)]
     fn sub(mut self, o: Self) -> Self {
         self.v -= o.v;
         for i in 0..N {
@@ -78,7 +78,7 @@ impl<R: Real, const N: usize> Sub for Dual<R, N> {
 
 impl<R: Real, const N: usize> Mul for Dual<R, N> {
     type Output = Self;
-    #[inline]
+    #[inline(always)]
     fn mul(self, o: Self) -> Self {
         let mut d = self.d;
         for i in 0..N {
@@ -104,7 +104,7 @@ impl<R: Real, const N: usize> Div for Dual<R, N> {
 
 impl<R: Real, const N: usize> Neg for Dual<R, N> {
     type Output = Self;
-    #[inline]
+    #[inline(always)]
     fn neg(mut self) -> Self {
         self.v = -self.v;
         for x in self.d.iter_mut() {
@@ -115,26 +115,26 @@ impl<R: Real, const N: usize> Neg for Dual<R, N> {
 }
 
 impl<R: Real, const N: usize> AddAssign for Dual<R, N> {
-    #[inline]
+    #[inline(always)]
     fn add_assign(&mut self, o: Self) {
         *self = *self + o;
     }
 }
 impl<R: Real, const N: usize> SubAssign for Dual<R, N> {
-    #[inline]
+    #[inline(always)]
     fn sub_assign(&mut self, o: Self) {
         *self = *self - o;
     }
 }
 impl<R: Real, const N: usize> MulAssign for Dual<R, N> {
-    #[inline]
+    #[inline(always)]
     fn mul_assign(&mut self, o: Self) {
         *self = *self * o;
     }
 }
 
 impl<R: Real, const N: usize> Real for Dual<R, N> {
-    #[inline]
+    #[inline(always)]
     fn lit(self, x: f64) -> Self {
         Self::constant(self.v.lit(x))
     }

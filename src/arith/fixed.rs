@@ -155,7 +155,7 @@ fn fit_u64word(q: i128, dp: Datapath) -> Fx {
 fn fit64(q: i64, dp: Datapath, class: usize) -> Fx {
     let i = dp.info();
     debug_assert!(!i.u64word);
-    if stats::count_seen(i.id, q, class) {
+    if stats::count_seen(i.slot, q, class) {
         return Fx { raw: q, dp };
     }
     fit64_new(q, dp, class)

@@ -99,8 +99,10 @@ const FAST: usize = 128;
 
 thread_local! {
     // Not a `RefCell`: every access is one of the short, non-reentrant closures below,
-    // and the borrow flag's check and update cost as much as the count itself.
-    static TABLE: UnsafeCell<[Counter; FAST]> = const { UnsafeCell::new([EMPTY; FAST]) };
+    // and the borrow flag's check and update cost as much as the count itself. The last
+    // entry is a sentinel the ids from `FAST` on share in [`count_seen`]: its `seen`
+    // range stays empty (they are recorded in `MORE`), so they always take the slow path.
+    static TABLE: UnsafeCell<[Counter; FAST + 1]> = const { UnsafeCell::new([EMPTY; FAST + 1]) };
     static MORE: RefCell<Vec<Counter>> = const { RefCell::new(Vec::new()) };
 }
 
@@ -132,9 +134,9 @@ fn this_thread(reset: bool) -> Vec<Counter> {
     let mut v: Vec<Counter> = TABLE.with(|t| {
         // SAFETY: as in `with`: no other reference to this thread's table is live.
         let t = unsafe { &mut *t.get() };
-        let v = t.to_vec();
+        let v = t[..FAST].to_vec();
         if reset {
-            *t = [EMPTY; FAST];
+            *t = [EMPTY; FAST + 1];
         }
         v
     });
@@ -152,21 +154,31 @@ fn this_thread(reset: bool) -> Vec<Counter> {
 /// already fitted (so it fits too and changes no extreme); `false` (nothing counted)
 /// otherwise, when the caller checks the format's range and calls [`record_fit`] or
 /// records the overflow.
+/// `slot` is the datapath's [`Slot`].
 #[inline(always)]
-pub(crate) fn count_seen(id: u32, q: i64, class: usize) -> bool {
-    let i = id as usize;
-    if i < FAST {
-        // SAFETY: as in `with`.
-        TABLE.with(|t| {
-            let c = unsafe { &mut (*t.get())[i] };
-            let inside = (q.wrapping_sub(c.seen_lo) as u64) < c.seen_len;
-            if inside {
-                c.ops[class] += 1;
-            }
-            inside
-        })
-    } else {
-        false
+pub(crate) fn count_seen(slot: Slot, q: i64, class: usize) -> bool {
+    TABLE.with(|t| {
+        // SAFETY: as in `with`; `slot` is a byte offset of an entry of the table (`Slot`
+        // is only made by `Slot::of`).
+        let c = unsafe { &mut *((t.get() as *mut u8).add(slot.0) as *mut Counter) };
+        let inside = (q.wrapping_sub(c.seen_lo) as u64) < c.seen_len;
+        if inside {
+            c.ops[class] += 1;
+        }
+        inside
+    })
+}
+
+/// Where [`count_seen`] finds a datapath's counter: the byte offset of its entry in the
+/// fixed table, or of the sentinel for ids from `FAST` on (precomputed per datapath, so
+/// the count needs no bounds check and no multiply).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Slot(usize);
+
+impl Slot {
+    /// The slot of datapath `id`.
+    pub(crate) fn of(id: u32) -> Self {
+        Slot((id as usize).min(FAST) * std::mem::size_of::<Counter>())
     }
 }
 
