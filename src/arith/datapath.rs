@@ -42,6 +42,8 @@ pub(crate) struct Info {
     /// The fast paths may round into this format: its word is held in an `i64` and it
     /// rounds by `trn` or `rnd` (each fast path still checks its operands).
     pub fast: bool,
+    /// `fast` as a mask (all ones or 0), to AND with a right operand's `mul_shift`.
+    pub fast_mask: u32,
     /// Added to a right shift's result when its first dropped bit is set: 1 for `rnd`,
     /// 0 for `trn` (what `fast` formats need).
     pub rnd_bit: u64,
@@ -162,6 +164,11 @@ fn intern(
         hi64: format.max_raw() as i64,
         u64word,
         fast: !u64word && format.round != Round::RndConv,
+        fast_mask: if !u64word && format.round != Round::RndConv {
+            u32::MAX
+        } else {
+            0
+        },
         rnd_bit: (format.round == Round::Rnd) as u64,
         mul_shift: if !u64word && (1..=63).contains(&format.frac) {
             format.frac as u32

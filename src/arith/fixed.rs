@@ -289,11 +289,34 @@ fn add_aligned(xa: i128, fa: i32, xb: i128, fb: i32, dp: Datapath) -> Fx {
     }
 }
 
+/// [`Real::shr`] for the shifts and formats its fast path leaves.
+#[inline(never)]
+fn shr_general(x: Fx, n: u32) -> Fx {
+    let n = n.min(MAX_SHIFT) as i32;
+    finish(x.raw(), x.dp.info().frac + n, x.dp, OTHER)
+}
+
 /// `a + xb · 2^-frac(b)`: [`add_aligned`] out of line, for the cases the fast path of
-/// `+` and `-` leaves (other formats, 64-bit overflow).
+/// `+` and `-` leaves (two datapaths, unsigned 64-bit words, 64-bit overflow).
 #[inline(never)]
 fn add_general(a: Fx, xb: i128, b: Datapath) -> Fx {
     add_aligned(a.raw(), a.dp.info().frac, xb, b.info().frac, a.dp)
+}
+
+/// [`Fx::cmp_value`] across datapaths, or of unsigned 64-bit words.
+#[inline(never)]
+fn cmp_mixed(x: Fx, o: Fx) -> Ordering {
+    let (a, b) = (x.dp.info(), o.dp.info());
+    if a.frac == b.frac && !(a.u64word | b.u64word) {
+        return x.raw.cmp(&o.raw);
+    }
+    let (fa, fb) = (a.frac, b.frac);
+    let (xa, xb) = (x.raw(), o.raw());
+    match fa.cmp(&fb) {
+        Ordering::Equal => xa.cmp(&xb),
+        Ordering::Less => cmp_scaled(xa, (fb - fa) as u32, xb),
+        Ordering::Greater => cmp_scaled(xb, (fa - fb) as u32, xa).reverse(),
+    }
 }
 
 /// Compares `x · 2^d` with `y` (`d ≥ 0`; `x`, `y` within ±2^64).
@@ -415,17 +438,11 @@ impl Fx {
     /// Exact comparison of the values, whatever the formats.
     #[inline]
     pub fn cmp_value(self, o: Self) -> Ordering {
-        let (a, b) = (self.dp.info(), o.dp.info());
-        if a.frac == b.frac && !(a.u64word | b.u64word) {
+        // One datapath (the common case) compares its words, with no format read but one.
+        if self.dp == o.dp && !self.dp.info().u64word {
             return self.raw.cmp(&o.raw);
         }
-        let (fa, fb) = (a.frac, b.frac);
-        let (xa, xb) = (self.raw(), o.raw());
-        match fa.cmp(&fb) {
-            Ordering::Equal => xa.cmp(&xb),
-            Ordering::Less => cmp_scaled(xa, (fb - fa) as u32, xb),
-            Ordering::Greater => cmp_scaled(xb, (fa - fb) as u32, xa).reverse(),
-        }
+        cmp_mixed(self, o)
     }
 
     /// `1 / sqrt(self)` by the reciprocal-square-root unit, into its output format;
@@ -482,14 +499,13 @@ impl Real for Fx {
         self.raw() as f64 * pow2(-self.dp.info().frac)
     }
 
-    #[inline]
+    #[inline(always)]
     fn shr(self, n: u32) -> Self {
         let i = self.dp.info();
         if i.fast && (1..=63).contains(&n) {
             return fit64(round_shr64(self.raw, n, i.rnd_bit), self.dp, OTHER);
         }
-        let n = n.min(MAX_SHIFT) as i32;
-        finish(self.raw(), self.dp.info().frac + n, self.dp, OTHER)
+        shr_general(self, n)
     }
 
     #[inline]
@@ -587,9 +603,9 @@ impl Add for Fx {
     type Output = Fx;
     #[inline]
     fn add(self, o: Fx) -> Fx {
-        let (a, b) = (self.dp.info(), o.dp.info());
-        if a.frac == b.frac
-            && !(a.u64word | b.u64word)
+        // One datapath is the common case: its words add with one format read.
+        if self.dp == o.dp
+            && !self.dp.info().u64word
             && let Some(q) = self.raw.checked_add(o.raw)
         {
             return fit64(q, self.dp, ADD);
@@ -602,9 +618,8 @@ impl Sub for Fx {
     type Output = Fx;
     #[inline]
     fn sub(self, o: Fx) -> Fx {
-        let (a, b) = (self.dp.info(), o.dp.info());
-        if a.frac == b.frac
-            && !(a.u64word | b.u64word)
+        if self.dp == o.dp
+            && !self.dp.info().u64word
             && let Some(q) = self.raw.checked_sub(o.raw)
         {
             return fit64(q, self.dp, ADD);
@@ -619,21 +634,22 @@ impl Mul for Fx {
     fn mul(self, o: Fx) -> Fx {
         let (a, b) = (self.dp.info(), o.dp.info());
         // The product has `a.frac + b.frac` fractional bits and goes into `a`'s format:
-        // `b.frac` bits are rounded off.
-        if a.fast && b.mul_shift != 0 {
+        // `b.frac` bits are rounded off. The fast path needs `a` to be `fast` and `b` a
+        // `mul_shift`: one AND of the two.
+        let s = a.fast_mask & b.mul_shift;
+        if s != 0 {
             let p = self.raw as i128 * o.raw as i128;
-            let s = b.mul_shift;
-            // `p · 2^-s` in 64 bits (`q`), the bits above them (`top`), the rounding bit.
-            let (lo, hi) = (p as u64, (p >> 64) as i64);
-            let q = ((lo >> s) | ((hi as u64) << (64 - s))) as i64;
-            let top = hi >> s;
-            let up = (lo >> (s - 1)) & a.rnd_bit;
+            // `p · 2^-s` (`s < 64`: one double-word shift), its low 64 bits (`q`), the
+            // bits above them (`top`), the rounding bit.
+            let sh = p >> (s & 63);
+            let (q, top) = (sh as i64, (sh >> 64) as i64);
+            let up = ((p as u64) >> (s - 1)) & a.rnd_bit;
             if top == q >> 63
                 && let Some(q) = q.checked_add(up as i64)
             {
                 return fit64(q, self.dp, MUL);
             }
-            return overflow((p >> s) + up as i128, self.dp);
+            return overflow(sh + up as i128, self.dp);
         }
         mul_general(self, o)
     }

@@ -237,13 +237,15 @@ impl RecipKernel {
     pub fn eval(&self, m: u64) -> u64 {
         debug_assert!(m >> 63 == 1);
         let idx = ((m << 1) >> (64 - self.t)) as usize;
-        let mut y = self.table[idx] as u128;
+        // Every word fits 64 bits: `y ≤ 1/d + 2^-61 < 2^63 + 4`, so `d·y < 2` and
+        // `0 < c ≤ 2^63` (`tests::kernels_match_their_128_bit_forms` checks it).
+        let mut y = self.table[idx];
         for _ in 0..self.iterations {
-            let e = (m as u128 * y) >> 64; // d·y, 62 fractional bits, < 2^63
-            let c = (2u128 << KERNEL_FRAC) - e; // 2 − d·y
-            y = (y * c) >> KERNEL_FRAC;
+            let e = ((m as u128 * y as u128) >> 64) as u64; // d·y, 62 fractional bits
+            let c = (2u64 << KERNEL_FRAC) - e; // 2 − d·y
+            y = ((y as u128 * c as u128) >> KERNEL_FRAC) as u64;
         }
-        y as u64
+        y
     }
 
     /// The table words (ROM contents), at [`KERNEL_FRAC`] fractional bits.
@@ -267,27 +269,40 @@ impl RsqrtKernel {
     pub fn eval(&self, dm: u128) -> u64 {
         debug_assert!((1u128 << 63..1u128 << 65).contains(&dm));
         let idx = (dm >> (65 - self.t)) as usize - (1usize << (self.t - 2));
-        let mut r = self.table[idx] as u128;
+        // `r` and `c` fit 64 bits (`r ≲ 2^63`, `c ≤ 3·2^62`); `dm` has 65, so `dm · r2`
+        // is a 64×64 product plus `r2` shifted up when bit 64 of `dm` is set.
+        let mut r = self.table[idx];
         for _ in 0..self.iterations {
-            let r2 = (r * r) >> 64; // r², 60 fractional bits
-            let dr2 = (dm * r2) >> 63; // d·r², 62 fractional bits
-            let c = (3u128 << KERNEL_FRAC).saturating_sub(dr2); // 3 − d·r²
-            r = (r * c) >> (KERNEL_FRAC + 1); // r (3 − d r²) / 2
+            let r2 = ((r as u128 * r as u128) >> 64) as u64; // r², 60 fractional bits
+            let dr2 = mul_65(dm, r2) >> 63; // d·r², 62 fractional bits
+            let c = (3u128 << KERNEL_FRAC).saturating_sub(dr2) as u64; // 3 − d·r²
+            r = ((r as u128 * c as u128) >> (KERNEL_FRAC + 1)) as u64; // r (3 − d r²) / 2
         }
-        r as u64
+        r
     }
 
     /// `sqrt(d) ≈ d · r` for the same `dm`, at [`KERNEL_FRAC`] fractional bits.
     #[inline]
     pub fn eval_sqrt(&self, dm: u128) -> u64 {
-        let r = self.eval(dm) as u128;
-        ((dm * r) >> 65) as u64
+        let r = self.eval(dm);
+        (mul_65(dm, r) >> 65) as u64
     }
 
     /// The table words (ROM contents, addresses from `2^(t-2)`), at [`KERNEL_FRAC`]
     /// fractional bits.
     pub fn table(&self) -> &'static [u64] {
         self.table
+    }
+}
+
+/// `a · b` for `a < 2^65`, wrapping at 2^128 as a `u128` product does.
+#[inline(always)]
+fn mul_65(a: u128, b: u64) -> u128 {
+    let lo = a as u64 as u128 * b as u128;
+    if a >> 64 != 0 {
+        lo.wrapping_add((b as u128) << 64)
+    } else {
+        lo
     }
 }
 
@@ -478,6 +493,90 @@ mod tests {
                     (r * mid.sqrt() - 1.0).abs() <= 2f64.powi(-(t as i32 + 4)),
                     "t={t} i={i}"
                 );
+            }
+        }
+    }
+
+    /// The kernels as first written, every word a `u128`.
+    fn recip_128(k: &RecipKernel, m: u64) -> u64 {
+        let idx = ((m << 1) >> (64 - k.t)) as usize;
+        let mut y = k.table[idx] as u128;
+        for _ in 0..k.iterations {
+            let e = (m as u128 * y) >> 64;
+            let c = (2u128 << KERNEL_FRAC) - e;
+            y = (y * c) >> KERNEL_FRAC;
+        }
+        y as u64
+    }
+
+    fn rsqrt_128(k: &RsqrtKernel, dm: u128) -> (u64, u64) {
+        let idx = (dm >> (65 - k.t)) as usize - (1usize << (k.t - 2));
+        let mut r = k.table[idx] as u128;
+        for _ in 0..k.iterations {
+            let r2 = (r * r) >> 64;
+            let dr2 = (dm * r2) >> 63;
+            let c = (3u128 << KERNEL_FRAC).saturating_sub(dr2);
+            r = (r * c) >> (KERNEL_FRAC + 1);
+        }
+        (r as u64, ((dm * r) >> 65) as u64)
+    }
+
+    #[test]
+    fn kernels_match_their_128_bit_forms() {
+        let mut state = 0x0123_4567_89ab_cdefu64;
+        let mut next = move || {
+            state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+            let mut z = state;
+            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+            z ^ (z >> 31)
+        };
+        for t in 1..=16u8 {
+            for iterations in 0..=4u8 {
+                let rk = RecipUnit {
+                    table_bits: t,
+                    iterations,
+                    out: None,
+                }
+                .build();
+                // Both ends of every table interval, and random mantissas.
+                let step = 1u64 << (63 - t as u32);
+                let ends = (0..1u64 << t).flat_map(|i| {
+                    let a = (1u64 << 63) + i * step;
+                    [a, a + step - 1]
+                });
+                for m in ends.chain((0..2000).map(|_| next() | 1 << 63)) {
+                    assert_eq!(
+                        rk.eval(m),
+                        recip_128(&rk, m),
+                        "t={t} n={iterations} m={m:#x}"
+                    );
+                }
+                if t < 2 {
+                    continue;
+                }
+                let sk = SqrtUnit {
+                    table_bits: t,
+                    iterations,
+                    out: None,
+                }
+                .build();
+                let step = 1u128 << (65 - t as u32);
+                let ends = (1u128 << (t - 2)..1u128 << t).flat_map(|i| {
+                    let a = i * step;
+                    [a, a + step - 1]
+                });
+                let random = (0..2000).map(|_| {
+                    let w = (next() as u128) << 1 | (next() & 1) as u128;
+                    w.max(1 << 63)
+                });
+                for dm in ends.chain(random) {
+                    assert_eq!(
+                        (sk.eval(dm), sk.eval_sqrt(dm)),
+                        rsqrt_128(&sk, dm),
+                        "t={t} n={iterations} dm={dm:#x}"
+                    );
+                }
             }
         }
     }
