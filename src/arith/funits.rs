@@ -12,6 +12,7 @@
 
 use super::format::{Format, FormatError};
 use serde::{Deserialize, Serialize};
+use std::hint::select_unpredictable;
 use std::sync::OnceLock;
 
 /// Fractional bits of the reciprocal and reciprocal-square-root kernels' results.
@@ -330,14 +331,14 @@ impl CordicKernel {
             (-y, x, -c.half_pi)
         };
         for (i, &a) in self.angles.iter().enumerate() {
-            // Rotate toward y = 0: by +a when y ≥ 0, by −a otherwise. Branch-free (the
-            // direction is a coin toss to a branch predictor): `(v ^ m) − m` is `v` when
-            // the mask `m` is 0 and `−v` when it is −1.
-            let m = y >> 63;
+            // Rotate toward y = 0: by +a when y ≥ 0, by −a otherwise. Both rotations are
+            // formed and one selected without a branch (the direction is a coin toss to a
+            // branch predictor), so each step waits only on the sign of `y`.
+            let neg = y < 0;
             let (dx, dy) = (y >> i, x >> i);
-            x += (dx ^ m) - m;
-            y -= (dy ^ m) - m;
-            z += (a ^ m) - m;
+            x = select_unpredictable(neg, x - dx, x + dx);
+            y = select_unpredictable(neg, y + dy, y - dy);
+            z = select_unpredictable(neg, z - a, z + a);
         }
         z.clamp(-c.pi, c.pi)
     }

@@ -14,22 +14,22 @@ pub struct V3<R> {
 
 impl<R: Real> V3<R> {
     /// A vector from its components.
-    #[inline]
+    #[inline(always)]
     pub fn new(x: R, y: R, z: R) -> Self {
         Self { x, y, z }
     }
     /// A world-space vector as a constant in the format of `like`.
-    #[inline]
+    #[inline(always)]
     pub fn lit(like: R, v: DVec3) -> Self {
         Self::new(like.lit(v.x), like.lit(v.y), like.lit(v.z))
     }
     /// Dot product.
-    #[inline]
+    #[inline(always)]
     pub fn dot(self, o: Self) -> R {
         self.x * o.x + self.y * o.y + self.z * o.z
     }
     /// Cross product.
-    #[inline]
+    #[inline(always)]
     pub fn cross(self, o: Self) -> Self {
         Self::new(
             self.y * o.z - self.z * o.y,
@@ -38,24 +38,24 @@ impl<R: Real> V3<R> {
         )
     }
     /// Squared length.
-    #[inline]
+    #[inline(always)]
     pub fn length_squared(self) -> R {
         self.dot(self)
     }
     /// Scale by a scalar.
-    #[inline]
+    #[inline(always)]
     pub fn scale(self, k: R) -> Self {
         Self::new(self.x * k, self.y * k, self.z * k)
     }
     /// Components as floats.
-    #[inline]
+    #[inline(always)]
     pub fn to_dvec3(self) -> DVec3 {
         DVec3::new(self.x.to_f64(), self.y.to_f64(), self.z.to_f64())
     }
 }
 
 impl From<DVec3> for V3<f64> {
-    #[inline]
+    #[inline(always)]
     fn from(v: DVec3) -> Self {
         Self::new(v.x, v.y, v.z)
     }
@@ -63,7 +63,7 @@ impl From<DVec3> for V3<f64> {
 
 impl<R: Real> Add for V3<R> {
     type Output = Self;
-    #[inline]
+    #[inline(always)]
     fn add(self, o: Self) -> Self {
         Self::new(self.x + o.x, self.y + o.y, self.z + o.z)
     }
@@ -71,7 +71,7 @@ impl<R: Real> Add for V3<R> {
 
 impl<R: Real> Sub for V3<R> {
     type Output = Self;
-    #[inline]
+    #[inline(always)]
     fn sub(self, o: Self) -> Self {
         Self::new(self.x - o.x, self.y - o.y, self.z - o.z)
     }
@@ -79,7 +79,7 @@ impl<R: Real> Sub for V3<R> {
 
 impl<R: Real> Neg for V3<R> {
     type Output = Self;
-    #[inline]
+    #[inline(always)]
     fn neg(self) -> Self {
         Self::new(-self.x, -self.y, -self.z)
     }
@@ -87,7 +87,7 @@ impl<R: Real> Neg for V3<R> {
 
 impl<R: Real> Mul<R> for V3<R> {
     type Output = Self;
-    #[inline]
+    #[inline(always)]
     fn mul(self, k: R) -> Self {
         self.scale(k)
     }
