@@ -179,7 +179,10 @@ fn fit64_new(q: i64, dp: Datapath, class: usize) -> Fx {
 /// (the remainder is at least half an LSB).
 #[inline(always)]
 fn round_shr64(x: i64, s: u32, rnd_bit: u64) -> i64 {
-    (x >> s) + ((x >> (s - 1)) & rnd_bit as i64)
+    if rnd_bit == 0 {
+        return x >> s;
+    }
+    (x >> s) + ((x >> (s - 1)) & 1)
 }
 
 /// The low `bits` bits of `w`, sign- or zero-extended as the format says.
@@ -436,7 +439,7 @@ impl Fx {
     }
 
     /// Exact comparison of the values, whatever the formats.
-    #[inline]
+    #[inline(always)]
     pub fn cmp_value(self, o: Self) -> Ordering {
         // One datapath (the common case) compares its words, with no format read but one.
         if self.dp == o.dp && !self.dp.info().u64word {
@@ -514,7 +517,7 @@ impl Real for Fx {
         finish(self.raw(), self.dp.info().frac - n, self.dp, OTHER)
     }
 
-    #[inline]
+    #[inline(always)]
     fn abs(self) -> Self {
         if !self.dp.info().u64word
             && let Some(q) = self.raw.checked_abs()
@@ -586,14 +589,14 @@ impl Real for Fx {
 }
 
 impl PartialEq for Fx {
-    #[inline]
+    #[inline(always)]
     fn eq(&self, o: &Self) -> bool {
         self.cmp_value(*o) == Ordering::Equal
     }
 }
 
 impl PartialOrd for Fx {
-    #[inline]
+    #[inline(always)]
     fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
         Some(self.cmp_value(*o))
     }
@@ -601,7 +604,7 @@ impl PartialOrd for Fx {
 
 impl Add for Fx {
     type Output = Fx;
-    #[inline]
+    #[inline(always)]
     fn add(self, o: Fx) -> Fx {
         // One datapath is the common case: its words add with one format read.
         if self.dp == o.dp
@@ -616,7 +619,7 @@ impl Add for Fx {
 
 impl Sub for Fx {
     type Output = Fx;
-    #[inline]
+    #[inline(always)]
     fn sub(self, o: Fx) -> Fx {
         if self.dp == o.dp
             && !self.dp.info().u64word
@@ -630,7 +633,7 @@ impl Sub for Fx {
 
 impl Mul for Fx {
     type Output = Fx;
-    #[inline]
+    #[inline(always)]
     fn mul(self, o: Fx) -> Fx {
         let (a, b) = (self.dp.info(), o.dp.info());
         // The product has `a.frac + b.frac` fractional bits and goes into `a`'s format:
@@ -643,12 +646,16 @@ impl Mul for Fx {
             // bits above them (`top`), the rounding bit.
             let sh = p >> (s & 63);
             let (q, top) = (sh as i64, (sh >> 64) as i64);
-            let up = ((p as u64) >> (s - 1)) & a.rnd_bit;
-            if top == q >> 63
-                && let Some(q) = q.checked_add(up as i64)
-            {
-                return fit64(q, self.dp, MUL);
+            if top == q >> 63 {
+                // `trn` (every default format) has nothing to add: one predictable test.
+                if a.rnd_bit == 0 {
+                    return fit64(q, self.dp, MUL);
+                }
+                if let Some(q) = q.checked_add((((p as u64) >> (s - 1)) & 1) as i64) {
+                    return fit64(q, self.dp, MUL);
+                }
             }
+            let up = ((p as u64) >> (s - 1)) & a.rnd_bit;
             return overflow(sh + up as i128, self.dp);
         }
         mul_general(self, o)
@@ -687,7 +694,7 @@ impl Div for Fx {
 
 impl Neg for Fx {
     type Output = Fx;
-    #[inline]
+    #[inline(always)]
     fn neg(self) -> Fx {
         if !self.dp.info().u64word
             && let Some(q) = self.raw.checked_neg()
@@ -699,21 +706,21 @@ impl Neg for Fx {
 }
 
 impl AddAssign for Fx {
-    #[inline]
+    #[inline(always)]
     fn add_assign(&mut self, o: Fx) {
         *self = *self + o;
     }
 }
 
 impl SubAssign for Fx {
-    #[inline]
+    #[inline(always)]
     fn sub_assign(&mut self, o: Fx) {
         *self = *self - o;
     }
 }
 
 impl MulAssign for Fx {
-    #[inline]
+    #[inline(always)]
     fn mul_assign(&mut self, o: Fx) {
         *self = *self * o;
     }
