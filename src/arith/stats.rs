@@ -455,6 +455,50 @@ mod tests {
         assert!(c.wraps > 0 && c.max > 2047.0, "{c:?}");
     }
 
+    /// The `seen` range only skips work: ops, extremes and overflows are those of a
+    /// plain fold over the raw results, in and out of the word, in any order.
+    #[test]
+    fn counts_match_a_plain_fold() {
+        let dp = Datapath::with_format("stats_test_fold", Format::signed(8, 2)).unwrap();
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        for round in 0..20 {
+            reset();
+            let n = 50 + round * 37;
+            let qs: Vec<i128> = (0..n)
+                .map(|_| {
+                    state ^= state << 13;
+                    state ^= state >> 7;
+                    state ^= state << 17;
+                    // Mostly inside the word, now and then well outside it.
+                    let span = if state % 9 == 0 {
+                        600
+                    } else {
+                        40 + round as i128 * 5
+                    };
+                    (state >> 20) as i128 % span - span / 3
+                })
+                .collect();
+            for &q in &qs {
+                let _ = Fx::from_raw(q, dp);
+            }
+            let c = *take().get("stats_test_fold").unwrap();
+            let lsb = 0.25;
+            let outside = qs.iter().filter(|q| !(-128..=127).contains(*q)).count();
+            assert_eq!(c.ops, n as u64, "round {round}");
+            assert_eq!(c.wraps, outside as u64, "round {round}");
+            assert_eq!(
+                c.min,
+                *qs.iter().min().unwrap() as f64 * lsb,
+                "round {round}"
+            );
+            assert_eq!(
+                c.max,
+                *qs.iter().max().unwrap() as f64 * lsb,
+                "round {round}"
+            );
+        }
+    }
+
     #[test]
     fn large_ids_are_counted_too() {
         reset();
