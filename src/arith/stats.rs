@@ -470,7 +470,7 @@ mod tests {
                     state ^= state >> 7;
                     state ^= state << 17;
                     // Mostly inside the word, now and then well outside it.
-                    let span = if state % 9 == 0 {
+                    let span = if state.is_multiple_of(9) {
                         600
                     } else {
                         40 + round as i128 * 5
