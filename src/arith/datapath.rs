@@ -14,6 +14,7 @@
 use super::fixed::Fx;
 use super::format::{Format, FormatError, Round};
 use super::funits::{CordicKernel, FunctionUnits, RecipKernel, RsqrtKernel};
+use super::stats::Slot;
 use std::fmt;
 use std::sync::Mutex;
 
@@ -26,6 +27,8 @@ pub struct Datapath(&'static Info);
 pub(crate) struct Info {
     pub name: String,
     pub id: u32,
+    /// Where this thread's counter of `id` is (see [`Slot`]).
+    pub slot: Slot,
     pub format: Format,
     pub units: FunctionUnits,
     pub frac: i32,
@@ -39,6 +42,8 @@ pub(crate) struct Info {
     /// The fast paths may round into this format: its word is held in an `i64` and it
     /// rounds by `trn` or `rnd` (each fast path still checks its operands).
     pub fast: bool,
+    /// `fast` as a mask (all ones or 0), to AND with a right operand's `mul_shift`.
+    pub fast_mask: u32,
     /// Added to a right shift's result when its first dropped bit is set: 1 for `rnd`,
     /// 0 for `trn` (what `fast` formats need).
     pub rnd_bit: u64,
@@ -149,6 +154,7 @@ fn intern(
     let info: &'static Info = Box::leak(Box::new(Info {
         name: name.to_string(),
         id: reg.len() as u32,
+        slot: Slot::of(reg.len() as u32),
         format,
         units: *units,
         frac: format.frac as i32,
@@ -158,6 +164,11 @@ fn intern(
         hi64: format.max_raw() as i64,
         u64word,
         fast: !u64word && format.round != Round::RndConv,
+        fast_mask: if !u64word && format.round != Round::RndConv {
+            u32::MAX
+        } else {
+            0
+        },
         rnd_bit: (format.round == Round::Rnd) as u64,
         mul_shift: if !u64word && (1..=63).contains(&format.frac) {
             format.frac as u32

@@ -125,12 +125,23 @@ fn finish(x: i128, f: i32, dp: Datapath, class: usize) -> Fx {
 #[inline(always)]
 fn fit(q: i128, dp: Datapath, class: usize) -> Fx {
     let i = dp.info();
+    if !i.u64word {
+        // Every word but the unsigned 64-bit one lies within `i64`.
+        return match i64::try_from(q) {
+            Ok(q) => fit64(q, dp, class),
+            Err(_) => overflow(q, dp),
+        };
+    }
+    fit_u64word(q, dp)
+}
+
+/// [`fit`] into an unsigned 64-bit word.
+#[cold]
+#[inline(never)]
+fn fit_u64word(q: i128, dp: Datapath) -> Fx {
+    let i = dp.info();
     if q >= i.lo && q <= i.hi {
-        if i.u64word {
-            stats::record(i.id, q);
-        } else {
-            stats::record_fit(i.id, q as i64, class);
-        }
+        stats::record(i.id, q);
         Fx { raw: q as i64, dp }
     } else {
         overflow(q, dp)
@@ -138,11 +149,23 @@ fn fit(q: i128, dp: Datapath, class: usize) -> Fx {
 }
 
 /// [`fit`] for a result already in an `i64`, into a datapath whose word is held in an
-/// `i64` (every format but unsigned 64-bit): the fast paths' exit.
+/// `i64` (every format but unsigned 64-bit): the fast paths' exit. A result within the
+/// range of earlier results is only counted; the rest goes to [`fit64_new`].
 #[inline(always)]
 fn fit64(q: i64, dp: Datapath, class: usize) -> Fx {
     let i = dp.info();
     debug_assert!(!i.u64word);
+    if stats::count_seen(i.slot, q, class) {
+        return Fx { raw: q, dp };
+    }
+    fit64_new(q, dp, class)
+}
+
+/// [`fit64`] for a result outside the range seen so far: the format's range check.
+#[cold]
+#[inline(never)]
+fn fit64_new(q: i64, dp: Datapath, class: usize) -> Fx {
+    let i = dp.info();
     if q >= i.lo64 && q <= i.hi64 {
         stats::record_fit(i.id, q, class);
         Fx { raw: q, dp }
@@ -156,7 +179,10 @@ fn fit64(q: i64, dp: Datapath, class: usize) -> Fx {
 /// (the remainder is at least half an LSB).
 #[inline(always)]
 fn round_shr64(x: i64, s: u32, rnd_bit: u64) -> i64 {
-    (x >> s) + ((x >> (s - 1)) & rnd_bit as i64)
+    if rnd_bit == 0 {
+        return x >> s;
+    }
+    (x >> s) + ((x >> (s - 1)) & 1)
 }
 
 /// The low `bits` bits of `w`, sign- or zero-extended as the format says.
@@ -266,11 +292,34 @@ fn add_aligned(xa: i128, fa: i32, xb: i128, fb: i32, dp: Datapath) -> Fx {
     }
 }
 
+/// [`Real::shr`] for the shifts and formats its fast path leaves.
+#[inline(never)]
+fn shr_general(x: Fx, n: u32) -> Fx {
+    let n = n.min(MAX_SHIFT) as i32;
+    finish(x.raw(), x.dp.info().frac + n, x.dp, OTHER)
+}
+
 /// `a + xb · 2^-frac(b)`: [`add_aligned`] out of line, for the cases the fast path of
-/// `+` and `-` leaves (other formats, 64-bit overflow).
+/// `+` and `-` leaves (two datapaths, unsigned 64-bit words, 64-bit overflow).
 #[inline(never)]
 fn add_general(a: Fx, xb: i128, b: Datapath) -> Fx {
     add_aligned(a.raw(), a.dp.info().frac, xb, b.info().frac, a.dp)
+}
+
+/// [`Fx::cmp_value`] across datapaths, or of unsigned 64-bit words.
+#[inline(never)]
+fn cmp_mixed(x: Fx, o: Fx) -> Ordering {
+    let (a, b) = (x.dp.info(), o.dp.info());
+    if a.frac == b.frac && !(a.u64word | b.u64word) {
+        return x.raw.cmp(&o.raw);
+    }
+    let (fa, fb) = (a.frac, b.frac);
+    let (xa, xb) = (x.raw(), o.raw());
+    match fa.cmp(&fb) {
+        Ordering::Equal => xa.cmp(&xb),
+        Ordering::Less => cmp_scaled(xa, (fb - fa) as u32, xb),
+        Ordering::Greater => cmp_scaled(xb, (fa - fb) as u32, xa).reverse(),
+    }
 }
 
 /// Compares `x · 2^d` with `y` (`d ≥ 0`; `x`, `y` within ±2^64).
@@ -390,19 +439,13 @@ impl Fx {
     }
 
     /// Exact comparison of the values, whatever the formats.
-    #[inline]
+    #[inline(always)]
     pub fn cmp_value(self, o: Self) -> Ordering {
-        let (a, b) = (self.dp.info(), o.dp.info());
-        if a.frac == b.frac && !(a.u64word | b.u64word) {
+        // One datapath (the common case) compares its words, with no format read but one.
+        if self.dp == o.dp && !self.dp.info().u64word {
             return self.raw.cmp(&o.raw);
         }
-        let (fa, fb) = (a.frac, b.frac);
-        let (xa, xb) = (self.raw(), o.raw());
-        match fa.cmp(&fb) {
-            Ordering::Equal => xa.cmp(&xb),
-            Ordering::Less => cmp_scaled(xa, (fb - fa) as u32, xb),
-            Ordering::Greater => cmp_scaled(xb, (fa - fb) as u32, xa).reverse(),
-        }
+        cmp_mixed(self, o)
     }
 
     /// `1 / sqrt(self)` by the reciprocal-square-root unit, into its output format;
@@ -459,14 +502,13 @@ impl Real for Fx {
         self.raw() as f64 * pow2(-self.dp.info().frac)
     }
 
-    #[inline]
+    #[inline(always)]
     fn shr(self, n: u32) -> Self {
         let i = self.dp.info();
         if i.fast && (1..=63).contains(&n) {
             return fit64(round_shr64(self.raw, n, i.rnd_bit), self.dp, OTHER);
         }
-        let n = n.min(MAX_SHIFT) as i32;
-        finish(self.raw(), self.dp.info().frac + n, self.dp, OTHER)
+        shr_general(self, n)
     }
 
     #[inline]
@@ -475,7 +517,7 @@ impl Real for Fx {
         finish(self.raw(), self.dp.info().frac - n, self.dp, OTHER)
     }
 
-    #[inline]
+    #[inline(always)]
     fn abs(self) -> Self {
         if !self.dp.info().u64word
             && let Some(q) = self.raw.checked_abs()
@@ -547,14 +589,14 @@ impl Real for Fx {
 }
 
 impl PartialEq for Fx {
-    #[inline]
+    #[inline(always)]
     fn eq(&self, o: &Self) -> bool {
         self.cmp_value(*o) == Ordering::Equal
     }
 }
 
 impl PartialOrd for Fx {
-    #[inline]
+    #[inline(always)]
     fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
         Some(self.cmp_value(*o))
     }
@@ -562,11 +604,11 @@ impl PartialOrd for Fx {
 
 impl Add for Fx {
     type Output = Fx;
-    #[inline]
+    #[inline(always)]
     fn add(self, o: Fx) -> Fx {
-        let (a, b) = (self.dp.info(), o.dp.info());
-        if a.frac == b.frac
-            && !(a.u64word | b.u64word)
+        // One datapath is the common case: its words add with one format read.
+        if self.dp == o.dp
+            && !self.dp.info().u64word
             && let Some(q) = self.raw.checked_add(o.raw)
         {
             return fit64(q, self.dp, ADD);
@@ -577,11 +619,10 @@ impl Add for Fx {
 
 impl Sub for Fx {
     type Output = Fx;
-    #[inline]
+    #[inline(always)]
     fn sub(self, o: Fx) -> Fx {
-        let (a, b) = (self.dp.info(), o.dp.info());
-        if a.frac == b.frac
-            && !(a.u64word | b.u64word)
+        if self.dp == o.dp
+            && !self.dp.info().u64word
             && let Some(q) = self.raw.checked_sub(o.raw)
         {
             return fit64(q, self.dp, ADD);
@@ -592,25 +633,30 @@ impl Sub for Fx {
 
 impl Mul for Fx {
     type Output = Fx;
-    #[inline]
+    #[inline(always)]
     fn mul(self, o: Fx) -> Fx {
         let (a, b) = (self.dp.info(), o.dp.info());
         // The product has `a.frac + b.frac` fractional bits and goes into `a`'s format:
-        // `b.frac` bits are rounded off.
-        if a.fast && b.mul_shift != 0 {
+        // `b.frac` bits are rounded off. The fast path needs `a` to be `fast` and `b` a
+        // `mul_shift`: one AND of the two.
+        let s = a.fast_mask & b.mul_shift;
+        if s != 0 {
             let p = self.raw as i128 * o.raw as i128;
-            let s = b.mul_shift;
-            // `p · 2^-s` in 64 bits (`q`), the bits above them (`top`), the rounding bit.
-            let (lo, hi) = (p as u64, (p >> 64) as i64);
-            let q = ((lo >> s) | ((hi as u64) << (64 - s))) as i64;
-            let top = hi >> s;
-            let up = (lo >> (s - 1)) & a.rnd_bit;
-            if top == q >> 63
-                && let Some(q) = q.checked_add(up as i64)
-            {
-                return fit64(q, self.dp, MUL);
+            // `p · 2^-s` (`s < 64`: one double-word shift), its low 64 bits (`q`), the
+            // bits above them (`top`), the rounding bit.
+            let sh = p >> (s & 63);
+            let (q, top) = (sh as i64, (sh >> 64) as i64);
+            if top == q >> 63 {
+                // `trn` (every default format) has nothing to add: one predictable test.
+                if a.rnd_bit == 0 {
+                    return fit64(q, self.dp, MUL);
+                }
+                if let Some(q) = q.checked_add((((p as u64) >> (s - 1)) & 1) as i64) {
+                    return fit64(q, self.dp, MUL);
+                }
             }
-            return overflow((p >> s) + up as i128, self.dp);
+            let up = ((p as u64) >> (s - 1)) & a.rnd_bit;
+            return overflow(sh + up as i128, self.dp);
         }
         mul_general(self, o)
     }
@@ -648,7 +694,7 @@ impl Div for Fx {
 
 impl Neg for Fx {
     type Output = Fx;
-    #[inline]
+    #[inline(always)]
     fn neg(self) -> Fx {
         if !self.dp.info().u64word
             && let Some(q) = self.raw.checked_neg()
@@ -660,21 +706,21 @@ impl Neg for Fx {
 }
 
 impl AddAssign for Fx {
-    #[inline]
+    #[inline(always)]
     fn add_assign(&mut self, o: Fx) {
         *self = *self + o;
     }
 }
 
 impl SubAssign for Fx {
-    #[inline]
+    #[inline(always)]
     fn sub_assign(&mut self, o: Fx) {
         *self = *self - o;
     }
 }
 
 impl MulAssign for Fx {
-    #[inline]
+    #[inline(always)]
     fn mul_assign(&mut self, o: Fx) {
         *self = *self * o;
     }

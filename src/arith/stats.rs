@@ -20,10 +20,17 @@ use std::collections::BTreeMap;
 /// the `i128` fields. Classes split the count over independent memory words, so
 /// back-to-back operations of one datapath do not wait on each other's increment; the
 /// totals are their sum.
+///
+/// `seen_lo`/`seen_len` are `fit_min..=fit_max` as one unsigned range check (empty while
+/// `seen_len` is 0): a result inside it fits the word (both ends did) and changes no
+/// extreme, so [`count_seen`] only counts it; the format's range check and the min/max
+/// update run only for a result outside it, which is rare.
 #[derive(Clone, Copy)]
 #[repr(C, align(64))]
 struct Counter {
     ops: [u64; CLASSES],
+    seen_lo: i64,
+    seen_len: u64,
     fit_min: i64,
     fit_max: i64,
     wraps: u64,
@@ -45,6 +52,8 @@ const CLASSES: usize = 4;
 
 const EMPTY: Counter = Counter {
     ops: [0; CLASSES],
+    seen_lo: 0,
+    seen_len: 0,
     fit_min: i64::MAX,
     fit_max: i64::MIN,
     wraps: 0,
@@ -57,6 +66,18 @@ const EMPTY: Counter = Counter {
 impl Counter {
     fn total_ops(&self) -> u64 {
         self.ops.iter().sum()
+    }
+
+    /// `seen_lo`/`seen_len` from `fit_min`/`fit_max` (empty when nothing fitted; also when
+    /// the range is all 2^64 values of a 64-bit word, which only costs speed).
+    #[inline]
+    fn reseen(&mut self) {
+        if self.fit_min <= self.fit_max {
+            self.seen_lo = self.fit_min;
+            self.seen_len = (self.fit_max.wrapping_sub(self.fit_min) as u64).wrapping_add(1);
+        } else {
+            self.seen_len = 0;
+        }
     }
 
     /// The smallest and largest result over both kinds of record.
@@ -78,8 +99,10 @@ const FAST: usize = 128;
 
 thread_local! {
     // Not a `RefCell`: every access is one of the short, non-reentrant closures below,
-    // and the borrow flag's check and update cost as much as the count itself.
-    static TABLE: UnsafeCell<[Counter; FAST]> = const { UnsafeCell::new([EMPTY; FAST]) };
+    // and the borrow flag's check and update cost as much as the count itself. The last
+    // entry is a sentinel the ids from `FAST` on share in [`count_seen`]: its `seen`
+    // range stays empty (they are recorded in `MORE`), so they always take the slow path.
+    static TABLE: UnsafeCell<[Counter; FAST + 1]> = const { UnsafeCell::new([EMPTY; FAST + 1]) };
     static MORE: RefCell<Vec<Counter>> = const { RefCell::new(Vec::new()) };
 }
 
@@ -111,9 +134,9 @@ fn this_thread(reset: bool) -> Vec<Counter> {
     let mut v: Vec<Counter> = TABLE.with(|t| {
         // SAFETY: as in `with`: no other reference to this thread's table is live.
         let t = unsafe { &mut *t.get() };
-        let v = t.to_vec();
+        let v = t[..FAST].to_vec();
         if reset {
-            *t = [EMPTY; FAST];
+            *t = [EMPTY; FAST + 1];
         }
         v
     });
@@ -127,9 +150,42 @@ fn this_thread(reset: bool) -> Vec<Counter> {
     v
 }
 
-/// A result `q` (raw, before overflow handling) that fitted a word held in an `i64`,
-/// formed by an operation of class `class`.
+/// Counts a result `q` of class `class` if it lies within the range of results that
+/// already fitted (so it fits too and changes no extreme); `false` (nothing counted)
+/// otherwise, when the caller checks the format's range and calls [`record_fit`] or
+/// records the overflow.
+/// `slot` is the datapath's [`Slot`].
 #[inline(always)]
+pub(crate) fn count_seen(slot: Slot, q: i64, class: usize) -> bool {
+    TABLE.with(|t| {
+        // SAFETY: as in `with`; `slot` is a byte offset of an entry of the table (`Slot`
+        // is only made by `Slot::of`).
+        let c = unsafe { &mut *((t.get() as *mut u8).add(slot.0) as *mut Counter) };
+        let inside = (q.wrapping_sub(c.seen_lo) as u64) < c.seen_len;
+        if inside {
+            c.ops[class] += 1;
+        }
+        inside
+    })
+}
+
+/// Where [`count_seen`] finds a datapath's counter: the byte offset of its entry in the
+/// fixed table, or of the sentinel for ids from `FAST` on (precomputed per datapath, so
+/// the count needs no bounds check and no multiply).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Slot(usize);
+
+impl Slot {
+    /// The slot of datapath `id`.
+    pub(crate) fn of(id: u32) -> Self {
+        Slot((id as usize).min(FAST) * std::mem::size_of::<Counter>())
+    }
+}
+
+/// A result `q` (raw, before overflow handling) that fitted a word held in an `i64`,
+/// formed by an operation of class `class`, outside the range [`count_seen`] takes.
+#[cold]
+#[inline(never)]
 pub(crate) fn record_fit(id: u32, q: i64, class: usize) {
     let i = id as usize;
     if i < FAST {
@@ -140,8 +196,6 @@ pub(crate) fn record_fit(id: u32, q: i64, class: usize) {
     }
 }
 
-#[cold]
-#[inline(never)]
 fn record_fit_more(i: usize, q: i64, class: usize) {
     with_more(i, move |c| fit_into(c, q, class));
 }
@@ -149,14 +203,9 @@ fn record_fit_more(i: usize, q: i64, class: usize) {
 #[inline(always)]
 fn fit_into(c: &mut Counter, q: i64, class: usize) {
     c.ops[class] += 1;
-    // Branches, not min/max: a new extreme is rare, and no store means no chain of
-    // store-to-load waits from one operation to the next.
-    if q < c.fit_min {
-        c.fit_min = q;
-    }
-    if q > c.fit_max {
-        c.fit_max = q;
-    }
+    c.fit_min = c.fit_min.min(q);
+    c.fit_max = c.fit_max.max(q);
+    c.reseen();
 }
 
 /// A result `q` (raw, before overflow handling) that fitted an unsigned 64-bit word.
@@ -343,6 +392,7 @@ pub fn absorb(t: &Tally) {
             }
             d.fit_min = d.fit_min.min(c.fit_min);
             d.fit_max = d.fit_max.max(c.fit_max);
+            d.reseen();
             d.wraps += c.wraps;
             d.sats += c.sats;
             d.invalid += c.invalid;
@@ -403,6 +453,50 @@ mod tests {
         let c = serial.get("stats_test_split").unwrap();
         assert_eq!(c.ops, 4000);
         assert!(c.wraps > 0 && c.max > 2047.0, "{c:?}");
+    }
+
+    /// The `seen` range only skips work: ops, extremes and overflows are those of a
+    /// plain fold over the raw results, in and out of the word, in any order.
+    #[test]
+    fn counts_match_a_plain_fold() {
+        let dp = Datapath::with_format("stats_test_fold", Format::signed(8, 2)).unwrap();
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        for round in 0..20 {
+            reset();
+            let n = 50 + round * 37;
+            let qs: Vec<i128> = (0..n)
+                .map(|_| {
+                    state ^= state << 13;
+                    state ^= state >> 7;
+                    state ^= state << 17;
+                    // Mostly inside the word, now and then well outside it.
+                    let span = if state.is_multiple_of(9) {
+                        600
+                    } else {
+                        40 + round as i128 * 5
+                    };
+                    (state >> 20) as i128 % span - span / 3
+                })
+                .collect();
+            for &q in &qs {
+                let _ = Fx::from_raw(q, dp);
+            }
+            let c = *take().get("stats_test_fold").unwrap();
+            let lsb = 0.25;
+            let outside = qs.iter().filter(|q| !(-128..=127).contains(*q)).count();
+            assert_eq!(c.ops, n as u64, "round {round}");
+            assert_eq!(c.wraps, outside as u64, "round {round}");
+            assert_eq!(
+                c.min,
+                *qs.iter().min().unwrap() as f64 * lsb,
+                "round {round}"
+            );
+            assert_eq!(
+                c.max,
+                *qs.iter().max().unwrap() as f64 * lsb,
+                "round {round}"
+            );
+        }
     }
 
     #[test]

@@ -17,7 +17,10 @@
 //!   exact field satisfies (the kernel `(1 + s²r²)⁻²` has `|∇k| <= 2 s k` and each `f_i`
 //!   is a positive integral of it), and the value to the primitive's rigorous field bound
 //!   at the point: only values broken by the arithmetic are changed (stiff fields in
-//!   fixed point: a saturated denominator invents field far from the primitive).
+//!   fixed point: a saturated denominator invents field far from the primitive). A float
+//!   arithmetic (`Real::FLOAT`) skips the bound: its value is within rounding of the exact
+//!   field, so the bound binds only by rounding (points and planes, whose bound is their
+//!   closed form), which no image or depth map sees.
 //! - **Root check.** A root found on an accepted piece is checked against the exact
 //!   field; when it is off by more than `refine_tol · T`, the piece is split at the root
 //!   (which brackets the true one) and solved again.
@@ -175,6 +178,10 @@ pub struct Scratch<R> {
     breaks: Vec<R>,
     /// Spans active on the current piece.
     active: Vec<u32>,
+    /// Per node, whether its field is formed (nodes are evaluated when first used).
+    formed: Vec<bool>,
+    /// Per span, its last exact `(t, f, df/dt)` at a piece end.
+    last: Vec<Option<(R, R, R)>>,
 }
 
 impl<R> Scratch<R> {
@@ -184,6 +191,8 @@ impl<R> Scratch<R> {
             nodes: Vec::new(),
             breaks: Vec::new(),
             active: Vec::new(),
+            formed: Vec::new(),
+            last: Vec::new(),
         }
     }
 }
@@ -221,9 +230,13 @@ fn eval_clamped<R: Real>(
         return (f, d);
     };
     let zero = f.zero_like();
-    // The bound first: a broken value above the cap must not pass as a clamped hit.
-    let x = ray.origin + ray.dir * t;
-    let u = bound.upper(x, zero);
+    // The bound first: a broken value above the cap must not pass as a clamped hit. A
+    // float closed form is within rounding of the exact field, which the bound bounds.
+    let u = if R::FLOAT {
+        f
+    } else {
+        bound.upper(ray.origin + ray.dir * t, zero)
+    };
     let f = if f > u {
         work.field_clamps += 1;
         u
@@ -296,18 +309,16 @@ fn bernstein<R: Real>(a: R, b: R, pa: (R, R), pb: (R, R), t: R) -> [R; 4] {
 }
 
 /// First `t` in `[a, b]` where the cubic with control points `c` reaches 0 from below
-/// (or `a` if it starts at or above 0), by de Casteljau halving. A leaf that touches 0
-/// without crossing is a tangent candidate: `touch` decides it (true: a hit there).
-#[allow(clippy::too_many_arguments)]
-fn first_root<R: Real>(
+/// (or `a` if it starts at or above 0), by de Casteljau halving: at most `levels` deep and
+/// `budget` halvings in all (each one spent is a bisection). A leaf that touches 0 without
+/// crossing is a tangent candidate: `touch` decides it (true: a hit there).
+fn first_root<R: Real, F: FnMut(R) -> bool>(
     c: [R; 4],
     a: R,
     b: R,
-    level: u32,
     levels: u32,
     budget: &mut u32,
-    work: &mut RootWork,
-    touch: &mut dyn FnMut(R, &mut RootWork) -> bool,
+    touch: &mut F,
 ) -> Option<R> {
     let zero = a.zero_like();
     if c[0] >= zero {
@@ -316,21 +327,36 @@ fn first_root<R: Real>(
     if c[1] < zero && c[2] < zero && c[3] < zero {
         return None;
     }
-    if level >= levels || *budget == 0 {
+    if levels == 0 || *budget == 0 {
         // Nearly linear here: the chord's crossing, or the middle for a touching root.
         if c[3] >= zero {
             let k = c[0] / (c[0] - c[3]);
             return Some(a + (b - a) * k);
         }
         let m = a + (b - a).shr(1);
-        return touch(m, work).then_some(m);
+        return touch(m).then_some(m);
     }
     *budget -= 1;
-    work.bisections += 1;
     let (l, r) = split(c);
     let m = a + (b - a).shr(1);
-    first_root(l, a, m, level + 1, levels, budget, work, touch)
-        .or_else(|| first_root(r, m, b, level + 1, levels, budget, work, touch))
+    first_root(l, a, m, levels - 1, budget, touch)
+        .or_else(|| first_root(r, m, b, levels - 1, budget, touch))
+}
+
+/// [`first_root`] with the solver's depth and a fresh budget, the halvings counted.
+fn isolate<R: Real, F: FnMut(R) -> bool>(
+    c: [R; 4],
+    a: R,
+    b: R,
+    levels: u32,
+    bisections: &mut u64,
+    touch: &mut F,
+) -> Option<R> {
+    let full = 16 * levels.max(1);
+    let mut budget = full;
+    let r = first_root(c, a, b, levels, &mut budget, touch);
+    *bisections += u64::from(full - budget);
+    r
 }
 
 /// De Casteljau halves of a cubic's control points.
@@ -396,11 +422,14 @@ impl<'a> RootSolver<'a> {
         work.ray_refinements = 0;
         let nsub = self.opts.subintervals.max(1) as usize;
         let stride = nsub + 1;
-        // Per-span nodes: each primitive's own field at its own nodes (the paper's scheme).
+        // Per-span nodes: each primitive's own field at its own nodes (the paper's scheme),
+        // formed when a piece first needs them.
         scratch.nodes.clear();
+        scratch.formed.clear();
         scratch.breaks.clear();
+        scratch.last.clear();
+        let zero = proto.zero_like();
         for s in spans {
-            let p = &self.prims[s.prim as usize];
             let len = s.tb - s.ta;
             for k in 0..stride {
                 let t = if k == 0 {
@@ -410,55 +439,54 @@ impl<'a> RootSolver<'a> {
                 } else {
                     s.ta + len * proto.lit(k as f64 / nsub as f64)
                 };
-                let bound = &self.bounds[s.prim as usize];
-                let (f, d) = eval_clamped(p, bound, ray, t, cap, work);
-                work.field_evals += 1;
-                scratch.nodes.push((t, f, d));
+                scratch.nodes.push((t, zero, zero));
+                scratch.formed.push(false);
                 scratch.breaks.push(t);
             }
+            scratch.last.push(None);
         }
         scratch
             .breaks
             .sort_by(|x, y| x.partial_cmp(y).unwrap_or(std::cmp::Ordering::Equal));
         scratch.breaks.dedup_by(|x, y| !(*x > *y));
         let breaks = std::mem::take(&mut scratch.breaks);
+        let mut ctx = RayCtx {
+            solver: self,
+            ray,
+            spans,
+            nodes: &mut scratch.nodes,
+            formed: &mut scratch.formed,
+            stride,
+            last: &mut scratch.last,
+            active: std::mem::take(&mut scratch.active),
+            work,
+            tt,
+            tol: tt * tt.lit(self.opts.refine_tol),
+            cap,
+        };
         let mut hit = None;
         for w in breaks.windows(2) {
             let (a, b) = (w[0], w[1]);
             if !(b > a) {
                 continue;
             }
-            scratch.active.clear();
+            ctx.active.clear();
             for (k, s) in spans.iter().enumerate() {
                 if !(s.ta > a) && !(s.tb < b) {
-                    scratch.active.push(k as u32);
+                    ctx.active.push(k as u32);
                 }
             }
-            if scratch.active.is_empty() {
+            if ctx.active.is_empty() {
                 continue;
             }
-            work.pieces += 1;
-            // Sum of the active primitives' cubics on this piece.
-            let zero = a.zero_like();
-            let (mut pa, mut pb) = ((zero, zero), (zero, zero));
-            for &k in &scratch.active {
-                let nodes = &scratch.nodes[k as usize * stride..(k as usize + 1) * stride];
-                let m = (0..nsub)
-                    .find(|&m| !(nodes[m + 1].0 < b))
-                    .unwrap_or(nsub - 1);
-                let (va, da) = hermite(nodes[m], nodes[m + 1], a);
-                let (vb, db) = hermite(nodes[m], nodes[m + 1], b);
-                pa = (pa.0 + va, pa.1 + da);
-                pb = (pb.0 + vb, pb.1 + db);
-            }
-            let active = std::mem::take(&mut scratch.active);
-            let found = self.piece(ray, spans, &active, a, b, pa, pb, tt, 0, false, work);
-            scratch.active = active;
+            ctx.work.pieces += 1;
+            let found = ctx.piece(a, b, End::Cubic(b), End::Cubic(b), 0);
             if found.is_some() {
                 hit = found;
                 break;
             }
         }
+        scratch.active = ctx.active;
         scratch.breaks = breaks;
         hit
     }
@@ -468,180 +496,326 @@ impl<'a> RootSolver<'a> {
         let k = self.opts.field_clamp;
         (k > 0.0 && k.is_finite()).then(|| proto.lit(self.threshold * k.max(1.0)))
     }
+}
 
+/// One ray being solved: what every piece of it reads (the ray, its spans and nodes, the
+/// threshold and tolerances), the primitives active on the current piece, and its counts.
+struct RayCtx<'s, 'r, R> {
+    solver: &'s RootSolver<'s>,
+    ray: &'r RayR<R>,
+    spans: &'r [Span<R>],
+    /// Per-span node data, `stride` per span, and the last exact piece end (as in
+    /// [`Scratch`]).
+    nodes: &'r mut [(R, R, R)],
+    formed: &'r mut [bool],
+    stride: usize,
+    last: &'r mut [Option<(R, R, R)>],
+    /// Spans active on the current piece.
+    active: Vec<u32>,
+    work: &'r mut RootWork,
+    /// Threshold `T`, accepted error `refine_tol · T`, clamp value.
+    tt: R,
+    tol: R,
+    cap: Option<R>,
+}
+
+impl<R: Real> RayCtx<'_, '_, R> {
     /// Exact (clamped) sum of the active primitives' field and `df/dt` at `t`.
-    fn exact<R: Real>(
-        &self,
-        ray: &RayR<R>,
-        spans: &[Span<R>],
-        active: &[u32],
-        t: R,
-        work: &mut RootWork,
-    ) -> (R, R) {
+    fn exact(&mut self, t: R) -> (R, R) {
         let zero = t.zero_like();
-        let cap = self.cap(t);
         let mut sum = (zero, zero);
-        for &k in active {
-            let i = spans[k as usize].prim as usize;
-            let (f, d) = eval_clamped(&self.prims[i], &self.bounds[i], ray, t, cap, work);
+        let (prims, bounds) = (self.solver.prims, self.solver.bounds);
+        for &k in &self.active {
+            let i = self.spans[k as usize].prim as usize;
+            let (f, d) = eval_clamped(&prims[i], &bounds[i], self.ray, t, self.cap, self.work);
             sum = (sum.0 + f, sum.1 + d);
         }
-        work.field_evals += active.len() as u64;
+        self.work.field_evals += self.active.len() as u64;
         sum
     }
 
-    /// One piece with cubic end data `pa`, `pb` (exact when `exact_ends`).
-    #[allow(clippy::too_many_arguments)]
-    fn piece<R: Real>(
-        &self,
-        ray: &RayR<R>,
-        spans: &[Span<R>],
-        active: &[u32],
-        a: R,
-        b: R,
-        pa: (R, R),
-        pb: (R, R),
-        tt: R,
-        level: u32,
-        exact_ends: bool,
-        work: &mut RootWork,
-    ) -> Option<R> {
-        let c = bernstein(a, b, pa, pb, tt);
-        let levels = self.opts.root_levels;
-        if self.opts.adaptive {
-            let half = (b - a).shr(1);
-            let m = a + half;
-            // Safe skip: the field cannot reach T anywhere on the piece.
-            let mid = ray.origin + ray.dir * m;
-            let mut upper = a.zero_like();
-            let mut stiff = 0.0f64;
-            let ends = self
-                .opts
-                .segment_bound
-                .then(|| (ray.origin + ray.dir * a, ray.origin + ray.dir * b));
-            for &k in active {
-                let p = spans[k as usize].prim as usize;
-                upper += match ends {
-                    Some((xa, xb)) => self.bounds[p].upper_on(xa, xb, mid, half),
-                    None => self.bounds[p].upper(mid, half),
-                };
-                stiff = stiff.max(self.prims[p].s);
-            }
-            if upper < tt {
-                work.bound_skips += 1;
-                return None;
-            }
-            if level < self.opts.max_refine {
-                let long = (b - a).to_f64() * stiff > self.opts.max_piece_widths;
-                let fm = self.exact(ray, spans, active, m, work);
-                let (pm, _) = hermite((a, pa.0, pa.1), (b, pb.0, pb.1), m);
-                let err = (fm.0 - pm).abs();
-                if (long || err > tt * tt.lit(self.opts.refine_tol))
-                    && work.may_split(self.opts.ray_refine_budget)
-                {
-                    work.refinements += 1;
-                    let (ea, eb) =
-                        self.exact_ends(ray, spans, active, a, b, pa, pb, exact_ends, work);
-                    return self
-                        .piece(ray, spans, active, a, m, ea, fm, tt, level + 1, true, work)
-                        .or_else(|| {
-                            self.piece(ray, spans, active, m, b, fm, eb, tt, level + 1, true, work)
-                        });
+    /// Exact field at a piece end. An end is a node of every span that starts or ends
+    /// there, and often the end of the piece before: the values known there are taken,
+    /// not evaluated again (the same values, bit for bit).
+    fn exact_end(&mut self, t: R) -> (R, R) {
+        let zero = t.zero_like();
+        let mut sum = (zero, zero);
+        for i in 0..self.active.len() {
+            let k = self.active[i] as usize;
+            let node = (0..self.stride).find(|&j| self.nodes[k * self.stride + j].0 == t);
+            let (f, d) = match (node, self.last[k]) {
+                (Some(j), _) => self.node(k * self.stride + j),
+                (None, Some((tl, f, d))) if tl == t => (f, d),
+                (None, _) => {
+                    let (f, d) = self.eval(k, t);
+                    self.last[k] = Some((t, f, d));
+                    (f, d)
                 }
-            }
-            return self.accepted(
-                ray, spans, active, a, b, pa, pb, tt, c, level, exact_ends, work,
-            );
+            };
+            sum = (sum.0 + f, sum.1 + d);
         }
-        let mut budget = 16 * levels.max(1);
-        first_root(c, a, b, 0, levels, &mut budget, work, &mut |_, _| true)
+        sum
     }
 
-    /// Exact field at both ends of a piece (as given when they already are).
-    #[allow(clippy::too_many_arguments)]
-    fn exact_ends<R: Real>(
-        &self,
-        ray: &RayR<R>,
-        spans: &[Span<R>],
-        active: &[u32],
-        a: R,
-        b: R,
-        pa: (R, R),
-        pb: (R, R),
-        exact_ends: bool,
-        work: &mut RootWork,
-    ) -> ((R, R), (R, R)) {
-        if exact_ends {
-            (pa, pb)
-        } else {
-            (
-                self.exact(ray, spans, active, a, work),
-                self.exact(ray, spans, active, b, work),
-            )
+    /// Span `k`'s primitive's exact (clamped) field and `df/dt` at `t`, counted.
+    #[inline]
+    fn eval(&mut self, k: usize, t: R) -> (R, R) {
+        let i = self.spans[k].prim as usize;
+        let (p, bound) = (&self.solver.prims[i], &self.solver.bounds[i]);
+        self.work.field_evals += 1;
+        eval_clamped(p, bound, self.ray, t, self.cap, self.work)
+    }
+
+    /// Node `n`'s field and `df/dt`, formed now if it was not yet.
+    fn node(&mut self, n: usize) -> (R, R) {
+        if !self.formed[n] {
+            let (t, k) = (self.nodes[n].0, n / self.stride);
+            let (f, d) = self.eval(k, t);
+            self.nodes[n] = (t, f, d);
+            self.formed[n] = true;
         }
+        (self.nodes[n].1, self.nodes[n].2)
+    }
+
+    /// Sum of the active primitives' cubics at `t` on the piece between two breakpoints
+    /// that ends at `b`.
+    fn cubic_at(&mut self, t: R, b: R) -> (R, R) {
+        let zero = t.zero_like();
+        let mut sum = (zero, zero);
+        let nsub = self.stride - 1;
+        for i in 0..self.active.len() {
+            let k = self.active[i] as usize;
+            let first = k * self.stride;
+            let m = (0..nsub)
+                .find(|&m| !(self.nodes[first + m + 1].0 < b))
+                .unwrap_or(nsub - 1);
+            let (n0, n1) = (first + m, first + m + 1);
+            let ((f0, d0), (f1, d1)) = (self.node(n0), self.node(n1));
+            let (t0, t1) = (self.nodes[n0].0, self.nodes[n1].0);
+            let (v, d) = hermite((t0, f0, d0), (t1, f1, d1), t);
+            sum = (sum.0 + v, sum.1 + d);
+        }
+        sum
+    }
+
+    /// The end data a piece's cubic uses at `t` (formed now if it was deferred).
+    fn value(&mut self, t: R, e: &mut End<R>) -> (R, R) {
+        match *e {
+            End::Sum(v) | End::Exact(v) => v,
+            End::Cubic(b) => {
+                let v = self.cubic_at(t, b);
+                *e = End::Sum(v);
+                v
+            }
+            End::Deferred => {
+                let v = self.exact_end(t);
+                *e = End::Exact(v);
+                v
+            }
+        }
+    }
+
+    /// The exact field at an end.
+    fn exact_at(&mut self, t: R, e: End<R>) -> (R, R) {
+        match e {
+            End::Exact(v) => v,
+            End::Cubic(_) | End::Sum(_) | End::Deferred => self.exact_end(t),
+        }
+    }
+
+    /// One piece with end data `ea`, `eb`.
+    fn piece(&mut self, a: R, b: R, mut ea: End<R>, mut eb: End<R>, level: u32) -> Option<R> {
+        let opts = self.solver.opts;
+        let tt = self.tt;
+        if !opts.adaptive {
+            let (pa, pb) = (self.value(a, &mut ea), self.value(b, &mut eb));
+            let c = bernstein(a, b, pa, pb, tt);
+            let bisections = &mut self.work.bisections;
+            return isolate(c, a, b, opts.root_levels, bisections, &mut |_| true);
+        }
+        let half = (b - a).shr(1);
+        let m = a + half;
+        // Safe skip: the field cannot reach T anywhere on the piece.
+        let ray = self.ray;
+        let mid = ray.origin + ray.dir * m;
+        let mut upper = a.zero_like();
+        let mut stiff = 0.0f64;
+        let ends = opts
+            .segment_bound
+            .then(|| (ray.origin + ray.dir * a, ray.origin + ray.dir * b));
+        for &k in &self.active {
+            let p = self.spans[k as usize].prim as usize;
+            stiff = stiff.max(self.solver.prims[p].s);
+            // Bounds are positive: once the sum reaches T the rest cannot skip the piece.
+            if upper < tt {
+                let bound = &self.solver.bounds[p];
+                upper += match ends {
+                    Some((xa, xb)) => bound.upper_on(xa, xb, mid, half),
+                    None => bound.upper(mid, half),
+                };
+            }
+        }
+        if upper < tt {
+            self.work.bound_skips += 1;
+            return None;
+        }
+        if level < opts.max_refine {
+            let long = (b - a).to_f64() * stiff > opts.max_piece_widths;
+            if long && self.work.may_split(opts.ray_refine_budget) {
+                // Split whatever the midpoint says: nothing is evaluated until a part
+                // survives its own bound and needs its ends.
+                self.work.refinements += 1;
+                let exact = |e: End<R>| match e {
+                    End::Cubic(_) | End::Sum(_) => End::Deferred,
+                    e => e,
+                };
+                let (ea, eb) = (exact(ea), exact(eb));
+                return self
+                    .piece(a, m, ea, End::Deferred, level + 1)
+                    .or_else(|| self.piece(m, b, End::Deferred, eb, level + 1));
+            }
+            if !long {
+                let (pa, pb) = (self.value(a, &mut ea), self.value(b, &mut eb));
+                let fm = self.exact(m);
+                let (pm, _) = hermite((a, pa.0, pa.1), (b, pb.0, pb.1), m);
+                let err = (fm.0 - pm).abs();
+                if err > self.tol && self.work.may_split(opts.ray_refine_budget) {
+                    self.work.refinements += 1;
+                    let (xa, xb) = (self.exact_at(a, ea), self.exact_at(b, eb));
+                    return self
+                        .piece(a, m, End::Exact(xa), End::Exact(fm), level + 1)
+                        .or_else(|| self.piece(m, b, End::Exact(fm), End::Exact(xb), level + 1));
+                }
+            }
+        }
+        self.accepted(a, b, ea, eb, level)
     }
 
     /// A piece the adaptive check accepted (adaptive mode): its first root, with the
     /// tangent decision and the check of the root against the exact field.
-    #[allow(clippy::too_many_arguments)]
-    fn accepted<R: Real>(
-        &self,
-        ray: &RayR<R>,
-        spans: &[Span<R>],
-        active: &[u32],
-        a: R,
-        b: R,
-        pa: (R, R),
-        pb: (R, R),
-        tt: R,
-        c: [R; 4],
-        level: u32,
-        exact_ends: bool,
-        work: &mut RootWork,
-    ) -> Option<R> {
+    fn accepted(&mut self, a: R, b: R, mut ea: End<R>, mut eb: End<R>, level: u32) -> Option<R> {
+        let opts = self.solver.opts;
+        let (tt, tol) = (self.tt, self.tol);
+        let (pa, pb) = (self.value(a, &mut ea), self.value(b, &mut eb));
+        let c = bernstein(a, b, pa, pb, tt);
         let zero = a.zero_like();
-        let tol = tt * tt.lit(self.opts.refine_tol);
-        if self.opts.tangent_check && c[0] < zero && c[3] < zero && hull_max(&c) < zero {
+        let levels = opts.root_levels;
+        if opts.tangent_check && c[0] < zero && c[3] < zero && hull_max(&c) < zero {
             // Below T but within the error bound of it: a double root may hide here.
             if hull_max(&c) + tol >= zero {
-                work.tangent_roots += 1;
+                self.work.tangent_roots += 1;
                 let tp = peak(c, a, b);
-                let fp = self.exact(ray, spans, active, tp, work);
+                let fp = self.exact(tp);
                 if fp.0 < tt {
                     return None;
                 }
                 // The exact field reaches T by the peak: a crossing lies in [a, tp].
-                let (ea, _) = self.exact_ends(ray, spans, active, a, b, pa, pb, exact_ends, work);
-                let cl = bernstein(a, tp, ea, fp, tt);
-                let mut budget = 16 * self.opts.root_levels.max(1);
-                let levels = self.opts.root_levels;
-                return first_root(cl, a, tp, 0, levels, &mut budget, work, &mut |_, _| true);
+                let xa = self.exact_at(a, ea);
+                let cl = bernstein(a, tp, xa, fp, tt);
+                return isolate(cl, a, tp, levels, &mut self.work.bisections, &mut |_| true);
             }
             return None;
         }
-        let levels = self.opts.root_levels;
-        let mut budget = 16 * levels.max(1);
-        let tangent = self.opts.tangent_check;
-        let mut touch = |t: R, w: &mut RootWork| {
+        let tangent = opts.tangent_check;
+        let mut bisections = 0;
+        let r = isolate(c, a, b, levels, &mut bisections, &mut |t| {
             if !tangent {
                 return true;
             }
-            w.tangent_roots += 1;
-            self.exact(ray, spans, active, t, w).0 >= tt
-        };
-        let r = first_root(c, a, b, 0, levels, &mut budget, work, &mut touch)?;
-        if !self.opts.root_check || r <= a || level >= self.opts.max_refine {
+            self.work.tangent_roots += 1;
+            self.exact(t).0 >= tt
+        });
+        self.work.bisections += bisections;
+        let r = r?;
+        if !opts.root_check || r <= a || level >= opts.max_refine {
             return Some(r);
         }
-        let fr = self.exact(ray, spans, active, r, work);
-        if (fr.0 - tt).abs() <= tol || !work.may_split(self.opts.ray_refine_budget) {
+        let fr = self.exact(r);
+        if (fr.0 - tt).abs() <= tol || !self.work.may_split(opts.ray_refine_budget) {
             return Some(r);
         }
         // Off by more than the tolerance: split at the root, which brackets the true one.
-        work.root_checks_failed += 1;
-        work.refinements += 1;
-        let (ea, eb) = self.exact_ends(ray, spans, active, a, b, pa, pb, exact_ends, work);
-        self.piece(ray, spans, active, a, r, ea, fr, tt, level + 1, true, work)
-            .or_else(|| self.piece(ray, spans, active, r, b, fr, eb, tt, level + 1, true, work))
+        self.work.root_checks_failed += 1;
+        self.work.refinements += 1;
+        let (xa, xb) = (self.exact_at(a, ea), self.exact_at(b, eb));
+        self.piece(a, r, End::Exact(xa), End::Exact(fr), level + 1)
+            .or_else(|| self.piece(r, b, End::Exact(fr), End::Exact(xb), level + 1))
+    }
+}
+
+/// What a piece knows of the field at one of its ends.
+#[derive(Clone, Copy, Debug)]
+enum End<R> {
+    /// The sum of the active primitives' cubics on the piece between two breakpoints
+    /// ending at the given one, not formed yet (nor the nodes it needs).
+    Cubic(R),
+    /// That sum, formed.
+    Sum((R, R)),
+    /// The exact (clamped) field and `df/dt`.
+    Exact((R, R)),
+    /// The exact field, not formed yet: a long piece's split point, formed only when a
+    /// part next to it survives its bound.
+    Deferred,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::field::{Kind, Material, Skeleton};
+    use crate::units::field_bound::Bound;
+    use glam::DVec3;
+
+    /// Point primitives at `centers`, and the first hit along +z from the origin with the
+    /// given spans `(prim, ta, tb)`.
+    fn solve_points(centers: &[DVec3], spans: &[(u32, f64, f64)]) -> (Option<f64>, RootWork) {
+        let m = Material {
+            radius: 0.3,
+            roundness: 0.7,
+            color: [0.5; 3],
+        };
+        let prims: Vec<Primitive> = centers
+            .iter()
+            .map(|&center| Primitive::new(Kind::Point, Skeleton::Point { center }, m, 0.5).unwrap())
+            .collect();
+        let bounds: Vec<Bound> = prims.iter().map(Bound::new).collect();
+        let opts = Options::default();
+        let solver = RootSolver {
+            prims: &prims,
+            bounds: &bounds,
+            threshold: 0.5,
+            opts: &opts,
+        };
+        let ray = RayR {
+            origin: V3::from(DVec3::ZERO),
+            dir: V3::from(DVec3::Z),
+        };
+        let spans: Vec<Span<f64>> = spans
+            .iter()
+            .map(|&(prim, ta, tb)| Span { prim, ta, tb })
+            .collect();
+        let mut work = RootWork::default();
+        let hit = solver.solve(&ray, &spans, &mut Scratch::new(), &mut work);
+        (hit, work)
+    }
+
+    #[test]
+    fn spans_past_the_hit_cost_no_field_evaluation() {
+        let centers = [DVec3::new(0.0, 0.01, 2.0), DVec3::new(0.0, 0.01, 6.0)];
+        let (alone, w1) = solve_points(&centers, &[(0, 1.0, 3.0)]);
+        let (both, w2) = solve_points(&centers, &[(0, 1.0, 3.0), (1, 5.0, 7.0)]);
+        let t = alone.expect("the near point is hit");
+        assert!((1.6..2.0).contains(&t), "hit at {t}");
+        assert_eq!(alone, both, "a span behind the hit changes nothing");
+        assert!(w1.field_evals > 0);
+        assert_eq!(w1.field_evals, w2.field_evals);
+    }
+
+    #[test]
+    fn pieces_skipped_by_their_bound_form_no_node() {
+        // A point 3 radii off the ray: its field stays below T on the whole span.
+        let (hit, w) = solve_points(&[DVec3::new(0.9, 0.0, 2.0)], &[(0, 1.0, 3.0)]);
+        assert_eq!(hit, None);
+        assert!(w.bound_skips > 0);
+        assert_eq!(w.field_evals, 0);
     }
 }
