@@ -3,7 +3,7 @@
 //! first entry, back to front its last exit, each to `levels` halvings.
 
 use super::coefficient_transformer::{Coefs, depth_child};
-use super::envelope_tester::{outside, upper_bound, upper_bound_of};
+use super::envelope_tester::{outside, upper_bound, upper_bound_in_depth};
 use super::perturbation_max::{self, Tree};
 use crate::arith::Real;
 use crate::golden::EnvelopeTest;
@@ -73,11 +73,11 @@ fn both_ends<R: Real>(
     work: &mut DepthWork,
 ) -> Option<(u64, u64)> {
     if ctx.tree.len() == 1 && mask & 1 != 0 {
-        // A lone base quadric (no perturbations): the same steps and tests, with each
-        // level's coefficients on the stack instead of the shared scratch.
-        let base = scratch[level as usize];
-        let first = search_base(&base, ctx, level, cell, true, work)?;
-        let last = search_base(&base, ctx, level, cell, false, work)?;
+        // A lone base quadric (no perturbations): the same steps and tests, with the
+        // current cell's coefficients in registers.
+        let root = scratch[level as usize];
+        let first = search_base(scratch, root, ctx, (level, cell), true, work)?;
+        let last = search_base(scratch, root, ctx, (level, cell), false, work)?;
         return Some((first, last));
     }
     let first = search(scratch, ctx, mask, level, cell, true, work)?;
@@ -156,49 +156,91 @@ struct Search<'a, R> {
 }
 
 /// [`search`] for a shell of one live quadric: no perturbation bound, so `R` is the
-/// datapath's zero (`ctx.pert`) and the mask never changes.
+/// datapath's zero (`ctx.pert`) and the mask never changes. The same depth-first order,
+/// steps, tests and range culls, as a loop: the current cell's coefficients stay in
+/// registers, `stack[l]` keeps the path's cell at level `l` for trying its other child,
+/// and a range-culled first child is passed over without a branch (a cell that overlaps
+/// the leaves has a child that does).
 fn search_base<R: Real>(
-    parent: &Coefs<R>,
+    stack: &mut [Coefs<R>],
+    root: Coefs<R>,
     ctx: &Search<R>,
-    level: u32,
-    cell: u64,
+    (level, cell): (u32, u64),
     front: bool,
     work: &mut DepthWork,
 ) -> Option<u64> {
     let levels = ctx.levels;
+    let (lo, hi) = ctx.leaves;
     if level == levels {
         return Some(cell);
     }
-    let order: [i8; 2] = if front { [-1, 1] } else { [1, -1] };
-    let span = levels - level - 1;
-    for k in order {
-        let c = 2 * cell + if k > 0 { 1 } else { 0 };
-        if (c << span) > ctx.leaves.1 || (((c + 1) << span) - 1) < ctx.leaves.0 {
-            work.range_culls += 1;
+    // The child tried first: the near one (bit 0) from the front.
+    let first = u64::from(!front);
+    let (mut lvl, mut cell, mut cur) = (level, cell, root);
+    // Children of `cell` already tried (in the search's order).
+    let mut tried = 0u64;
+    loop {
+        let span = levels - lvl - 1;
+        // A child `c` holds no leaf of `lo..=hi` when it precedes `lo`'s ancestor at its
+        // level or follows `hi`'s.
+        let (lo_at, hi_at) = (lo >> span, hi >> span);
+        let culled = |c: u64| (c < lo_at) | (c > hi_at);
+        let next = if tried == 0 {
+            let skip = culled(2 * cell + first);
+            work.range_culls += u64::from(skip);
+            tried = 1 + u64::from(skip);
+            if skip & culled(2 * cell + (first ^ 1)) {
+                // Only where `lo > hi`: a cell that overlaps the leaves has a child that does.
+                work.range_culls += 1;
+                None
+            } else {
+                Some(first ^ u64::from(skip))
+            }
+        } else if tried == 1 {
+            tried = 2;
+            let skip = culled(2 * cell + (first ^ 1));
+            work.range_culls += u64::from(skip);
+            (!skip).then_some(first ^ 1)
+        } else {
+            None
+        };
+        let Some(bit) = next else {
+            // Both children done: back to the parent's next child.
+            if lvl == level {
+                return None;
+            }
+            lvl -= 1;
+            cur = stack[lvl as usize];
+            tried = if cell & 1 == first { 1 } else { 2 };
+            cell >>= 1;
             continue;
-        }
-        let mut child = depth_child(parent, k);
+        };
+        let k: i8 = if bit != 0 { 1 } else { -1 };
+        let mut child = depth_child(&cur, k);
         work.steps += 1;
-        let upper = if ctx.renormalize
-            && super::coefficient_transformer::renormalize(
+        let upper = if ctx.renormalize {
+            if super::coefficient_transformer::renormalize(
                 std::slice::from_mut(&mut child),
                 ctx.tree,
                 1,
             ) {
-            work.renormalizations += 1;
+                work.renormalizations += 1;
+            }
             upper_bound(&child, ctx.test)
         } else {
-            upper_bound_of(child, ctx.test)
+            // Without block floating point the column's A11, A22, A12 stay the root's.
+            upper_bound_in_depth(&child, &root, ctx.test)
         };
         work.tests += 1;
         if outside(upper, ctx.pert) {
             continue;
         }
-        if let Some(found) = search_base(&child, ctx, level + 1, c, front, work) {
-            return Some(found);
+        if lvl + 1 == levels {
+            return Some(2 * cell + bit);
         }
+        stack[lvl as usize] = cur;
+        (lvl, cell, cur, tried) = (lvl + 1, 2 * cell + bit, child, 0);
     }
-    None
 }
 
 /// Depth-first search from the cell at `level` whose coefficients are in

@@ -18,12 +18,24 @@ pub fn upper_bound<R: Real>(a: &Coefs<R>, test: EnvelopeTest) -> R {
 /// has just formed them can test them from registers.
 #[inline(always)]
 pub fn upper_bound_of<R: Real>(a: Coefs<R>, test: EnvelopeTest) -> R {
+    upper_bound_in_depth(&a, &a, test)
+}
+
+/// [`upper_bound`] of a depth cell's coefficients `a` whose `A11`, `A22` and `A12` (which
+/// a depth step leaves alone) are read from `column`, the column's root: the same
+/// operations, but a loop over depth cells sees those three terms as its invariants.
+#[inline(always)]
+pub fn upper_bound_in_depth<R: Real>(a: &Coefs<R>, column: &Coefs<R>, test: EnvelopeTest) -> R {
     let zero = a[A44].zero_like();
-    let lin =
-        a[A12].abs() + a[A13].abs() + a[A23].abs() + a[A14].abs() + a[A24].abs() + a[A34].abs();
+    let lin = column[A12].abs()
+        + a[A13].abs()
+        + a[A23].abs()
+        + a[A14].abs()
+        + a[A24].abs()
+        + a[A34].abs();
     let sq = match test {
-        EnvelopeTest::Paper => a[A11].abs() + a[A22].abs() + a[A33].abs(),
-        EnvelopeTest::Tight => a[A11].max(zero) + a[A22].max(zero) + a[A33].max(zero),
+        EnvelopeTest::Paper => column[A11].abs() + column[A22].abs() + a[A33].abs(),
+        EnvelopeTest::Tight => column[A11].max(zero) + column[A22].max(zero) + a[A33].max(zero),
     };
     a[A44] + (sq + lin)
 }
