@@ -113,6 +113,38 @@ struct Tile<R> {
     coefs: Vec<Coefs<R>>,
 }
 
+impl<R> Tile<R> {
+    fn live_shells(&self) -> LiveShells<'_, R> {
+        LiveShells {
+            live: &self.live,
+            coefs: &self.coefs,
+        }
+    }
+}
+
+/// The shells live at a tile, as the traversal keeps them: `(shell, live-perturbation
+/// mask, offset of its node coefficients in coefs)`. Shared with the test-vector walk, so
+/// both go over a tile's shells alike.
+#[derive(Clone, Copy, Debug)]
+pub struct LiveShells<'a, R> {
+    pub live: &'a [(u32, u64, u32)],
+    pub coefs: &'a [Coefs<R>],
+}
+
+impl<'a, R> LiveShells<'a, R> {
+    /// Each live shell: its index, its box shell, its mask and its node coefficients.
+    pub fn iter(
+        self,
+        setup: &'a Setup,
+    ) -> impl Iterator<Item = (u32, &'a BoxShell, u64, &'a [Coefs<R>])> + 'a {
+        self.live.iter().map(move |&(s, mask, off)| {
+            let shell = &setup.shells[s as usize];
+            let off = off as usize;
+            (s, shell, mask, &self.coefs[off..off + shell.tree.len()])
+        })
+    }
+}
+
 /// The pipeline over one scene in one arithmetic.
 pub struct Traversal<'s, R> {
     pub scene: &'s Scene,
@@ -535,22 +567,15 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
     /// the tile's box (which holds each of its pixels' boxes, so a cell culled here is
     /// outside the shell for all of them).
     fn tile_depth(&self, tile: &Tile<R>, c: &mut Counters, w: &mut Walker<R>) {
-        for &(s, mask, off) in &tile.live {
-            let shell = &self.setup.shells[s as usize];
-            let n = shell.tree.len();
-            let coefs = &tile.coefs[off as usize..off as usize + n];
-            let (_, found) = shell_depth(
-                coefs,
-                shell,
-                mask,
-                self.opts,
-                None,
-                self.dp.pert,
-                &mut w.depth,
-                &mut c.depth,
-            );
-            w.tile_depth[s as usize] = found;
-        }
+        tile_depth(
+            tile.live_shells(),
+            self.setup,
+            self.opts,
+            self.dp.pert,
+            (&mut w.depth, &mut c.depth),
+            &mut w.tile_depth,
+            |_| {},
+        );
         w.tile_searched = true;
     }
 
@@ -572,10 +597,7 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
             self.tile_depth(&tiles[l as usize], c, w);
         }
         let tile = &tiles[self.setup.levels as usize];
-        for &(s, mask, off) in &tile.live {
-            let shell = &self.setup.shells[s as usize];
-            let n = shell.tree.len();
-            let coefs = &tile.coefs[off as usize..off as usize + n];
+        for (s, shell, mask, coefs) in tile.live_shells().iter(self.setup) {
             let within = if coherence.is_some() {
                 // A shell its coherence tile culled is dropped for the tile's pixels.
                 let Some(t) = w.tile_depth[s as usize] else {
@@ -683,6 +705,43 @@ pub fn depth_leaves(shell: &BoxShell, depth_levels: u32) -> (u64, u64) {
             (leaf(e.z[0]), leaf(e.z[1]))
         }
         None => (0, (1u64 << depth_levels) - 1),
+    }
+}
+
+/// One shell's depth search as [`shell_depth`] ran it, for a caller that records it.
+#[derive(Clone, Copy, Debug)]
+pub struct Searched<'a, R> {
+    pub shell: &'a BoxShell,
+    pub coefs: &'a [Coefs<R>],
+    pub mask: u64,
+    /// The leaf cells searched.
+    pub leaves: (u64, u64),
+    pub result: Option<(u64, u64)>,
+}
+
+/// Depth coherence: a coherence tile's search of each shell live there, over the tile's
+/// box, into `intervals[shell]` (`None`: culled for the whole tile); `record` sees each
+/// search. Shared with the test-vector walk, which records them.
+#[allow(clippy::too_many_arguments)]
+pub fn tile_depth<R: Real>(
+    tile: LiveShells<'_, R>,
+    setup: &Setup,
+    opts: &Options,
+    pert: R,
+    (scratch, work): (&mut Vec<Coefs<R>>, &mut DepthWork),
+    intervals: &mut [Option<(u64, u64)>],
+    mut record: impl FnMut(&Searched<'_, R>),
+) {
+    for (s, shell, mask, coefs) in tile.iter(setup) {
+        let (leaves, result) = shell_depth(coefs, shell, mask, opts, None, pert, scratch, work);
+        intervals[s as usize] = result;
+        record(&Searched {
+            shell,
+            coefs,
+            mask,
+            leaves,
+            result,
+        });
     }
 }
 

@@ -14,7 +14,9 @@ use crate::arith::fixed::Fx;
 use crate::arith::{Real, V3};
 use crate::golden::{EnvelopeTest, Options};
 use crate::scene::Scene;
-use crate::traversal::{CHILDREN, Datapaths, Setup, coherence_level, shell_depth};
+use crate::traversal::{
+    CHILDREN, Datapaths, LiveShells, Searched, Setup, coherence_level, shell_depth, tile_depth,
+};
 use crate::units::binary_depth::DepthWork;
 use crate::units::field_bound::Bound;
 use crate::units::root_solver::{RayR, RootSolver, RootWork, Scratch, Span};
@@ -79,6 +81,31 @@ pub struct BduTx {
     pub result: Option<(u64, u64)>,
 }
 
+impl BduTx {
+    /// The transaction of one search at pixel `(px, py)` (a tile's top-left pixel for a
+    /// `tile` search; `within` a pixel's search inside its tile's interval).
+    fn new(
+        (px, py): (u32, u32),
+        (tile, within): (bool, bool),
+        opts: &Options,
+        search: &Searched<'_, Fx>,
+    ) -> Self {
+        Self {
+            px,
+            py,
+            tile,
+            within,
+            test: opts.envelope,
+            levels: opts.depth_levels,
+            nodes: search.coefs.to_vec(),
+            parents: search.shell.tree.parent.clone(),
+            mask: search.mask,
+            leaves: search.leaves,
+            result: search.result,
+        }
+    }
+}
+
 /// One pixel's root solve.
 #[derive(Clone, Debug)]
 pub struct RsTx {
@@ -106,6 +133,15 @@ pub struct Transactions {
 struct Tile {
     live: Vec<(u32, u64, u32)>,
     coefs: Vec<Coefs<Fx>>,
+}
+
+impl Tile {
+    fn live_shells(&self) -> LiveShells<'_, Fx> {
+        LiveShells {
+            live: &self.live,
+            coefs: &self.coefs,
+        }
+    }
 }
 
 /// What the walk records and where.
@@ -338,39 +374,22 @@ impl Walk<'_> {
     /// Depth coherence: the coherence tile's search of each of its live shells, over its
     /// box, as `Traversal::tile_depth` runs it (when its first pixel is reached).
     fn tile_depth(&self, (tile, x0, y0): (&Tile, u32, u32), st: &mut State) {
-        let depth_levels = self.opts.depth_levels;
         let mut dw = DepthWork::default();
-        for &(s, mask, off) in &tile.live {
-            let shell = &self.setup.shells[s as usize];
-            let n = shell.tree.len();
-            let coefs = &tile.coefs[off as usize..off as usize + n];
-            let (leaves, result) = shell_depth(
-                coefs,
-                shell,
-                mask,
-                self.opts,
-                None,
-                self.dp.pert,
-                &mut st.depth,
-                &mut dw,
-            );
-            st.tile_depth[s as usize] = result;
-            if self.take(st, Unit::BinaryDepth) {
-                st.tx.bdu.push(BduTx {
-                    px: x0,
-                    py: y0,
-                    tile: true,
-                    within: false,
-                    test: self.opts.envelope,
-                    levels: depth_levels,
-                    nodes: coefs.to_vec(),
-                    parents: shell.tree.parent.clone(),
-                    mask,
-                    leaves,
-                    result,
-                });
-            }
-        }
+        let record = self.want.contains(&Unit::BinaryDepth);
+        let bdu = &mut st.tx.bdu;
+        tile_depth(
+            tile.live_shells(),
+            self.setup,
+            self.opts,
+            self.dp.pert,
+            (&mut st.depth, &mut dw),
+            &mut st.tile_depth,
+            |search| {
+                if record && (bdu.len() as u64) < self.limit {
+                    bdu.push(BduTx::new((x0, y0), (true, false), self.opts, search));
+                }
+            },
+        );
         st.tile_searched = true;
     }
 
@@ -395,10 +414,7 @@ impl Walk<'_> {
         let want_rs = self.want.contains(&Unit::RootSolver);
         st.spans.clear();
         let mut dw = DepthWork::default();
-        for &(s, mask, off) in &tile.live {
-            let shell = &self.setup.shells[s as usize];
-            let n = shell.tree.len();
-            let coefs = &tile.coefs[off as usize..off as usize + n];
+        for (s, shell, mask, coefs) in tile.live_shells().iter(self.setup) {
             let within = coherent.is_some();
             let tile_interval = if within {
                 // A shell its coherence tile culled is dropped: no search, no transaction.
@@ -420,19 +436,16 @@ impl Walk<'_> {
                 &mut dw,
             );
             if self.take(st, Unit::BinaryDepth) {
-                st.tx.bdu.push(BduTx {
-                    px,
-                    py,
-                    tile: false,
-                    within,
-                    test: self.opts.envelope,
-                    levels: depth_levels,
-                    nodes: coefs.to_vec(),
-                    parents: shell.tree.parent.clone(),
+                let search = Searched {
+                    shell,
+                    coefs,
                     mask,
                     leaves,
                     result,
-                });
+                };
+                st.tx
+                    .bdu
+                    .push(BduTx::new((px, py), (false, within), self.opts, &search));
             }
             let Some((first, last)) = result else {
                 continue;
