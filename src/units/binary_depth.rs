@@ -304,3 +304,97 @@ fn search<R: Real>(
     }
     None
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The recursive search the loop replaced, kept as its reference.
+    fn reference<R: Real>(
+        parent: &Coefs<R>,
+        ctx: &Search<R>,
+        (level, cell): (u32, u64),
+        front: bool,
+        work: &mut DepthWork,
+    ) -> Option<u64> {
+        if level == ctx.levels {
+            return Some(cell);
+        }
+        let order: [i8; 2] = if front { [-1, 1] } else { [1, -1] };
+        let span = ctx.levels - level - 1;
+        for k in order {
+            let c = 2 * cell + u64::from(k > 0);
+            if (c << span) > ctx.leaves.1 || (((c + 1) << span) - 1) < ctx.leaves.0 {
+                work.range_culls += 1;
+                continue;
+            }
+            let child = depth_child(parent, k);
+            work.steps += 1;
+            work.tests += 1;
+            if outside(upper_bound(&child, ctx.test), ctx.pert) {
+                continue;
+            }
+            if let Some(found) = reference(&child, ctx, (level + 1, c), front, work) {
+                return Some(found);
+            }
+        }
+        None
+    }
+
+    /// The loop visits the cells of the recursion in its order: the same ends and the same
+    /// steps, tests and range culls, for either envelope test, any depth range (also an
+    /// empty one, `lo > hi`) and any start.
+    #[test]
+    fn lone_quadric_search_is_the_recursion() {
+        let mut s = 5u64;
+        let mut r = || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            s >> 11
+        };
+        let tree = Tree { parent: vec![0] };
+        let mut stack = Vec::new();
+        let mut found = 0;
+        for i in 0..4000 {
+            let unit = |x: u64| (x as f64 / (1u64 << 53) as f64) * 2.0 - 1.0;
+            let mut q: Coefs<f64> = std::array::from_fn(|_| unit(r()));
+            // Mostly negative at the centre, so that many columns miss the shell.
+            q[9] -= 3.0;
+            let levels = 1 + (r() % 10) as u32;
+            let cells = 1u64 << levels;
+            let (a, b) = (r() % cells, r() % cells);
+            let leaves = if i % 17 == 0 {
+                (a.max(b), a.min(b))
+            } else {
+                (a.min(b), a.max(b))
+            };
+            let test = if i % 2 == 0 {
+                EnvelopeTest::Tight
+            } else {
+                EnvelopeTest::Paper
+            };
+            let ctx = Search {
+                tree: &tree,
+                levels,
+                leaves,
+                test,
+                renormalize: false,
+                pert: 0.0,
+            };
+            let level = (r() % u64::from(levels + 1)) as u32;
+            let cell = leaves.0.min(cells - 1) >> (levels - level);
+            stack.resize(levels as usize + 1, q);
+            for front in [true, false] {
+                let (mut w0, mut w1) = (DepthWork::default(), DepthWork::default());
+                let want = reference(&q, &ctx, (level, cell), front, &mut w0);
+                let got = search_base(&mut stack, q, &ctx, (level, cell), front, &mut w1);
+                assert_eq!(got, want, "case {i}");
+                assert_eq!(w1, w0, "case {i}");
+                found += usize::from(got.is_some());
+            }
+        }
+        // Both outcomes occur often enough for the comparison to mean something.
+        assert!(found > 1000 && found < 7000, "{found} of 8000 found");
+    }
+}
