@@ -426,6 +426,7 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
         let mut scratch = Walker {
             depth: Vec::new(),
             spans: Vec::new(),
+            weights: Vec::new(),
             root: Scratch::new(),
             tile_depth: vec![None; self.setup.shells.len()],
             tile_searched: false,
@@ -671,7 +672,8 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
         let t = t.to_f64();
         let p = ray.at(t);
         let mut grad = DVec3::ZERO;
-        let mut weights = Vec::with_capacity(w.spans.len());
+        let weights = &mut w.weights;
+        weights.clear();
         for s in &w.spans {
             if s.ta.to_f64() <= t && t <= s.tb.to_f64() {
                 let (f, g) = self.scene.primitives[s.prim as usize].field_grad(p);
@@ -682,7 +684,7 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
         let normal = (-grad).normalize_or_zero();
         px.t = t;
         px.normal = normal;
-        px.rgb = crate::frame::shade(self.scene, normal, &weights);
+        px.rgb = crate::frame::shade(self.scene, normal, weights);
     }
 }
 
@@ -801,6 +803,8 @@ pub fn shell_depth<R: Real>(
 struct Walker<R> {
     depth: Vec<Coefs<R>>,
     spans: Vec<Span<R>>,
+    /// A hit's shading weights `(primitive, field)`, reused pixel to pixel.
+    weights: Vec<(usize, f64)>,
     root: Scratch<R>,
     /// Depth coherence: per shell, the current coherence tile's depth interval (`None`:
     /// culled for the whole tile); valid for the shells live at that tile once
