@@ -40,8 +40,18 @@ struct Args {
     runs: u32,
 }
 
-fn main() -> Result<()> {
-    let args = Args::parse();
+fn main() -> std::process::ExitCode {
+    match run(Args::parse()) {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            // One line, the scene named: the user fixes the input and runs again.
+            eprintln!("fidget-compare: {e}");
+            std::process::ExitCode::from(2)
+        }
+    }
+}
+
+fn run(args: Args) -> Result<()> {
     let scene = Scene::load(&args.scene)
         .map_err(|e| anyhow::anyhow!("{e}"))?
         .with_size(args.size, args.size);
@@ -107,7 +117,9 @@ fn main() -> Result<()> {
     }
     let p99 = |v: &mut Vec<f64>| {
         v.sort_by(f64::total_cmp);
-        v.get((v.len() as f64 * 0.99) as usize).copied().unwrap_or(0.0)
+        v.get((v.len() as f64 * 0.99) as usize)
+            .copied()
+            .unwrap_or(0.0)
     };
     let n = (args.size * args.size) as f64;
     println!(
@@ -155,7 +167,7 @@ fn total_field(scene: &Scene) -> Result<Tree> {
             + (y.clone() - c.y as f32).square()
             + (z.clone() - c.z as f32).square();
         let q = d2 * (p.s * p.s) as f32 + 1.0f32;
-        sum = sum + Tree::constant(p.w as f32) / q.square();
+        sum += Tree::constant(p.w as f32) / q.square();
     }
     Ok(Tree::constant(scene.threshold as f32) - sum)
 }
