@@ -608,32 +608,19 @@ fn binary_depth_vectors_replay_on_the_hw_model_with_and_without_depth_coherence(
                     "transaction {k}: a pixel search before its tile's"
                 );
             }
-            let args = (g("mask"), g("levels") as u32, (g("leaf_lo"), g("leaf_hi")));
-            let modes = (test, options.renormalize);
+            let query = binary_depth::Query {
+                tree: &tree,
+                mask: g("mask"),
+                levels: g("levels") as u32,
+                leaves: (g("leaf_lo"), g("leaf_hi")),
+                test,
+                renormalize: options.renormalize,
+                pert: dp.pert,
+            };
             let got = if inside {
-                binary_depth::interval_within(
-                    &coefs,
-                    &tree,
-                    args.0,
-                    args.1,
-                    args.2,
-                    modes,
-                    dp.pert,
-                    &mut scratch,
-                    &mut work,
-                )
+                query.interval_within(&coefs, &mut scratch, &mut work)
             } else {
-                binary_depth::interval(
-                    &coefs,
-                    &tree,
-                    args.0,
-                    args.1,
-                    args.2,
-                    modes,
-                    dp.pert,
-                    &mut scratch,
-                    &mut work,
-                )
+                query.interval(&coefs, &mut scratch, &mut work)
             };
             let want = (get(&v.resp, r, "found") == 1)
                 .then(|| (get(&v.resp, r, "first"), get(&v.resp, r, "last")));

@@ -587,7 +587,6 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
         c.pixels_reached += 1;
         let ray = self.setup.ray(i, j);
         let depth_levels = self.opts.depth_levels;
-        let cells = (1u64 << depth_levels) as f64;
         let fp = self.dp.field;
         w.spans.clear();
         let before = c.depth;
@@ -618,17 +617,10 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
                 &mut w.depth,
                 &mut c.depth,
             );
-            let Some((first, last)) = found else {
+            let Some((ta, tb)) = found.and_then(|f| self.setup.depth_span(&ray, f, depth_levels))
+            else {
                 continue;
             };
-            let z0 = -1.0 + 2.0 * first as f64 / cells;
-            let z1 = -1.0 + 2.0 * (last + 1) as f64 / cells;
-            let ta = self.setup.t_at_ndc(&ray, z0).max(ray.t_near);
-            let tb = self.setup.t_at_ndc(&ray, z1).min(ray.t_far);
-            #[allow(clippy::neg_cmp_op_on_partial_ord)] // NaN-safe: a NaN bound skips too
-            if !(tb > ta) {
-                continue;
-            }
             for &p in &shell.primitives {
                 w.spans.push(Span {
                     prim: p,
@@ -765,36 +757,20 @@ pub fn shell_depth<R: Real>(
 ) -> ((u64, u64), Option<(u64, u64)>) {
     let levels = opts.depth_levels;
     let leaves = depth_leaves(shell, levels);
-    let modes = (opts.envelope, opts.renormalize);
+    let mut query = binary_depth::Query {
+        tree: &shell.tree,
+        mask,
+        levels,
+        leaves,
+        test: opts.envelope,
+        renormalize: opts.renormalize,
+        pert,
+    };
     match within {
-        None => {
-            let found = binary_depth::interval(
-                coefs,
-                &shell.tree,
-                mask,
-                levels,
-                leaves,
-                modes,
-                pert,
-                scratch,
-                work,
-            );
-            (leaves, found)
-        }
+        None => (leaves, query.interval(coefs, scratch, work)),
         Some((f, l)) => {
-            let cut = (leaves.0.max(f), leaves.1.min(l));
-            let found = binary_depth::interval_within(
-                coefs,
-                &shell.tree,
-                mask,
-                levels,
-                cut,
-                modes,
-                pert,
-                scratch,
-                work,
-            );
-            (cut, found)
+            query.leaves = (leaves.0.max(f), leaves.1.min(l));
+            (query.leaves, query.interval_within(coefs, scratch, work))
         }
     }
 }

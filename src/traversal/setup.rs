@@ -121,6 +121,23 @@ impl Setup {
     pub fn t_at_ndc(&self, ray: &Ray, zn: f64) -> f64 {
         self.camera.t_at_eye_z(ray, self.camera.ndc_to_eye_z(zn))
     }
+
+    /// The stretch `(ta, tb)` of `ray` over the leaf cells `first..=last` of a depth tree
+    /// `levels` deep, clipped to the ray's near and far; `None` unless `tb > ta` (also for
+    /// NaN): the span the root solver gets for each primitive of the shell.
+    pub fn depth_span(
+        &self,
+        ray: &Ray,
+        (first, last): (u64, u64),
+        levels: u32,
+    ) -> Option<(f64, f64)> {
+        let cells = (1u64 << levels) as f64;
+        let z0 = -1.0 + 2.0 * first as f64 / cells;
+        let z1 = -1.0 + 2.0 * (last + 1) as f64 / cells;
+        let ta = self.t_at_ndc(ray, z0).max(ray.t_near);
+        let tb = self.t_at_ndc(ray, z1).min(ray.t_far);
+        (tb.partial_cmp(&ta) == Some(std::cmp::Ordering::Greater)).then_some((ta, tb))
+    }
 }
 
 /// The shell's world box projected into the root box, as pixel and depth ranges; `None`

@@ -23,33 +23,87 @@ pub struct DepthWork {
     pub renormalizations: u64,
 }
 
-/// The shell's depth interval in a pixel's column, as leaf-cell indices
-/// `(first, last)` at depth `levels` (cell `c` spans NDC depth
-/// `[-1 + 2c/2^levels, -1 + 2(c+1)/2^levels]`), or `None` if every leaf is culled.
-/// `leaves` restricts the search to the leaf cells `leaves.0..=leaves.1` (the shell's
-/// depth range); cells wholly outside it are culled without a transform.
-#[allow(clippy::too_many_arguments)]
-pub fn interval<R: Real>(
-    coefs: &[Coefs<R>],
-    tree: &Tree,
-    mask: u64,
-    levels: u32,
-    leaves: (u64, u64),
-    (test, renormalize): (EnvelopeTest, bool),
-    pert: R,
-    scratch: &mut Vec<Coefs<R>>,
-    work: &mut DepthWork,
-) -> Option<(u64, u64)> {
-    load_root(coefs, tree.len(), levels, scratch);
-    let ctx = Search {
-        tree,
-        levels,
-        leaves,
-        test,
-        renormalize,
-        pert,
-    };
-    both_ends(scratch, &ctx, mask, (0, 0), work)
+/// One shell's depth search in one column: what stays fixed while it runs. The
+/// traversal, the vector walk and the RTL test bench build it once and ask for the
+/// column's interval ([`Query::interval`]) or, below a tile that already searched,
+/// the restricted one ([`Query::interval_within`]).
+pub struct Query<'a, R> {
+    /// The shell's free-form tree.
+    pub tree: &'a Tree,
+    /// Live quadrics of the tree at the column's root.
+    pub mask: u64,
+    /// Depth levels of the search (leaf cells `0..2^levels`).
+    pub levels: u32,
+    /// The leaf cells searched, `(lo, hi)` inclusive (the shell's depth range, or the
+    /// tile's interval inside it); cells wholly outside are culled without a transform.
+    pub leaves: (u64, u64),
+    /// Which envelope test decides a cell.
+    pub test: EnvelopeTest,
+    /// Block floating point after each step.
+    pub renormalize: bool,
+    /// The perturbation bound's datapath zero (the format the search runs in).
+    pub pert: R,
+}
+
+impl<R: Real> Query<'_, R> {
+    /// The shell's depth interval in the column whose root coefficients are `coefs`, as
+    /// leaf-cell indices `(first, last)` at depth `levels` (cell `c` spans NDC depth
+    /// `[-1 + 2c/2^levels, -1 + 2(c+1)/2^levels]`), or `None` if every leaf is culled.
+    pub fn interval(
+        &self,
+        coefs: &[Coefs<R>],
+        scratch: &mut Vec<Coefs<R>>,
+        work: &mut DepthWork,
+    ) -> Option<(u64, u64)> {
+        load_root(coefs, self.tree.len(), self.levels, scratch);
+        both_ends(scratch, self, self.mask, (0, 0), work)
+    }
+
+    /// [`Query::interval`] for a pixel whose quadtree tile already bounded the shell to
+    /// `leaves` (the tile's own search, a box containing the pixel's): the search starts
+    /// at the deepest depth cell holding all of `leaves`, whose coefficients are stepped
+    /// down the path from the pixel's root without envelope tests (skipping a test only
+    /// culls less). The path's steps are counted as depth steps, not tests.
+    pub fn interval_within(
+        &self,
+        coefs: &[Coefs<R>],
+        scratch: &mut Vec<Coefs<R>>,
+        work: &mut DepthWork,
+    ) -> Option<(u64, u64)> {
+        let (lo, hi) = self.leaves;
+        let (levels, mask, tree) = (self.levels, self.mask, self.tree);
+        if lo > hi || levels == 0 {
+            return None;
+        }
+        // Depth level of the common ancestor of `lo` and `hi`, and its index there.
+        let differ = (64 - (lo ^ hi).leading_zeros()).min(levels);
+        let start = levels - differ;
+        let cell = lo >> differ;
+        let n = tree.len();
+        load_root(coefs, n, levels, scratch);
+        for l in 0..start {
+            let k: i8 = if (cell >> (start - 1 - l)) & 1 != 0 {
+                1
+            } else {
+                -1
+            };
+            let (head, tail) = scratch.split_at_mut((l as usize + 1) * n);
+            let parent = &head[l as usize * n..];
+            let child = &mut tail[..n];
+            for q in 0..n {
+                child[q] = if mask & (1 << q) != 0 {
+                    depth_child(&parent[q], k)
+                } else {
+                    parent[q]
+                };
+            }
+            work.steps += 1;
+            if self.renormalize && super::coefficient_transformer::renormalize(child, tree, mask) {
+                work.renormalizations += 1;
+            }
+        }
+        both_ends(scratch, self, mask, (start, cell), work)
+    }
 }
 
 /// Put the pixel's root coefficients at level 0 of `scratch`, grown to `levels + 1`
@@ -67,7 +121,7 @@ fn load_root<R: Real>(coefs: &[Coefs<R>], n: usize, levels: u32, scratch: &mut V
 /// at `scratch[level * n ..]`.
 fn both_ends<R: Real>(
     scratch: &mut [Coefs<R>],
-    ctx: &Search<R>,
+    ctx: &Query<R>,
     mask: u64,
     (level, cell): (u32, u64),
     work: &mut DepthWork,
@@ -85,76 +139,6 @@ fn both_ends<R: Real>(
     Some((first, last))
 }
 
-/// [`interval`] for a pixel whose quadtree tile already bounded the shell to the leaf
-/// cells `leaves` (the tile's own depth search, a box containing the pixel's): the pixel's
-/// search starts at the deepest depth cell holding all of `leaves`, whose coefficients
-/// are stepped down the path from the pixel's root without envelope tests (skipping a
-/// test only culls less), and cells outside `leaves` are culled by range as in
-/// [`interval`]. The path's steps are counted as depth steps, not tests.
-#[allow(clippy::too_many_arguments)]
-pub fn interval_within<R: Real>(
-    coefs: &[Coefs<R>],
-    tree: &Tree,
-    mask: u64,
-    levels: u32,
-    leaves: (u64, u64),
-    (test, renormalize): (EnvelopeTest, bool),
-    pert: R,
-    scratch: &mut Vec<Coefs<R>>,
-    work: &mut DepthWork,
-) -> Option<(u64, u64)> {
-    let (lo, hi) = leaves;
-    if lo > hi || levels == 0 {
-        return None;
-    }
-    // Depth level of the common ancestor of `lo` and `hi`, and its index there.
-    let differ = (64 - (lo ^ hi).leading_zeros()).min(levels);
-    let start = levels - differ;
-    let cell = lo >> differ;
-    let n = tree.len();
-    load_root(coefs, n, levels, scratch);
-    for l in 0..start {
-        let k: i8 = if (cell >> (start - 1 - l)) & 1 != 0 {
-            1
-        } else {
-            -1
-        };
-        let (head, tail) = scratch.split_at_mut((l as usize + 1) * n);
-        let parent = &head[l as usize * n..];
-        let child = &mut tail[..n];
-        for q in 0..n {
-            child[q] = if mask & (1 << q) != 0 {
-                depth_child(&parent[q], k)
-            } else {
-                parent[q]
-            };
-        }
-        work.steps += 1;
-        if renormalize && super::coefficient_transformer::renormalize(child, tree, mask) {
-            work.renormalizations += 1;
-        }
-    }
-    let ctx = Search {
-        tree,
-        levels,
-        leaves,
-        test,
-        renormalize,
-        pert,
-    };
-    both_ends(scratch, &ctx, mask, (start, cell), work)
-}
-
-/// What stays fixed during one search.
-struct Search<'a, R> {
-    tree: &'a Tree,
-    levels: u32,
-    leaves: (u64, u64),
-    test: EnvelopeTest,
-    renormalize: bool,
-    pert: R,
-}
-
 /// [`search`] for a shell of one live quadric: no perturbation bound, so `R` is the
 /// datapath's zero (`ctx.pert`) and the mask never changes. The same depth-first order,
 /// steps, tests and range culls, as a loop: the current cell's coefficients stay in
@@ -164,7 +148,7 @@ struct Search<'a, R> {
 fn search_base<R: Real>(
     stack: &mut [Coefs<R>],
     root: Coefs<R>,
-    ctx: &Search<R>,
+    ctx: &Query<R>,
     (level, cell): (u32, u64),
     front: bool,
     work: &mut DepthWork,
@@ -247,7 +231,7 @@ fn search_base<R: Real>(
 /// `scratch[level*n ..]`; near child first when `front`.
 fn search<R: Real>(
     scratch: &mut [Coefs<R>],
-    ctx: &Search<R>,
+    ctx: &Query<R>,
     mask: u64,
     level: u32,
     cell: u64,
@@ -312,7 +296,7 @@ mod tests {
     /// The recursive search the loop replaced, kept as its reference.
     fn reference<R: Real>(
         parent: &Coefs<R>,
-        ctx: &Search<R>,
+        ctx: &Query<R>,
         (level, cell): (u32, u64),
         front: bool,
         work: &mut DepthWork,
@@ -374,8 +358,9 @@ mod tests {
             } else {
                 EnvelopeTest::Paper
             };
-            let ctx = Search {
+            let ctx = Query {
                 tree: &tree,
+                mask: 1,
                 levels,
                 leaves,
                 test,

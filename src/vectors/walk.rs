@@ -409,7 +409,6 @@ impl Walk<'_> {
         }
         let ray = self.setup.ray(px, py);
         let depth_levels = self.opts.depth_levels;
-        let cells = (1u64 << depth_levels) as f64;
         let fp = self.dp.field;
         let want_rs = self.want.contains(&Unit::RootSolver);
         st.spans.clear();
@@ -447,20 +446,13 @@ impl Walk<'_> {
                     .bdu
                     .push(BduTx::new((px, py), (false, within), self.opts, &search));
             }
-            let Some((first, last)) = result else {
-                continue;
-            };
             if !want_rs {
                 continue;
             }
-            let z0 = -1.0 + 2.0 * first as f64 / cells;
-            let z1 = -1.0 + 2.0 * (last + 1) as f64 / cells;
-            let ta = self.setup.t_at_ndc(&ray, z0).max(ray.t_near);
-            let tb = self.setup.t_at_ndc(&ray, z1).min(ray.t_far);
-            // As the traversal: no span unless tb > ta (false for NaN too).
-            if tb.partial_cmp(&ta) != Some(std::cmp::Ordering::Greater) {
+            let Some((ta, tb)) = result.and_then(|f| self.setup.depth_span(&ray, f, depth_levels))
+            else {
                 continue;
-            }
+            };
             for &p in &shell.primitives {
                 st.spans.push(Span {
                     prim: p,
