@@ -524,13 +524,10 @@ impl<R: Real> RayCtx<'_, '_, R> {
     fn exact(&mut self, t: R) -> (R, R) {
         let zero = t.zero_like();
         let mut sum = (zero, zero);
-        let (prims, bounds) = (self.solver.prims, self.solver.bounds);
-        for &k in &self.active {
-            let i = self.spans[k as usize].prim as usize;
-            let (f, d) = eval_clamped(&prims[i], &bounds[i], self.ray, t, self.cap, self.work);
+        for i in 0..self.active.len() {
+            let (f, d) = self.eval(self.active[i] as usize, t);
             sum = (sum.0 + f, sum.1 + d);
         }
-        self.work.field_evals += self.active.len() as u64;
         sum
     }
 
