@@ -363,35 +363,44 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
             frontier = next;
         }
         // Each block's datapath counters travel with its result to this thread, so the
-        // render counts its own work only, whichever worker ran the block.
-        let results: Vec<(Block, stats::Tally)> = frontier
-            .par_iter()
-            .map(|(bx, by, tile)| {
-                let outer = stats::take_tally();
-                let b = self.block(block_level, *bx, *by, tile, record);
-                let mine = stats::take_tally();
-                stats::absorb(&outer);
-                (b, mine)
-            })
-            .collect();
-        for (b, tally) in results {
-            stats::absorb(&tally);
-            total.add(&b.counters);
-            for dy in 0..b.h {
-                for dx in 0..b.w {
-                    *frame.at_mut(b.x0 + dx, b.y0 + dy) = b.pixels[(dy * b.w + dx) as usize];
+        // render counts its own work only, whichever worker ran the block. Blocks run a
+        // batch at a time and each batch is copied into the frame in block order before
+        // the next starts, so at most one batch of block buffers lives beside the frame
+        // (memory follows the image once, not twice) and the result is the same whatever
+        // the thread count.
+        let batch = 16 * rayon::current_num_threads().max(1);
+        for blocks in frontier.chunks(batch) {
+            let results: Vec<(Block, stats::Tally)> = blocks
+                .par_iter()
+                .map(|(bx, by, tile)| {
+                    let outer = stats::take_tally();
+                    let b = self.block(block_level, *bx, *by, tile, record);
+                    let mine = stats::take_tally();
+                    stats::absorb(&outer);
+                    (b, mine)
+                })
+                .collect();
+            for (b, tally) in results {
+                stats::absorb(&tally);
+                total.add(&b.counters);
+                for dy in 0..b.h {
+                    let row = (dy * b.w) as usize;
+                    let at = (b.y0 + dy) as usize * w as usize + b.x0 as usize;
+                    frame.pixels[at..at + b.w as usize]
+                        .copy_from_slice(&b.pixels[row..row + b.w as usize]);
                 }
-            }
-            if let Some(t) = tree.as_mut() {
-                for (l, tx, ty, work) in b.tiles.unwrap_or_default() {
-                    let i = t.tile_index(l, tx, ty);
-                    t.tiles[l as usize][i] = work;
-                }
-                if let Some(pw) = b.pixel_work {
-                    for dy in 0..b.h {
-                        let i = t.pixel_index(b.x0, b.y0 + dy);
-                        let row = (dy * b.w) as usize;
-                        t.pixels[i..i + b.w as usize].copy_from_slice(&pw[row..row + b.w as usize]);
+                if let Some(t) = tree.as_mut() {
+                    for (l, tx, ty, work) in b.tiles.unwrap_or_default() {
+                        let i = t.tile_index(l, tx, ty);
+                        t.tiles[l as usize][i] = work;
+                    }
+                    if let Some(pw) = b.pixel_work {
+                        for dy in 0..b.h {
+                            let i = t.pixel_index(b.x0, b.y0 + dy);
+                            let row = (dy * b.w) as usize;
+                            t.pixels[i..i + b.w as usize]
+                                .copy_from_slice(&pw[row..row + b.w as usize]);
+                        }
                     }
                 }
             }
