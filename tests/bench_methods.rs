@@ -91,8 +91,30 @@ fn every_method_draws_what_the_reference_draws() {
             .unwrap()
             .with_size(size, size);
         let range = scene.camera.far - scene.camera.near;
-        let report = bench::run(&scene, &Method::ALL, &bench::Options::default()).unwrap();
+        let mut stages = Vec::new();
+        let report = bench::run_with(&scene, &Method::ALL, &bench::Options::default(), |s| {
+            stages.push(s)
+        })
+        .unwrap();
         assert_eq!(report.methods.len(), 3);
+        // Every step is announced once, in order; the march's bound holds.
+        assert_eq!(stages[..2], [bench::Stage::Shells, bench::Stage::Reference]);
+        let announced: Vec<Method> = stages[2..]
+            .iter()
+            .map(|s| match s {
+                bench::Stage::Method(m, _) => *m,
+                other => panic!("{name}: unexpected stage {other}"),
+            })
+            .collect();
+        assert_eq!(announced, Method::ALL);
+        let Some(bench::Stage::Method(_, Some(bound))) = stages.get(2) else {
+            panic!("{name}: the march announced no bound");
+        };
+        assert!(
+            report.methods[0].field_evals <= *bound,
+            "{name}: march spent {} evaluations, bound {bound}",
+            report.methods[0].field_evals
+        );
         for r in &report.methods {
             assert!(r.pixels_hit > 0, "{name} {}: nothing drawn", r.method);
             assert!(

@@ -43,6 +43,35 @@ pub fn step(scene: &Scene, ray: &Ray, opts: &Options) -> f64 {
         .max((ray.t_far - ray.t_near) / opts.max_steps.max(1) as f64)
 }
 
+/// An upper bound of the field evaluations [`render`] spends: every ray's steps from near
+/// to far (rays stop at their hit, so the real count is lower) and a full bisection, each
+/// over every primitive.
+pub fn max_evals(scene: &Scene, opts: &Options) -> u64 {
+    let (w, h) = (scene.image.width, scene.image.height);
+    let cam = Camera::new(&scene.camera, w, h);
+    // The steps of the rays through the corners and the centre: the most of them.
+    let steps = [
+        (0, 0),
+        (w - 1, 0),
+        (0, h - 1),
+        (w - 1, h - 1),
+        (w / 2, h / 2),
+    ]
+    .into_iter()
+    .map(|(i, j)| {
+        let ray = cam.ray(i, j);
+        ((ray.t_far - ray.t_near) / step(scene, &ray, opts)).ceil() as u64 + 1
+    })
+    .max()
+    .unwrap_or(0);
+    // A bracket of at most the depth range halves to BISECTION_TOL of it.
+    let bisection = (1.0 / BISECTION_TOL).log2().ceil() as u64 + 1;
+    let steps = steps + bisection;
+    steps
+        .saturating_mul(w as u64 * h as u64)
+        .saturating_mul(scene.primitives.len() as u64)
+}
+
 /// The total field at `p`; counts one evaluation per primitive.
 fn total(scene: &Scene, p: glam::DVec3, evals: &mut u64) -> f64 {
     let q = V3::from(p);

@@ -185,17 +185,57 @@ pub fn render(
     }
 }
 
+/// A step of [`run_with`], announced before it starts: a long comparison (the march on a
+/// big scene runs for minutes) tells its user what it is doing and how much is left.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Stage {
+    /// Building the automatic shells.
+    Shells,
+    /// The reference render (the judge).
+    Reference,
+    /// One method; for the march, at most this many field evaluations
+    /// ([`march::max_evals`]).
+    Method(Method, Option<u64>),
+}
+
+impl std::fmt::Display for Stage {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Stage::Shells => f.write_str("building shells"),
+            Stage::Reference => f.write_str("reference render"),
+            Stage::Method(m, None) => write!(f, "{m}"),
+            Stage::Method(m, Some(n)) => {
+                write!(f, "{m} (at most {n:.2e} field evaluations)", n = *n as f64)
+            }
+        }
+    }
+}
+
 /// Render `scene` with the reference and with each of `methods`, and compare.
 pub fn run(scene: &Scene, methods: &[Method], opts: &Options) -> Result<Report, crate::Error> {
+    run_with(scene, methods, opts, |_| {})
+}
+
+/// [`run`], calling `stage` as each step starts.
+pub fn run_with(
+    scene: &Scene,
+    methods: &[Method],
+    opts: &Options,
+    mut stage: impl FnMut(Stage),
+) -> Result<Report, crate::Error> {
+    stage(Stage::Shells);
     let start = Instant::now();
     let shells = crate::shell::scene_shells(scene);
     let shells_ms = ms(start);
+    stage(Stage::Reference);
     let start = Instant::now();
     let (judge, _) = reference::render_with(scene, &opts.reference);
     let reference_ms = ms(start);
     let range = scene.camera.far - scene.camera.near;
     let mut rows = Vec::new();
     for &m in methods {
+        let bound = (m == Method::March).then(|| march::max_evals(scene, &opts.march));
+        stage(Stage::Method(m, bound));
         let start = Instant::now();
         let (frame, work) = render(scene, m, opts)?;
         let wall_ms = ms(start);

@@ -4,6 +4,7 @@
 use super::render::{SizeArgs, write_json};
 use convpipe::Error;
 use convpipe::bench::{self, Method, MethodResult};
+use std::io::IsTerminal;
 use std::path::PathBuf;
 
 /// Arguments of `convpipe bench-methods`.
@@ -48,7 +49,26 @@ pub fn run(args: Args) -> Result<i32, Error> {
     };
     let mut opts = bench::Options::default();
     opts.march.steps_per_feature = args.march_steps;
-    let report = bench::run(&scene, &methods, &opts)?;
+    // On a terminal, a spinner names the step running and its elapsed time; stdout keeps
+    // the table alone.
+    let bar = std::io::stderr().is_terminal().then(|| {
+        let b = indicatif::ProgressBar::new_spinner();
+        b.set_style(
+            indicatif::ProgressStyle::with_template("{spinner} {msg} {elapsed}")
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_spinner()),
+        );
+        b.enable_steady_tick(std::time::Duration::from_millis(120));
+        b
+    });
+    let report = bench::run_with(&scene, &methods, &opts, |stage| {
+        if let Some(b) = &bar {
+            b.set_message(stage.to_string());
+            b.reset_elapsed();
+        }
+    })?;
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
     print!("{}", report.table());
     if let Some(p) = &args.json {
         write_json(
