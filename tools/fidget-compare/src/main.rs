@@ -3,18 +3,21 @@
 //! fidget (github.com/mkeeter/fidget) renders an implicit surface `f(x, y, z) < 0` into a
 //! heightmap: JIT-compiled `f32` code, interval arithmetic that proves tiles of the voxel
 //! column empty or full, then point evaluation of the voxels left. We give it the scene's
-//! total field `T − Σ wᵢ F(sᵢ |p − cᵢ|)` in the camera's NDC cube (so its voxel columns are
-//! our pixels' rays and its voxels our depth cells) and compare its depth and coverage with
+//! total field `T − Σ wᵢ Fᵢ(p; sᵢ)` in the camera's NDC cube (so its voxel columns are our
+//! pixels' rays and its voxels our depth cells) and compare its depth and coverage with
 //! the golden model's, and the two wall times, each from the scene to the image.
 //!
-//! Point primitives only (their closed form is arithmetic; fidget has no atan2 interval
-//! bounds tight enough for the others to be a fair comparison): `scenes/fig1.toml`,
-//! `scenes/uniform.toml`.
+//! Every primitive kind (point, segment, arc, triangle, plane) is a closed form in
+//! [`fields`]; before rendering, [`check`] compares each with convpipe's own field at
+//! sample points and stops if they disagree. Shells (the scenes' `ellipsoid` bases and
+//! perturbations) are not fields and fidget gets none: it renders the untruncated sum.
+
+mod check;
+mod fields;
 
 use anyhow::{Context, Result, bail};
 use clap::Parser;
 use convpipe::camera::Camera;
-use convpipe::field::Skeleton;
 use convpipe::scene::Scene;
 use fidget::context::Tree;
 use fidget::jit::JitShape;
@@ -27,7 +30,7 @@ use std::time::Instant;
 /// Command line.
 #[derive(Parser)]
 struct Args {
-    /// A scene of point primitives.
+    /// A scene.
     scene: PathBuf,
     /// Image width and height (square).
     #[arg(long, default_value_t = 1024)]
@@ -38,6 +41,15 @@ struct Args {
     /// Timed runs of each renderer; the best is reported.
     #[arg(long, default_value_t = 3)]
     runs: u32,
+    /// Field check: sample points per primitive.
+    #[arg(long, default_value_t = 4000)]
+    check_samples: usize,
+    /// Field check: at most this many primitives of each kind (evenly spread).
+    #[arg(long, default_value_t = 16)]
+    check_per_kind: usize,
+    /// Run the field check only, no rendering.
+    #[arg(long)]
+    check_only: bool,
 }
 
 fn main() -> std::process::ExitCode {
@@ -55,8 +67,12 @@ fn run(args: Args) -> Result<()> {
     let scene = Scene::load(&args.scene)
         .map_err(|e| anyhow::anyhow!("{e}"))?
         .with_size(args.size, args.size);
+    field_check(&scene, &args)?;
+    if args.check_only {
+        return Ok(());
+    }
     let cam = Camera::new(&scene.camera, args.size, args.size);
-    let field = total_field(&scene)?;
+    let field = total_field(&scene);
     let model = ndc_cube_to_world(&cam, args.size, args.depth);
 
     // fidget: build (JIT) and render, best of `runs`.
@@ -123,7 +139,7 @@ fn run(args: Args) -> Result<()> {
     };
     let n = (args.size * args.size) as f64;
     println!(
-        "{}: {} points, {}² pixels, fidget {} voxels per column",
+        "{}: {} primitives, {}² pixels, fidget {} voxels per column",
         scene.name,
         scene.primitives.len(),
         args.size,
@@ -151,25 +167,59 @@ fn run(args: Args) -> Result<()> {
     Ok(())
 }
 
-/// `T − Σ wᵢ / (1 + sᵢ² |p − cᵢ|²)²`: negative inside, as fidget expects.
-fn total_field(scene: &Scene) -> Result<Tree> {
-    let (x, y, z) = Tree::axes();
+/// `T − Σ fᵢ`: negative inside, as fidget expects.
+fn total_field(scene: &Scene) -> Tree {
     let mut sum = Tree::constant(0.0);
-    for (i, p) in scene.primitives.iter().enumerate() {
-        let Skeleton::Point { center: c } = p.skeleton else {
-            bail!(
-                "{}: primitive {i} is a {}: this comparison takes point primitives only",
-                scene.source.display(),
-                p.declared.name()
-            );
-        };
-        let d2 = (x.clone() - c.x as f32).square()
-            + (y.clone() - c.y as f32).square()
-            + (z.clone() - c.z as f32).square();
-        let q = d2 * (p.s * p.s) as f32 + 1.0f32;
-        sum += Tree::constant(p.w as f32) / q.square();
+    for p in &scene.primitives {
+        sum += fields::primitive(p);
     }
-    Ok(Tree::constant(scene.threshold as f32) - sum)
+    Tree::constant(scene.threshold as f32) - sum
+}
+
+/// [`check::primitive`] on up to `check_per_kind` primitives of each kind; prints one line
+/// per primitive and fails on the first beyond [`check::MAX_REL`].
+fn field_check(scene: &Scene, args: &Args) -> Result<()> {
+    let chosen = check::chosen(&scene.primitives, args.check_per_kind);
+    println!(
+        "field check: fidget tree (f32, JIT point evaluator) vs convpipe Primitive::field (f64), \
+         {} samples each, {} of {} primitives; relative error where f > {:e} of the peak",
+        args.check_samples,
+        chosen.len(),
+        scene.primitives.len(),
+        check::FLOOR
+    );
+    let mut worst: Option<check::Agreement> = None;
+    for i in chosen {
+        let a = check::primitive(i, &scene.primitives[i], scene.threshold, args.check_samples)?;
+        println!(
+            "  primitive {:>4} {:<8} | {} samples counted | max rel {:.2e} | max |Δ|/T {:.2e}",
+            a.index, a.kind, a.counted, a.max_rel, a.max_abs_t
+        );
+        if worst.as_ref().is_none_or(|w| a.max_rel > w.max_rel) {
+            worst = Some(a);
+        }
+    }
+    if let Some(w) = worst {
+        println!(
+            "  worst: max rel {:.2e} (primitive {}, {})",
+            w.max_rel, w.index, w.kind
+        );
+        if !(w.max_rel <= check::MAX_REL) {
+            bail!(
+                "{}: field check failed: primitive {} ({}) is off by {:.2e} relative at [{}, {}, {}] \
+                 (limit {:e})",
+                scene.source.display(),
+                w.index,
+                w.kind,
+                w.max_rel,
+                w.worst.x,
+                w.worst.y,
+                w.worst.z,
+                check::MAX_REL
+            );
+        }
+    }
+    Ok(())
 }
 
 /// fidget's render cube (after its screen map `(i − W/2) · 2/m`, `m = min(W, H, D)`: y up,

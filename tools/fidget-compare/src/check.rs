@@ -1,0 +1,186 @@
+//! The fidget trees of [`crate::fields`] against convpipe's `Primitive::field` (`f64`), at
+//! sample points around each primitive, with fidget's JIT point evaluator (`f32`).
+//!
+//! Samples: a point of the skeleton (a little beyond a segment's or arc's ends and a
+//! triangle's edges, anywhere on a plane's patch), moved by a random direction times a
+//! log-uniform distance from 1e-3 kernel widths to the ε-support radius at `ε = 1e-6 ×
+//! peak`; a quarter of them kept in the skeleton's own plane (arc, triangle), a few on the
+//! arc's axis; each rounded to `f32`, the precision fidget takes its inputs in. Errors are taken where convpipe's field is above `FLOOR × peak`.
+
+use crate::fields;
+use anyhow::{Result, bail};
+use convpipe::arith::vec3::V3;
+use convpipe::field::{Primitive, Skeleton};
+use fidget::jit::JitShape;
+use fidget::shape::EzShape;
+use glam::DVec3;
+
+/// Errors count where convpipe's field exceeds this fraction of its peak.
+pub const FLOOR: f64 = 1e-6;
+/// The largest relative error accepted there.
+pub const MAX_REL: f64 = 1e-4;
+
+/// One primitive's agreement.
+pub struct Agreement {
+    pub index: usize,
+    pub kind: &'static str,
+    /// Samples above the floor.
+    pub counted: usize,
+    /// max |fidget − convpipe| / convpipe over those.
+    pub max_rel: f64,
+    /// Where it is reached.
+    pub worst: DVec3,
+    /// max |fidget − convpipe| / T over all samples.
+    pub max_abs_t: f64,
+}
+
+/// xorshift64*: reproducible samples without a dependency.
+struct Rng(u64);
+
+impl Rng {
+    fn next(&mut self) -> f64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        (self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    fn range(&mut self, a: f64, b: f64) -> f64 {
+        a + (b - a) * self.next()
+    }
+
+    fn unit(&mut self) -> DVec3 {
+        loop {
+            let v = DVec3::new(
+                self.range(-1.0, 1.0),
+                self.range(-1.0, 1.0),
+                self.range(-1.0, 1.0),
+            );
+            let l = v.length();
+            if l > 1e-3 && l <= 1.0 {
+                return v / l;
+            }
+        }
+    }
+}
+
+/// A point of the skeleton (or just beyond it) and the normal of its plane, if it has one.
+fn base(sk: &Skeleton, rng: &mut Rng, reach: f64) -> (DVec3, Option<DVec3>) {
+    match sk {
+        Skeleton::Point { center } => (*center, None),
+        Skeleton::Segment { a, b } => (a.lerp(*b, rng.range(-0.3, 1.3)), None),
+        Skeleton::Arc {
+            center,
+            normal,
+            start,
+            angle,
+        } => {
+            let e2 = normal.cross(*start);
+            let phi = rng.range(-0.3, angle + 0.3);
+            (*center + phi.cos() * *start + phi.sin() * e2, Some(*normal))
+        }
+        Skeleton::Triangle {
+            vertices: [a, b, c],
+        } => {
+            let (mut u, mut v) = (rng.next(), rng.next());
+            if u + v > 1.0 {
+                (u, v) = (1.0 - u, 1.0 - v);
+            }
+            let centroid = (*a + *b + *c) / 3.0;
+            let p = *a + u * (*b - *a) + v * (*c - *a);
+            let n = (*b - *a).cross(*c - *a).normalize();
+            (centroid + 1.3 * (p - centroid), Some(n))
+        }
+        Skeleton::Plane { point, normal } => {
+            let t = normal.any_orthonormal_vector();
+            let t2 = normal.cross(t);
+            let p = *point + rng.range(-reach, reach) * t + rng.range(-reach, reach) * t2;
+            (p, Some(*normal))
+        }
+    }
+}
+
+/// Compare one primitive's tree with its field at `n` sample points.
+pub fn primitive(index: usize, p: &Primitive, threshold: f64, n: usize) -> Result<Agreement> {
+    let shape = JitShape::from(fields::primitive(p));
+    let tape = shape.ez_point_tape();
+    let mut eval = JitShape::new_point_eval();
+    let exact = |q: DVec3| p.field(V3::from(q));
+    let near = 1e-3 / p.s;
+    let mut rng =
+        Rng(0x9e37_79b9_7f4a_7c15 ^ (index as u64 + 1).wrapping_mul(0x1234_5678_9abc_def1));
+    // Peak: on the skeleton itself.
+    let mut peak = 0.0f64;
+    for _ in 0..256 {
+        let (b, _) = base(&p.skeleton, &mut rng, 1.0 / p.s);
+        peak = peak.max(exact(b));
+    }
+    let far = p
+        .support_distance(FLOOR * peak)
+        .unwrap_or(10.0 / p.s)
+        .max(2.0 * near);
+    let mut points = Vec::with_capacity(n);
+    for i in 0..n {
+        let (b, plane) = base(&p.skeleton, &mut rng, far);
+        let mut dir = rng.unit();
+        if let Some(nrm) = plane {
+            if i % 4 == 0 {
+                dir = (dir - nrm * nrm.dot(dir)).normalize_or(nrm.any_orthonormal_vector());
+            }
+        }
+        let dist = near * (far / near).powf(rng.next());
+        let mut q = b + dir * dist;
+        if let (Skeleton::Arc { center, normal, .. }, 1) = (&p.skeleton, i % 16) {
+            // Near the axis: the form's ρ → 0 end.
+            q = *center + *normal * rng.range(-far, far) + rng.unit() * near * rng.next();
+        }
+        points.push(q);
+    }
+    let mut out = Agreement {
+        index,
+        kind: p.kind().name(),
+        counted: 0,
+        max_rel: 0.0,
+        worst: DVec3::ZERO,
+        max_abs_t: 0.0,
+    };
+    for q in points {
+        // fidget takes its inputs in f32: compare at the point it is given (the rounding of
+        // the input is the same for any f32 renderer; the check is of the tree).
+        let q = q.as_vec3().as_dvec3();
+        let f = exact(q);
+        let (g, _) = eval
+            .eval(&tape, q.x as f32, q.y as f32, q.z as f32)
+            .map_err(|e| anyhow::anyhow!("fidget point evaluation: {e}"))?;
+        let err = (g as f64 - f).abs();
+        if !err.is_finite() {
+            bail!(
+                "field check: primitive {index} ({}): fidget gives {g} at {q}, convpipe {f}",
+                out.kind
+            );
+        }
+        out.max_abs_t = out.max_abs_t.max(err / threshold);
+        if f > FLOOR * peak {
+            out.counted += 1;
+            if err / f > out.max_rel {
+                out.max_rel = err / f;
+                out.worst = q;
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// Up to `per_kind` primitives of each kind, evenly spread over the scene's list.
+pub fn chosen(prims: &[Primitive], per_kind: usize) -> Vec<usize> {
+    let mut out = vec![];
+    for kind in convpipe::field::Kind::ALL {
+        let of: Vec<usize> = (0..prims.len())
+            .filter(|&i| prims[i].kind() == kind)
+            .collect();
+        let take = of.len().min(per_kind);
+        out.extend((0..take).map(|j| of[j * of.len() / take]));
+    }
+    out.sort_unstable();
+    out
+}

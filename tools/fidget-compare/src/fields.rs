@@ -1,0 +1,248 @@
+//! Each primitive's field `fᵢ = wᵢ Fᵢ(p; sᵢ)` as a fidget [`Tree`], one closed form per kind
+//! (ALGORITHM.md §1.2, the same frames and `w`, `s` as `convpipe::field`).
+//!
+//! One form per kind, valid everywhere, without convpipe's stability branches (its series
+//! far out along a segment's axis, its far-side arc form, its far-field triangle rule): they
+//! keep digits in `f64` and fixed point where these forms cancel, and [`crate::check`]
+//! measures what that costs in fidget's `f32`. Where a form needs a data-dependent choice
+//! (the arc's unwrapped angle, the triangle's interior and exterior sums) it is a [`select`]
+//! of two branches, each finite everywhere.
+
+use convpipe::field::triangle::Triangle;
+use convpipe::field::{Primitive, Skeleton};
+use fidget::context::Tree;
+use glam::DVec3;
+use std::f64::consts::PI;
+
+/// `x, y, z` as trees.
+#[derive(Clone)]
+struct P3 {
+    x: Tree,
+    y: Tree,
+    z: Tree,
+}
+
+impl P3 {
+    fn axes() -> Self {
+        let (x, y, z) = Tree::axes();
+        Self { x, y, z }
+    }
+
+    /// `self − c`.
+    fn minus(&self, c: DVec3) -> Self {
+        Self {
+            x: self.x.clone() - c.x as f32,
+            y: self.y.clone() - c.y as f32,
+            z: self.z.clone() - c.z as f32,
+        }
+    }
+
+    /// `self · u` for a constant `u`.
+    fn dot(&self, u: DVec3) -> Tree {
+        self.x.clone() * u.x as f32 + self.y.clone() * u.y as f32 + self.z.clone() * u.z as f32
+    }
+
+    fn length_squared(&self) -> Tree {
+        self.x.square() + self.y.square() + self.z.square()
+    }
+}
+
+fn k(v: f64) -> Tree {
+    Tree::constant(v as f32)
+}
+
+/// `a` where `cond ≠ 0`, else `b`: fidget's `and` / `or` choices, so its tape simplification
+/// drops the branch an interval proves unused.
+fn select(cond: Tree, a: Tree, b: Tree) -> Tree {
+    cond.and(a) + cond.not().and(b)
+}
+
+/// 1 where `a < b`, else 0.
+fn less(a: Tree, b: Tree) -> Tree {
+    b.compare(a).max(0.0f32)
+}
+
+/// `fᵢ` of one primitive (its own field, ≥ 0).
+pub fn primitive(p: &Primitive) -> Tree {
+    let (s, w) = (p.s, p.w);
+    let at = P3::axes();
+    match &p.skeleton {
+        Skeleton::Point { center } => point(&at, *center, s, w),
+        Skeleton::Segment { a, b } => segment(&at, *a, *b, s, w),
+        Skeleton::Arc {
+            center,
+            normal,
+            start,
+            angle,
+        } => arc(&at, *center, *normal, *start, *angle, s, w),
+        Skeleton::Triangle { vertices } => match Triangle::new(*vertices) {
+            Some(t) => triangle(&at, &t, s, w),
+            // Not reached: convpipe reduced such a triangle to a segment or a point.
+            None => k(0.0),
+        },
+        Skeleton::Plane { point, normal } => plane(&at, *point, *normal, s, w),
+    }
+}
+
+/// `w / (1 + s²|p − c|²)²`, as `(√w / q)²`.
+fn point(at: &P3, c: DVec3, s: f64, w: f64) -> Tree {
+    let q = at.minus(c).length_squared() * (s * s) as f32 + 1.0f32;
+    (k(w.sqrt()) / q).square()
+}
+
+/// The spec's second segment form (accurate far along the axis in `f32` to ~1e-4 at 30
+/// lengths): `l (P² + m) / (2 P² eₐ e_b) + atan2(s l P, P² − m) / (2 s P³)`, `m = s² x (l − x)`.
+fn segment(at: &P3, a: DVec3, b: DVec3, s: f64, w: f64) -> Tree {
+    let l = a.distance(b);
+    let u = (b - a) / l;
+    let d = at.minus(a);
+    let x = d.dot(u);
+    // Squared distance from the axis from the rejection (no |d|² − x² cancellation).
+    let r = P3 {
+        x: d.x.clone() - x.clone() * u.x as f32,
+        y: d.y.clone() - x.clone() * u.y as f32,
+        z: d.z.clone() - x.clone() * u.z as f32,
+    };
+    let rho2 = r.length_squared();
+    let s2 = (s * s) as f32;
+    let p2 = rho2.clone() * s2 + 1.0f32;
+    let pp = p2.sqrt();
+    let lx = k(l) - x.clone();
+    let ea = (rho2.clone() + x.square()) * s2 + 1.0f32;
+    let eb = (rho2 + lx.square()) * s2 + 1.0f32;
+    let m = x.clone() * lx * s2;
+    let first = k(w * l / 2.0) / ea * ((p2.clone() + m.clone()) / p2.clone()) / eb;
+    let second = (pp.clone() * (s * l) as f32).atan2(p2.clone() - m) * (w / (2.0 * s)) as f32
+        / p2.clone()
+        / pp.clone();
+    // Beyond an end, at least `AXIS_SWITCH` kernel widths (P/s) past it, the two terms
+    // cancel (a loss of (s·past/P)² ulps: 6e-4 at 100 in f32); there F = (J(yn) − J(yf))/(sP³)
+    // with y = P/(s τ) at the near and far ends, a series in y ≤ 1/8 without cancellation.
+    const AXIS_SWITCH: f64 = 8.0;
+    let past = (-x.clone()).max(x - l as f32);
+    let beyond = less(pp.clone() * AXIS_SWITCH as f32, past.clone() * s as f32);
+    // Clamped so that the unselected branch stays finite (y ≤ 1/8 everywhere).
+    let tn = past.max(pp.clone() * (AXIS_SWITCH / s) as f32);
+    let tf = tn.clone() + l as f32;
+    let yn = pp.clone() / (tn.clone() * s as f32);
+    let yf = pp.clone() / (tf.clone() * s as f32);
+    let dy = pp.clone() * l as f32 / (tn * tf * s as f32);
+    let far = j_diff(&yn, &yf, dy) * w as f32 / (pp.clone() * p2 * s as f32);
+    select(beyond, far, first + second)
+}
+
+/// `J(hi) − J(lo)` for `0 ≤ lo ≤ hi ≤ 1/8`, `d = hi − lo` given exactly: `J(y) = (atan y −
+/// y/(1 + y²))/2 = Σₖ (−1)^(k+1) k/(2k+1) y^(2k+1)` and `hi^(2k+1) − lo^(2k+1) = d·hₖ`, `hₖ`
+/// a sum of positive terms (convpipe's `series::j_diff`); 6 terms: the tail is below 1e-10.
+fn j_diff(hi: &Tree, lo: &Tree, d: Tree) -> Tree {
+    let mut h = k(1.0);
+    let mut lo_pow = k(1.0);
+    let mut sum = k(0.0);
+    for n in 1..=6 {
+        for _ in 0..2 {
+            lo_pow = lo_pow * lo.clone();
+            h = hi.clone() * h + lo_pow.clone();
+        }
+        let term = h.clone() * (n as f64 / (2 * n + 1) as f64) as f32;
+        sum = if n % 2 == 1 { sum + term } else { sum - term };
+    }
+    d * sum
+}
+
+/// The spec's `G(ψ)` form with every `sin ψ`, `cos ψ` multiplied by `ρ` (no `1/ρ`, no
+/// trigonometry): `w r [G(θ − φ0) − G(−φ0) + n 2π b/K³]`, the `n 2π` being `+2π` exactly
+/// where the principal sum of the two `atan2` terms is ≤ 0 (the unwrapped angle lies in
+/// `(0, 2π]`); a full circle is `2π w r b / K³`. Normalised by `b` as convpipe's arc is.
+fn arc(at: &P3, center: DVec3, normal: DVec3, start: DVec3, angle: f64, s: f64, w: f64) -> Tree {
+    let r = start.length();
+    let e1 = start / r;
+    let e2 = normal.cross(e1);
+    let d = at.minus(center);
+    let (x, y, z) = (d.dot(e1), d.dot(e2), d.dot(normal));
+    let s2 = s * s;
+    let rho2 = x.square() + y.square();
+    let z2 = z.square();
+    let b = (rho2.clone() + z2.clone() + (r * r) as f32) * s2 as f32 + 1.0f32;
+    let kk = 2.0 * r * s2; // c = kk ρ
+    let q = k(kk) / b.clone(); // c / (b ρ)
+    let rho = rho2.sqrt();
+    // K²/b² = (b − c)(b + c)/b², with b − c = 1 + s²((ρ − r)² + z²) exact.
+    let bmc = ((rho.clone() - r as f32).square() + z2.clone()) * s2 as f32 + 1.0f32;
+    let k2n = bmc / b.clone() * (q.clone() * rho + 1.0f32);
+    let kkn = k2n.sqrt();
+    let k3n = k2n.clone() * kkn.clone();
+    let cr = w * r;
+    let full = angle >= 2.0 * PI * (1.0 - 1e-12);
+    if full {
+        return k(2.0 * PI * cr) / b.clone() / (b * k3n);
+    }
+    let (sn, cs) = angle.sin_cos();
+    // ρ cos ψ2, ρ sin ψ2 at ψ2 = θ − φ0: the point seen from the last end's direction.
+    let x2 = x.clone() * cs as f32 + y.clone() * sn as f32;
+    let y2 = x.clone() * sn as f32 - y.clone() * cs as f32;
+    let e_start = ((x.clone() - r as f32).square() + y.square() + z2.clone()) * s2 as f32 + 1.0f32;
+    let e_end = ((x2.clone() - r as f32).square() + y2.square() + z2) * s2 as f32 + 1.0f32;
+    let qr2 = q.clone() * rho2;
+    let a1 = (kkn.clone() * y.clone()).atan2(x - qr2.clone());
+    let a2 = (kkn * y2.clone()).atan2(x2 - qr2);
+    let sum = a1 + a2;
+    // A sum within `TINY` of 0 is an angle near 0 or near 2π, which only θ tells apart.
+    const TINY: f64 = 1e-5;
+    let t0 = if angle > PI { TINY } else { -TINY };
+    let theta = sum.clone() + less(sum, k(t0)) * (2.0 * PI) as f32;
+    let bk2 = b.clone() * k2n;
+    (q.clone() * y2) * cr as f32 / bk2.clone() / e_end
+        + (q * y) * cr as f32 / bk2 / e_start
+        + theta * cr as f32 / b.clone() / (b * k3n)
+}
+
+/// convpipe's two edge sums (src/field/triangle.rs), selected by where the point projects:
+/// inside (or near) the triangle `Σₑ (δ/W) Bₑ / (2 q s⁴)`, exact everywhere but cancelling
+/// outside; outside `−Σₑ Iₑ / (2 s⁴)` with `Iₑ = atan2(q Y, X)/q + Bₑ/(W(W + |δ|))`, odd
+/// in `δ`. Per edge `δ` is the in-plane distance (inward), `τa < τb` the ends along it,
+/// `W² = q + δ²`, `Bₑ = atan2(W L, W² + τa τb)`, `q = 1/s² + t²`.
+fn triangle(at: &P3, tri: &Triangle, s: f64, w: f64) -> Tree {
+    let d = at.minus(tri.foot);
+    let (u, v, t) = (d.dot(tri.u), d.dot(tri.v), d.dot(tri.normal));
+    let q = t.square() + (1.0 / (s * s)) as f32;
+    let corners = [[-tri.a1, 0.0], [tri.a2, 0.0], [0.0, tri.h]];
+    let mut inside = k(0.0);
+    let mut outside = k(0.0);
+    let mut min_delta: Option<Tree> = None;
+    for i in 0..3 {
+        let (o, e) = (corners[i], corners[(i + 1) % 3]);
+        let (dx, dy) = (e[0] - o[0], e[1] - o[1]);
+        let len = dx.hypot(dy);
+        let tg = [dx / len, dy / len];
+        let n = [-tg[1], tg[0]];
+        let ru = u.clone() - o[0] as f32;
+        let rv = v.clone() - o[1] as f32;
+        let along = ru.clone() * tg[0] as f32 + rv.clone() * tg[1] as f32;
+        let delta = ru * n[0] as f32 + rv * n[1] as f32;
+        let tatb = -along.clone() * (k(len) - along);
+        let w2 = q.clone() + delta.square();
+        let wr = w2.sqrt();
+        let be = (wr.clone() * len as f32).atan2(w2.clone() + tatb.clone());
+        inside += delta.clone() / wr.clone() * be.clone();
+        let dl = delta.abs();
+        let y = (dl.clone() * wr.clone() - tatb.clone()) * len as f32 / (wr.clone() + dl.clone());
+        let x = (dl.square() + tatb.clone()) * (w2 + tatb)
+            + dl.clone() * wr.clone() * (len * len) as f32;
+        let ie = (q.clone() * y).atan2(x) / q.clone() + be / (wr.clone() * (wr + dl));
+        outside += delta.compare(0.0f32) * ie;
+        min_delta = Some(match min_delta {
+            None => delta,
+            Some(m) => m.min(delta),
+        });
+    }
+    let kk = w / (2.0 * s.powi(4));
+    let margin = -1e-3 * (tri.a1 + tri.a2);
+    let out = less(min_delta.unwrap_or_else(|| k(0.0)), k(margin));
+    select(out, -outside * kk as f32, inside * kk as f32 / q)
+}
+
+/// `w π / (s² (1 + s² δ²))`.
+fn plane(at: &P3, point: DVec3, normal: DVec3, s: f64, w: f64) -> Tree {
+    let delta = at.minus(point).dot(normal);
+    k(w * PI / (s * s)) / (delta.square() * (s * s) as f32 + 1.0f32)
+}
