@@ -13,6 +13,7 @@ use convpipe::arith::vec3::V3;
 use convpipe::field::{Primitive, Skeleton};
 use fidget::jit::JitShape;
 use fidget::shape::EzShape;
+use fidget::types::Interval;
 use glam::DVec3;
 
 /// Errors count where convpipe's field exceeds this fraction of its peak.
@@ -32,7 +33,15 @@ pub struct Agreement {
     pub worst: DVec3,
     /// max |fidget − convpipe| / T over all samples.
     pub max_abs_t: f64,
+    /// fidget's interval width over a box of `BOX_WIDTHS` kernel widths, divided by the
+    /// field's range sampled in the box: median and 90th percentile over `BOXES` boxes.
+    pub looseness: [f64; 2],
 }
+
+/// Boxes for the looseness of fidget's interval bounds.
+const BOXES: usize = 400;
+/// Their side, in kernel widths `1/s` (about a 4³-voxel tile of a 1024² fig8 render).
+pub const BOX_WIDTHS: f64 = 1.0;
 
 /// xorshift64*: reproducible samples without a dependency.
 struct Rng(u64);
@@ -123,18 +132,18 @@ pub fn primitive(index: usize, p: &Primitive, threshold: f64, n: usize) -> Resul
     for i in 0..n {
         let (b, plane) = base(&p.skeleton, &mut rng, far);
         let mut dir = rng.unit();
-        if let Some(nrm) = plane {
-            if i % 4 == 0 {
-                dir = (dir - nrm * nrm.dot(dir)).normalize_or(nrm.any_orthonormal_vector());
-            }
+        if let (Some(nrm), 0) = (plane, i % 4) {
+            dir = (dir - nrm * nrm.dot(dir)).normalize_or(nrm.any_orthonormal_vector());
         }
         let dist = near * (far / near).powf(rng.next());
-        let mut q = b + dir * dist;
-        if let (Skeleton::Arc { center, normal, .. }, 1) = (&p.skeleton, i % 16) {
+        let q = b + dir * dist;
+        points.push(match (&p.skeleton, i % 16) {
             // Near the axis: the form's ρ → 0 end.
-            q = *center + *normal * rng.range(-far, far) + rng.unit() * near * rng.next();
-        }
-        points.push(q);
+            (Skeleton::Arc { center, normal, .. }, 1) => {
+                *center + *normal * rng.range(-far, far) + rng.unit() * near * rng.next()
+            }
+            _ => q,
+        });
     }
     let mut out = Agreement {
         index,
@@ -143,8 +152,9 @@ pub fn primitive(index: usize, p: &Primitive, threshold: f64, n: usize) -> Resul
         max_rel: 0.0,
         worst: DVec3::ZERO,
         max_abs_t: 0.0,
+        looseness: [0.0; 2],
     };
-    for q in points {
+    for &q in &points {
         // fidget takes its inputs in f32: compare at the point it is given (the rounding of
         // the input is the same for any f32 renderer; the check is of the tree).
         let q = q.as_vec3().as_dvec3();
@@ -168,7 +178,65 @@ pub fn primitive(index: usize, p: &Primitive, threshold: f64, n: usize) -> Resul
             }
         }
     }
+    out.looseness = looseness(&shape, &points, p.s, &exact, &mut rng)?;
     Ok(out)
+}
+
+/// [`Agreement::looseness`]: boxes centred on the first sample points; each box's field
+/// range is sampled at its 27 grid points and 37 random ones (a lower bound of the true
+/// range, so the ratio is an upper bound of the looseness, tight to the sampling).
+fn looseness(
+    shape: &JitShape,
+    points: &[DVec3],
+    s: f64,
+    exact: &dyn Fn(DVec3) -> f64,
+    rng: &mut Rng,
+) -> Result<[f64; 2]> {
+    let tape = shape.ez_interval_tape();
+    let mut eval = JitShape::new_interval_eval();
+    let h = 0.5 * BOX_WIDTHS / s;
+    let mut ratios = vec![];
+    for &c in points.iter().take(BOXES) {
+        let iv = |v: f64| Interval::new((v - h) as f32, (v + h) as f32);
+        let (bound, _) = eval
+            .eval(&tape, iv(c.x), iv(c.y), iv(c.z))
+            .map_err(|e| anyhow::anyhow!("fidget interval evaluation: {e}"))?;
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        let mut sample = |q: DVec3| {
+            let f = exact(q);
+            lo = lo.min(f);
+            hi = hi.max(f);
+        };
+        for i in 0..27 {
+            let g = DVec3::new((i % 3) as f64, (i / 3 % 3) as f64, (i / 9) as f64) - 1.0;
+            sample(c + g * h);
+        }
+        for _ in 0..37 {
+            let g = DVec3::new(
+                rng.range(-1.0, 1.0),
+                rng.range(-1.0, 1.0),
+                rng.range(-1.0, 1.0),
+            );
+            sample(c + g * h);
+        }
+        let width = (bound.upper() - bound.lower()) as f64;
+        if hi > lo {
+            // An infinite or NaN bound counts as infinitely loose.
+            ratios.push(if width.is_finite() {
+                width / (hi - lo)
+            } else {
+                f64::INFINITY
+            });
+        }
+    }
+    ratios.sort_by(f64::total_cmp);
+    let at = |q: f64| {
+        ratios
+            .get(((ratios.len() as f64 - 1.0) * q).round() as usize)
+            .copied()
+            .unwrap_or(f64::NAN)
+    };
+    Ok([at(0.5), at(0.9)])
 }
 
 /// Up to `per_kind` primitives of each kind, evenly spread over the scene's list.

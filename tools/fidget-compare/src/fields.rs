@@ -140,7 +140,7 @@ fn j_diff(hi: &Tree, lo: &Tree, d: Tree) -> Tree {
     let mut sum = k(0.0);
     for n in 1..=6 {
         for _ in 0..2 {
-            lo_pow = lo_pow * lo.clone();
+            lo_pow *= lo.clone();
             h = hi.clone() * h + lo_pow.clone();
         }
         let term = h.clone() * (n as f64 / (2 * n + 1) as f64) as f32;

@@ -64,6 +64,17 @@ fn main() -> std::process::ExitCode {
 }
 
 fn run(args: Args) -> Result<()> {
+    for (name, v) in [
+        ("--size", args.size as usize),
+        ("--depth", args.depth as usize),
+        ("--runs", args.runs as usize),
+        ("--check-samples", args.check_samples),
+        ("--check-per-kind", args.check_per_kind),
+    ] {
+        if v == 0 {
+            bail!("{name} must be at least 1");
+        }
+    }
     let scene = Scene::load(&args.scene)
         .map_err(|e| anyhow::anyhow!("{e}"))?
         .with_size(args.size, args.size);
@@ -75,12 +86,15 @@ fn run(args: Args) -> Result<()> {
     let field = total_field(&scene);
     let model = ndc_cube_to_world(&cam, args.size, args.depth);
 
-    // fidget: build (JIT) and render, best of `runs`.
-    let mut fidget_ms = f64::INFINITY;
+    // Interleaved runs (fidget, golden, fidget, …) so that the load of a shared machine
+    // falls on both alike; best of `runs`, wall and process CPU time (all threads).
+    let (mut fidget_t, mut golden_t) = (Times::none(), Times::none());
     let mut heights = Vec::new();
+    let mut frame = None;
     let vars = ShapeVars::new();
     for _ in 0..args.runs {
-        let start = Instant::now();
+        // fidget: build (JIT) and render.
+        let start = Times::now();
         let shape = JitShape::from(field.clone());
         let bound = shape
             .bind(&vars)
@@ -90,18 +104,14 @@ fn run(args: Args) -> Result<()> {
             world_to_model: model,
         };
         let image = cfg.run(bound);
-        fidget_ms = fidget_ms.min(start.elapsed().as_secs_f64() * 1e3);
+        fidget_t = fidget_t.best(start.elapsed());
         heights = image.iter().map(|p| p.depth).collect();
-    }
 
-    // convpipe golden, best of `runs` (its wall includes building the shells).
-    let mut golden_ms = f64::INFINITY;
-    let mut frame = None;
-    for _ in 0..args.runs {
-        let start = Instant::now();
+        // convpipe golden (its time includes building the shells).
+        let start = Times::now();
         let (f, _) = convpipe::golden::render(&scene, &Default::default())
             .map_err(|e| anyhow::anyhow!("{e}"))?;
-        golden_ms = golden_ms.min(start.elapsed().as_secs_f64() * 1e3);
+        golden_t = golden_t.best(start.elapsed());
         frame = Some(f);
     }
     let frame = frame.context("no run")?;
@@ -145,18 +155,26 @@ fn run(args: Args) -> Result<()> {
         args.size,
         args.depth
     );
-    println!("renderer | wall ms (best of {}) | pixels hit", args.runs);
     println!(
-        "fidget (JIT, f32, interval-pruned voxels) | {fidget_ms:.1} | {}",
+        "renderer | wall ms | CPU ms (user + sys, all threads) | pixels hit   (best of {})",
+        args.runs
+    );
+    println!(
+        "fidget (JIT, f32, interval-pruned voxels) | {:.1} | {:.0} | {}",
+        fidget_t.wall_ms,
+        fidget_t.cpu_ms,
         heights.iter().filter(|&&k| k > 0).count()
     );
     println!(
-        "convpipe golden (f64, shells + subdivision + root solver) | {golden_ms:.1} | {}",
+        "convpipe golden (f64, shells + subdivision + root solver) | {:.1} | {:.0} | {}",
+        golden_t.wall_ms,
+        golden_t.cpu_ms,
         frame.pixels.iter().filter(|p| p.hit()).count()
     );
     println!(
-        "golden ÷ fidget wall: {:.2}; coverage: {only_f} pixels only fidget, {only_g} only golden ({:.4} %)",
-        golden_ms / fidget_ms,
+        "golden ÷ fidget: wall {:.2}, CPU {:.2}; coverage: {only_f} pixels only fidget, {only_g} only golden ({:.4} %)",
+        golden_t.wall_ms / fidget_t.wall_ms,
+        golden_t.cpu_ms / fidget_t.cpu_ms,
         100.0 * (only_f + only_g) as f64 / n
     );
     println!(
@@ -165,6 +183,66 @@ fn run(args: Args) -> Result<()> {
         p99(&mut voxel_sizes)
     );
     Ok(())
+}
+
+/// Wall and process CPU time, in ms.
+#[derive(Clone, Copy)]
+struct Times {
+    wall_ms: f64,
+    cpu_ms: f64,
+}
+
+/// A start mark: the instant and the process's CPU time then.
+struct Mark(Instant, f64);
+
+impl Times {
+    fn none() -> Self {
+        Self {
+            wall_ms: f64::INFINITY,
+            cpu_ms: f64::INFINITY,
+        }
+    }
+
+    fn now() -> Mark {
+        Mark(Instant::now(), cpu_ms())
+    }
+
+    fn best(self, t: Times) -> Self {
+        Self {
+            wall_ms: self.wall_ms.min(t.wall_ms),
+            cpu_ms: self.cpu_ms.min(t.cpu_ms),
+        }
+    }
+}
+
+impl Mark {
+    fn elapsed(&self) -> Times {
+        Times {
+            wall_ms: self.0.elapsed().as_secs_f64() * 1e3,
+            cpu_ms: cpu_ms() - self.1,
+        }
+    }
+}
+
+/// The process's user + system CPU time so far (all threads), from `/proc/self/stat`
+/// (clock ticks of 10 ms; NaN where there is no such file).
+fn cpu_ms() -> f64 {
+    let Ok(stat) = std::fs::read_to_string("/proc/self/stat") else {
+        return f64::NAN;
+    };
+    // Fields after the parenthesised command name: state is field 3, utime 14, stime 15.
+    let rest = stat.rsplit_once(')').map_or("", |(_, r)| r);
+    let f: Vec<f64> = rest
+        .split_whitespace()
+        .skip(11)
+        .take(2)
+        .filter_map(|v| v.parse().ok())
+        .collect();
+    if f.len() == 2 {
+        (f[0] + f[1]) * 10.0
+    } else {
+        f64::NAN
+    }
 }
 
 /// `T − Σ fᵢ`: negative inside, as fidget expects.
@@ -192,19 +270,26 @@ fn field_check(scene: &Scene, args: &Args) -> Result<()> {
     for i in chosen {
         let a = check::primitive(i, &scene.primitives[i], scene.threshold, args.check_samples)?;
         println!(
-            "  primitive {:>4} {:<8} | {} samples counted | max rel {:.2e} | max |Δ|/T {:.2e}",
-            a.index, a.kind, a.counted, a.max_rel, a.max_abs_t
+            "  primitive {:>4} {:<8} | {} samples counted | max rel {:.2e} | max |Δ|/T {:.2e} \
+             | interval looseness median {:.2} p90 {:.2}",
+            a.index, a.kind, a.counted, a.max_rel, a.max_abs_t, a.looseness[0], a.looseness[1]
         );
         if worst.as_ref().is_none_or(|w| a.max_rel > w.max_rel) {
             worst = Some(a);
         }
     }
+    println!(
+        "  (interval looseness: fidget's interval width over a box {} kernel width(s) wide \
+         ÷ the field's range sampled in it; 1 is tight)",
+        check::BOX_WIDTHS
+    );
     if let Some(w) = worst {
         println!(
             "  worst: max rel {:.2e} (primitive {}, {})",
             w.max_rel, w.index, w.kind
         );
-        if !(w.max_rel <= check::MAX_REL) {
+        // NaN fails too.
+        if w.max_rel.is_nan() || w.max_rel > check::MAX_REL {
             bail!(
                 "{}: field check failed: primitive {} ({}) is off by {:.2e} relative at [{}, {}, {}] \
                  (limit {:e})",
