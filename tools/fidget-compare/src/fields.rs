@@ -84,6 +84,69 @@ pub fn primitive(p: &Primitive) -> Tree {
     }
 }
 
+/// `fᵢ` where `p` is within its ε-support (ALGORITHM.md §2's radius `d`, measured from a
+/// superset of the skeleton's offset: a torus for an arc, a lower bound of the distance
+/// for a triangle), else 0 — the golden model's truncation at its shells, written as an
+/// `and` choice so that fidget's tape simplification drops `fᵢ` from tiles outside it.
+/// `None` where `fᵢ < ε` everywhere.
+pub fn truncated(p: &Primitive, eps: f64) -> Option<Tree> {
+    let d = p.support_distance(eps)?;
+    if !d.is_finite() {
+        return Some(primitive(p));
+    }
+    let at = P3::axes();
+    let dist2 = match &p.skeleton {
+        Skeleton::Point { center } => at.minus(*center).length_squared(),
+        Skeleton::Segment { a, b } => {
+            let l = a.distance(*b);
+            let u = (*b - *a) / l;
+            let r = at.minus(*a);
+            let x = r.dot(u);
+            let xc = x.clone().min(l as f32).max(0.0f32);
+            let off = P3 {
+                x: r.x - xc.clone() * u.x as f32,
+                y: r.y - xc.clone() * u.y as f32,
+                z: r.z - xc * u.z as f32,
+            };
+            off.length_squared()
+        }
+        Skeleton::Arc {
+            center,
+            normal,
+            start,
+            ..
+        } => {
+            let r = start.length();
+            let e1 = *start / r;
+            let e2 = normal.cross(e1);
+            let q = at.minus(*center);
+            let rho = (q.dot(e1).square() + q.dot(e2).square()).sqrt();
+            (rho - r as f32).square() + q.dot(*normal).square()
+        }
+        Skeleton::Triangle { vertices } => {
+            let tri = Triangle::new(*vertices)?;
+            let q = at.minus(tri.foot);
+            let (u, v) = (q.dot(tri.u), q.dot(tri.v));
+            let corners = [[-tri.a1, 0.0], [tri.a2, 0.0], [0.0, tri.h]];
+            // Outside distance to the nearest edge line: a lower bound of the in-plane
+            // distance to the triangle.
+            let mut out = k(0.0);
+            for i in 0..3 {
+                let (o, e) = (corners[i], corners[(i + 1) % 3]);
+                let len = (e[0] - o[0]).hypot(e[1] - o[1]);
+                let n = [-(e[1] - o[1]) / len, (e[0] - o[0]) / len];
+                let delta = (u.clone() - o[0] as f32) * n[0] as f32
+                    + (v.clone() - o[1] as f32) * n[1] as f32;
+                out = out.max(-delta);
+            }
+            q.dot(tri.normal).square() + out.square()
+        }
+        Skeleton::Plane { point, normal } => at.minus(*point).dot(*normal).square(),
+    };
+    let inside = k(d * d).compare(dist2).max(0.0f32);
+    Some(inside.and(primitive(p)))
+}
+
 /// `w / (1 + s²|p − c|²)²`, as `(√w / q)²`.
 fn point(at: &P3, c: DVec3, s: f64, w: f64) -> Tree {
     let q = at.minus(c).length_squared() * (s * s) as f32 + 1.0f32;

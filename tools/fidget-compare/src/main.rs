@@ -47,6 +47,10 @@ struct Args {
     /// Field check: at most this many primitives of each kind (evenly spread).
     #[arg(long, default_value_t = 16)]
     check_per_kind: usize,
+    /// Give fidget the golden model's truncation: each primitive's field only within its
+    /// ε-support (ε = shell_cutoff · T), as a mask fidget's tape simplification prunes on.
+    #[arg(long)]
+    supports: bool,
     /// Run the field check only, no rendering.
     #[arg(long)]
     check_only: bool,
@@ -83,7 +87,7 @@ fn run(args: Args) -> Result<()> {
         return Ok(());
     }
     let cam = Camera::new(&scene.camera, args.size, args.size);
-    let field = total_field(&scene);
+    let field = total_field(&scene, args.supports);
     let model = ndc_cube_to_world(&cam, args.size, args.depth);
 
     // Interleaved runs (fidget, golden, fidget, …) so that the load of a shared machine
@@ -149,11 +153,16 @@ fn run(args: Args) -> Result<()> {
     };
     let n = (args.size * args.size) as f64;
     println!(
-        "{}: {} primitives, {}² pixels, fidget {} voxels per column",
+        "{}: {} primitives, {}² pixels, fidget {} voxels per column{}",
         scene.name,
         scene.primitives.len(),
         args.size,
-        args.depth
+        args.depth,
+        if args.supports {
+            ", fidget's fields truncated to their ε-supports (--supports)"
+        } else {
+            ""
+        }
     );
     println!(
         "renderer | wall ms | CPU ms (user + sys, all threads) | pixels hit   (best of {})",
@@ -245,11 +254,19 @@ fn cpu_ms() -> f64 {
     }
 }
 
-/// `T − Σ fᵢ`: negative inside, as fidget expects.
-fn total_field(scene: &Scene) -> Tree {
+/// `T − Σ fᵢ`: negative inside, as fidget expects; with `supports`, each `fᵢ` truncated
+/// to its ε-support ([`fields::truncated`]).
+fn total_field(scene: &Scene, supports: bool) -> Tree {
+    let eps = scene.shell_cutoff * scene.threshold;
     let mut sum = Tree::constant(0.0);
     for p in &scene.primitives {
-        sum += fields::primitive(p);
+        if supports {
+            if let Some(f) = fields::truncated(p, eps) {
+                sum += f;
+            }
+        } else {
+            sum += fields::primitive(p);
+        }
     }
     Tree::constant(scene.threshold as f32) - sum
 }
