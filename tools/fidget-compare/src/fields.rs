@@ -231,7 +231,7 @@ fn arc(at: &P3, center: DVec3, normal: DVec3, start: DVec3, angle: f64, s: f64, 
     let rho = rho2.sqrt();
     // K²/b² = (b − c)(b + c)/b², with b − c = 1 + s²((ρ − r)² + z²) exact.
     let bmc = ((rho.clone() - r as f32).square() + z2.clone()) * s2 as f32 + 1.0f32;
-    let k2n = bmc / b.clone() * (q.clone() * rho + 1.0f32);
+    let k2n = bmc.clone() / b.clone() * (q.clone() * rho.clone() + 1.0f32);
     let kkn = k2n.sqrt();
     let k3n = k2n.clone() * kkn.clone();
     let cr = w * r;
@@ -246,17 +246,76 @@ fn arc(at: &P3, center: DVec3, normal: DVec3, start: DVec3, angle: f64, s: f64, 
     let e_start = ((x.clone() - r as f32).square() + y.square() + z2.clone()) * s2 as f32 + 1.0f32;
     let e_end = ((x2.clone() - r as f32).square() + y2.square() + z2) * s2 as f32 + 1.0f32;
     let qr2 = q.clone() * rho2;
-    let a1 = (kkn.clone() * y.clone()).atan2(x - qr2.clone());
-    let a2 = (kkn * y2.clone()).atan2(x2 - qr2);
+    let stiff = s * r >= FAR_SIDE_SR;
+    // `ρ cos ψ − qρ² = (ρ(b cos ψ − c))/b`; for a stiff arc, near the circle and the peak
+    // (qρ ≈ 1, cos ψ ≈ 1) that difference cancels, and it is written as
+    // `−ρ² sin²ψ/(ρ + ρ cos ψ) + ρ β/b` (both exact) where `cos ψ > 0`.
+    let denominator = |xx: &Tree, yy: &Tree| {
+        let plain = xx.clone() - qr2.clone();
+        if !stiff {
+            return plain;
+        }
+        let exact =
+            -yy.square() / (rho.clone() + xx.clone()) + rho.clone() * bmc.clone() / b.clone();
+        select(less(k(0.0), xx.clone()), exact, plain)
+    };
+    let a1 = (kkn.clone() * y.clone()).atan2(denominator(&x, &y));
+    let a2 = (kkn * y2.clone()).atan2(denominator(&x2, &y2));
     let sum = a1 + a2;
     // A sum within `TINY` of 0 is an angle near 0 or near 2π, which only θ tells apart.
     const TINY: f64 = 1e-5;
     let t0 = if angle > PI { TINY } else { -TINY };
     let theta = sum.clone() + less(sum, k(t0)) * (2.0 * PI) as f32;
     let bk2 = b.clone() * k2n;
-    (q.clone() * y2) * cr as f32 / bk2.clone() / e_end
-        + (q * y) * cr as f32 / bk2 / e_start
-        + theta * cr as f32 / b.clone() / (b * k3n)
+    let c2n = (q.clone() * rho.clone()).square();
+    let g_form = (q.clone() * y2.clone()) * cr as f32 / bk2.clone() / e_end
+        + (q.clone() * y.clone()) * cr as f32 / bk2 / e_start
+        + theta * cr as f32 / b.clone() / (b.clone() * k3n.clone());
+    if !stiff {
+        return g_form;
+    }
+    // Stiff arcs: where the kernel's peak (the point's own direction φ0) is off the arc and
+    // the point is off the axis, the G(ψ) ends cancel (a loss of ~(s r)² ulps); there
+    // convpipe's far-side form: with χ = ψ − π, τ = tan(χ/2), ε = τ √(β/α), α = b + c,
+    // β = b − c, the integral is (2/K³)[2b J(ε) + β ε/(1 + ε²)] between the ends.
+    let phi0 = y.clone().atan2(x.clone());
+    let phi0 = phi0.clone() + less(phi0, k(0.0)) * (2.0 * PI) as f32;
+    const MARGIN: f64 = 1e-3;
+    let peak_off = less(k(angle + MARGIN), phi0.clone()) * less(phi0, k(2.0 * PI - MARGIN));
+    let far = peak_off * less(k(0.25), c2n);
+    let ratio = (bmc.clone() / (b.clone() + rho.clone() * kk as f32)).sqrt();
+    // ε at an end seen as (ρ cos ψ, ρ sin ψ), from whichever of the two half-angle forms
+    // has the larger denominator.
+    let eps = |xx: Tree, yy: Tree| {
+        select(
+            less(xx.clone(), k(0.0)),
+            -(yy.clone() * ratio.clone()) / (rho.clone() - xx.clone()),
+            -((rho.clone() + xx) * ratio.clone()) / yy,
+        )
+    };
+    let e1 = eps(x, -y);
+    let e2 = eps(x2, y2);
+    let dj = j_odd(&e2) - j_odd(&e1);
+    // ε/(1 + ε²) as 1/(ε + 1/ε): 0 also at ε = 0 and ε = ±∞.
+    let ratio_of = |e: &Tree| (e.clone() + e.recip()).recip();
+    let dr = ratio_of(&e2) - ratio_of(&e1);
+    let far_form = k(2.0 * cr) / b.clone() / (b.clone() * k3n) * (dj * 2.0f32 + bmc / b * dr);
+    select(far, far_form, g_form)
+}
+
+/// Arcs with `s r` at least this take the far-side form where it applies (in `f32` the
+/// G(ψ) form's `(s r)²` ulps stay below 1e-4 under it).
+const FAR_SIDE_SR: f64 = 30.0;
+
+/// `J(ε) = (atan ε − ε/(1 + ε²))/2`, odd: directly for `|ε| ≥ 1/4` (no cancellation
+/// there), else its power series (`j_diff(y, 0, y)`), evaluated on `|ε|` clamped to 1/4 so
+/// that the unselected branch stays finite.
+fn j_odd(e: &Tree) -> Tree {
+    let a = e.abs();
+    let direct = (a.atan() - (a.clone() + a.recip()).recip()) * 0.5f32;
+    let small = a.clone().min(0.25f32);
+    let series = j_diff(&small, &k(0.0), small.clone());
+    e.compare(0.0f32) * select(less(a, k(0.25)), series, direct)
 }
 
 /// convpipe's two edge sums (src/field/triangle.rs), selected by where the point projects:
