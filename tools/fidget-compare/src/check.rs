@@ -1,5 +1,6 @@
 //! The fidget trees of [`crate::fields`] against convpipe's `Primitive::field` (`f64`), at
-//! sample points around each primitive, with fidget's JIT point evaluator (`f32`).
+//! sample points around each primitive, with fidget's JIT point and bulk (SIMD, the
+//! renderer's) evaluators (`f32`).
 //!
 //! Samples: a point of the skeleton (a little beyond a segment's or arc's ends and a
 //! triangle's edges, anywhere on a plane's patch), moved by a random direction times a
@@ -154,18 +155,29 @@ pub fn primitive(index: usize, p: &Primitive, threshold: f64, n: usize) -> Resul
         max_abs_t: 0.0,
         looseness: [0.0; 2],
     };
-    for &q in &points {
-        // fidget takes its inputs in f32: compare at the point it is given (the rounding of
-        // the input is the same for any f32 renderer; the check is of the tree).
-        let q = q.as_vec3().as_dvec3();
+    // fidget takes its inputs in f32: compare at the point it is given (the rounding of the
+    // input is the same for any f32 renderer; the check is of the tree).
+    let points: Vec<DVec3> = points.iter().map(|q| q.as_vec3().as_dvec3()).collect();
+    // The renderer's voxels go through the bulk (SIMD) evaluator: both are checked.
+    let bulk = {
+        let tape = shape.ez_float_slice_tape();
+        let mut eval = JitShape::new_float_slice_eval();
+        let axis = |c: fn(&DVec3) -> f64| points.iter().map(|q| c(q) as f32).collect::<Vec<_>>();
+        let (xs, ys, zs) = (axis(|q| q.x), axis(|q| q.y), axis(|q| q.z));
+        eval.eval(&tape, &xs, &ys, &zs)
+            .map_err(|e| anyhow::anyhow!("fidget bulk evaluation: {e}"))?
+            .to_vec()
+    };
+    for (&q, &g_bulk) in points.iter().zip(&bulk) {
         let f = exact(q);
         let (g, _) = eval
             .eval(&tape, q.x as f32, q.y as f32, q.z as f32)
             .map_err(|e| anyhow::anyhow!("fidget point evaluation: {e}"))?;
-        let err = (g as f64 - f).abs();
+        let err = (g as f64 - f).abs().max((g_bulk as f64 - f).abs());
         if !err.is_finite() {
             bail!(
-                "field check: primitive {index} ({}): fidget gives {g} at {q}, convpipe {f}",
+                "field check: primitive {index} ({}): fidget gives {g} (bulk {g_bulk}) at {q}, \
+                 convpipe {f}",
                 out.kind
             );
         }

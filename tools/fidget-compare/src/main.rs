@@ -10,7 +10,8 @@
 //! Every primitive kind (point, segment, arc, triangle, plane) is a closed form in
 //! [`fields`]; before rendering, [`check`] compares each with convpipe's own field at
 //! sample points and stops if they disagree. Shells (the scenes' `ellipsoid` bases and
-//! perturbations) are not fields and fidget gets none: it renders the untruncated sum.
+//! perturbations) are not fields and fidget gets none: it renders the untruncated sum, or
+//! with `--supports` each field truncated to its ε-support as the golden model's shells do.
 
 mod check;
 mod fields;
@@ -276,7 +277,7 @@ fn total_field(scene: &Scene, supports: bool) -> Tree {
 fn field_check(scene: &Scene, args: &Args) -> Result<()> {
     let chosen = check::chosen(&scene.primitives, args.check_per_kind);
     println!(
-        "field check: fidget tree (f32, JIT point evaluator) vs convpipe Primitive::field (f64), \
+        "field check: fidget tree (f32, JIT point and bulk evaluators) vs convpipe Primitive::field (f64), \
          {} samples each, {} of {} primitives; relative error where f > {:e} of the peak",
         args.check_samples,
         chosen.len(),
