@@ -1,12 +1,14 @@
 //! Each primitive's field `fᵢ = wᵢ Fᵢ(p; sᵢ)` as a fidget [`Tree`], one closed form per kind
 //! (ALGORITHM.md §1.2, the same frames and `w`, `s` as `convpipe::field`).
 //!
-//! One form per kind, valid everywhere, without convpipe's stability branches (its series
-//! far out along a segment's axis, its far-side arc form, its far-field triangle rule): they
-//! keep digits in `f64` and fixed point where these forms cancel, and [`crate::check`]
-//! measures what that costs in fidget's `f32`. Where a form needs a data-dependent choice
-//! (the arc's unwrapped angle, the triangle's interior and exterior sums) it is a [`select`]
-//! of two branches, each finite everywhere.
+//! The spec's forms, valid everywhere, plus those of convpipe's stability branches that
+//! `f32` needs (measured by [`crate::check`]): the segment's series far out along its axis,
+//! and for stiff arcs (`s r ≥ 30`) the far-side form and an exact `atan2` denominator near
+//! the circle. Not ported: the triangle's far-field rule and end-on series, and the arc's
+//! near-axis form (`f32` does without them on every bundled scene). Where a form needs a
+//! data-dependent choice (the arc's unwrapped angle, the triangle's interior and exterior
+//! sums, the branches above) it is a [`select`] or a 0/1 [`less`] mask, each branch finite
+//! where it is not chosen (or discarded by the `and` choice).
 
 use convpipe::field::triangle::Triangle;
 use convpipe::field::{Primitive, Skeleton};
