@@ -3,18 +3,22 @@
 //! fidget (github.com/mkeeter/fidget) renders an implicit surface `f(x, y, z) < 0` into a
 //! heightmap: JIT-compiled `f32` code, interval arithmetic that proves tiles of the voxel
 //! column empty or full, then point evaluation of the voxels left. We give it the scene's
-//! total field `T − Σ wᵢ F(sᵢ |p − cᵢ|)` in the camera's NDC cube (so its voxel columns are
-//! our pixels' rays and its voxels our depth cells) and compare its depth and coverage with
+//! total field `T − Σ wᵢ Fᵢ(p; sᵢ)` in the camera's NDC cube (so its voxel columns are our
+//! pixels' rays and its voxels our depth cells) and compare its depth and coverage with
 //! the golden model's, and the two wall times, each from the scene to the image.
 //!
-//! Point primitives only (their closed form is arithmetic; fidget has no atan2 interval
-//! bounds tight enough for the others to be a fair comparison): `scenes/fig1.toml`,
-//! `scenes/uniform.toml`.
+//! Every primitive kind (point, segment, arc, triangle, plane) is a closed form in
+//! [`fields`]; before rendering, [`check`] compares each with convpipe's own field at
+//! sample points and stops if they disagree. Shells (the scenes' `ellipsoid` bases and
+//! perturbations) are not fields and fidget gets none: it renders the untruncated sum, or
+//! with `--supports` each field truncated to its ε-support as the golden model's shells do.
+
+mod check;
+mod fields;
 
 use anyhow::{Context, Result, bail};
 use clap::Parser;
 use convpipe::camera::Camera;
-use convpipe::field::Skeleton;
 use convpipe::scene::Scene;
 use fidget::context::Tree;
 use fidget::jit::JitShape;
@@ -27,7 +31,7 @@ use std::time::Instant;
 /// Command line.
 #[derive(Parser)]
 struct Args {
-    /// A scene of point primitives.
+    /// A scene.
     scene: PathBuf,
     /// Image width and height (square).
     #[arg(long, default_value_t = 1024)]
@@ -38,6 +42,19 @@ struct Args {
     /// Timed runs of each renderer; the best is reported.
     #[arg(long, default_value_t = 3)]
     runs: u32,
+    /// Field check: sample points per primitive.
+    #[arg(long, default_value_t = 4000)]
+    check_samples: usize,
+    /// Field check: at most this many primitives of each kind (evenly spread).
+    #[arg(long, default_value_t = 16)]
+    check_per_kind: usize,
+    /// Give fidget the golden model's truncation: each primitive's field only within its
+    /// ε-support (ε = shell_cutoff · T), as a mask fidget's tape simplification prunes on.
+    #[arg(long)]
+    supports: bool,
+    /// Run the field check only, no rendering.
+    #[arg(long)]
+    check_only: bool,
 }
 
 fn main() -> std::process::ExitCode {
@@ -52,19 +69,37 @@ fn main() -> std::process::ExitCode {
 }
 
 fn run(args: Args) -> Result<()> {
+    for (name, v) in [
+        ("--size", args.size as usize),
+        ("--depth", args.depth as usize),
+        ("--runs", args.runs as usize),
+        ("--check-samples", args.check_samples),
+        ("--check-per-kind", args.check_per_kind),
+    ] {
+        if v == 0 {
+            bail!("{name} must be at least 1");
+        }
+    }
     let scene = Scene::load(&args.scene)
         .map_err(|e| anyhow::anyhow!("{e}"))?
         .with_size(args.size, args.size);
+    field_check(&scene, &args)?;
+    if args.check_only {
+        return Ok(());
+    }
     let cam = Camera::new(&scene.camera, args.size, args.size);
-    let field = total_field(&scene)?;
+    let field = total_field(&scene, args.supports);
     let model = ndc_cube_to_world(&cam, args.size, args.depth);
 
-    // fidget: build (JIT) and render, best of `runs`.
-    let mut fidget_ms = f64::INFINITY;
+    // Interleaved runs (fidget, golden, fidget, …) so that the load of a shared machine
+    // falls on both alike; best of `runs`, wall and process CPU time (all threads).
+    let (mut fidget_t, mut golden_t) = (Times::none(), Times::none());
     let mut heights = Vec::new();
+    let mut frame = None;
     let vars = ShapeVars::new();
     for _ in 0..args.runs {
-        let start = Instant::now();
+        // fidget: build (JIT) and render.
+        let start = Times::now();
         let shape = JitShape::from(field.clone());
         let bound = shape
             .bind(&vars)
@@ -74,18 +109,14 @@ fn run(args: Args) -> Result<()> {
             world_to_model: model,
         };
         let image = cfg.run(bound);
-        fidget_ms = fidget_ms.min(start.elapsed().as_secs_f64() * 1e3);
+        fidget_t = fidget_t.best(start.elapsed());
         heights = image.iter().map(|p| p.depth).collect();
-    }
 
-    // convpipe golden, best of `runs` (its wall includes building the shells).
-    let mut golden_ms = f64::INFINITY;
-    let mut frame = None;
-    for _ in 0..args.runs {
-        let start = Instant::now();
+        // convpipe golden (its time includes building the shells).
+        let start = Times::now();
         let (f, _) = convpipe::golden::render(&scene, &Default::default())
             .map_err(|e| anyhow::anyhow!("{e}"))?;
-        golden_ms = golden_ms.min(start.elapsed().as_secs_f64() * 1e3);
+        golden_t = golden_t.best(start.elapsed());
         frame = Some(f);
     }
     let frame = frame.context("no run")?;
@@ -123,24 +154,37 @@ fn run(args: Args) -> Result<()> {
     };
     let n = (args.size * args.size) as f64;
     println!(
-        "{}: {} points, {}² pixels, fidget {} voxels per column",
+        "{}: {} primitives, {}² pixels, fidget {} voxels per column{}",
         scene.name,
         scene.primitives.len(),
         args.size,
-        args.depth
+        args.depth,
+        if args.supports {
+            ", fidget's fields truncated to their ε-supports (--supports)"
+        } else {
+            ""
+        }
     );
-    println!("renderer | wall ms (best of {}) | pixels hit", args.runs);
     println!(
-        "fidget (JIT, f32, interval-pruned voxels) | {fidget_ms:.1} | {}",
+        "renderer | wall ms | CPU ms (user + sys, all threads) | pixels hit   (best of {})",
+        args.runs
+    );
+    println!(
+        "fidget (JIT, f32, interval-pruned voxels) | {:.1} | {:.0} | {}",
+        fidget_t.wall_ms,
+        fidget_t.cpu_ms,
         heights.iter().filter(|&&k| k > 0).count()
     );
     println!(
-        "convpipe golden (f64, shells + subdivision + root solver) | {golden_ms:.1} | {}",
+        "convpipe golden (f64, shells + subdivision + root solver) | {:.1} | {:.0} | {}",
+        golden_t.wall_ms,
+        golden_t.cpu_ms,
         frame.pixels.iter().filter(|p| p.hit()).count()
     );
     println!(
-        "golden ÷ fidget wall: {:.2}; coverage: {only_f} pixels only fidget, {only_g} only golden ({:.4} %)",
-        golden_ms / fidget_ms,
+        "golden ÷ fidget: wall {:.2}, CPU {:.2}; coverage: {only_f} pixels only fidget, {only_g} only golden ({:.4} %)",
+        golden_t.wall_ms / fidget_t.wall_ms,
+        golden_t.cpu_ms / fidget_t.cpu_ms,
         100.0 * (only_f + only_g) as f64 / n
     );
     println!(
@@ -151,25 +195,134 @@ fn run(args: Args) -> Result<()> {
     Ok(())
 }
 
-/// `T − Σ wᵢ / (1 + sᵢ² |p − cᵢ|²)²`: negative inside, as fidget expects.
-fn total_field(scene: &Scene) -> Result<Tree> {
-    let (x, y, z) = Tree::axes();
-    let mut sum = Tree::constant(0.0);
-    for (i, p) in scene.primitives.iter().enumerate() {
-        let Skeleton::Point { center: c } = p.skeleton else {
-            bail!(
-                "{}: primitive {i} is a {}: this comparison takes point primitives only",
-                scene.source.display(),
-                p.declared.name()
-            );
-        };
-        let d2 = (x.clone() - c.x as f32).square()
-            + (y.clone() - c.y as f32).square()
-            + (z.clone() - c.z as f32).square();
-        let q = d2 * (p.s * p.s) as f32 + 1.0f32;
-        sum += Tree::constant(p.w as f32) / q.square();
+/// Wall and process CPU time, in ms.
+#[derive(Clone, Copy)]
+struct Times {
+    wall_ms: f64,
+    cpu_ms: f64,
+}
+
+/// A start mark: the instant and the process's CPU time then.
+struct Mark(Instant, f64);
+
+impl Times {
+    fn none() -> Self {
+        Self {
+            wall_ms: f64::INFINITY,
+            cpu_ms: f64::INFINITY,
+        }
     }
-    Ok(Tree::constant(scene.threshold as f32) - sum)
+
+    fn now() -> Mark {
+        Mark(Instant::now(), cpu_ms())
+    }
+
+    fn best(self, t: Times) -> Self {
+        Self {
+            wall_ms: self.wall_ms.min(t.wall_ms),
+            cpu_ms: self.cpu_ms.min(t.cpu_ms),
+        }
+    }
+}
+
+impl Mark {
+    fn elapsed(&self) -> Times {
+        Times {
+            wall_ms: self.0.elapsed().as_secs_f64() * 1e3,
+            cpu_ms: cpu_ms() - self.1,
+        }
+    }
+}
+
+/// The process's user + system CPU time so far (all threads), from `/proc/self/stat`
+/// (clock ticks of 10 ms; NaN where there is no such file).
+fn cpu_ms() -> f64 {
+    let Ok(stat) = std::fs::read_to_string("/proc/self/stat") else {
+        return f64::NAN;
+    };
+    // Fields after the parenthesised command name: state is field 3, utime 14, stime 15.
+    let rest = stat.rsplit_once(')').map_or("", |(_, r)| r);
+    let f: Vec<f64> = rest
+        .split_whitespace()
+        .skip(11)
+        .take(2)
+        .filter_map(|v| v.parse().ok())
+        .collect();
+    if f.len() == 2 {
+        (f[0] + f[1]) * 10.0
+    } else {
+        f64::NAN
+    }
+}
+
+/// `T − Σ fᵢ`: negative inside, as fidget expects; with `supports`, each `fᵢ` truncated
+/// to its ε-support ([`fields::truncated`]).
+fn total_field(scene: &Scene, supports: bool) -> Tree {
+    let eps = scene.shell_cutoff * scene.threshold;
+    let mut sum = Tree::constant(0.0);
+    for p in &scene.primitives {
+        if supports {
+            if let Some(f) = fields::truncated(p, eps) {
+                sum += f;
+            }
+        } else {
+            sum += fields::primitive(p);
+        }
+    }
+    Tree::constant(scene.threshold as f32) - sum
+}
+
+/// [`check::primitive`] on up to `check_per_kind` primitives of each kind; prints one line
+/// per primitive and fails on the first beyond [`check::MAX_REL`].
+fn field_check(scene: &Scene, args: &Args) -> Result<()> {
+    let chosen = check::chosen(&scene.primitives, args.check_per_kind);
+    println!(
+        "field check: fidget tree (f32, JIT point and bulk evaluators) vs convpipe Primitive::field (f64), \
+         {} samples each, {} of {} primitives; relative error where f > {:e} of the peak",
+        args.check_samples,
+        chosen.len(),
+        scene.primitives.len(),
+        check::FLOOR
+    );
+    let mut worst: Option<check::Agreement> = None;
+    for i in chosen {
+        let a = check::primitive(i, &scene.primitives[i], scene.threshold, args.check_samples)?;
+        println!(
+            "  primitive {:>4} {:<8} | {} samples counted | max rel {:.2e} | max |Δ|/T {:.2e} \
+             | interval looseness median {:.2} p90 {:.2}",
+            a.index, a.kind, a.counted, a.max_rel, a.max_abs_t, a.looseness[0], a.looseness[1]
+        );
+        if worst.as_ref().is_none_or(|w| a.max_rel > w.max_rel) {
+            worst = Some(a);
+        }
+    }
+    println!(
+        "  (interval looseness: fidget's interval width over a box {} kernel width(s) wide \
+         ÷ the field's range sampled in it; 1 is tight)",
+        check::BOX_WIDTHS
+    );
+    if let Some(w) = worst {
+        println!(
+            "  worst: max rel {:.2e} (primitive {}, {})",
+            w.max_rel, w.index, w.kind
+        );
+        // NaN fails too.
+        if w.max_rel.is_nan() || w.max_rel > check::MAX_REL {
+            bail!(
+                "{}: field check failed: primitive {} ({}) is off by {:.2e} relative at [{}, {}, {}] \
+                 (limit {:e})",
+                scene.source.display(),
+                w.index,
+                w.kind,
+                w.max_rel,
+                w.worst.x,
+                w.worst.y,
+                w.worst.z,
+                check::MAX_REL
+            );
+        }
+    }
+    Ok(())
 }
 
 /// fidget's render cube (after its screen map `(i − W/2) · 2/m`, `m = min(W, H, D)`: y up,
