@@ -144,8 +144,30 @@ fn both_ends<R: Real>(
 /// steps, tests and range culls, as a loop: the current cell's coefficients stay in
 /// registers, `stack[l]` keeps the path's cell at level `l` for trying its other child,
 /// and a range-culled first child is passed over without a branch (a cell that overlaps
-/// the leaves has a child that does).
+/// the leaves has a child that does). The counters are kept in locals and added once.
 fn search_base<R: Real>(
+    stack: &mut [Coefs<R>],
+    root: Coefs<R>,
+    ctx: &Query<R>,
+    (level, cell): (u32, u64),
+    front: bool,
+    work: &mut DepthWork,
+) -> Option<u64> {
+    if R::FLOAT && !ctx.renormalize {
+        return match ctx.test {
+            EnvelopeTest::Tight => {
+                search_float::<R, true>(stack, root, ctx, (level, cell), front, work)
+            }
+            EnvelopeTest::Paper => {
+                search_float::<R, false>(stack, root, ctx, (level, cell), front, work)
+            }
+        };
+    }
+    search_base_loop(stack, root, ctx, (level, cell), front, work)
+}
+
+/// [`search_base`] for every datapath (the floating-point path's reference).
+fn search_base_loop<R: Real>(
     stack: &mut [Coefs<R>],
     root: Coefs<R>,
     ctx: &Query<R>,
@@ -163,7 +185,8 @@ fn search_base<R: Real>(
     let (mut lvl, mut cell, mut cur) = (level, cell, root);
     // Children of `cell` already tried (in the search's order).
     let mut tried = 0u64;
-    loop {
+    let mut w = DepthWork::default();
+    let found = loop {
         let span = levels - lvl - 1;
         // A child `c` holds no leaf of `lo..=hi` when it precedes `lo`'s ancestor at its
         // level or follows `hi`'s.
@@ -171,11 +194,11 @@ fn search_base<R: Real>(
         let culled = |c: u64| (c < lo_at) | (c > hi_at);
         let next = if tried == 0 {
             let skip = culled(2 * cell + first);
-            work.range_culls += u64::from(skip);
+            w.range_culls += u64::from(skip);
             tried = 1 + u64::from(skip);
             if skip & culled(2 * cell + (first ^ 1)) {
                 // Only where `lo > hi`: a cell that overlaps the leaves has a child that does.
-                work.range_culls += 1;
+                w.range_culls += 1;
                 None
             } else {
                 Some(first ^ u64::from(skip))
@@ -183,7 +206,7 @@ fn search_base<R: Real>(
         } else if tried == 1 {
             tried = 2;
             let skip = culled(2 * cell + (first ^ 1));
-            work.range_culls += u64::from(skip);
+            w.range_culls += u64::from(skip);
             (!skip).then_some(first ^ 1)
         } else {
             None
@@ -191,7 +214,7 @@ fn search_base<R: Real>(
         let Some(bit) = next else {
             // Both children done: back to the parent's next child.
             if lvl == level {
-                return None;
+                break None;
             }
             lvl -= 1;
             cur = stack[lvl as usize];
@@ -201,30 +224,161 @@ fn search_base<R: Real>(
         };
         let k: i8 = if bit != 0 { 1 } else { -1 };
         let mut child = depth_child(&cur, k);
-        work.steps += 1;
+        w.steps += 1;
         let upper = if ctx.renormalize {
             if super::coefficient_transformer::renormalize(
                 std::slice::from_mut(&mut child),
                 ctx.tree,
                 1,
             ) {
-                work.renormalizations += 1;
+                w.renormalizations += 1;
             }
             upper_bound(&child, ctx.test)
         } else {
             // Without block floating point the column's A11, A22, A12 stay the root's.
             upper_bound_in_depth(&child, &root, ctx.test)
         };
-        work.tests += 1;
+        w.tests += 1;
         if outside(upper, ctx.pert) {
             continue;
         }
         if lvl + 1 == levels {
-            return Some(2 * cell + bit);
+            break Some(2 * cell + bit);
         }
         stack[lvl as usize] = cur;
         (lvl, cell, cur, tried) = (lvl + 1, 2 * cell + bit, child, 0);
+    };
+    add_work(work, &w);
+    found
+}
+
+/// [`search_base_loop`] for floating point without block floating point (the golden
+/// model; `TIGHT` the envelope test), in `f64` (`to_f64` and `lit` are exact there):
+/// the same cells in the same order and the same counters, but the cell is seven
+/// scalars (a depth step leaves A11, A22, A12 alone), the step's `±` a sign bit instead
+/// of a branch, the column's square terms summed once, and the stack keeps only the
+/// seven. Each value is formed by the same operations in the same order as
+/// [`depth_child`] and [`upper_bound_in_depth`], so every decision is the same.
+fn search_float<R: Real, const TIGHT: bool>(
+    stack: &mut [Coefs<R>],
+    root: Coefs<R>,
+    ctx: &Query<R>,
+    (level, cell): (u32, u64),
+    front: bool,
+    work: &mut DepthWork,
+) -> Option<u64> {
+    use crate::shell::quadric::idx::*;
+    let levels = ctx.levels;
+    let (lo, hi) = ctx.leaves;
+    if level == levels {
+        return Some(cell);
     }
+    let like = ctx.pert;
+    let pert = like.to_f64();
+    let col: Coefs<f64> = root.map(|x| x.to_f64());
+    // The first two square terms of the bound are the column's.
+    let sq01 = if TIGHT {
+        Real::max(col[A11], 0.0) + Real::max(col[A22], 0.0)
+    } else {
+        Real::abs(col[A11]) + Real::abs(col[A22])
+    };
+    let a12 = Real::abs(col[A12]);
+    let first = u64::from(!front);
+    let (mut lvl, mut cell) = (level, cell);
+    let (mut a13, mut a23, mut a33) = (col[A13], col[A23], col[A33]);
+    let (mut a14, mut a24, mut a34, mut a44) = (col[A14], col[A24], col[A34], col[A44]);
+    let mut tried = 0u64;
+    let (mut steps, mut culls) = (0u64, 0u64);
+    let found = loop {
+        let span = levels - lvl - 1;
+        let (lo_at, hi_at) = (lo >> span, hi >> span);
+        let culled = |c: u64| (c < lo_at) | (c > hi_at);
+        let next = if tried == 0 {
+            let skip = culled(2 * cell + first);
+            culls += u64::from(skip);
+            tried = 1 + u64::from(skip);
+            if skip & culled(2 * cell + (first ^ 1)) {
+                culls += 1;
+                None
+            } else {
+                Some(first ^ u64::from(skip))
+            }
+        } else if tried == 1 {
+            tried = 2;
+            let skip = culled(2 * cell + (first ^ 1));
+            culls += u64::from(skip);
+            (!skip).then_some(first ^ 1)
+        } else {
+            None
+        };
+        let Some(bit) = next else {
+            if lvl == level {
+                break None;
+            }
+            lvl -= 1;
+            let p = &stack[lvl as usize];
+            (a13, a23, a33) = (p[A13].to_f64(), p[A23].to_f64(), p[A33].to_f64());
+            (a14, a24, a34, a44) = (
+                p[A14].to_f64(),
+                p[A24].to_f64(),
+                p[A34].to_f64(),
+                p[A44].to_f64(),
+            );
+            tried = if cell & 1 == first { 1 } else { 2 };
+            cell >>= 1;
+            continue;
+        };
+        // `signed(x, k)`: the near child (`bit` 0, `k = -1`) negates.
+        let m = (bit ^ 1) << 63;
+        let sg = |x: f64| f64::from_bits(x.to_bits() ^ m);
+        let h13 = a13 * 0.5;
+        let h23 = a23 * 0.5;
+        let h33 = a33 * 0.5;
+        let q33 = a33 * 0.25;
+        let h34 = a34 * 0.5;
+        let c14 = a14 + sg(h13);
+        let c24 = a24 + sg(h23);
+        let c34 = h34 + sg(h33);
+        let c44 = (a44 + sg(h34)) + q33;
+        let lin = a12
+            + Real::abs(h13)
+            + Real::abs(h23)
+            + Real::abs(c14)
+            + Real::abs(c24)
+            + Real::abs(c34);
+        let sq = if TIGHT {
+            sq01 + Real::max(q33, 0.0)
+        } else {
+            sq01 + Real::abs(q33)
+        };
+        let u = c44 + (sq + lin);
+        steps += 1;
+        if (u < 0.0) & (pert < -u) {
+            continue;
+        }
+        if lvl + 1 == levels {
+            break Some(2 * cell + bit);
+        }
+        let p = &mut stack[lvl as usize];
+        (p[A13], p[A23], p[A33]) = (like.lit(a13), like.lit(a23), like.lit(a33));
+        (p[A14], p[A24], p[A34], p[A44]) =
+            (like.lit(a14), like.lit(a24), like.lit(a34), like.lit(a44));
+        (a13, a23, a33) = (h13, h23, q33);
+        (a14, a24, a34, a44) = (c14, c24, c34, c44);
+        (lvl, cell, tried) = (lvl + 1, 2 * cell + bit, 0);
+    };
+    work.steps += steps;
+    work.tests += steps;
+    work.range_culls += culls;
+    found
+}
+
+fn add_work(work: &mut DepthWork, w: &DepthWork) {
+    work.steps += w.steps;
+    work.tests += w.tests;
+    work.range_culls += w.range_culls;
+    work.renormalizations += w.renormalizations;
+    work.pmu_runs += w.pmu_runs;
 }
 
 /// Depth-first search from the cell at `level` whose coefficients are in
@@ -373,9 +527,14 @@ mod tests {
             for front in [true, false] {
                 let (mut w0, mut w1) = (DepthWork::default(), DepthWork::default());
                 let want = reference(&q, &ctx, (level, cell), front, &mut w0);
-                let got = search_base(&mut stack, q, &ctx, (level, cell), front, &mut w1);
+                let got = search_base_loop(&mut stack, q, &ctx, (level, cell), front, &mut w1);
                 assert_eq!(got, want, "case {i}");
                 assert_eq!(w1, w0, "case {i}");
+                // The floating-point path against the loop.
+                let mut w2 = DepthWork::default();
+                let fast = search_base(&mut stack, q, &ctx, (level, cell), front, &mut w2);
+                assert_eq!(fast, want, "case {i}");
+                assert_eq!(w2, w0, "case {i}");
                 found += usize::from(got.is_some());
             }
         }
