@@ -81,6 +81,16 @@ impl<R: Real> Query<'_, R> {
         let cell = lo >> differ;
         let n = tree.len();
         load_root(coefs, n, levels, scratch);
+        if R::FLOAT && !self.renormalize && n == 1 && mask & 1 != 0 {
+            // A lone quadric in floating point: the path in registers, the step's sign a
+            // bit (`depth_child`'s operations in its order).
+            let mut cur = coefs[0];
+            for l in 0..start {
+                cur = depth_child_float(&cur, (cell >> (start - 1 - l)) & 1);
+            }
+            work.steps += u64::from(start);
+            return base_ends(scratch, cur, self, (start, cell), work);
+        }
         for l in 0..start {
             let k: i8 = if (cell >> (start - 1 - l)) & 1 != 0 {
                 1
@@ -129,14 +139,45 @@ fn both_ends<R: Real>(
     if ctx.tree.len() == 1 && mask & 1 != 0 {
         // A lone base quadric (no perturbations): the same steps and tests, with the
         // current cell's coefficients in registers.
-        let root = scratch[level as usize];
-        let first = search_base(scratch, root, ctx, (level, cell), true, work)?;
-        let last = search_base(scratch, root, ctx, (level, cell), false, work)?;
-        return Some((first, last));
+        return base_ends(scratch, scratch[level as usize], ctx, (level, cell), work);
     }
     let first = search(scratch, ctx, mask, level, cell, true, work)?;
     let last = search(scratch, ctx, mask, level, cell, false, work)?;
     Some((first, last))
+}
+
+/// [`both_ends`] for a lone base quadric whose cell `(level, cell)` has coefficients
+/// `root`; `scratch` serves as the stack.
+fn base_ends<R: Real>(
+    scratch: &mut [Coefs<R>],
+    root: Coefs<R>,
+    ctx: &Query<R>,
+    (level, cell): (u32, u64),
+    work: &mut DepthWork,
+) -> Option<(u64, u64)> {
+    let first = search_base(scratch, root, ctx, (level, cell), true, work)?;
+    let last = search_base(scratch, root, ctx, (level, cell), false, work)?;
+    Some((first, last))
+}
+
+/// [`depth_child`] of floating-point coefficients toward child `bit` (0 the near one),
+/// the same operations in `f64` with the sign as a bit instead of a branch.
+#[inline(always)]
+fn depth_child_float<R: Real>(a: &Coefs<R>, bit: u64) -> Coefs<R> {
+    use crate::shell::quadric::idx::*;
+    let m = (bit ^ 1) << 63;
+    let sg = |x: f64| f64::from_bits(x.to_bits() ^ m);
+    let f = |i: usize| a[i].to_f64();
+    let like = a[A44];
+    let mut c = *a;
+    c[A33] = like.lit(f(A33) * 0.25);
+    c[A13] = like.lit(f(A13) * 0.5);
+    c[A23] = like.lit(f(A23) * 0.5);
+    c[A34] = like.lit(f(A34) * 0.5 + sg(f(A33) * 0.5));
+    c[A14] = like.lit(f(A14) + sg(f(A13) * 0.5));
+    c[A24] = like.lit(f(A24) + sg(f(A23) * 0.5));
+    c[A44] = like.lit((f(A44) + sg(f(A34) * 0.5)) + f(A33) * 0.25);
+    c
 }
 
 /// [`search`] for a shell of one live quadric: no perturbation bound, so `R` is the
@@ -273,6 +314,11 @@ fn search_float<R: Real, const TIGHT: bool>(
     if level == levels {
         return Some(cell);
     }
+    let top = levels - level;
+    if lo > hi || cell < lo >> top || cell > hi >> top {
+        // A start holding no leaf: the loop's range culls decide it.
+        return search_base_loop(stack, root, ctx, (level, cell), front, work);
+    }
     let like = ctx.pert;
     let pert = like.to_f64();
     let col: Coefs<f64> = root.map(|x| x.to_f64());
@@ -294,15 +340,11 @@ fn search_float<R: Real, const TIGHT: bool>(
         let (lo_at, hi_at) = (lo >> span, hi >> span);
         let culled = |c: u64| (c < lo_at) | (c > hi_at);
         let next = if tried == 0 {
+            // The cell holds a leaf of `lo..=hi`, so one of its children does.
             let skip = culled(2 * cell + first);
             culls += u64::from(skip);
             tried = 1 + u64::from(skip);
-            if skip & culled(2 * cell + (first ^ 1)) {
-                culls += 1;
-                None
-            } else {
-                Some(first ^ u64::from(skip))
-            }
+            Some(first ^ u64::from(skip))
         } else if tried == 1 {
             tried = 2;
             let skip = culled(2 * cell + (first ^ 1));
@@ -477,6 +519,86 @@ mod tests {
             }
         }
         None
+    }
+
+    /// The floating-point depth step is `depth_child` bit for bit.
+    #[test]
+    fn float_depth_step_is_depth_child() {
+        let mut s = 3u64;
+        for _ in 0..2000 {
+            let q: Coefs<f64> = std::array::from_fn(|_| {
+                s = s
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                ((s >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 64.0
+            });
+            for (bit, k) in [(0, -1), (1, 1)] {
+                let want = depth_child(&q, k).map(f64::to_bits);
+                assert_eq!(depth_child_float(&q, bit).map(f64::to_bits), want);
+            }
+        }
+    }
+
+    /// A restricted search in floating point (the path in registers) finds what the
+    /// path of `depth_child` steps and the recursion find, with the same counters.
+    #[test]
+    fn float_interval_within_is_the_path_and_the_recursion() {
+        let mut s = 9u64;
+        let mut r = || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            s >> 11
+        };
+        let tree = Tree { parent: vec![0] };
+        let mut scratch = Vec::new();
+        let mut found = 0;
+        for i in 0..2000 {
+            let unit = |x: u64| (x as f64 / (1u64 << 53) as f64) * 2.0 - 1.0;
+            let mut q: Coefs<f64> = std::array::from_fn(|_| unit(r()));
+            q[9] -= 2.0;
+            let levels = 1 + (r() % 12) as u32;
+            let cells = 1u64 << levels;
+            let (a, b) = (r() % cells, r() % cells);
+            let ctx = Query {
+                tree: &tree,
+                mask: 1,
+                levels,
+                leaves: (a.min(b), a.max(b)),
+                test: if i % 2 == 0 {
+                    EnvelopeTest::Tight
+                } else {
+                    EnvelopeTest::Paper
+                },
+                renormalize: false,
+                pert: 0.0,
+            };
+            let (lo, hi) = ctx.leaves;
+            let differ = (64 - (lo ^ hi).leading_zeros()).min(levels);
+            let (start, cell) = (levels - differ, lo >> differ);
+            let mut want_work = DepthWork {
+                steps: u64::from(start),
+                ..DepthWork::default()
+            };
+            let mut cur = q;
+            for l in 0..start {
+                let k = if (cell >> (start - 1 - l)) & 1 != 0 {
+                    1
+                } else {
+                    -1
+                };
+                cur = depth_child(&cur, k);
+            }
+            let want = reference(&cur, &ctx, (start, cell), true, &mut want_work).and_then(|f| {
+                reference(&cur, &ctx, (start, cell), false, &mut want_work).map(|l| (f, l))
+            });
+            let mut work = DepthWork::default();
+            let got = ctx.interval_within(&[q], &mut scratch, &mut work);
+            assert_eq!(got, want, "case {i}");
+            assert_eq!(work, want_work, "case {i}");
+            found += usize::from(got.is_some());
+        }
+        assert!(found > 200 && found < 1800, "{found} of 2000 found");
     }
 
     /// The loop visits the cells of the recursion in its order: the same ends and the same
