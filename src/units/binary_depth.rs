@@ -333,43 +333,18 @@ fn search_float<R: Real, const TIGHT: bool>(
     let (mut lvl, mut cell) = (level, cell);
     let (mut a13, mut a23, mut a33) = (col[A13], col[A23], col[A33]);
     let (mut a14, mut a24, mut a34, mut a44) = (col[A14], col[A24], col[A34], col[A44]);
-    let mut tried = 0u64;
     let (mut steps, mut culls) = (0u64, 0u64);
-    let found = loop {
+    let culled = |lvl: u32, c: u64| {
         let span = levels - lvl - 1;
-        let (lo_at, hi_at) = (lo >> span, hi >> span);
-        let culled = |c: u64| (c < lo_at) | (c > hi_at);
-        let next = if tried == 0 {
-            // The cell holds a leaf of `lo..=hi`, so one of its children does.
-            let skip = culled(2 * cell + first);
-            culls += u64::from(skip);
-            tried = 1 + u64::from(skip);
-            Some(first ^ u64::from(skip))
-        } else if tried == 1 {
-            tried = 2;
-            let skip = culled(2 * cell + (first ^ 1));
-            culls += u64::from(skip);
-            (!skip).then_some(first ^ 1)
-        } else {
-            None
-        };
-        let Some(bit) = next else {
-            if lvl == level {
-                break None;
-            }
-            lvl -= 1;
-            let p = &stack[lvl as usize];
-            (a13, a23, a33) = (p[A13].to_f64(), p[A23].to_f64(), p[A33].to_f64());
-            (a14, a24, a34, a44) = (
-                p[A14].to_f64(),
-                p[A24].to_f64(),
-                p[A34].to_f64(),
-                p[A44].to_f64(),
-            );
-            tried = if cell & 1 == first { 1 } else { 2 };
-            cell >>= 1;
-            continue;
-        };
+        (c < lo >> span) | (c > hi >> span)
+    };
+    // The child of `cell` tested next, and whether the other one is still to try. The
+    // cell holds a leaf of `lo..=hi`, so where its first child is culled its second is
+    // not.
+    let skip = culled(lvl, 2 * cell + first);
+    culls += u64::from(skip);
+    let (mut bit, mut second_left) = (first ^ u64::from(skip), !skip);
+    let found = 'search: loop {
         // `signed(x, k)`: the near child (`bit` 0, `k = -1`) negates.
         let m = (bit ^ 1) << 63;
         let sg = |x: f64| f64::from_bits(x.to_bits() ^ m);
@@ -395,19 +370,60 @@ fn search_float<R: Real, const TIGHT: bool>(
         };
         let u = c44 + (sq + lin);
         steps += 1;
-        if (u < 0.0) & (pert < -u) {
+        if !((u < 0.0) & (pert < -u)) {
+            let c = 2 * cell + bit;
+            if lvl + 1 == levels {
+                break Some(c);
+            }
+            let p = &mut stack[lvl as usize];
+            (p[A13], p[A23], p[A33]) = (like.lit(a13), like.lit(a23), like.lit(a33));
+            (p[A14], p[A24], p[A34], p[A44]) =
+                (like.lit(a14), like.lit(a24), like.lit(a34), like.lit(a44));
+            (a13, a23, a33) = (h13, h23, q33);
+            (a14, a24, a34, a44) = (c14, c24, c34, c44);
+            (lvl, cell) = (lvl + 1, c);
+            let skip = culled(lvl, 2 * cell + first);
+            culls += u64::from(skip);
+            (bit, second_left) = (first ^ u64::from(skip), !skip);
             continue;
         }
-        if lvl + 1 == levels {
-            break Some(2 * cell + bit);
+        if second_left {
+            // The first child failed: the second, unless culled.
+            second_left = false;
+            if culled(lvl, 2 * cell + (first ^ 1)) {
+                culls += 1;
+            } else {
+                bit = first ^ 1;
+                continue;
+            }
         }
-        let p = &mut stack[lvl as usize];
-        (p[A13], p[A23], p[A33]) = (like.lit(a13), like.lit(a23), like.lit(a33));
-        (p[A14], p[A24], p[A34], p[A44]) =
-            (like.lit(a14), like.lit(a24), like.lit(a34), like.lit(a44));
-        (a13, a23, a33) = (h13, h23, q33);
-        (a14, a24, a34, a44) = (c14, c24, c34, c44);
-        (lvl, cell, tried) = (lvl + 1, 2 * cell + bit, 0);
+        // Both children done: up to the nearest cell on the path whose second child is
+        // still to try.
+        loop {
+            if lvl == level {
+                break 'search None;
+            }
+            lvl -= 1;
+            let from_first = cell & 1 == first;
+            cell >>= 1;
+            if !from_first {
+                continue;
+            }
+            if culled(lvl, 2 * cell + (first ^ 1)) {
+                culls += 1;
+                continue;
+            }
+            let p = &stack[lvl as usize];
+            (a13, a23, a33) = (p[A13].to_f64(), p[A23].to_f64(), p[A33].to_f64());
+            (a14, a24, a34, a44) = (
+                p[A14].to_f64(),
+                p[A24].to_f64(),
+                p[A34].to_f64(),
+                p[A44].to_f64(),
+            );
+            (bit, second_left) = (first ^ 1, false);
+            continue 'search;
+        }
     };
     work.steps += steps;
     work.tests += steps;
