@@ -81,6 +81,16 @@ impl<R: Real> Query<'_, R> {
         let cell = lo >> differ;
         let n = tree.len();
         load_root(coefs, n, levels, scratch);
+        if R::FLOAT && !self.renormalize && n == 1 && mask & 1 != 0 {
+            // A lone quadric in floating point: the path in registers, the step's sign a
+            // bit (`depth_child`'s operations in its order).
+            let mut cur = coefs[0];
+            for l in 0..start {
+                cur = depth_child_float(&cur, (cell >> (start - 1 - l)) & 1);
+            }
+            work.steps += u64::from(start);
+            return base_ends(scratch, cur, self, (start, cell), work);
+        }
         for l in 0..start {
             let k: i8 = if (cell >> (start - 1 - l)) & 1 != 0 {
                 1
@@ -129,14 +139,45 @@ fn both_ends<R: Real>(
     if ctx.tree.len() == 1 && mask & 1 != 0 {
         // A lone base quadric (no perturbations): the same steps and tests, with the
         // current cell's coefficients in registers.
-        let root = scratch[level as usize];
-        let first = search_base(scratch, root, ctx, (level, cell), true, work)?;
-        let last = search_base(scratch, root, ctx, (level, cell), false, work)?;
-        return Some((first, last));
+        return base_ends(scratch, scratch[level as usize], ctx, (level, cell), work);
     }
     let first = search(scratch, ctx, mask, level, cell, true, work)?;
     let last = search(scratch, ctx, mask, level, cell, false, work)?;
     Some((first, last))
+}
+
+/// [`both_ends`] for a lone base quadric whose cell `(level, cell)` has coefficients
+/// `root`; `scratch` serves as the stack.
+fn base_ends<R: Real>(
+    scratch: &mut [Coefs<R>],
+    root: Coefs<R>,
+    ctx: &Query<R>,
+    (level, cell): (u32, u64),
+    work: &mut DepthWork,
+) -> Option<(u64, u64)> {
+    let first = search_base(scratch, root, ctx, (level, cell), true, work)?;
+    let last = search_base(scratch, root, ctx, (level, cell), false, work)?;
+    Some((first, last))
+}
+
+/// [`depth_child`] of floating-point coefficients toward child `bit` (0 the near one),
+/// the same operations in `f64` with the sign as a bit instead of a branch.
+#[inline(always)]
+fn depth_child_float<R: Real>(a: &Coefs<R>, bit: u64) -> Coefs<R> {
+    use crate::shell::quadric::idx::*;
+    let m = (bit ^ 1) << 63;
+    let sg = |x: f64| f64::from_bits(x.to_bits() ^ m);
+    let f = |i: usize| a[i].to_f64();
+    let like = a[A44];
+    let mut c = *a;
+    c[A33] = like.lit(f(A33) * 0.25);
+    c[A13] = like.lit(f(A13) * 0.5);
+    c[A23] = like.lit(f(A23) * 0.5);
+    c[A34] = like.lit(f(A34) * 0.5 + sg(f(A33) * 0.5));
+    c[A14] = like.lit(f(A14) + sg(f(A13) * 0.5));
+    c[A24] = like.lit(f(A24) + sg(f(A23) * 0.5));
+    c[A44] = like.lit((f(A44) + sg(f(A34) * 0.5)) + f(A33) * 0.25);
+    c
 }
 
 /// [`search`] for a shell of one live quadric: no perturbation bound, so `R` is the
@@ -144,8 +185,30 @@ fn both_ends<R: Real>(
 /// steps, tests and range culls, as a loop: the current cell's coefficients stay in
 /// registers, `stack[l]` keeps the path's cell at level `l` for trying its other child,
 /// and a range-culled first child is passed over without a branch (a cell that overlaps
-/// the leaves has a child that does).
+/// the leaves has a child that does). The counters are kept in locals and added once.
 fn search_base<R: Real>(
+    stack: &mut [Coefs<R>],
+    root: Coefs<R>,
+    ctx: &Query<R>,
+    (level, cell): (u32, u64),
+    front: bool,
+    work: &mut DepthWork,
+) -> Option<u64> {
+    if R::FLOAT && !ctx.renormalize {
+        return match ctx.test {
+            EnvelopeTest::Tight => {
+                search_float::<R, true>(stack, root, ctx, (level, cell), front, work)
+            }
+            EnvelopeTest::Paper => {
+                search_float::<R, false>(stack, root, ctx, (level, cell), front, work)
+            }
+        };
+    }
+    search_base_loop(stack, root, ctx, (level, cell), front, work)
+}
+
+/// [`search_base`] for every datapath (the floating-point path's reference).
+fn search_base_loop<R: Real>(
     stack: &mut [Coefs<R>],
     root: Coefs<R>,
     ctx: &Query<R>,
@@ -163,7 +226,8 @@ fn search_base<R: Real>(
     let (mut lvl, mut cell, mut cur) = (level, cell, root);
     // Children of `cell` already tried (in the search's order).
     let mut tried = 0u64;
-    loop {
+    let mut w = DepthWork::default();
+    let found = loop {
         let span = levels - lvl - 1;
         // A child `c` holds no leaf of `lo..=hi` when it precedes `lo`'s ancestor at its
         // level or follows `hi`'s.
@@ -171,11 +235,11 @@ fn search_base<R: Real>(
         let culled = |c: u64| (c < lo_at) | (c > hi_at);
         let next = if tried == 0 {
             let skip = culled(2 * cell + first);
-            work.range_culls += u64::from(skip);
+            w.range_culls += u64::from(skip);
             tried = 1 + u64::from(skip);
             if skip & culled(2 * cell + (first ^ 1)) {
                 // Only where `lo > hi`: a cell that overlaps the leaves has a child that does.
-                work.range_culls += 1;
+                w.range_culls += 1;
                 None
             } else {
                 Some(first ^ u64::from(skip))
@@ -183,7 +247,7 @@ fn search_base<R: Real>(
         } else if tried == 1 {
             tried = 2;
             let skip = culled(2 * cell + (first ^ 1));
-            work.range_culls += u64::from(skip);
+            w.range_culls += u64::from(skip);
             (!skip).then_some(first ^ 1)
         } else {
             None
@@ -191,7 +255,7 @@ fn search_base<R: Real>(
         let Some(bit) = next else {
             // Both children done: back to the parent's next child.
             if lvl == level {
-                return None;
+                break None;
             }
             lvl -= 1;
             cur = stack[lvl as usize];
@@ -201,30 +265,178 @@ fn search_base<R: Real>(
         };
         let k: i8 = if bit != 0 { 1 } else { -1 };
         let mut child = depth_child(&cur, k);
-        work.steps += 1;
+        w.steps += 1;
         let upper = if ctx.renormalize {
             if super::coefficient_transformer::renormalize(
                 std::slice::from_mut(&mut child),
                 ctx.tree,
                 1,
             ) {
-                work.renormalizations += 1;
+                w.renormalizations += 1;
             }
             upper_bound(&child, ctx.test)
         } else {
             // Without block floating point the column's A11, A22, A12 stay the root's.
             upper_bound_in_depth(&child, &root, ctx.test)
         };
-        work.tests += 1;
+        w.tests += 1;
         if outside(upper, ctx.pert) {
             continue;
         }
         if lvl + 1 == levels {
-            return Some(2 * cell + bit);
+            break Some(2 * cell + bit);
         }
         stack[lvl as usize] = cur;
         (lvl, cell, cur, tried) = (lvl + 1, 2 * cell + bit, child, 0);
+    };
+    add_work(work, &w);
+    found
+}
+
+/// [`search_base_loop`] for floating point without block floating point (the golden
+/// model; `TIGHT` the envelope test), in `f64` (`to_f64` and `lit` are exact there):
+/// the same cells in the same order and the same counters, but the cell is seven
+/// scalars (a depth step leaves A11, A22, A12 alone), the step's `±` a sign bit instead
+/// of a branch, the column's square terms summed once, and the stack keeps only the
+/// seven. Each value is formed by the same operations in the same order as
+/// [`depth_child`] and [`upper_bound_in_depth`], so every decision is the same.
+fn search_float<R: Real, const TIGHT: bool>(
+    stack: &mut [Coefs<R>],
+    root: Coefs<R>,
+    ctx: &Query<R>,
+    (level, cell): (u32, u64),
+    front: bool,
+    work: &mut DepthWork,
+) -> Option<u64> {
+    use crate::shell::quadric::idx::*;
+    let levels = ctx.levels;
+    let (lo, hi) = ctx.leaves;
+    if level == levels {
+        return Some(cell);
     }
+    let top = levels - level;
+    if lo > hi || cell < lo >> top || cell > hi >> top {
+        // A start holding no leaf: the loop's range culls decide it.
+        return search_base_loop(stack, root, ctx, (level, cell), front, work);
+    }
+    let like = ctx.pert;
+    let pert = like.to_f64();
+    let col: Coefs<f64> = root.map(|x| x.to_f64());
+    // The first two square terms of the bound are the column's.
+    let sq01 = if TIGHT {
+        Real::max(col[A11], 0.0) + Real::max(col[A22], 0.0)
+    } else {
+        Real::abs(col[A11]) + Real::abs(col[A22])
+    };
+    let a12 = Real::abs(col[A12]);
+    let first = u64::from(!front);
+    let (mut lvl, mut cell) = (level, cell);
+    let (mut a13, mut a23, mut a33) = (col[A13], col[A23], col[A33]);
+    let (mut a14, mut a24, mut a34, mut a44) = (col[A14], col[A24], col[A34], col[A44]);
+    let (mut steps, mut culls) = (0u64, 0u64);
+    let culled = |lvl: u32, c: u64| {
+        let span = levels - lvl - 1;
+        (c < lo >> span) | (c > hi >> span)
+    };
+    // The child of `cell` tested next, and whether the other one is still to try. The
+    // cell holds a leaf of `lo..=hi`, so where its first child is culled its second is
+    // not.
+    let skip = culled(lvl, 2 * cell + first);
+    culls += u64::from(skip);
+    let (mut bit, mut second_left) = (first ^ u64::from(skip), !skip);
+    let found = 'search: loop {
+        // `signed(x, k)`: the near child (`bit` 0, `k = -1`) negates.
+        let m = (bit ^ 1) << 63;
+        let sg = |x: f64| f64::from_bits(x.to_bits() ^ m);
+        let h13 = a13 * 0.5;
+        let h23 = a23 * 0.5;
+        let h33 = a33 * 0.5;
+        let q33 = a33 * 0.25;
+        let h34 = a34 * 0.5;
+        let c14 = a14 + sg(h13);
+        let c24 = a24 + sg(h23);
+        let c34 = h34 + sg(h33);
+        let c44 = (a44 + sg(h34)) + q33;
+        let lin = a12
+            + Real::abs(h13)
+            + Real::abs(h23)
+            + Real::abs(c14)
+            + Real::abs(c24)
+            + Real::abs(c34);
+        let sq = if TIGHT {
+            sq01 + Real::max(q33, 0.0)
+        } else {
+            sq01 + Real::abs(q33)
+        };
+        let u = c44 + (sq + lin);
+        steps += 1;
+        if !((u < 0.0) & (pert < -u)) {
+            let c = 2 * cell + bit;
+            if lvl + 1 == levels {
+                break Some(c);
+            }
+            let p = &mut stack[lvl as usize];
+            (p[A13], p[A23], p[A33]) = (like.lit(a13), like.lit(a23), like.lit(a33));
+            (p[A14], p[A24], p[A34], p[A44]) =
+                (like.lit(a14), like.lit(a24), like.lit(a34), like.lit(a44));
+            (a13, a23, a33) = (h13, h23, q33);
+            (a14, a24, a34, a44) = (c14, c24, c34, c44);
+            (lvl, cell) = (lvl + 1, c);
+            let skip = culled(lvl, 2 * cell + first);
+            culls += u64::from(skip);
+            (bit, second_left) = (first ^ u64::from(skip), !skip);
+            continue;
+        }
+        if second_left {
+            // The first child failed: the second, unless culled.
+            second_left = false;
+            if culled(lvl, 2 * cell + (first ^ 1)) {
+                culls += 1;
+            } else {
+                bit = first ^ 1;
+                continue;
+            }
+        }
+        // Both children done: up to the nearest cell on the path whose second child is
+        // still to try.
+        loop {
+            if lvl == level {
+                break 'search None;
+            }
+            lvl -= 1;
+            let from_first = cell & 1 == first;
+            cell >>= 1;
+            if !from_first {
+                continue;
+            }
+            if culled(lvl, 2 * cell + (first ^ 1)) {
+                culls += 1;
+                continue;
+            }
+            let p = &stack[lvl as usize];
+            (a13, a23, a33) = (p[A13].to_f64(), p[A23].to_f64(), p[A33].to_f64());
+            (a14, a24, a34, a44) = (
+                p[A14].to_f64(),
+                p[A24].to_f64(),
+                p[A34].to_f64(),
+                p[A44].to_f64(),
+            );
+            (bit, second_left) = (first ^ 1, false);
+            continue 'search;
+        }
+    };
+    work.steps += steps;
+    work.tests += steps;
+    work.range_culls += culls;
+    found
+}
+
+fn add_work(work: &mut DepthWork, w: &DepthWork) {
+    work.steps += w.steps;
+    work.tests += w.tests;
+    work.range_culls += w.range_culls;
+    work.renormalizations += w.renormalizations;
+    work.pmu_runs += w.pmu_runs;
 }
 
 /// Depth-first search from the cell at `level` whose coefficients are in
@@ -325,6 +537,86 @@ mod tests {
         None
     }
 
+    /// The floating-point depth step is `depth_child` bit for bit.
+    #[test]
+    fn float_depth_step_is_depth_child() {
+        let mut s = 3u64;
+        for _ in 0..2000 {
+            let q: Coefs<f64> = std::array::from_fn(|_| {
+                s = s
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                ((s >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 64.0
+            });
+            for (bit, k) in [(0, -1), (1, 1)] {
+                let want = depth_child(&q, k).map(f64::to_bits);
+                assert_eq!(depth_child_float(&q, bit).map(f64::to_bits), want);
+            }
+        }
+    }
+
+    /// A restricted search in floating point (the path in registers) finds what the
+    /// path of `depth_child` steps and the recursion find, with the same counters.
+    #[test]
+    fn float_interval_within_is_the_path_and_the_recursion() {
+        let mut s = 9u64;
+        let mut r = || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            s >> 11
+        };
+        let tree = Tree { parent: vec![0] };
+        let mut scratch = Vec::new();
+        let mut found = 0;
+        for i in 0..2000 {
+            let unit = |x: u64| (x as f64 / (1u64 << 53) as f64) * 2.0 - 1.0;
+            let mut q: Coefs<f64> = std::array::from_fn(|_| unit(r()));
+            q[9] -= 2.0;
+            let levels = 1 + (r() % 12) as u32;
+            let cells = 1u64 << levels;
+            let (a, b) = (r() % cells, r() % cells);
+            let ctx = Query {
+                tree: &tree,
+                mask: 1,
+                levels,
+                leaves: (a.min(b), a.max(b)),
+                test: if i % 2 == 0 {
+                    EnvelopeTest::Tight
+                } else {
+                    EnvelopeTest::Paper
+                },
+                renormalize: false,
+                pert: 0.0,
+            };
+            let (lo, hi) = ctx.leaves;
+            let differ = (64 - (lo ^ hi).leading_zeros()).min(levels);
+            let (start, cell) = (levels - differ, lo >> differ);
+            let mut want_work = DepthWork {
+                steps: u64::from(start),
+                ..DepthWork::default()
+            };
+            let mut cur = q;
+            for l in 0..start {
+                let k = if (cell >> (start - 1 - l)) & 1 != 0 {
+                    1
+                } else {
+                    -1
+                };
+                cur = depth_child(&cur, k);
+            }
+            let want = reference(&cur, &ctx, (start, cell), true, &mut want_work).and_then(|f| {
+                reference(&cur, &ctx, (start, cell), false, &mut want_work).map(|l| (f, l))
+            });
+            let mut work = DepthWork::default();
+            let got = ctx.interval_within(&[q], &mut scratch, &mut work);
+            assert_eq!(got, want, "case {i}");
+            assert_eq!(work, want_work, "case {i}");
+            found += usize::from(got.is_some());
+        }
+        assert!(found > 200 && found < 1800, "{found} of 2000 found");
+    }
+
     /// The loop visits the cells of the recursion in its order: the same ends and the same
     /// steps, tests and range culls, for either envelope test, any depth range (also an
     /// empty one, `lo > hi`) and any start.
@@ -373,9 +665,14 @@ mod tests {
             for front in [true, false] {
                 let (mut w0, mut w1) = (DepthWork::default(), DepthWork::default());
                 let want = reference(&q, &ctx, (level, cell), front, &mut w0);
-                let got = search_base(&mut stack, q, &ctx, (level, cell), front, &mut w1);
+                let got = search_base_loop(&mut stack, q, &ctx, (level, cell), front, &mut w1);
                 assert_eq!(got, want, "case {i}");
                 assert_eq!(w1, w0, "case {i}");
+                // The floating-point path against the loop.
+                let mut w2 = DepthWork::default();
+                let fast = search_base(&mut stack, q, &ctx, (level, cell), front, &mut w2);
+                assert_eq!(fast, want, "case {i}");
+                assert_eq!(w2, w0, "case {i}");
                 found += usize::from(got.is_some());
             }
         }
