@@ -17,6 +17,7 @@ use super::funits::{CordicKernel, FunctionUnits, RecipKernel, RsqrtKernel};
 use super::stats::Slot;
 use std::fmt;
 use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering as AtomicOrdering};
 
 /// A configured datapath (`coefficients`, `field`, …): the format its registers share
 /// and the function units it owns. Cheap to copy (one pointer); compare by identity.
@@ -59,6 +60,14 @@ pub(crate) struct Info {
 }
 
 static REGISTRY: Mutex<Vec<&'static Info>> = Mutex::new(Vec::new());
+/// How many datapaths [`REGISTRY`] holds: every id a thread has counted lies below it.
+static REGISTERED: AtomicUsize = AtomicUsize::new(0);
+
+/// The number of datapaths made so far (ids are `0..registered()`).
+#[inline]
+pub(crate) fn registered() -> usize {
+    REGISTERED.load(AtomicOrdering::Acquire)
+}
 
 impl Datapath {
     /// The datapath `name` with `format` and function units `units`. A unit with an `out`
@@ -183,6 +192,7 @@ fn intern(
         atan2_out,
     }));
     reg.push(info);
+    REGISTERED.store(reg.len(), AtomicOrdering::Release);
     Datapath(info)
 }
 

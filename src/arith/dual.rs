@@ -138,6 +138,10 @@ impl<R: Real, const N: usize> Real for Dual<R, N> {
     fn lit(self, x: f64) -> Self {
         Self::constant(self.v.lit(x))
     }
+    #[inline(always)]
+    fn lit_of<const M: usize>(self, c: &super::Lits<M>, i: usize) -> Self {
+        Self::constant(self.v.lit_of(c, i))
+    }
     #[inline]
     fn cast(self, like: Self) -> Self {
         let mut d = self.d;

@@ -11,9 +11,9 @@
 //! Division `a / b` is `a · recip(b)`: `b`'s reciprocal unit (into its output format),
 //! then a multiply into `a`'s format — the hardware has no divider.
 
-use super::Real;
 use super::format::pow2;
 use super::stats::{ADD, CONST, MUL, OTHER};
+use super::{Lits, Real};
 use std::cmp::Ordering;
 use std::fmt;
 use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
@@ -119,6 +119,23 @@ fn finish(x: i128, f: i32, dp: Datapath, class: usize) -> Fx {
         }
     };
     fit(q, dp, class)
+}
+
+/// [`finish`] for a function unit's result `x` held in an `i64`: a `fast` destination
+/// with at most 63 bits to round off takes one `i64` shift (the same result and count).
+#[inline(always)]
+fn finish64(x: i64, f: i32, dp: Datapath) -> Fx {
+    let i = dp.info();
+    let s = f - i.frac;
+    if i.fast && (0..=63).contains(&s) {
+        let q = if s == 0 {
+            x
+        } else {
+            round_shr64(x, s as u32, i.rnd_bit)
+        };
+        return fit64(q, dp, OTHER);
+    }
+    finish(x as i128, f, dp, OTHER)
 }
 
 /// A rounded raw integer `q` into the word of `dp`, counted in `class`.
@@ -370,26 +387,10 @@ impl Fx {
     /// says; ±∞ saturate (in either overflow mode), NaN gives 0 and counts as invalid.
     #[inline(always)]
     pub fn from_f64(x: f64, dp: Datapath) -> Self {
-        let i = dp.info();
-        if i.fast && x.is_finite() {
-            let b = x.to_bits();
-            let e = ((b >> 52) & 0x7ff) as i32;
-            if e != 0 {
-                // A normal float: `m · 2^(e − 1075)`, that is `m · 2^t` LSBs.
-                let m = ((b & ((1u64 << 52) - 1)) | 1u64 << 52) as i64;
-                let m = if x < 0.0 { -m } else { m };
-                let t = e - 1075 + i.frac;
-                if (0..=9).contains(&t) {
-                    return fit64(m << t, dp, CONST);
-                }
-                if (-63..0).contains(&t) {
-                    return fit64(round_shr64(m, t.unsigned_abs(), i.rnd_bit), dp, CONST);
-                }
-            } else if x == 0.0 {
-                return fit64(0, dp, CONST);
-            }
+        match fast_raw(x, dp) {
+            Some(q) => fit64(q, dp, CONST),
+            None => Self::from_f64_general(x, dp),
         }
-        Self::from_f64_general(x, dp)
     }
 
     #[inline(never)]
@@ -458,8 +459,11 @@ impl Fx {
             return saturate_max(dest);
         }
         let (dm, e) = normalise_even(x as u64, i.frac);
-        let r = i.rsqrt.eval(dm) as i128;
-        finish(r, 62 + e / 2, dest, OTHER)
+        let r = i.rsqrt.eval(dm);
+        match i64::try_from(r) {
+            Ok(r) => finish64(r, 62 + e / 2, dest),
+            Err(_) => finish(r as i128, 62 + e / 2, dest, OTHER),
+        }
     }
 }
 
@@ -476,10 +480,57 @@ fn normalise_even(x: u64, frac: i32) -> (u128, i32) {
     }
 }
 
+/// The raw integer [`Fx::from_f64`] forms on its fast path (before the word's range
+/// check, which [`fit64`] does), or `None` when `x` takes the general path.
+#[inline(always)]
+fn fast_raw(x: f64, dp: Datapath) -> Option<i64> {
+    let i = dp.info();
+    if i.fast && x.is_finite() {
+        let b = x.to_bits();
+        let e = ((b >> 52) & 0x7ff) as i32;
+        if e != 0 {
+            // A normal float: `m · 2^(e − 1075)`, that is `m · 2^t` LSBs.
+            let m = ((b & ((1u64 << 52) - 1)) | 1u64 << 52) as i64;
+            let m = if x < 0.0 { -m } else { m };
+            let t = e - 1075 + i.frac;
+            if (0..=9).contains(&t) {
+                return Some(m << t);
+            }
+            if (-63..0).contains(&t) {
+                return Some(round_shr64(m, t.unsigned_abs(), i.rnd_bit));
+            }
+        } else if x == 0.0 {
+            return Some(0);
+        }
+    }
+    None
+}
+
+/// [`Real::lit_of`] when `c` holds no raw word of `dp` for constant `i`: the plain
+/// conversion, after forming `c`'s raw words for `dp` if none are kept yet.
+#[inline(never)]
+fn lit_of_slow<const N: usize>(c: &Lits<N>, i: usize, dp: Datapath) -> Fx {
+    if c.raw_in(dp).is_none() {
+        c.fill(dp, |x| fast_raw(x, dp));
+    }
+    Fx::from_f64(c.get(i), dp)
+}
+
 impl Real for Fx {
     #[inline(always)]
     fn lit(self, x: f64) -> Self {
         Fx::from_f64(x, self.dp)
+    }
+
+    /// The raw word kept in `c` for this datapath, counted as [`Real::lit`] counts it.
+    #[inline(always)]
+    fn lit_of<const N: usize>(self, c: &Lits<N>, i: usize) -> Self {
+        if let Some(r) = c.raw_in(self.dp)
+            && let Some(q) = r.raw[i]
+        {
+            return fit64(q, self.dp, CONST);
+        }
+        lit_of_slow(c, i, self.dp)
     }
 
     #[inline(always)]
@@ -536,8 +587,11 @@ impl Real for Fx {
             return fit(0, dest, OTHER);
         }
         let (dm, e) = normalise_even(x as u64, i.frac);
-        let s = i.rsqrt.eval_sqrt(dm) as i128;
-        finish(s, 62 - e / 2, dest, OTHER)
+        let s = i.rsqrt.eval_sqrt(dm);
+        match i64::try_from(s) {
+            Ok(s) => finish64(s, 62 - e / 2, dest),
+            Err(_) => finish(s as i128, 62 - e / 2, dest, OTHER),
+        }
     }
 
     /// By the reciprocal unit, into its output format; `1/0` gives the largest value (a
@@ -551,10 +605,16 @@ impl Real for Fx {
         }
         let mag = x.unsigned_abs() as u64;
         let lz = mag.leading_zeros();
-        let y = i.recip.eval(mag << lz) as i128;
+        let y = i.recip.eval(mag << lz);
         // |x| = (m / 2^64) · 2^(64 − lz − frac), so 1/|x| = y · 2^-62 · 2^-(64 − lz − frac).
         let f = 62 + 64 - lz as i32 - i.frac;
-        finish(if x < 0 { -y } else { y }, f, dest, OTHER)
+        match i64::try_from(y) {
+            Ok(y) => finish64(if x < 0 { -y } else { y }, f, dest),
+            Err(_) => {
+                let y = y as i128;
+                finish(if x < 0 { -y } else { y }, f, dest, OTHER)
+            }
+        }
     }
 
     /// By the CORDIC unit of `self`'s datapath, into its output format. Both operands
@@ -583,8 +643,8 @@ impl Real for Fx {
                 (r >> (-k).min(127)) as i64
             }
         };
-        let z = i.cordic.eval(scale(yr, yf), scale(xr, xf)) as i128;
-        finish(z, 60, dest, OTHER)
+        let z = i.cordic.eval(scale(yr, yf), scale(xr, xf));
+        finish64(z, 60, dest)
     }
 }
 

@@ -16,10 +16,12 @@ pub mod dual;
 pub mod fixed;
 pub mod format;
 pub mod funits;
+pub mod lits;
 pub mod stats;
 pub mod vec3;
 
 pub use dual::Dual;
+pub use lits::Lits;
 pub use vec3::V3;
 
 use std::fmt::Debug;
@@ -41,6 +43,12 @@ pub trait Real:
 {
     /// A constant `x` in the same format as `self` (rounded as that format rounds).
     fn lit(self, x: f64) -> Self;
+    /// Constant `i` of `c` in the format of `self`: [`Real::lit`] of `c.get(i)`, with the
+    /// same result and count; fixed point converts it once per datapath ([`lits`]).
+    #[inline(always)]
+    fn lit_of<const N: usize>(self, c: &Lits<N>, i: usize) -> Self {
+        self.lit(c.get(i))
+    }
     /// The value as a float, for reports and comparisons (exact for `f64`, and for fixed point
     /// up to 53 significant bits; the nearest float beyond).
     fn to_f64(self) -> f64;

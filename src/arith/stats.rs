@@ -129,24 +129,33 @@ fn with_more(i: usize, f: impl FnOnce(&mut Counter)) {
     });
 }
 
-/// This thread's counters, in id order.
+/// This thread's counters, in id order (ids up to the last one made, at least).
 fn this_thread(reset: bool) -> Vec<Counter> {
+    let more = MORE.with(|t| !t.borrow().is_empty());
+    // Only ids already made can have counted: the rest of the table is untouched.
+    let n = if more {
+        FAST
+    } else {
+        super::datapath::registered().min(FAST)
+    };
     let mut v: Vec<Counter> = TABLE.with(|t| {
         // SAFETY: as in `with`: no other reference to this thread's table is live.
         let t = unsafe { &mut *t.get() };
-        let v = t[..FAST].to_vec();
+        let v = t[..n].to_vec();
         if reset {
-            *t = [EMPTY; FAST + 1];
+            t[..n].fill(EMPTY);
         }
         v
     });
-    MORE.with(|t| {
-        let mut t = t.borrow_mut();
-        v.extend_from_slice(&t);
-        if reset {
-            t.clear();
-        }
-    });
+    if more {
+        MORE.with(|t| {
+            let mut t = t.borrow_mut();
+            v.extend_from_slice(&t);
+            if reset {
+                t.clear();
+            }
+        });
+    }
     v
 }
 

@@ -23,6 +23,11 @@ impl<R: Real> V3<R> {
     pub fn lit(like: R, v: DVec3) -> Self {
         Self::new(like.lit(v.x), like.lit(v.y), like.lit(v.z))
     }
+    /// [`V3::lit`] of constants converted once per datapath (see [`super::lits`]).
+    #[inline(always)]
+    pub fn lit_of(like: R, v: &super::Lits<3>) -> Self {
+        Self::new(like.lit_of(v, 0), like.lit_of(v, 1), like.lit_of(v, 2))
+    }
     /// Dot product.
     #[inline(always)]
     pub fn dot(self, o: Self) -> R {

@@ -18,8 +18,8 @@
 //!   divided by the point's in-plane position `u = x + iy`, `v = e^{iθ} ū`: polynomials in
 //!   `x, y`, so the value and its dual-number derivative stay exact on the axis itself.
 
-use super::series;
-use crate::arith::{Real, V3};
+use super::{Scale, series};
+use crate::arith::{Lits, Real, V3};
 use glam::DVec3;
 use std::f64::consts::PI;
 
@@ -42,11 +42,19 @@ pub struct Arc {
     pub r: f64,
     /// Angle `θ ∈ (0, 2π]`.
     pub angle: f64,
-    cos: f64,
-    sin: f64,
-    half_sin: f64,
+    /// `center`, `e1`, `e2`, `normal` for the datapaths (see [`Lits`]).
+    frame: [Lits<3>; 4],
+    /// `r`, `cos θ`, `sin θ`, `θ`, `sin(θ/2)`.
+    k: Lits<5>,
     full: bool,
 }
+
+/// Slots of [`Arc`]'s scalar constants.
+const RADIUS: usize = 0;
+const COS: usize = 1;
+const SIN: usize = 2;
+const ANGLE: usize = 3;
+const HALF_SIN: usize = 4;
 
 impl Arc {
     /// Frame of the arc `center + r (cos φ e1 + sin φ (normal × e1))`, `φ ∈ [0, angle]`.
@@ -55,16 +63,16 @@ impl Arc {
         let full = angle >= 2.0 * PI * (1.0 - 1e-12);
         let angle = if full { 2.0 * PI } else { angle };
         let (sin, cos) = if full { (0.0, 1.0) } else { angle.sin_cos() };
+        let e2 = normal.cross(e1);
         Self {
             center,
             e1,
-            e2: normal.cross(e1),
+            e2,
             normal,
             r,
             angle,
-            cos,
-            sin,
-            half_sin: (0.5 * angle).sin(),
+            frame: [center, e1, e2, normal].map(Lits::vec),
+            k: Lits::new([r, cos, sin, angle, (0.5 * angle).sin()]),
             full,
         }
     }
@@ -72,6 +80,11 @@ impl Arc {
     /// A point of the arc at parameter `φ` (radians from the first end).
     pub fn at(&self, phi: f64) -> DVec3 {
         self.center + self.r * (phi.cos() * self.e1 + phi.sin() * self.e2)
+    }
+
+    /// The constants of `c · F` beyond `s`: `2π c r` (the full circle's), `c r`.
+    pub(crate) fn scale(&self, c: f64) -> [f64; 2] {
+        [2.0 * PI * c * self.r, c * self.r]
     }
 
     /// Arc length `r θ`.
@@ -83,14 +96,15 @@ impl Arc {
     /// term before its divisions by `b`: a stiff arc's `2 / (b² k3n)` is ~4e-7, a few
     /// thousand LSBs of a fixed-point field datapath, and the weight `c = w ~ 3e5` then
     /// turned that into 5e-4 of its field.
-    pub fn field<R: Real>(&self, p: V3<R>, s: R, c: f64) -> R {
+    pub(crate) fn field<R: Real>(&self, p: V3<R>, s: R, sc: &Scale) -> R {
         let one = s.lit(1.0);
         let two = s.lit(2.0);
-        let r = s.lit(self.r);
-        let d = p - V3::lit(s, self.center);
-        let x = d.dot(V3::lit(s, self.e1));
-        let y = d.dot(V3::lit(s, self.e2));
-        let z = d.dot(V3::lit(s, self.normal));
+        let r = s.lit_of(&self.k, RADIUS);
+        let [center, e1, e2, normal] = &self.frame;
+        let d = p - V3::lit_of(s, center);
+        let x = d.dot(V3::lit_of(s, e1));
+        let y = d.dot(V3::lit_of(s, e2));
+        let z = d.dot(V3::lit_of(s, normal));
         let s2 = s * s;
         let rho2 = x * x + y * y;
         let z2 = z * z;
@@ -114,9 +128,9 @@ impl Arc {
         let kkn = k2n.sqrt();
         let k3n = k2n * kkn;
         if self.full {
-            return s.lit(2.0 * PI * c * self.r) / b / (b * k3n);
+            return s.lit_of(&sc.k, 1) / b / (b * k3n);
         }
-        let (cs, sn) = (s.lit(self.cos), s.lit(self.sin));
+        let (cs, sn) = (s.lit_of(&self.k, COS), s.lit_of(&self.k, SIN));
         // ρ cos ψ2, ρ sin ψ2 with ψ2 = θ - φ0: the point seen from the last end's direction.
         let x2 = x * cs + y * sn;
         let y2 = x * sn - y * cs;
@@ -136,10 +150,10 @@ impl Arc {
                 alpha - q * x2 + gamma * (x2 * x2 - y2 * y2),
                 q * y2 - two * gamma * x2 * y2,
             );
-            s.lit(self.angle) + w1 + w2
+            s.lit_of(&self.k, ANGLE) + w1 + w2
         } else if self.peak_outside(x, y) {
             let ends = [[x, -y], [x2, y2]];
-            let cr = s.lit(c * self.r);
+            let cr = s.lit_of(&sc.k, 2);
             return self.far_side(s, cr, b, [b + k * rho, bmc], rho, k3n, ends);
         } else {
             let qr2 = q * rho * rho;
@@ -160,7 +174,7 @@ impl Arc {
             if wrap { sum + s.lit(2.0 * PI) } else { sum }
         };
         let bk2 = b * k2n;
-        let cr = s.lit(c * self.r);
+        let cr = s.lit_of(&sc.k, 2);
         (k * y2 / b) * cr / bk2 / e_end
             + (k * y / b) * cr / bk2 / e_start
             + theta * cr / b / (b * k3n)
@@ -228,8 +242,9 @@ impl Arc {
             [End::Eps(eps1), End::Eps(eps2)] => {
                 // ε2 - ε1 = ratio sin(θ/2) √((1 + τ1²)(1 + τ2²)), exact, in ε.
                 let r2 = ratio * ratio;
-                let de =
-                    s.lit(self.half_sin) * ((r2 + eps1 * eps1) * (r2 + eps2 * eps2)).sqrt() / ratio;
+                let de = s.lit_of(&self.k, HALF_SIN)
+                    * ((r2 + eps1 * eps1) * (r2 + eps2 * eps2)).sqrt()
+                    / ratio;
                 let dj = if eps1 < zero && eps2 > zero {
                     series::j(eps2) + series::j(-eps1)
                 } else if eps1 >= zero {

@@ -13,7 +13,7 @@ mod series;
 pub mod triangle;
 pub mod weight;
 
-use crate::arith::{Dual, Real, V3};
+use crate::arith::{Dual, Lits, Real, V3};
 use glam::DVec3;
 
 /// The primitive kinds of the scene format.
@@ -132,6 +132,16 @@ pub struct Primitive {
     pub w: f64,
     /// Precomputed frame of the closed form.
     eval: Eval,
+    /// `s` and the closed form's constants that depend on `w`.
+    weighted: Scale,
+}
+
+/// `c` and the constants of `c · F` that depend on `s` and `c` (`[s, …]`, per kind: see
+/// each kind's `scale`), converted once per datapath ([`Lits`]).
+#[derive(Clone, Debug)]
+pub(crate) struct Scale {
+    pub c: f64,
+    pub k: Lits<3>,
 }
 
 /// Per-kind constants of the closed form, in the frame it is evaluated in.
@@ -142,6 +152,23 @@ pub(crate) enum Eval {
     Arc(arc::Arc),
     Triangle(triangle::Triangle),
     Plane(plane::Plane),
+}
+
+impl Eval {
+    /// `c` and the constants of `c · F` for kernel width `s`.
+    fn scale(&self, s: f64, c: f64) -> Scale {
+        let [k1, k2] = match self {
+            Eval::Point(_) => point::Point::scale(c),
+            Eval::Segment(_) => [c, 0.0],
+            Eval::Arc(e) => e.scale(c),
+            Eval::Triangle(_) => triangle::Triangle::scale(s, c),
+            Eval::Plane(_) => plane::Plane::scale(s, c),
+        };
+        Scale {
+            c,
+            k: Lits::new([s, k1, k2]),
+        }
+    }
 }
 
 impl Primitive {
@@ -164,6 +191,7 @@ impl Primitive {
         w: f64,
         eval: Eval,
     ) -> Self {
+        let weighted = eval.scale(s, w);
         Self {
             declared,
             skeleton,
@@ -171,6 +199,7 @@ impl Primitive {
             s,
             w,
             eval,
+            weighted,
         }
     }
 
@@ -196,14 +225,23 @@ impl Primitive {
     /// `c · F`, with `c` folded into the closed form where the kind allows.
     #[inline]
     fn scaled_field<R: Real>(&self, p: V3<R>, c: f64) -> R {
-        let s = p.x.lit(self.s);
-        let times = |f: R| if c == 1.0 { f } else { s.lit(c) * f };
+        let other;
+        let k = if c == self.w {
+            &self.weighted
+        } else {
+            other = self.eval.scale(self.s, c);
+            &other
+        };
+        let s = p.x.lit_of(&k.k, 0);
         match &self.eval {
-            Eval::Point(e) => e.field(p, s, c),
-            Eval::Segment(e) => times(e.field(p, s)),
-            Eval::Arc(e) => e.field(p, s, c),
-            Eval::Triangle(e) => e.field(p, s, self.s, c),
-            Eval::Plane(e) => e.field(p, s, self.s, c),
+            Eval::Point(e) => e.field(p, s, k),
+            Eval::Segment(e) => {
+                let f = e.field(p, s);
+                if c == 1.0 { f } else { s.lit_of(&k.k, 1) * f }
+            }
+            Eval::Arc(e) => e.field(p, s, k),
+            Eval::Triangle(e) => e.field(p, s, k),
+            Eval::Plane(e) => e.field(p, s, k),
         }
     }
 

@@ -8,7 +8,7 @@
 //!   computed without cancellation.
 
 use super::series;
-use crate::arith::{Real, V3};
+use crate::arith::{Lits, Real, V3};
 use glam::DVec3;
 
 /// The series is used where both ends are at least this many kernel widths (`P/s`) away
@@ -21,16 +21,26 @@ pub struct Segment {
     pub a: DVec3,
     pub u: DVec3,
     pub l: f64,
+    /// `a`, `u` and `l` for the datapaths (see [`Lits`]).
+    la: Lits<3>,
+    lu: Lits<3>,
+    ll: Lits<1>,
 }
 
 impl Segment {
     /// Frame of the segment `a → b`; `None` if it has no direction (`a == b`).
     pub fn new(a: DVec3, b: DVec3) -> Option<Self> {
         let l = (b - a).length();
-        (l > 0.0 && l.is_finite()).then(|| Self {
-            a,
-            u: (b - a) / l,
-            l,
+        (l > 0.0 && l.is_finite()).then(|| {
+            let u = (b - a) / l;
+            Self {
+                a,
+                u,
+                l,
+                la: Lits::vec(a),
+                lu: Lits::vec(u),
+                ll: Lits::new([l]),
+            }
         })
     }
 
@@ -38,11 +48,11 @@ impl Segment {
     #[inline]
     pub fn field<R: Real>(&self, p: V3<R>, s: R) -> R {
         let one = s.lit(1.0);
-        let l = s.lit(self.l);
-        let d = p - V3::lit(s, self.a);
-        let x = d.dot(V3::lit(s, self.u));
+        let l = s.lit_of(&self.ll, 0);
+        let d = p - V3::lit_of(s, &self.la);
+        let x = d.dot(V3::lit_of(s, &self.lu));
         // Squared distance from the axis, from the rejection (no |d|² - x² cancellation).
-        let rho2 = (d - V3::lit(s, self.u).scale(x)).length_squared();
+        let rho2 = (d - V3::lit_of(s, &self.lu).scale(x)).length_squared();
         let s2 = s * s;
         let p2 = one + s2 * rho2;
         let pp = p2.sqrt();

@@ -22,7 +22,8 @@
 //! when the edge is seen end-on from far along its own line, the cancellation-free series
 //! in `1/τ` (the segment's device). The 2π of an inside point is never formed.
 
-use crate::arith::{Real, V3};
+use super::Scale;
+use crate::arith::{Lits, Real, V3};
 use glam::DVec3;
 
 /// Points clear of every edge line by more than this fraction of the longest edge, on the
@@ -38,29 +39,28 @@ pub const FAR_FIELD: f64 = 8.0;
 /// Gauss–Legendre nodes per direction of the far-field rule (exact to total degree 2m-2).
 const FAR_NODES: usize = 12;
 
-/// One edge in the triangle's plane coordinates: start, unit tangent (counterclockwise),
-/// inward unit normal and length.
+/// One edge in the triangle's plane coordinates: start `o`, unit tangent `t`
+/// (counterclockwise), inward unit normal `n` and length, as `[o, t, n, len]`.
 #[derive(Clone, Debug)]
-struct Edge {
-    o: [f64; 2],
-    t: [f64; 2],
-    n: [f64; 2],
-    len: f64,
-}
+struct Edge(Lits<7>);
 
 impl Edge {
     fn new(a: [f64; 2], b: [f64; 2]) -> Self {
         let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
         let len = dx.hypot(dy);
         let t = [dx / len, dy / len];
-        Self {
-            o: a,
-            t,
-            n: [-t[1], t[0]],
-            len,
-        }
+        Self(Lits::new([a[0], a[1], t[0], t[1], -t[1], t[0], len]))
     }
 }
+
+/// Slots of an [`Edge`]'s constants.
+const O0: usize = 0;
+const O1: usize = 1;
+const T0: usize = 2;
+const T1: usize = 3;
+const N0: usize = 4;
+const N1: usize = 5;
+const LEN: usize = 6;
 
 /// A proper triangle's frame: altitude foot `f`, unit `û` along the longest edge, `v̂`
 /// towards the opposite vertex, unit normal `n̂ = û × v̂`, and the lengths `a1`, `a2`, `h`.
@@ -74,11 +74,13 @@ pub struct Triangle {
     pub a2: f64,
     pub h: f64,
     edges: [Edge; 3],
-    centroid: DVec3,
-    /// Squared distance from the centroid beyond which the far-field rule is used.
-    far2: f64,
+    /// `foot`, `u`, `v`, `normal` and the centroid for the datapaths (see [`Lits`]).
+    frame: [Lits<3>; 5],
+    /// The squared distance from the centroid beyond which the far-field rule is used,
+    /// and the exterior form's margin (negative).
+    far2_margin: Lits<2>,
     /// Far-field cubature: points and weights (area measure).
-    rule: Vec<(DVec3, f64)>,
+    rule: Vec<(Lits<3>, f64)>,
 }
 
 impl Triangle {
@@ -101,18 +103,23 @@ impl Triangle {
         let v = up / h;
         let a2 = len - a1;
         let (p1, p2, p3) = ([-a1, 0.0], [a2, 0.0], [0.0, h]);
+        let normal = u.cross(v);
+        let centroid = (a1v + a2v + a3v) / 3.0;
         Some(Self {
             foot,
             u,
             v,
-            normal: u.cross(v),
+            normal,
             a1,
             a2,
             h,
             edges: [Edge::new(p1, p2), Edge::new(p2, p3), Edge::new(p3, p1)],
-            centroid: (a1v + a2v + a3v) / 3.0,
-            far2: (FAR_FIELD * len).powi(2),
-            rule: duffy_rule(a1v, a2v, a3v),
+            frame: [foot, u, v, normal, centroid].map(Lits::vec),
+            far2_margin: Lits::new([(FAR_FIELD * len).powi(2), -EXTERIOR_MARGIN * (a1 + a2)]),
+            rule: duffy_rule(a1v, a2v, a3v)
+                .into_iter()
+                .map(|(x, w)| (Lits::vec(x), w))
+                .collect(),
         })
     }
 
@@ -121,26 +128,34 @@ impl Triangle {
         0.5 * (self.a1 + self.a2) * self.h
     }
 
-    /// `c` times the unit-density field at `p` for kernel width `s` (`sf` its value). `c`
-    /// and `1 / (2 s⁴)` are folded into one constant: on a stiff triangle `s⁴` alone
-    /// overflows a fixed-point field datapath.
-    pub fn field<R: Real>(&self, p: V3<R>, s: R, sf: f64, c: f64) -> R {
-        if (p - V3::lit(s, self.centroid)).length_squared() >= s.lit(self.far2) {
-            return self.far_field(p, s, c);
+    /// The constants of `c · F` beyond `s`: `c / (2 s⁴)` (`sf` is `s`).
+    pub(crate) fn scale(sf: f64, c: f64) -> [f64; 2] {
+        [c / (2.0 * sf.powi(4)), 0.0]
+    }
+
+    /// `c` times the unit-density field at `p` for kernel width `s`. `c` and `1 / (2 s⁴)`
+    /// are folded into one constant: on a stiff triangle `s⁴` alone overflows a
+    /// fixed-point field datapath.
+    pub(crate) fn field<R: Real>(&self, p: V3<R>, s: R, k: &Scale) -> R {
+        let [foot, fu, fv, fnormal, centroid] = &self.frame;
+        let fm = &self.far2_margin;
+        if (p - V3::lit_of(s, centroid)).length_squared() >= s.lit_of(fm, 0) {
+            return self.far_field(p, s, k.c);
         }
-        let d = p - V3::lit(s, self.foot);
-        let u = d.dot(V3::lit(s, self.u));
-        let v = d.dot(V3::lit(s, self.v));
-        let t = d.dot(V3::lit(s, self.normal));
+        let d = p - V3::lit_of(s, foot);
+        let u = d.dot(V3::lit_of(s, fu));
+        let v = d.dot(V3::lit_of(s, fv));
+        let t = d.dot(V3::lit_of(s, fnormal));
         let s2 = s * s;
         let q = s2.recip() + t * t;
         // Per edge: δ (inward), τa, τb, W², W, B_e.
-        let geo = self.edges.each_ref().map(|e| {
-            let ru = u - s.lit(e.o[0]);
-            let rv = v - s.lit(e.o[1]);
-            let along = ru * s.lit(e.t[0]) + rv * s.lit(e.t[1]);
-            let delta = ru * s.lit(e.n[0]) + rv * s.lit(e.n[1]);
-            let len = s.lit(e.len);
+        let edge = |e: &Edge| {
+            let e = &e.0;
+            let ru = u - s.lit_of(e, O0);
+            let rv = v - s.lit_of(e, O1);
+            let along = ru * s.lit_of(e, T0) + rv * s.lit_of(e, T1);
+            let delta = ru * s.lit_of(e, N0) + rv * s.lit_of(e, N1);
+            let len = s.lit_of(e, LEN);
             let ta = -along;
             let tb = len - along;
             let w2 = q + delta * delta;
@@ -154,10 +169,15 @@ impl Triangle {
                 w,
                 b,
             }
-        });
-        let margin = s.lit(-EXTERIOR_MARGIN * (self.a1 + self.a2));
+        };
+        let geo = [
+            edge(&self.edges[0]),
+            edge(&self.edges[1]),
+            edge(&self.edges[2]),
+        ];
+        let margin = s.lit_of(fm, 1);
         let outside = geo.iter().any(|g| g.delta < margin);
-        let k = s.lit(c / (2.0 * sf.powi(4)));
+        let k = s.lit_of(&k.k, 1);
         if outside {
             let sum = geo.iter().fold(s.zero_like(), |acc, g| acc + g.integral(q));
             -(sum * k)
@@ -177,8 +197,8 @@ impl Triangle {
     fn far_field<R: Real>(&self, p: V3<R>, s: R, c: f64) -> R {
         let one = s.lit(1.0);
         let s2 = s * s;
-        self.rule.iter().fold(s.zero_like(), |acc, &(x, w)| {
-            let e = one + s2 * (p - V3::lit(s, x)).length_squared();
+        self.rule.iter().fold(s.zero_like(), |acc, (x, w)| {
+            let e = one + s2 * (p - V3::lit_of(s, x)).length_squared();
             acc + s.lit(c * w) / e / e
         })
     }

@@ -128,7 +128,7 @@ fn negligible(len: f64, scale: f64) -> bool {
 }
 
 fn point(center: DVec3) -> (Skeleton, Eval) {
-    (Skeleton::Point { center }, Eval::Point(Point { center }))
+    (Skeleton::Point { center }, Eval::Point(Point::new(center)))
 }
 
 fn segment(a: DVec3, b: DVec3) -> (Skeleton, Eval) {
@@ -217,7 +217,7 @@ fn reduce(sk: Skeleton) -> Result<(Skeleton, Eval), PrimitiveError> {
             let normal = unit_normal(normal)?;
             (
                 Skeleton::Plane { point, normal },
-                Eval::Plane(Plane { point, normal }),
+                Eval::Plane(Plane::new(point, normal)),
             )
         }
     })

@@ -6,62 +6,67 @@
 //! The root solver skips a piece whose bounds sum to less than `T`: no root can be there,
 //! whatever a coarse cubic says, and no field sample is spent on it.
 
-use crate::arith::{Real, V3};
+use crate::arith::{Lits, Real, V3};
 use crate::field::{Primitive, Skeleton};
-use glam::DVec3;
 
-/// Constants of one primitive's bound, precomputed in `f64`.
+/// Constants of one primitive's bound, precomputed in `f64` (and converted once into the
+/// datapath that reads them, see [`Lits`]).
 #[derive(Clone, Debug)]
 pub struct Bound {
     kind: BoundKind,
-    /// `w`, `s` of the primitive.
-    w: f64,
-    s: f64,
+    /// `s`, `w` of the primitive.
+    sw: Lits<2>,
 }
 
 #[derive(Clone, Debug)]
 enum BoundKind {
     /// Distance to a point.
-    Point { c: DVec3 },
+    Point { c: Lits<3> },
     /// Distance to a segment `a + u x`, `x ∈ [0, l]`; bounded by the infinite line's field.
-    Segment { a: DVec3, u: DVec3, l: f64 },
+    Segment { a: Lits<3>, u: Lits<3>, l: Lits<1> },
     /// Distance to a triangle, bounded below by the distance to its plane and to its
     /// circumscribed ball; the plane's field bounds it.
     Triangle {
-        o: DVec3,
-        n: DVec3,
-        c: DVec3,
-        r: f64,
+        o: Lits<3>,
+        n: Lits<3>,
+        c: Lits<3>,
+        r: Lits<1>,
     },
     /// Distance to an arc, bounded below by the distance to its full circle; `L · h`.
     Arc {
-        c: DVec3,
-        n: DVec3,
-        r: f64,
-        len: f64,
+        c: Lits<3>,
+        n: Lits<3>,
+        r: Lits<1>,
+        len: Lits<1>,
     },
     /// Distance to a plane.
-    Plane { o: DVec3, n: DVec3 },
+    Plane { o: Lits<3>, n: Lits<3> },
 }
 
 impl Bound {
     /// The bound of primitive `p`.
     pub fn new(p: &Primitive) -> Self {
+        let v = Lits::vec;
         let kind = match &p.skeleton {
-            Skeleton::Point { center } => BoundKind::Point { c: *center },
+            Skeleton::Point { center } => BoundKind::Point { c: v(*center) },
             Skeleton::Segment { a, b } => {
                 let l = (*b - *a).length();
                 BoundKind::Segment {
-                    a: *a,
-                    u: (*b - *a) / l,
-                    l,
+                    a: v(*a),
+                    u: v((*b - *a) / l),
+                    l: Lits::new([l]),
                 }
             }
-            Skeleton::Triangle { vertices: v } => {
-                let n = (v[1] - v[0]).cross(v[2] - v[0]).normalize();
-                let c = (v[0] + v[1] + v[2]) / 3.0;
-                let r = v.iter().map(|x| (*x - c).length()).fold(0.0, f64::max);
-                BoundKind::Triangle { o: v[0], n, c, r }
+            Skeleton::Triangle { vertices: t } => {
+                let n = (t[1] - t[0]).cross(t[2] - t[0]).normalize();
+                let c = (t[0] + t[1] + t[2]) / 3.0;
+                let r = t.iter().map(|x| (*x - c).length()).fold(0.0, f64::max);
+                BoundKind::Triangle {
+                    o: v(t[0]),
+                    n: v(n),
+                    c: v(c),
+                    r: Lits::new([r]),
+                }
             }
             Skeleton::Arc {
                 center,
@@ -69,20 +74,19 @@ impl Bound {
                 start,
                 angle,
             } => BoundKind::Arc {
-                c: *center,
-                n: *normal,
-                r: start.length(),
-                len: start.length() * angle,
+                c: v(*center),
+                n: v(*normal),
+                r: Lits::new([start.length()]),
+                len: Lits::new([start.length() * angle]),
             },
             Skeleton::Plane { point, normal } => BoundKind::Plane {
-                o: *point,
-                n: *normal,
+                o: v(*point),
+                n: v(*normal),
             },
         };
         Self {
             kind,
-            w: p.w,
-            s: p.s,
+            sw: Lits::new([p.s, p.w]),
         }
     }
 
@@ -98,27 +102,28 @@ impl Bound {
     /// circumscribed shapes of the module doc).
     #[inline]
     fn distance<R: Real>(&self, p: V3<R>, z: R) -> R {
+        let v = |c: &Lits<3>| V3::lit_of(z, c);
         match &self.kind {
-            BoundKind::Point { c } => (p - V3::lit(z, *c)).length_squared().sqrt(),
+            BoundKind::Point { c } => (p - v(c)).length_squared().sqrt(),
             BoundKind::Segment { a, u, l } => {
-                let dp = p - V3::lit(z, *a);
-                let x = dp.dot(V3::lit(z, *u)).max(z).min(z.lit(*l));
-                let foot = V3::lit(z, *u) * x;
+                let dp = p - v(a);
+                let x = dp.dot(v(u)).max(z).min(z.lit_of(l, 0));
+                let foot = v(u) * x;
                 (dp - foot).length_squared().sqrt()
             }
             BoundKind::Triangle { o, n, c, r } => {
-                let dn = (p - V3::lit(z, *o)).dot(V3::lit(z, *n)).abs();
-                let dc = (p - V3::lit(z, *c)).length_squared().sqrt() - z.lit(*r);
+                let dn = (p - v(o)).dot(v(n)).abs();
+                let dc = (p - v(c)).length_squared().sqrt() - z.lit_of(r, 0);
                 dn.max(dc)
             }
             BoundKind::Arc { c, n, r, .. } => {
-                let dp = p - V3::lit(z, *c);
-                let h = dp.dot(V3::lit(z, *n));
+                let dp = p - v(c);
+                let h = dp.dot(v(n));
                 let rho = (dp.length_squared() - h * h).max(z).sqrt();
-                let e = rho - z.lit(*r);
+                let e = rho - z.lit_of(r, 0);
                 (e * e + h * h).sqrt()
             }
-            BoundKind::Plane { o, n } => (p - V3::lit(z, *o)).dot(V3::lit(z, *n)).abs(),
+            BoundKind::Plane { o, n } => (p - v(o)).dot(v(n)).abs(),
         }
     }
 
@@ -127,9 +132,9 @@ impl Bound {
     #[inline]
     fn at_distance<R: Real>(&self, d: R, rad: R, z: R) -> R {
         let one = rad.lit(1.0);
-        let s = rad.lit(self.s);
+        let s = rad.lit_of(&self.sw, 0);
         let s2 = s * s;
-        let w = rad.lit(self.w);
+        let w = rad.lit_of(&self.sw, 1);
         let pi = rad.lit(std::f64::consts::PI);
         let d = (d - rad).max(z);
         match &self.kind {
@@ -146,7 +151,7 @@ impl Bound {
             }
             BoundKind::Arc { len, .. } => {
                 let q = one + s2 * d * d;
-                w * rad.lit(*len) * (q * q).recip()
+                w * rad.lit_of(len, 0) * (q * q).recip()
             }
         }
     }
@@ -160,8 +165,8 @@ impl Bound {
     /// from a skeleton is then known empty at once instead of after halvings.
     pub fn upper_on<R: Real>(&self, xa: V3<R>, xb: V3<R>, mid: V3<R>, half: R) -> R {
         let z = half.zero_like();
-        let signed_least = |o: &DVec3, n: &DVec3| {
-            let (o, n) = (V3::lit(z, *o), V3::lit(z, *n));
+        let signed_least = |o: &Lits<3>, n: &Lits<3>| {
+            let (o, n) = (V3::lit_of(z, o), V3::lit_of(z, n));
             let (ha, hb) = ((xa - o).dot(n), (xb - o).dot(n));
             if (ha < z) != (hb < z) {
                 z
@@ -171,7 +176,7 @@ impl Bound {
         };
         let least = match &self.kind {
             BoundKind::Point { c } => {
-                let c = V3::lit(z, *c);
+                let c = V3::lit_of(z, c);
                 let v = xb - xa;
                 let w0 = c - xa;
                 let vv = v.length_squared();
@@ -197,6 +202,7 @@ impl Bound {
 mod tests {
     use super::*;
     use crate::field::{Kind, Material};
+    use glam::DVec3;
 
     fn rnd(s: &mut u64) -> f64 {
         *s = s

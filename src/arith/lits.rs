@@ -1,0 +1,81 @@
+//! Constants read on every evaluation (a primitive's coordinates, kernel width, weight),
+//! converted into a fixed-point datapath once.
+//!
+//! Converting a float is most of the cost of a constant in the hardware model, and the
+//! closed forms and field bounds convert the same few per primitive at every sample. A
+//! [`Lits`] keeps the raw words of the first datapath that reads it; every read is still
+//! a counted constant of that datapath (the same op count, range and overflow record as
+//! [`Real::lit`]), so the statistics cannot tell the two apart. Other datapaths, and
+//! values the conversion's fast path does not take (NaN, ±∞, far out of range), convert
+//! as [`Real::lit`] does.
+//!
+//! [`Real::lit`]: super::Real::lit
+
+use super::datapath::Datapath;
+use std::sync::OnceLock;
+
+/// `N` float constants and, once read in fixed point, their raw words in that datapath.
+#[derive(Clone, Debug)]
+pub struct Lits<const N: usize> {
+    xs: [f64; N],
+    fx: OnceLock<Raw<N>>,
+}
+
+/// The raw words of one datapath (`None`: the value takes the general conversion).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Raw<const N: usize> {
+    pub dp: Datapath,
+    pub raw: [Option<i64>; N],
+}
+
+impl<const N: usize> Lits<N> {
+    /// The constants `xs`.
+    pub const fn new(xs: [f64; N]) -> Self {
+        Self {
+            xs,
+            fx: OnceLock::new(),
+        }
+    }
+
+    /// Constant `i` as a float.
+    #[inline(always)]
+    pub fn get(&self, i: usize) -> f64 {
+        self.xs[i]
+    }
+
+    /// The floats.
+    #[inline(always)]
+    pub fn values(&self) -> [f64; N] {
+        self.xs
+    }
+
+    /// The raw words of `dp`, if they were formed for it.
+    #[inline(always)]
+    pub(crate) fn raw_in(&self, dp: Datapath) -> Option<&Raw<N>> {
+        self.fx.get().filter(|r| r.dp == dp)
+    }
+
+    /// Forms the raw words of `dp` (`raw` converts one value, `None` for the general
+    /// path) unless another datapath's are kept; `true` when `dp`'s are kept now.
+    #[cold]
+    pub(crate) fn fill(&self, dp: Datapath, raw: impl Fn(f64) -> Option<i64>) -> bool {
+        let r = self.fx.get_or_init(|| Raw {
+            dp,
+            raw: self.xs.map(&raw),
+        });
+        r.dp == dp
+    }
+}
+
+impl Lits<3> {
+    /// A world-space vector's components.
+    pub const fn vec(v: glam::DVec3) -> Self {
+        Self::new([v.x, v.y, v.z])
+    }
+
+    /// The vector.
+    #[inline(always)]
+    pub fn dvec3(&self) -> glam::DVec3 {
+        glam::DVec3::from_array(self.xs)
+    }
+}
