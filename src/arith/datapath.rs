@@ -43,8 +43,9 @@ pub(crate) struct Info {
     /// The fast paths may round into this format: its word is held in an `i64` and it
     /// rounds by `trn` or `rnd` (each fast path still checks its operands).
     pub fast: bool,
-    /// `fast` as a mask (all ones or 0), to AND with a right operand's `mul_shift`.
-    pub fast_mask: u32,
+    /// `fast` and rounding by `trn` (every default format), as a mask (all ones or 0),
+    /// to AND with a right operand's `mul_shift`: the product's fast path.
+    pub trn_mask: u32,
     /// Added to a right shift's result when its first dropped bit is set: 1 for `rnd`,
     /// 0 for `trn` (what `fast` formats need).
     pub rnd_bit: u64,
@@ -173,7 +174,7 @@ fn intern(
         hi64: format.max_raw() as i64,
         u64word,
         fast: !u64word && format.round != Round::RndConv,
-        fast_mask: if !u64word && format.round != Round::RndConv {
+        trn_mask: if !u64word && format.round == Round::Trn {
             u32::MAX
         } else {
             0

@@ -550,7 +550,14 @@ impl Real for Fx {
     /// `raw · 2^-frac`, exact when `raw` has at most 53 significant bits, else nearest.
     #[inline]
     fn to_f64(self) -> f64 {
-        self.raw() as f64 * pow2(-self.dp.info().frac)
+        let i = self.dp.info();
+        // Both conversions round to nearest, as the `i128` one would (no library call).
+        let r = if i.u64word {
+            self.raw as u64 as f64
+        } else {
+            self.raw as f64
+        };
+        r * pow2(-i.frac)
     }
 
     #[inline(always)]
@@ -697,29 +704,44 @@ impl Mul for Fx {
     fn mul(self, o: Fx) -> Fx {
         let (a, b) = (self.dp.info(), o.dp.info());
         // The product has `a.frac + b.frac` fractional bits and goes into `a`'s format:
-        // `b.frac` bits are rounded off. The fast path needs `a` to be `fast` and `b` a
-        // `mul_shift`: one AND of the two.
-        let s = a.fast_mask & b.mul_shift;
+        // `b.frac` bits are rounded off. The fast path needs `a` to be `fast` and `trn`
+        // (every default format: nothing to add) and `b` a `mul_shift`: one AND.
+        let s = a.trn_mask & b.mul_shift;
         if s != 0 {
             let p = self.raw as i128 * o.raw as i128;
             // `p · 2^-s` (`s < 64`: one double-word shift), its low 64 bits (`q`), the
-            // bits above them (`top`), the rounding bit.
+            // bits above them (`top`).
             let sh = p >> (s & 63);
             let (q, top) = (sh as i64, (sh >> 64) as i64);
             if top == q >> 63 {
-                // `trn` (every default format) has nothing to add: one predictable test.
-                if a.rnd_bit == 0 {
-                    return fit64(q, self.dp, MUL);
-                }
-                if let Some(q) = q.checked_add((((p as u64) >> (s - 1)) & 1) as i64) {
-                    return fit64(q, self.dp, MUL);
-                }
+                return fit64(q, self.dp, MUL);
             }
-            let up = ((p as u64) >> (s - 1)) & a.rnd_bit;
-            return overflow(sh + up as i128, self.dp);
+            return overflow(sh, self.dp);
         }
-        mul_general(self, o)
+        mul_rnd(self, o)
     }
+}
+
+/// `a · b` for the cases the `trn` fast path of `*` leaves: a `fast` format rounding by
+/// `rnd` in `i64`, the rest by [`mul_general`].
+#[inline(never)]
+fn mul_rnd(x: Fx, y: Fx) -> Fx {
+    let (a, b) = (x.dp.info(), y.dp.info());
+    let s = if a.fast { b.mul_shift } else { 0 };
+    if s != 0 {
+        let p = x.raw as i128 * y.raw as i128;
+        let sh = p >> s;
+        let (q, top) = (sh as i64, (sh >> 64) as i64);
+        // The rounding bit: the first one dropped, added when the format rounds.
+        let up = ((p as u64) >> (s - 1)) & a.rnd_bit;
+        if top == q >> 63
+            && let Some(q) = q.checked_add(up as i64)
+        {
+            return fit64(q, x.dp, MUL);
+        }
+        return overflow(sh + up as i128, x.dp);
+    }
+    mul_general(x, y)
 }
 
 /// `a · b` for the cases the fast path of `*` leaves (unsigned 64-bit words, products

@@ -166,16 +166,22 @@ fn this_thread(reset: bool) -> Vec<Counter> {
 /// `slot` is the datapath's [`Slot`].
 #[inline(always)]
 pub(crate) fn count_seen(slot: Slot, q: i64, class: usize) -> bool {
-    TABLE.with(|t| {
-        // SAFETY: as in `with`; `slot` is a byte offset of an entry of the table (`Slot`
-        // is only made by `Slot::of`).
-        let c = unsafe { &mut *((t.get() as *mut u8).add(slot.0) as *mut Counter) };
-        let inside = (q.wrapping_sub(c.seen_lo) as u64) < c.seen_len;
-        if inside {
-            c.ops[class] += 1;
-        }
-        inside
-    })
+    // SAFETY: as in `with`; `slot` is a byte offset of an entry of the table (`Slot` is
+    // only made by `Slot::of`).
+    let c = unsafe { &mut *(table_base().add(slot.0) as *mut Counter) };
+    let inside = (q.wrapping_sub(c.seen_lo) as u64) < c.seen_len;
+    if inside {
+        c.ops[class] += 1;
+    }
+    inside
+}
+
+/// This thread's fixed table. A closure that returns only the address keeps
+/// `LocalKey::with` small enough to be inlined at every count: one that did the count
+/// itself was left out of line in large units (a call and an indirect call per result).
+#[inline(always)]
+fn table_base() -> *mut u8 {
+    TABLE.with(|t| t.get() as *mut u8)
 }
 
 /// Where [`count_seen`] finds a datapath's counter: the byte offset of its entry in the
