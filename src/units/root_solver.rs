@@ -182,6 +182,8 @@ pub struct Scratch<R> {
     formed: Vec<bool>,
     /// Per span, its last exact `(t, f, df/dt)` at a piece end.
     last: Vec<Option<(R, R, R)>>,
+    /// The sweep over the pieces ([`Sweep`]).
+    sweep: Sweep,
 }
 
 impl<R> Scratch<R> {
@@ -193,6 +195,83 @@ impl<R> Scratch<R> {
             active: Vec::new(),
             formed: Vec::new(),
             last: Vec::new(),
+            sweep: Sweep::default(),
+        }
+    }
+}
+
+/// Below this many spans the pieces' active spans are found by testing every span on
+/// every piece; from it on by [`Sweep`] (the same spans in the same order).
+const SWEEP_MIN: usize = 8;
+
+/// The spans active on each piece of a ray with many spans, without testing every span
+/// on every piece: a span is active on the pieces from the breakpoint of its entry to
+/// the one of its exit (both are breakpoints), so the pieces are swept in order with a
+/// bit per span set at its entry and cleared at its exit.
+#[derive(Debug, Default)]
+struct Sweep {
+    /// `(breakpoint index, span)` of the entries and of the exits, each sorted.
+    starts: Vec<(u32, u32)>,
+    ends: Vec<(u32, u32)>,
+    /// The spans active on the current piece, a bit each.
+    live: Vec<u64>,
+    /// The next entry and exit to apply.
+    next_start: usize,
+    next_end: usize,
+}
+
+impl Sweep {
+    /// Prepares the sweep over the pieces between `breaks`, or `false` when they are not
+    /// strictly increasing or a span end is not one of them (NaN, unordered values): the
+    /// plain test decides then.
+    fn start<R: Real>(&mut self, spans: &[Span<R>], breaks: &[R]) -> bool {
+        if !breaks.windows(2).all(|w| w[0] < w[1]) {
+            return false;
+        }
+        self.starts.clear();
+        self.ends.clear();
+        let at = |t: R| {
+            let i = breaks.partition_point(|x| *x < t);
+            (i < breaks.len() && breaks[i] == t).then_some(i as u32)
+        };
+        for (k, s) in spans.iter().enumerate() {
+            let (Some(ia), Some(ib)) = (at(s.ta), at(s.tb)) else {
+                return false;
+            };
+            self.starts.push((ia, k as u32));
+            self.ends.push((ib, k as u32));
+        }
+        self.starts.sort_unstable();
+        self.ends.sort_unstable();
+        self.live.clear();
+        self.live.resize(spans.len().div_ceil(64), 0);
+        self.next_start = 0;
+        self.next_end = 0;
+        true
+    }
+
+    /// The spans active on piece `j` (from `breaks[j]` to `breaks[j + 1]`) into
+    /// `active`, in span order; pieces are visited in increasing `j`.
+    fn piece(&mut self, j: u32, active: &mut Vec<u32>) {
+        while let Some(&(i, k)) = self.starts.get(self.next_start)
+            && i <= j
+        {
+            self.live[k as usize / 64] |= 1 << (k % 64);
+            self.next_start += 1;
+        }
+        while let Some(&(i, k)) = self.ends.get(self.next_end)
+            && i <= j
+        {
+            self.live[k as usize / 64] &= !(1 << (k % 64));
+            self.next_end += 1;
+        }
+        active.clear();
+        for (w, &bits) in self.live.iter().enumerate() {
+            let mut b = bits;
+            while b != 0 {
+                active.push(w as u32 * 64 + b.trailing_zeros());
+                b &= b - 1;
+            }
         }
     }
 }
@@ -465,15 +544,22 @@ impl<'a> RootSolver<'a> {
             cap,
         };
         let mut hit = None;
-        for w in breaks.windows(2) {
+        let sweep = spans.len() >= SWEEP_MIN && scratch.sweep.start(spans, &breaks);
+        for (j, w) in breaks.windows(2).enumerate() {
             let (a, b) = (w[0], w[1]);
+            if sweep {
+                // Spans entering before `b` and leaving after `a`: the test below.
+                scratch.sweep.piece(j as u32, &mut ctx.active);
+            }
             if !(b > a) {
                 continue;
             }
-            ctx.active.clear();
-            for (k, s) in spans.iter().enumerate() {
-                if !(s.ta > a) && !(s.tb < b) {
-                    ctx.active.push(k as u32);
+            if !sweep {
+                ctx.active.clear();
+                for (k, s) in spans.iter().enumerate() {
+                    if !(s.ta > a) && !(s.tb < b) {
+                        ctx.active.push(k as u32);
+                    }
                 }
             }
             if ctx.active.is_empty() {
@@ -805,6 +891,59 @@ mod tests {
         assert_eq!(alone, both, "a span behind the hit changes nothing");
         assert!(w1.field_evals > 0);
         assert_eq!(w1.field_evals, w2.field_evals);
+    }
+
+    /// The sweep finds the spans the plain test finds, in the same order, on every piece
+    /// (spans sharing ends, nested, empty, and touching).
+    #[test]
+    fn the_sweep_finds_the_active_spans_of_the_plain_test() {
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = |n: u64| {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            state % n
+        };
+        let mut sweep = Sweep::default();
+        for round in 0..200 {
+            let n = SWEEP_MIN + (round % 70);
+            let spans: Vec<Span<f64>> = (0..n)
+                .map(|k| {
+                    // Ends on a coarse grid, so many spans share them.
+                    let ta = next(40) as f64 * 0.25;
+                    let tb = ta + next(12) as f64 * 0.25;
+                    Span {
+                        prim: k as u32,
+                        ta,
+                        tb,
+                    }
+                })
+                .collect();
+            let mut breaks: Vec<f64> = spans
+                .iter()
+                .flat_map(|s| [s.ta, 0.5 * (s.ta + s.tb), s.tb])
+                .collect();
+            breaks.sort_by(|x, y| x.partial_cmp(y).unwrap());
+            breaks.dedup_by(|x, y| !(*x > *y));
+            assert!(sweep.start(&spans, &breaks));
+            let mut active = Vec::new();
+            for (j, w) in breaks.windows(2).enumerate() {
+                sweep.piece(j as u32, &mut active);
+                let plain: Vec<u32> = (0..n as u32)
+                    .filter(|&k| {
+                        let s = &spans[k as usize];
+                        !(s.ta > w[0]) && !(s.tb < w[1])
+                    })
+                    .collect();
+                assert_eq!(active, plain, "round {round}, piece {j}");
+            }
+        }
+        let nan = [Span {
+            prim: 0,
+            ta: f64::NAN,
+            tb: 1.0,
+        }];
+        assert!(!sweep.start(&nan, &[1.0]), "an unordered end falls back");
     }
 
     #[test]
