@@ -145,6 +145,9 @@ pub(crate) struct Scale {
 }
 
 /// Per-kind constants of the closed form, in the frame it is evaluated in.
+// Not boxed: a boxed triangle or arc cost 1 % more instructions in the hw model (fig8,
+// the evaluation inlined differently), and a scene of 1000 points holds 1.2 MB this way.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Debug)]
 pub(crate) enum Eval {
     Point(point::Point),
