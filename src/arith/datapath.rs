@@ -17,6 +17,7 @@ use super::funits::{CordicKernel, FunctionUnits, RecipKernel, RsqrtKernel};
 use super::stats::Slot;
 use std::fmt;
 use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering as AtomicOrdering};
 
 /// A configured datapath (`coefficients`, `field`, …): the format its registers share
 /// and the function units it owns. Cheap to copy (one pointer); compare by identity.
@@ -42,8 +43,9 @@ pub(crate) struct Info {
     /// The fast paths may round into this format: its word is held in an `i64` and it
     /// rounds by `trn` or `rnd` (each fast path still checks its operands).
     pub fast: bool,
-    /// `fast` as a mask (all ones or 0), to AND with a right operand's `mul_shift`.
-    pub fast_mask: u32,
+    /// `fast` and rounding by `trn` (every default format), as a mask (all ones or 0),
+    /// to AND with a right operand's `mul_shift`: the product's fast path.
+    pub trn_mask: u32,
     /// Added to a right shift's result when its first dropped bit is set: 1 for `rnd`,
     /// 0 for `trn` (what `fast` formats need).
     pub rnd_bit: u64,
@@ -59,6 +61,14 @@ pub(crate) struct Info {
 }
 
 static REGISTRY: Mutex<Vec<&'static Info>> = Mutex::new(Vec::new());
+/// How many datapaths [`REGISTRY`] holds: every id a thread has counted lies below it.
+static REGISTERED: AtomicUsize = AtomicUsize::new(0);
+
+/// The number of datapaths made so far (ids are `0..registered()`).
+#[inline]
+pub(crate) fn registered() -> usize {
+    REGISTERED.load(AtomicOrdering::Acquire)
+}
 
 impl Datapath {
     /// The datapath `name` with `format` and function units `units`. A unit with an `out`
@@ -164,7 +174,7 @@ fn intern(
         hi64: format.max_raw() as i64,
         u64word,
         fast: !u64word && format.round != Round::RndConv,
-        fast_mask: if !u64word && format.round != Round::RndConv {
+        trn_mask: if !u64word && format.round == Round::Trn {
             u32::MAX
         } else {
             0
@@ -183,6 +193,7 @@ fn intern(
         atan2_out,
     }));
     reg.push(info);
+    REGISTERED.store(reg.len(), AtomicOrdering::Release);
     Datapath(info)
 }
 

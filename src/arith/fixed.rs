@@ -11,9 +11,9 @@
 //! Division `a / b` is `a · recip(b)`: `b`'s reciprocal unit (into its output format),
 //! then a multiply into `a`'s format — the hardware has no divider.
 
-use super::Real;
 use super::format::pow2;
 use super::stats::{ADD, CONST, MUL, OTHER};
+use super::{Lits, Real};
 use std::cmp::Ordering;
 use std::fmt;
 use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
@@ -119,6 +119,23 @@ fn finish(x: i128, f: i32, dp: Datapath, class: usize) -> Fx {
         }
     };
     fit(q, dp, class)
+}
+
+/// [`finish`] for a function unit's result `x` held in an `i64`: a `fast` destination
+/// with at most 63 bits to round off takes one `i64` shift (the same result and count).
+#[inline(always)]
+fn finish64(x: i64, f: i32, dp: Datapath) -> Fx {
+    let i = dp.info();
+    let s = f - i.frac;
+    if i.fast && (0..=63).contains(&s) {
+        let q = if s == 0 {
+            x
+        } else {
+            round_shr64(x, s as u32, i.rnd_bit)
+        };
+        return fit64(q, dp, OTHER);
+    }
+    finish(x as i128, f, dp, OTHER)
 }
 
 /// A rounded raw integer `q` into the word of `dp`, counted in `class`.
@@ -370,26 +387,10 @@ impl Fx {
     /// says; ±∞ saturate (in either overflow mode), NaN gives 0 and counts as invalid.
     #[inline(always)]
     pub fn from_f64(x: f64, dp: Datapath) -> Self {
-        let i = dp.info();
-        if i.fast && x.is_finite() {
-            let b = x.to_bits();
-            let e = ((b >> 52) & 0x7ff) as i32;
-            if e != 0 {
-                // A normal float: `m · 2^(e − 1075)`, that is `m · 2^t` LSBs.
-                let m = ((b & ((1u64 << 52) - 1)) | 1u64 << 52) as i64;
-                let m = if x < 0.0 { -m } else { m };
-                let t = e - 1075 + i.frac;
-                if (0..=9).contains(&t) {
-                    return fit64(m << t, dp, CONST);
-                }
-                if (-63..0).contains(&t) {
-                    return fit64(round_shr64(m, t.unsigned_abs(), i.rnd_bit), dp, CONST);
-                }
-            } else if x == 0.0 {
-                return fit64(0, dp, CONST);
-            }
+        match fast_raw(x, dp) {
+            Some(q) => fit64(q, dp, CONST),
+            None => Self::from_f64_general(x, dp),
         }
-        Self::from_f64_general(x, dp)
     }
 
     #[inline(never)]
@@ -458,8 +459,11 @@ impl Fx {
             return saturate_max(dest);
         }
         let (dm, e) = normalise_even(x as u64, i.frac);
-        let r = i.rsqrt.eval(dm) as i128;
-        finish(r, 62 + e / 2, dest, OTHER)
+        let r = i.rsqrt.eval(dm);
+        match i64::try_from(r) {
+            Ok(r) => finish64(r, 62 + e / 2, dest),
+            Err(_) => finish(r as i128, 62 + e / 2, dest, OTHER),
+        }
     }
 }
 
@@ -476,10 +480,57 @@ fn normalise_even(x: u64, frac: i32) -> (u128, i32) {
     }
 }
 
+/// The raw integer [`Fx::from_f64`] forms on its fast path (before the word's range
+/// check, which [`fit64`] does), or `None` when `x` takes the general path.
+#[inline(always)]
+fn fast_raw(x: f64, dp: Datapath) -> Option<i64> {
+    let i = dp.info();
+    if i.fast && x.is_finite() {
+        let b = x.to_bits();
+        let e = ((b >> 52) & 0x7ff) as i32;
+        if e != 0 {
+            // A normal float: `m · 2^(e − 1075)`, that is `m · 2^t` LSBs.
+            let m = ((b & ((1u64 << 52) - 1)) | 1u64 << 52) as i64;
+            let m = if x < 0.0 { -m } else { m };
+            let t = e - 1075 + i.frac;
+            if (0..=9).contains(&t) {
+                return Some(m << t);
+            }
+            if (-63..0).contains(&t) {
+                return Some(round_shr64(m, t.unsigned_abs(), i.rnd_bit));
+            }
+        } else if x == 0.0 {
+            return Some(0);
+        }
+    }
+    None
+}
+
+/// [`Real::lit_of`] when `c` holds no raw word of `dp` for constant `i`: the plain
+/// conversion, after forming `c`'s raw words for `dp` if none are kept yet.
+#[inline(never)]
+fn lit_of_slow<const N: usize>(c: &Lits<N>, i: usize, dp: Datapath) -> Fx {
+    if c.raw_in(dp).is_none() {
+        c.fill(dp, |x| fast_raw(x, dp));
+    }
+    Fx::from_f64(c.get(i), dp)
+}
+
 impl Real for Fx {
     #[inline(always)]
     fn lit(self, x: f64) -> Self {
         Fx::from_f64(x, self.dp)
+    }
+
+    /// The raw word kept in `c` for this datapath, counted as [`Real::lit`] counts it.
+    #[inline(always)]
+    fn lit_of<const N: usize>(self, c: &Lits<N>, i: usize) -> Self {
+        if let Some(r) = c.raw_in(self.dp)
+            && let Some(q) = r.raw[i]
+        {
+            return fit64(q, self.dp, CONST);
+        }
+        lit_of_slow(c, i, self.dp)
     }
 
     #[inline(always)]
@@ -499,7 +550,14 @@ impl Real for Fx {
     /// `raw · 2^-frac`, exact when `raw` has at most 53 significant bits, else nearest.
     #[inline]
     fn to_f64(self) -> f64 {
-        self.raw() as f64 * pow2(-self.dp.info().frac)
+        let i = self.dp.info();
+        // Both conversions round to nearest, as the `i128` one would (no library call).
+        let r = if i.u64word {
+            self.raw as u64 as f64
+        } else {
+            self.raw as f64
+        };
+        r * pow2(-i.frac)
     }
 
     #[inline(always)]
@@ -536,8 +594,11 @@ impl Real for Fx {
             return fit(0, dest, OTHER);
         }
         let (dm, e) = normalise_even(x as u64, i.frac);
-        let s = i.rsqrt.eval_sqrt(dm) as i128;
-        finish(s, 62 - e / 2, dest, OTHER)
+        let s = i.rsqrt.eval_sqrt(dm);
+        match i64::try_from(s) {
+            Ok(s) => finish64(s, 62 - e / 2, dest),
+            Err(_) => finish(s as i128, 62 - e / 2, dest, OTHER),
+        }
     }
 
     /// By the reciprocal unit, into its output format; `1/0` gives the largest value (a
@@ -551,10 +612,16 @@ impl Real for Fx {
         }
         let mag = x.unsigned_abs() as u64;
         let lz = mag.leading_zeros();
-        let y = i.recip.eval(mag << lz) as i128;
+        let y = i.recip.eval(mag << lz);
         // |x| = (m / 2^64) · 2^(64 − lz − frac), so 1/|x| = y · 2^-62 · 2^-(64 − lz − frac).
         let f = 62 + 64 - lz as i32 - i.frac;
-        finish(if x < 0 { -y } else { y }, f, dest, OTHER)
+        match i64::try_from(y) {
+            Ok(y) => finish64(if x < 0 { -y } else { y }, f, dest),
+            Err(_) => {
+                let y = y as i128;
+                finish(if x < 0 { -y } else { y }, f, dest, OTHER)
+            }
+        }
     }
 
     /// By the CORDIC unit of `self`'s datapath, into its output format. Both operands
@@ -583,8 +650,8 @@ impl Real for Fx {
                 (r >> (-k).min(127)) as i64
             }
         };
-        let z = i.cordic.eval(scale(yr, yf), scale(xr, xf)) as i128;
-        finish(z, 60, dest, OTHER)
+        let z = i.cordic.eval(scale(yr, yf), scale(xr, xf));
+        finish64(z, 60, dest)
     }
 }
 
@@ -637,29 +704,44 @@ impl Mul for Fx {
     fn mul(self, o: Fx) -> Fx {
         let (a, b) = (self.dp.info(), o.dp.info());
         // The product has `a.frac + b.frac` fractional bits and goes into `a`'s format:
-        // `b.frac` bits are rounded off. The fast path needs `a` to be `fast` and `b` a
-        // `mul_shift`: one AND of the two.
-        let s = a.fast_mask & b.mul_shift;
+        // `b.frac` bits are rounded off. The fast path needs `a` to be `fast` and `trn`
+        // (every default format: nothing to add) and `b` a `mul_shift`: one AND.
+        let s = a.trn_mask & b.mul_shift;
         if s != 0 {
             let p = self.raw as i128 * o.raw as i128;
             // `p · 2^-s` (`s < 64`: one double-word shift), its low 64 bits (`q`), the
-            // bits above them (`top`), the rounding bit.
+            // bits above them (`top`).
             let sh = p >> (s & 63);
             let (q, top) = (sh as i64, (sh >> 64) as i64);
             if top == q >> 63 {
-                // `trn` (every default format) has nothing to add: one predictable test.
-                if a.rnd_bit == 0 {
-                    return fit64(q, self.dp, MUL);
-                }
-                if let Some(q) = q.checked_add((((p as u64) >> (s - 1)) & 1) as i64) {
-                    return fit64(q, self.dp, MUL);
-                }
+                return fit64(q, self.dp, MUL);
             }
-            let up = ((p as u64) >> (s - 1)) & a.rnd_bit;
-            return overflow(sh + up as i128, self.dp);
+            return overflow(sh, self.dp);
         }
-        mul_general(self, o)
+        mul_rnd(self, o)
     }
+}
+
+/// `a · b` for the cases the `trn` fast path of `*` leaves: a `fast` format rounding by
+/// `rnd` in `i64`, the rest by [`mul_general`].
+#[inline(never)]
+fn mul_rnd(x: Fx, y: Fx) -> Fx {
+    let (a, b) = (x.dp.info(), y.dp.info());
+    let s = if a.fast { b.mul_shift } else { 0 };
+    if s != 0 {
+        let p = x.raw as i128 * y.raw as i128;
+        let sh = p >> s;
+        let (q, top) = (sh as i64, (sh >> 64) as i64);
+        // The rounding bit: the first one dropped, added when the format rounds.
+        let up = ((p as u64) >> (s - 1)) & a.rnd_bit;
+        if top == q >> 63
+            && let Some(q) = q.checked_add(up as i64)
+        {
+            return fit64(q, x.dp, MUL);
+        }
+        return overflow(sh + up as i128, x.dp);
+    }
+    mul_general(x, y)
 }
 
 /// `a · b` for the cases the fast path of `*` leaves (unsigned 64-bit words, products

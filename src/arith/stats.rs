@@ -129,24 +129,33 @@ fn with_more(i: usize, f: impl FnOnce(&mut Counter)) {
     });
 }
 
-/// This thread's counters, in id order.
+/// This thread's counters, in id order (ids up to the last one made, at least).
 fn this_thread(reset: bool) -> Vec<Counter> {
+    let more = MORE.with(|t| !t.borrow().is_empty());
+    // Only ids already made can have counted: the rest of the table is untouched.
+    let n = if more {
+        FAST
+    } else {
+        super::datapath::registered().min(FAST)
+    };
     let mut v: Vec<Counter> = TABLE.with(|t| {
         // SAFETY: as in `with`: no other reference to this thread's table is live.
         let t = unsafe { &mut *t.get() };
-        let v = t[..FAST].to_vec();
+        let v = t[..n].to_vec();
         if reset {
-            *t = [EMPTY; FAST + 1];
+            t[..n].fill(EMPTY);
         }
         v
     });
-    MORE.with(|t| {
-        let mut t = t.borrow_mut();
-        v.extend_from_slice(&t);
-        if reset {
-            t.clear();
-        }
-    });
+    if more {
+        MORE.with(|t| {
+            let mut t = t.borrow_mut();
+            v.extend_from_slice(&t);
+            if reset {
+                t.clear();
+            }
+        });
+    }
     v
 }
 
@@ -157,16 +166,22 @@ fn this_thread(reset: bool) -> Vec<Counter> {
 /// `slot` is the datapath's [`Slot`].
 #[inline(always)]
 pub(crate) fn count_seen(slot: Slot, q: i64, class: usize) -> bool {
-    TABLE.with(|t| {
-        // SAFETY: as in `with`; `slot` is a byte offset of an entry of the table (`Slot`
-        // is only made by `Slot::of`).
-        let c = unsafe { &mut *((t.get() as *mut u8).add(slot.0) as *mut Counter) };
-        let inside = (q.wrapping_sub(c.seen_lo) as u64) < c.seen_len;
-        if inside {
-            c.ops[class] += 1;
-        }
-        inside
-    })
+    // SAFETY: as in `with`; `slot` is a byte offset of an entry of the table (`Slot` is
+    // only made by `Slot::of`).
+    let c = unsafe { &mut *(table_base().add(slot.0) as *mut Counter) };
+    let inside = (q.wrapping_sub(c.seen_lo) as u64) < c.seen_len;
+    if inside {
+        c.ops[class] += 1;
+    }
+    inside
+}
+
+/// This thread's fixed table. A closure that returns only the address keeps
+/// `LocalKey::with` small enough to be inlined at every count: one that did the count
+/// itself was left out of line in large units (a call and an indirect call per result).
+#[inline(always)]
+fn table_base() -> *mut u8 {
+    TABLE.with(|t| t.get() as *mut u8)
 }
 
 /// Where [`count_seen`] finds a datapath's counter: the byte offset of its entry in the
