@@ -505,6 +505,58 @@ fn search<R: Real>(
 mod tests {
     use super::*;
 
+    /// A deterministic stream of 53-bit integers (an LCG's high bits), seeded.
+    fn stream(seed: u64) -> impl FnMut() -> u64 {
+        let mut s = seed;
+        move || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            s >> 11
+        }
+    }
+
+    /// A 53-bit draw as a number in `[-1, 1)`.
+    fn unit(x: u64) -> f64 {
+        (x as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+    }
+
+    /// A random lone quadric's query over a random leaf range (reversed, i.e. empty,
+    /// when `empty`), alternating the envelope tests by `i`; its quadric mostly negative
+    /// at the centre (`offset` below zero) so that many columns miss the shell.
+    fn random_case<'t>(
+        r: &mut impl FnMut() -> u64,
+        tree: &'t Tree,
+        i: usize,
+        (max_levels, offset, empty): (u64, f64, bool),
+    ) -> (Coefs<f64>, Query<'t, f64>) {
+        let mut q: Coefs<f64> = std::array::from_fn(|_| unit(r()));
+        q[9] -= offset;
+        let levels = 1 + (r() % max_levels) as u32;
+        let cells = 1u64 << levels;
+        let (a, b) = (r() % cells, r() % cells);
+        let leaves = if empty {
+            (a.max(b), a.min(b))
+        } else {
+            (a.min(b), a.max(b))
+        };
+        let test = if i.is_multiple_of(2) {
+            EnvelopeTest::Tight
+        } else {
+            EnvelopeTest::Paper
+        };
+        let ctx = Query {
+            tree,
+            mask: 1,
+            levels,
+            leaves,
+            test,
+            renormalize: false,
+            pert: 0.0,
+        };
+        (q, ctx)
+    }
+
     /// The recursive search the loop replaced, kept as its reference.
     fn reference<R: Real>(
         parent: &Coefs<R>,
@@ -540,14 +592,9 @@ mod tests {
     /// The floating-point depth step is `depth_child` bit for bit.
     #[test]
     fn float_depth_step_is_depth_child() {
-        let mut s = 3u64;
+        let mut r = stream(3);
         for _ in 0..2000 {
-            let q: Coefs<f64> = std::array::from_fn(|_| {
-                s = s
-                    .wrapping_mul(6364136223846793005)
-                    .wrapping_add(1442695040888963407);
-                ((s >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 64.0
-            });
+            let q: Coefs<f64> = std::array::from_fn(|_| unit(r()) * 32.0);
             for (bit, k) in [(0, -1), (1, 1)] {
                 let want = depth_child(&q, k).map(f64::to_bits);
                 assert_eq!(depth_child_float(&q, bit).map(f64::to_bits), want);
@@ -559,36 +606,13 @@ mod tests {
     /// path of `depth_child` steps and the recursion find, with the same counters.
     #[test]
     fn float_interval_within_is_the_path_and_the_recursion() {
-        let mut s = 9u64;
-        let mut r = || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            s >> 11
-        };
+        let mut r = stream(9);
         let tree = Tree { parent: vec![0] };
         let mut scratch = Vec::new();
         let mut found = 0;
         for i in 0..2000 {
-            let unit = |x: u64| (x as f64 / (1u64 << 53) as f64) * 2.0 - 1.0;
-            let mut q: Coefs<f64> = std::array::from_fn(|_| unit(r()));
-            q[9] -= 2.0;
-            let levels = 1 + (r() % 12) as u32;
-            let cells = 1u64 << levels;
-            let (a, b) = (r() % cells, r() % cells);
-            let ctx = Query {
-                tree: &tree,
-                mask: 1,
-                levels,
-                leaves: (a.min(b), a.max(b)),
-                test: if i % 2 == 0 {
-                    EnvelopeTest::Tight
-                } else {
-                    EnvelopeTest::Paper
-                },
-                renormalize: false,
-                pert: 0.0,
-            };
+            let (q, ctx) = random_case(&mut r, &tree, i, (12, 2.0, false));
+            let levels = ctx.levels;
             let (lo, hi) = ctx.leaves;
             let differ = (64 - (lo ^ hi).leading_zeros()).min(levels);
             let (start, cell) = (levels - differ, lo >> differ);
@@ -622,43 +646,14 @@ mod tests {
     /// empty one, `lo > hi`) and any start.
     #[test]
     fn lone_quadric_search_is_the_recursion() {
-        let mut s = 5u64;
-        let mut r = || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            s >> 11
-        };
+        let mut r = stream(5);
         let tree = Tree { parent: vec![0] };
         let mut stack = Vec::new();
         let mut found = 0;
         for i in 0..4000 {
-            let unit = |x: u64| (x as f64 / (1u64 << 53) as f64) * 2.0 - 1.0;
-            let mut q: Coefs<f64> = std::array::from_fn(|_| unit(r()));
-            // Mostly negative at the centre, so that many columns miss the shell.
-            q[9] -= 3.0;
-            let levels = 1 + (r() % 10) as u32;
+            let (q, ctx) = random_case(&mut r, &tree, i, (10, 3.0, i % 17 == 0));
+            let (levels, leaves) = (ctx.levels, ctx.leaves);
             let cells = 1u64 << levels;
-            let (a, b) = (r() % cells, r() % cells);
-            let leaves = if i % 17 == 0 {
-                (a.max(b), a.min(b))
-            } else {
-                (a.min(b), a.max(b))
-            };
-            let test = if i % 2 == 0 {
-                EnvelopeTest::Tight
-            } else {
-                EnvelopeTest::Paper
-            };
-            let ctx = Query {
-                tree: &tree,
-                mask: 1,
-                levels,
-                leaves,
-                test,
-                renormalize: false,
-                pert: 0.0,
-            };
             let level = (r() % u64::from(levels + 1)) as u32;
             let cell = leaves.0.min(cells - 1) >> (levels - level);
             stack.resize(levels as usize + 1, q);
