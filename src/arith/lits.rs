@@ -9,13 +9,17 @@
 //! values the conversion's fast path does not take (NaN, ±∞, far out of range), convert
 //! as [`Real::lit`] does.
 //!
+//! A clone starts with no raw words: a configuration sweep renders each point from its
+//! own clone of the scene, so every point's formats get the fast path, not only the
+//! first point's.
+//!
 //! [`Real::lit`]: super::Real::lit
 
 use super::datapath::Datapath;
 use std::sync::OnceLock;
 
 /// `N` float constants and, once read in fixed point, their raw words in that datapath.
-#[derive(Clone, Debug)]
+#[derive(Debug)]
 pub struct Lits<const N: usize> {
     xs: [f64; N],
     fx: OnceLock<Raw<N>>,
@@ -26,6 +30,13 @@ pub struct Lits<const N: usize> {
 pub(crate) struct Raw<const N: usize> {
     pub dp: Datapath,
     pub raw: [Option<i64>; N],
+}
+
+impl<const N: usize> Clone for Lits<N> {
+    /// The same constants, with no datapath's raw words yet (see the module doc).
+    fn clone(&self) -> Self {
+        Self::new(self.xs)
+    }
 }
 
 impl<const N: usize> Lits<N> {
@@ -77,5 +88,28 @@ impl Lits<3> {
     #[inline(always)]
     pub fn dvec3(&self) -> glam::DVec3 {
         glam::DVec3::from_array(self.xs)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::arith::format::Format;
+
+    #[test]
+    fn a_clone_keeps_the_values_and_forms_its_own_datapaths_words() {
+        let a = Datapath::with_format("lits_a", Format::signed(24, 16)).unwrap();
+        let b = Datapath::with_format("lits_b", Format::signed(32, 20)).unwrap();
+        let word = |frac: i32| move |x: f64| Some((x * f64::from(1 << frac)) as i64);
+        let l = Lits::new([0.5, -2.25]);
+        assert!(l.fill(a, word(16)));
+        // The original keeps `a`'s words only; a clone starts empty and takes `b`'s.
+        assert!(!l.fill(b, word(20)));
+        let c = l.clone();
+        assert_eq!(c.values(), l.values());
+        assert!(c.raw_in(a).is_none());
+        assert!(c.fill(b, word(20)));
+        assert_eq!(c.raw_in(b).unwrap().raw, [Some(1 << 19), Some(-(9 << 18))]);
+        assert_eq!(l.raw_in(a).unwrap().raw, [Some(1 << 15), Some(-(9 << 14))]);
     }
 }

@@ -57,6 +57,9 @@ pub fn evaluate(
     with_timing: bool,
 ) -> Result<PointResult, Error> {
     let start = std::time::Instant::now();
+    // Each point's own copy of the primitives' constant caches (`arith::Lits` keeps one
+    // datapath's words: shared, only the first point's formats would get them).
+    let scene = &scene.clone();
     let hwr = hw::render(scene, cfg, source, with_timing)?;
     let timing = match &hwr.work {
         Some(work) if with_timing => {
