@@ -518,6 +518,11 @@ fn lit_of_slow<const N: usize>(c: &Lits<N>, i: usize, dp: Datapath) -> Fx {
 
 impl Real for Fx {
     #[inline(always)]
+    fn as_fx(self) -> Option<Fx> {
+        Some(self)
+    }
+
+    #[inline(always)]
     fn lit(self, x: f64) -> Self {
         Fx::from_f64(x, self.dp)
     }

@@ -67,6 +67,12 @@ pub trait Real:
     /// Floating point: relative rounding only, never saturating, so a closed form stays
     /// within rounding of the exact field (the root solver then skips its repair).
     const FLOAT: bool = false;
+    /// The value as fixed point (`None` for floats): a kernel that runs one datapath's
+    /// operations on its raw words, recording their counts in one batch, starts from it.
+    #[inline(always)]
+    fn as_fx(self) -> Option<fixed::Fx> {
+        None
+    }
 
     /// Zero in the format of `self`.
     #[inline]

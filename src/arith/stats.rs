@@ -48,7 +48,7 @@ pub(crate) const MUL: usize = 1;
 pub(crate) const CONST: usize = 2;
 /// Everything else (shifts, conversions, function units, negations).
 pub(crate) const OTHER: usize = 3;
-const CLASSES: usize = 4;
+pub(crate) const CLASSES: usize = 4;
 
 const EMPTY: Counter = Counter {
     ops: [0; CLASSES],
@@ -221,6 +221,21 @@ fn fit_into(c: &mut Counter, q: i64, class: usize) {
     c.fit_min = c.fit_min.min(q);
     c.fit_max = c.fit_max.max(q);
     c.reseen();
+}
+
+/// Results that all fitted a word held in an `i64`: `ops[c]` of class `c`, the least
+/// `min` and the greatest `max`. Leaves the counter as recording each one by
+/// [`count_seen`] and [`record_fit`] would (counts added, extremes and the seen range
+/// widened), for a kernel that ran a datapath's operations on its raw words.
+pub(crate) fn record_fits(id: u32, ops: [u64; CLASSES], min: i64, max: i64) {
+    with(id, |c| {
+        for (d, n) in c.ops.iter_mut().zip(ops) {
+            *d += n;
+        }
+        c.fit_min = c.fit_min.min(min);
+        c.fit_max = c.fit_max.max(max);
+        c.reseen();
+    });
 }
 
 /// A result `q` (raw, before overflow handling) that fitted an unsigned 64-bit word.
