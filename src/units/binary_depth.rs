@@ -404,7 +404,15 @@ fn search_cells<K: CellSearch>(
 #[inline(always)]
 fn cell_of<R: Copy, S>(a: &Coefs<R>, f: impl Fn(R) -> S) -> Cell<S> {
     use crate::shell::quadric::idx::*;
-    [A13, A23, A33, A14, A24, A34, A44].map(|i| f(a[i]))
+    [
+        f(a[A13]),
+        f(a[A23]),
+        f(a[A33]),
+        f(a[A14]),
+        f(a[A24]),
+        f(a[A34]),
+        f(a[A44]),
+    ]
 }
 
 /// Floating point in `f64` (`to_f64` and `lit` are exact there); `TIGHT` the envelope
@@ -456,10 +464,10 @@ impl<R: Real, const TIGHT: bool> CellSearch for FloatCells<'_, R, TIGHT> {
     #[inline(always)]
     fn push(&mut self, lvl: u32, a: &Cell<f64>) {
         use crate::shell::quadric::idx::*;
-        let p = &mut self.stack[lvl as usize];
-        for (i, x) in [A13, A23, A33, A14, A24, A34, A44].into_iter().zip(a) {
-            p[i] = self.like.lit(*x);
-        }
+        let (p, l) = (&mut self.stack[lvl as usize], self.like);
+        let [a13, a23, a33, a14, a24, a34, a44] = *a;
+        (p[A13], p[A23], p[A33]) = (l.lit(a13), l.lit(a23), l.lit(a33));
+        (p[A14], p[A24], p[A34], p[A44]) = (l.lit(a14), l.lit(a24), l.lit(a34), l.lit(a44));
     }
 
     #[inline(always)]
