@@ -529,6 +529,28 @@ mod tests {
         }
     }
 
+    /// A batch leaves the counters as its results recorded one by one do, on top of
+    /// earlier results (inside and outside the range seen so far).
+    #[test]
+    fn a_batch_is_its_results_one_by_one() {
+        let dp = Datapath::with_format("stats_test_batch", Format::signed(16, 4)).unwrap();
+        for (earlier, qs) in [(5, vec![-3i64, 7, 2]), (-40, vec![9, 100]), (0, vec![-9])] {
+            reset();
+            let _ = Fx::from_raw(earlier.into(), dp);
+            for &q in &qs {
+                let _ = Fx::from_raw(q.into(), dp);
+                let _ = dp.lit(q as f64 * 0.0625) + dp.zero();
+            }
+            let want = take();
+            reset();
+            let _ = Fx::from_raw(earlier.into(), dp);
+            let n = qs.len() as u64;
+            let (min, max) = (*qs.iter().min().unwrap(), *qs.iter().max().unwrap());
+            record_fits(dp.info().id, [n, 0, n, 2 * n], min.min(0), max.max(0));
+            assert_eq!(take(), want, "{qs:?}");
+        }
+    }
+
     #[test]
     fn large_ids_are_counted_too() {
         reset();
