@@ -598,12 +598,13 @@ impl<const TIGHT: bool, const MODE: u8> CellSearch for FixedCells<'_, TIGHT, MOD
         self.negative += u64::from(u < 0);
         // The extremes: `q33` lies between `h33` and 0, the values below `sum` at or
         // above 0, and `c44 <= u`.
-        let lows = [
-            h13, h23, h33, h34, n13, n23, n33, n34, c34, c14, c24, t44, c44,
-        ];
-        let highs = [h33, n33, h34, n34, t44, u, -u, sum];
-        self.min = lows.into_iter().fold(self.min, i64::min);
-        self.max = highs.into_iter().fold(self.max, i64::max);
+        // (As trees: the running extremes wait on one compare per step, not on 21.)
+        let low = (h13.min(h23).min(h33.min(h34)))
+            .min(n13.min(n23).min(n33.min(n34)))
+            .min(c34.min(c14).min(c24.min(t44)).min(c44));
+        let high = (h33.max(n33).max(h34.max(n34))).max(t44.max(u).max((-u).max(sum)));
+        self.min = self.min.min(low);
+        self.max = self.max.max(high);
         if (self.min < self.lo) | (self.max > self.hi) {
             return None;
         }
