@@ -48,7 +48,7 @@ pub(crate) const MUL: usize = 1;
 pub(crate) const CONST: usize = 2;
 /// Everything else (shifts, conversions, function units, negations).
 pub(crate) const OTHER: usize = 3;
-const CLASSES: usize = 4;
+pub(crate) const CLASSES: usize = 4;
 
 const EMPTY: Counter = Counter {
     ops: [0; CLASSES],
@@ -221,6 +221,21 @@ fn fit_into(c: &mut Counter, q: i64, class: usize) {
     c.fit_min = c.fit_min.min(q);
     c.fit_max = c.fit_max.max(q);
     c.reseen();
+}
+
+/// Results that all fitted a word held in an `i64`: `ops[c]` of class `c`, the least
+/// `min` and the greatest `max`. Leaves the counter as recording each one by
+/// [`count_seen`] and [`record_fit`] would (counts added, extremes and the seen range
+/// widened), for a kernel that ran a datapath's operations on its raw words.
+pub(crate) fn record_fits(id: u32, ops: [u64; CLASSES], min: i64, max: i64) {
+    with(id, |c| {
+        for (d, n) in c.ops.iter_mut().zip(ops) {
+            *d += n;
+        }
+        c.fit_min = c.fit_min.min(min);
+        c.fit_max = c.fit_max.max(max);
+        c.reseen();
+    });
 }
 
 /// A result `q` (raw, before overflow handling) that fitted an unsigned 64-bit word.
@@ -511,6 +526,28 @@ mod tests {
                 *qs.iter().max().unwrap() as f64 * lsb,
                 "round {round}"
             );
+        }
+    }
+
+    /// A batch leaves the counters as its results recorded one by one do, on top of
+    /// earlier results (inside and outside the range seen so far).
+    #[test]
+    fn a_batch_is_its_results_one_by_one() {
+        let dp = Datapath::with_format("stats_test_batch", Format::signed(16, 4)).unwrap();
+        for (earlier, qs) in [(5, vec![-3i64, 7, 2]), (-40, vec![9, 100]), (0, vec![-9])] {
+            reset();
+            let _ = Fx::from_raw(earlier.into(), dp);
+            for &q in &qs {
+                let _ = Fx::from_raw(q.into(), dp);
+                let _ = dp.lit(q as f64 * 0.0625) + dp.zero();
+            }
+            let want = take();
+            reset();
+            let _ = Fx::from_raw(earlier.into(), dp);
+            let n = qs.len() as u64;
+            let (min, max) = (*qs.iter().min().unwrap(), *qs.iter().max().unwrap());
+            record_fits(dp.info().id, [n, 0, n, 2 * n], min.min(0), max.max(0));
+            assert_eq!(take(), want, "{qs:?}");
         }
     }
 
