@@ -4,6 +4,7 @@
 pub mod auto;
 pub mod bounds;
 pub mod certify;
+pub mod core_grid;
 pub mod mvee;
 pub mod overlap;
 pub mod quadric;

@@ -13,6 +13,7 @@
 //! smaller cut grows the shells, which may meet more neighbours, so it is iterated a few
 //! rounds (non-decreasing), capped at [`MAX_DIVISOR`].
 
+use super::core_grid::CoreGrid;
 use super::support::support_radius_of;
 use crate::field::{Primitive, Skeleton};
 use glam::DVec3;
@@ -174,22 +175,29 @@ const CORE: f64 = 2.0;
 
 /// For each ball `(centre, support radius, core radius)`, how many cores its support
 /// meets (its own included, plus one per plane), and the smallest `soft` of the cores it
-/// meets (balls and the `planes` slabs). A ball stops counting at [`MAX_DIVISOR`]. Sweep
-/// over x: scattered scenes cost ~`n log n`.
+/// meets (balls and the `planes` slabs). A ball stops counting at [`MAX_DIVISOR`] (below
+/// that the counts are exact, whatever the order). The cores are filed in a grid of
+/// about one support radius ([`CoreGrid`]), so each ball looks at its neighbours only:
+/// `n` times the neighbours, deep scenes included.
 fn count_overlaps(
     balls: &[Option<(DVec3, f64, f64)>],
     soft: &[f64],
     planes: &[Slab],
 ) -> (Vec<u32>, Vec<f64>) {
-    let mut order: Vec<usize> = (0..balls.len()).filter(|&k| balls[k].is_some()).collect();
-    let reach = |k: usize| balls[k].map_or(0.0, |(_, r, c)| r.max(c));
-    let lo = |k: usize| balls[k].map_or(f64::INFINITY, |(c, _, _)| c.x - reach(k));
-    order.sort_by(|&a, &b| lo(a).total_cmp(&lo(b)));
     let mut counts = vec![planes.len() as u32; balls.len()];
     let mut softest = soft.to_vec();
+    let mut reach: Vec<f64> = balls.iter().flatten().map(|&(_, r, c)| r.max(c)).collect();
+    if reach.is_empty() {
+        return (counts, softest);
+    }
+    let mid = reach.len() / 2;
+    let (_, &mut cell, _) = reach.select_nth_unstable_by(mid, f64::total_cmp);
+    let cores: Vec<Option<(DVec3, f64)>> =
+        balls.iter().map(|b| b.map(|(c, _, r)| (c, r))).collect();
+    let grid = CoreGrid::new(&cores, cell);
     let cap = MAX_DIVISOR;
-    for (pos, &k) in order.iter().enumerate() {
-        let Some((ck, sk, rk)) = balls[k] else {
+    for (k, ball) in balls.iter().enumerate() {
+        let Some((ck, sk, _)) = *ball else {
             continue;
         };
         counts[k] = counts[k].saturating_add(1);
@@ -198,27 +206,21 @@ fn count_overlaps(
                 softest[k] = softest[k].min(pl.soft);
             }
         }
-        for &j in &order[pos + 1..] {
-            let Some((cj, sj, rj)) = balls[j] else {
-                continue;
-            };
-            if cj.x - reach(j) > ck.x + reach(k) {
-                break;
-            }
-            if counts[k] >= cap {
+        let (mut count, mut least) = (counts[k], softest[k]);
+        grid.near(ck, sk, |core| {
+            if count >= cap {
                 // Enough: the divisor is capped (keeps 10⁶ coincident points ~n·cap).
-                break;
+                return false;
             }
-            let d2 = (ck - cj).length_squared();
-            if d2 <= (sk + rj) * (sk + rj) {
-                counts[k] = counts[k].saturating_add(1);
-                softest[k] = softest[k].min(soft[j]);
+            let (cj, rj) = (core.center, core.radius);
+            if core.index as usize != k && (ck - cj).length_squared() <= (sk + rj) * (sk + rj) {
+                count = count.saturating_add(1);
+                least = least.min(soft[core.index as usize]);
             }
-            if d2 <= (sj + rk) * (sj + rk) {
-                counts[j] = counts[j].saturating_add(1);
-                softest[j] = softest[j].min(soft[k]);
-            }
-        }
+            true
+        });
+        counts[k] = count;
+        softest[k] = least;
     }
     (counts, softest)
 }
@@ -226,6 +228,55 @@ fn count_overlaps(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The one-axis sweep [`count_overlaps`] replaced (`n²` on scenes deep in z), kept as
+    /// the reference: below the cap both count every pair exactly.
+    fn count_overlaps_sweep(
+        balls: &[Option<(DVec3, f64, f64)>],
+        soft: &[f64],
+        planes: &[Slab],
+    ) -> (Vec<u32>, Vec<f64>) {
+        let mut order: Vec<usize> = (0..balls.len()).filter(|&k| balls[k].is_some()).collect();
+        let reach = |k: usize| balls[k].map_or(0.0, |(_, r, c)| r.max(c));
+        let lo = |k: usize| balls[k].map_or(f64::INFINITY, |(c, _, _)| c.x - reach(k));
+        order.sort_by(|&a, &b| lo(a).total_cmp(&lo(b)));
+        let mut counts = vec![planes.len() as u32; balls.len()];
+        let mut softest = soft.to_vec();
+        let cap = MAX_DIVISOR;
+        for (pos, &k) in order.iter().enumerate() {
+            let Some((ck, sk, rk)) = balls[k] else {
+                continue;
+            };
+            counts[k] = counts[k].saturating_add(1);
+            for pl in planes {
+                if pl.normal.dot(ck - pl.point).abs() <= sk + pl.half {
+                    softest[k] = softest[k].min(pl.soft);
+                }
+            }
+            for &j in &order[pos + 1..] {
+                let Some((cj, sj, rj)) = balls[j] else {
+                    continue;
+                };
+                if cj.x - reach(j) > ck.x + reach(k) {
+                    break;
+                }
+                if counts[k] >= cap {
+                    // Enough: the divisor is capped (keeps 10⁶ coincident points ~n·cap).
+                    break;
+                }
+                let d2 = (ck - cj).length_squared();
+                if d2 <= (sk + rj) * (sk + rj) {
+                    counts[k] = counts[k].saturating_add(1);
+                    softest[k] = softest[k].min(soft[j]);
+                }
+                if d2 <= (sj + rk) * (sj + rk) {
+                    counts[j] = counts[j].saturating_add(1);
+                    softest[j] = softest[j].min(soft[k]);
+                }
+            }
+        }
+        (counts, softest)
+    }
 
     #[test]
     fn disjoint_balls_count_themselves_and_coincident_ones_all() {
@@ -280,5 +331,67 @@ mod tests {
         for m in 1..200 {
             assert_eq!(divisor(m, r), m.div_ceil(CROWD), "m = {m}");
         }
+    }
+
+    /// Balls like the automatic shells' of a deep scene: points uniform in depth through
+    /// a view pyramid (crowded near the eye), some wide, some far and tiny, some without
+    /// a support, with the support and core radii of real cuts.
+    fn deep_scene(n: usize, seed: u64) -> (Vec<Option<(DVec3, f64, f64)>>, Vec<f64>) {
+        let mut rng = crate::shell::sample::SplitMix64::new(seed);
+        let t = 20f64.to_radians().tan();
+        let mut balls = Vec::with_capacity(n);
+        let mut soft = Vec::with_capacity(n);
+        for k in 0..n {
+            let z = 1.2 + 17.8 * rng.unit();
+            let r = 0.03 * (1.0 + 3.0 * rng.unit());
+            let c = DVec3::new(
+                t * z * (2.0 * rng.unit() - 1.0),
+                t * z * (2.0 * rng.unit() - 1.0),
+                z,
+            );
+            let ball = match k % 97 {
+                0 => None,
+                1 => Some((c, 40.0 * r, 20.0 * r)),
+                2 => Some((c + DVec3::splat(1.7e4), 4.4 * 8e-3, 2.0 * 8e-3)),
+                3 | 4 => Some((DVec3::new(0.0, 0.0, 5.0), 4.4 * r, 2.0 * r)),
+                _ => Some((c, (4.4 + 3.0 * rng.unit()) * r, 2.0 * r)),
+            };
+            balls.push(ball);
+            soft.push(if k % 5 == 0 {
+                0.25 + 0.5 * rng.unit()
+            } else {
+                1.0
+            });
+        }
+        (balls, soft)
+    }
+
+    #[test]
+    fn the_grid_counts_exactly_what_the_sweep_counted() {
+        let floor = Slab {
+            point: DVec3::new(0.0, -3.0, 0.0),
+            normal: DVec3::Y,
+            half: 0.1,
+            soft: 0.2,
+        };
+        for (n, seed) in [(1, 1), (2, 2), (50, 3), (3000, 4)] {
+            let (balls, soft) = deep_scene(n, seed);
+            for planes in [&[][..], std::slice::from_ref(&floor)] {
+                let grid = count_overlaps(&balls, &soft, planes);
+                let sweep = count_overlaps_sweep(&balls, &soft, planes);
+                assert!(sweep.0.iter().all(|&c| c < MAX_DIVISOR), "below the cap");
+                assert_eq!(grid, sweep, "n = {n}, {} planes", planes.len());
+                if n == 3000 {
+                    assert!(sweep.0.iter().any(|&c| c > 20), "the scene is crowded");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_crowd_beyond_the_cap_counts_the_cap() {
+        let same = vec![Some((DVec3::ONE, 0.5, 0.2)); MAX_DIVISOR as usize + 50];
+        let (counts, _) = count_overlaps(&same, &vec![1.0; same.len()], &[]);
+        assert!(counts.iter().all(|&c| c == MAX_DIVISOR));
     }
 }
