@@ -36,9 +36,14 @@ pub const GAIN_PER_PERTURBATION: f64 = 0.9;
 ///
 /// Point and plane: the exact sphere and slab. Segment, triangle, arc: the field-certified
 /// ellipsoid of [`certify`] when it is found (in every case measured it is the tightest),
-/// else the best offset-body cover of [`candidates`]. Results are memoised per process
-/// (the construction is deterministic, so the cache changes nothing but time).
+/// else the best offset-body cover of [`candidates`]. The certified kinds' results are
+/// memoised per process (the construction is deterministic, so the cache changes nothing
+/// but time; a render, `simulate` and `bench-methods` build a scene's shells more than
+/// once); a point's and a plane's shells cost less to build than to look up.
 pub fn shell_for(p: &Primitive, eps: f64) -> Option<FreeForm> {
+    if matches!(p.skeleton, Skeleton::Point { .. } | Skeleton::Plane { .. }) {
+        return build(p, eps);
+    }
     let key = cache_key(p, eps);
     let cache = CACHE.get_or_init(|| Mutex::new(HashMap::new()));
     if let Some(hit) = cache.lock().ok().and_then(|c| c.get(&key).cloned()) {
@@ -56,7 +61,9 @@ pub fn shell_for(p: &Primitive, eps: f64) -> Option<FreeForm> {
 
 /// Memo of [`shell_for`], keyed by the bits of everything the shell depends on.
 static CACHE: OnceLock<Mutex<HashMap<Vec<u64>, Option<FreeForm>>>> = OnceLock::new();
-const CACHE_LIMIT: usize = 4096;
+/// Entries kept (a few hundred bytes each); above it the memo starts again. 4096 made the
+/// second build of a scene of 10 000 segments miss nearly every entry (25–50 ms each).
+const CACHE_LIMIT: usize = 1 << 17;
 
 fn cache_key(p: &Primitive, eps: f64) -> Vec<u64> {
     let mut k = vec![p.s.to_bits(), p.w.to_bits(), eps.to_bits()];

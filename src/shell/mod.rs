@@ -14,6 +14,7 @@ pub mod support;
 pub use quadric::{FreeForm, Quadric};
 
 use crate::scene::Scene;
+use rayon::prelude::*;
 
 /// Where a shell came from, which decides what it promises.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -70,9 +71,15 @@ pub fn scene_shells(scene: &Scene) -> Vec<Shell> {
         eps,
         scene.blend_loss * scene.threshold,
     );
-    for (&i, &k) in auto.iter().zip(&factors) {
-        let p = &scene.primitives[i];
-        if let Some(form) = auto::shell_for(p, eps * k) {
+    // Each shell is its own primitive's (a certified one costs 25–50 ms): built in
+    // parallel, kept in primitive order.
+    let forms: Vec<Option<FreeForm>> = auto
+        .par_iter()
+        .zip(&factors)
+        .map(|(&i, &k)| auto::shell_for(&scene.primitives[i], eps * k))
+        .collect();
+    for ((&i, &k), form) in auto.iter().zip(&factors).zip(forms) {
+        if let Some(form) = form {
             shells.push(Shell {
                 form,
                 primitives: vec![i],
