@@ -86,7 +86,8 @@ impl CoreGrid {
                 center,
                 radius,
             };
-            if !(radius <= h) {
+            // A NaN radius is wide too: every query checks it exactly.
+            if radius.is_nan() || radius > h {
                 grid.wide.push(core);
                 continue;
             }

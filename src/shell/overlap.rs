@@ -333,10 +333,12 @@ mod tests {
         }
     }
 
+    type Balls = Vec<Option<(DVec3, f64, f64)>>;
+
     /// Balls like the automatic shells' of a deep scene: points uniform in depth through
     /// a view pyramid (crowded near the eye), some wide, some far and tiny, some without
     /// a support, with the support and core radii of real cuts.
-    fn deep_scene(n: usize, seed: u64) -> (Vec<Option<(DVec3, f64, f64)>>, Vec<f64>) {
+    fn deep_scene(n: usize, seed: u64) -> (Balls, Vec<f64>) {
         let mut rng = crate::shell::sample::SplitMix64::new(seed);
         let t = 20f64.to_radians().tan();
         let mut balls = Vec::with_capacity(n);
