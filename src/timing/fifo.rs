@@ -3,14 +3,76 @@
 //! enters or leaves, so the statistics are accounted at those changes for the cycles
 //! since the last one: a cycle in which nothing touches the FIFO costs nothing.
 
-use std::collections::VecDeque;
+/// A queue of at most a fixed number of `Copy` items in a power-of-two ring: the timing
+/// model's FIFOs and unit pipelines are bounded, so a push never grows storage and the
+/// wrap is a mask (no capacity check or branchy wrap as in a growable `VecDeque`).
+#[derive(Clone, Debug)]
+pub struct Ring<T> {
+    slots: Box<[T]>,
+    head: usize,
+    len: usize,
+}
+
+impl<T: Copy + Default> Ring<T> {
+    /// An empty ring holding up to `capacity` items (at least one).
+    pub fn new(capacity: usize) -> Self {
+        Self {
+            slots: vec![T::default(); capacity.max(1).next_power_of_two()].into_boxed_slice(),
+            head: 0,
+            len: 0,
+        }
+    }
+    #[inline(always)]
+    fn mask(&self) -> usize {
+        self.slots.len() - 1
+    }
+    /// Items held.
+    #[inline(always)]
+    pub fn len(&self) -> usize {
+        self.len
+    }
+    /// Holds nothing?
+    #[inline(always)]
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+    /// The oldest item.
+    #[inline(always)]
+    pub fn front(&self) -> Option<&T> {
+        (self.len > 0).then(|| &self.slots[self.head])
+    }
+    /// The oldest item, to update in place.
+    #[inline(always)]
+    pub fn front_mut(&mut self) -> Option<&mut T> {
+        (self.len > 0).then(|| &mut self.slots[self.head])
+    }
+    /// Append an item; the caller keeps within the capacity given to [`Ring::new`].
+    #[inline(always)]
+    pub fn push_back(&mut self, item: T) {
+        debug_assert!(self.len < self.slots.len(), "ring overflow");
+        let i = (self.head + self.len) & self.mask();
+        self.slots[i] = item;
+        self.len += 1;
+    }
+    /// Remove the oldest item.
+    #[inline(always)]
+    pub fn pop_front(&mut self) -> Option<T> {
+        if self.len == 0 {
+            return None;
+        }
+        let item = self.slots[self.head];
+        self.head = (self.head + 1) & self.mask();
+        self.len -= 1;
+        Some(item)
+    }
+}
 
 /// A bounded queue between two units.
 #[derive(Clone, Debug)]
 pub struct Fifo<T> {
     name: &'static str,
     depth: usize,
-    items: VecDeque<T>,
+    items: Ring<T>,
     stats: FifoStats,
     /// First cycle whose end-of-cycle occupancy is not yet in `stats`.
     since: u64,
@@ -31,14 +93,14 @@ pub struct FifoStats {
     pub pushes: u64,
 }
 
-impl<T> Fifo<T> {
+impl<T: Copy + Default> Fifo<T> {
     /// An empty FIFO of `depth >= 1` slots.
     pub fn new(name: &'static str, depth: u32) -> Self {
         let depth = depth.max(1) as usize;
         Self {
             name,
             depth,
-            items: VecDeque::with_capacity(depth),
+            items: Ring::new(depth),
             stats: FifoStats {
                 depth: depth as u32,
                 ..Default::default()
@@ -126,6 +188,27 @@ mod tests {
         let s = f.stats();
         assert_eq!((s.max_occupancy, s.occupancy_sum, s.full_cycles), (2, 5, 1));
         assert_eq!(s.pushes, 2);
+    }
+
+    #[test]
+    fn ring_keeps_order_across_the_wrap() {
+        let mut r = Ring::new(3);
+        let mut model = std::collections::VecDeque::new();
+        for i in 0..40u32 {
+            // Fill to three, drain to one, over and over: the head wraps many times.
+            if model.len() < 3 && i % 5 != 4 {
+                r.push_back(i);
+                model.push_back(i);
+            } else {
+                assert_eq!(r.pop_front(), model.pop_front());
+            }
+            assert_eq!(r.len(), model.len());
+            assert_eq!(r.front(), model.front());
+        }
+        while let Some(x) = model.pop_front() {
+            assert_eq!(r.pop_front(), Some(x));
+        }
+        assert!(r.is_empty() && r.pop_front().is_none());
     }
 
     #[test]

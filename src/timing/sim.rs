@@ -18,10 +18,9 @@
 //! the same [`Run`]: it is the reference the event-driven clock is tested against.
 
 use super::config::{TimingConfig, UnitTiming};
-use super::fifo::{Fifo, FifoStats};
+use super::fifo::{Fifo, FifoStats, Ring};
 use super::vcd::{Probe, VcdRecorder};
 use crate::traversal::{CHILDREN, WorkTree};
-use std::collections::VecDeque;
 
 /// The units a scene instantiates, in pipeline order (the perturbation max unit only when
 /// some shell has perturbations).
@@ -57,7 +56,37 @@ const CTX_TO_CT: usize = 0;
 const CT_TO_PMU: usize = 1;
 const PMU_TO_ET: usize = 2;
 const ET_TO_BDU: usize = 3;
+const BDU_TO_RS: usize = 4;
 const RS_TO_FB: usize = 5;
+
+/// The link unit `k` reads (`p`: the perturbation max unit exists).
+const fn input_of(k: usize, p: bool) -> usize {
+    match k {
+        CT => CTX_TO_CT,
+        PMU => CT_TO_PMU,
+        ET if p => PMU_TO_ET,
+        ET => CT_TO_PMU,
+        BDU => ET_TO_BDU,
+        _ => BDU_TO_RS,
+    }
+}
+
+/// The link unit `k` writes.
+const fn output_of(k: usize) -> usize {
+    match k {
+        CT => CT_TO_PMU,
+        PMU => PMU_TO_ET,
+        ET => ET_TO_BDU,
+        BDU => BDU_TO_RS,
+        _ => RS_TO_FB,
+    }
+}
+
+/// The part reading link `l` (the coefficient transformer's output feeds the envelope
+/// tester when there is no perturbation max unit).
+const fn consumer_of(l: usize, p: bool) -> usize {
+    if l == CT_TO_PMU && !p { ET } else { LINKS[l].2 }
+}
 
 /// Work in flight: a tile (its context, level and position; through the PMU and ET it
 /// stands for its four children, `next` the next child the envelope tester has to
@@ -105,11 +134,10 @@ enum Class {
 #[derive(Debug)]
 struct Stage {
     timing: UnitTiming,
-    /// Links it reads and writes.
+    /// The link it reads (for the waveform's valid bit).
     input: usize,
-    output: usize,
     busy_until: u64,
-    pipe: VecDeque<(u64, Item)>,
+    pipe: Ring<(u64, Item)>,
     capacity: usize,
     /// `log2(lanes)` when the lane count is a power of two (no division per issue).
     lane_shift: Option<u32>,
@@ -123,14 +151,13 @@ struct Stage {
 }
 
 impl Stage {
-    fn new(timing: UnitTiming, input: usize, output: usize) -> Self {
+    fn new(timing: UnitTiming, input: usize) -> Self {
         let capacity = (timing.latency.div_ceil(timing.interval.max(1)) as usize).max(1) + 1;
         Self {
             timing,
             input,
-            output,
             busy_until: 0,
-            pipe: VecDeque::with_capacity(capacity),
+            pipe: Ring::new(capacity),
             capacity,
             lane_shift: timing
                 .lanes
@@ -260,8 +287,8 @@ pub struct Machine<'w> {
     /// The units that exist, in pipeline order, and the links that exist.
     units: Vec<usize>,
     links: Vec<usize>,
-    /// The unit reading each link.
-    consumer: [usize; 6],
+    /// The perturbation max unit exists.
+    has_pmu: bool,
     /// Per part (units, then [`FB`] and [`DISPATCH`]): the next cycle at which it can
     /// act (`u64::MAX`: not until a neighbour wakes it).
     wake: [u64; 7],
@@ -284,7 +311,6 @@ impl<'w> Machine<'w> {
     pub fn new(tree: &'w WorkTree, cfg: &TimingConfig, has_pmu: bool) -> Self {
         let u = &cfg.units;
         let f = &cfg.fifos;
-        let et_input = if has_pmu { PMU_TO_ET } else { CT_TO_PMU };
         let depths = [
             f.ctx_to_ct,
             f.ct_to_pmu,
@@ -301,8 +327,6 @@ impl<'w> Machine<'w> {
             };
             Fifo::new(name, depths[k])
         });
-        let mut consumer = LINKS.map(|l| l.2);
-        consumer[CT_TO_PMU] = if has_pmu { PMU } else { ET };
         let mut m = Self {
             tree,
             now: 0,
@@ -310,15 +334,15 @@ impl<'w> Machine<'w> {
             rr: 0,
             fifos,
             stages: [
-                Stage::new(u.coefficient_transformer, CTX_TO_CT, CT_TO_PMU),
-                Stage::new(u.perturbation_max, CT_TO_PMU, PMU_TO_ET),
-                Stage::new(u.envelope_tester, et_input, ET_TO_BDU),
-                Stage::new(u.binary_depth, ET_TO_BDU, ET_TO_BDU + 1),
-                Stage::new(u.root_solver, ET_TO_BDU + 1, RS_TO_FB),
+                Stage::new(u.coefficient_transformer, input_of(CT, has_pmu)),
+                Stage::new(u.perturbation_max, input_of(PMU, has_pmu)),
+                Stage::new(u.envelope_tester, input_of(ET, has_pmu)),
+                Stage::new(u.binary_depth, input_of(BDU, has_pmu)),
+                Stage::new(u.root_solver, input_of(RS, has_pmu)),
             ],
             units: (0..5).filter(|&k| has_pmu || k != PMU).collect(),
             links: (0..6).filter(|&k| has_pmu || k != PMU_TO_ET).collect(),
-            consumer,
+            has_pmu,
             wake: [u64::MAX; 7],
             pixels_written: 0,
             work_left: 0,
@@ -380,7 +404,30 @@ impl<'w> Machine<'w> {
     }
 
     /// Run to the end of the frame.
-    pub fn run(mut self) -> Result<(Run, Option<VcdRecorder>), SimError> {
+    pub fn run(self) -> Result<(Run, Option<VcdRecorder>), SimError> {
+        // The links and neighbours of each unit are constants of the monomorphised steps.
+        if self.has_pmu {
+            self.run_with::<true>()
+        } else {
+            self.run_with::<false>()
+        }
+    }
+
+    fn run_with<const P: bool>(mut self) -> Result<(Run, Option<VcdRecorder>), SimError> {
+        if self.event_driven && self.vcd.is_none() {
+            // The common case without the reference's ticking or a waveform window.
+            while self.work_left > 0 {
+                let next = self.wake.iter().copied().min().unwrap_or(u64::MAX);
+                if next == u64::MAX {
+                    return Err(SimError::Deadlock(self.now));
+                }
+                debug_assert!(next >= self.now, "a part woke in the past");
+                self.sample_history(self.now, next);
+                self.cycle::<P>(next, false);
+                self.sample_history(next, next + 1);
+                self.now = next + 1;
+            }
+        }
         while self.work_left > 0 {
             let mut next = self.wake.iter().copied().min().unwrap_or(u64::MAX);
             if next == u64::MAX {
@@ -399,7 +446,7 @@ impl<'w> Machine<'w> {
             debug_assert!(next >= self.now, "a part woke in the past");
             // Cycles `now .. next` repeat the last one.
             self.sample_history(self.now, next);
-            self.cycle(next, every);
+            self.cycle::<P>(next, every);
             self.sample_history(next, next + 1);
             if every
                 && let Some(v) = &self.vcd
@@ -442,16 +489,25 @@ impl<'w> Machine<'w> {
 
     /// Simulate cycle `c`: the parts that can act in it (`every`: all of them), the sink
     /// first, then the units from the back of the pipeline to the front, then dispatch.
-    #[inline]
-    fn cycle(&mut self, c: u64, every: bool) {
+    #[inline(always)]
+    fn cycle<const P: bool>(&mut self, c: u64, every: bool) {
         if every || self.wake[FB] <= c {
             self.framebuffer(c);
         }
-        for i in (0..self.units.len()).rev() {
-            let k = self.units[i];
-            if every || self.wake[k] <= c {
-                self.step(k, c);
-            }
+        if every || self.wake[RS] <= c {
+            self.step::<RS, P>(c);
+        }
+        if every || self.wake[BDU] <= c {
+            self.step::<BDU, P>(c);
+        }
+        if every || self.wake[ET] <= c {
+            self.step::<ET, P>(c);
+        }
+        if P && (every || self.wake[PMU] <= c) {
+            self.step::<PMU, P>(c);
+        }
+        if every || self.wake[CT] <= c {
+            self.step::<CT, P>(c);
         }
         if every || self.wake[DISPATCH] <= c {
             self.dispatch(c);
@@ -479,22 +535,23 @@ impl<'w> Machine<'w> {
 
     /// Unit `k` at cycle `c`: deliver the results that are ready while the output takes
     /// them, then issue the next item if the issue port is free and the pipeline has room.
-    fn step(&mut self, k: usize, c: u64) {
+    #[inline(always)]
+    fn step<const K: usize, const P: bool>(&mut self, c: u64) {
+        let k = K;
         let tree = self.tree;
         let Self {
             stages,
             fifos,
             wake,
             contexts,
-            consumer,
             work_left,
             ..
         } = self;
-        let (input, out) = (stages[k].input, stages[k].output);
+        let (input, out) = (input_of(K, P), output_of(K));
         // Neighbours are woken only when they can use what this unit does: the consumer
         // when it could issue next cycle (otherwise its own wake comes first), the producer
         // when a result of its waits for room (dispatch always looks).
-        let cons = consumer[out];
+        let cons = consumer_of(out, P);
         let cons_wake = if cons == FB {
             Some(c + 1)
         } else {
@@ -542,7 +599,7 @@ impl<'w> Machine<'w> {
             if producer_waits {
                 Self::wake_at(wake, producer, c);
             }
-            let n = match k {
+            let n = match K {
                 CT => {
                     let w = tree.tile(item.level as u32, item.x, item.y);
                     item.survivors = w.survivors;
