@@ -32,6 +32,9 @@ pub const UNIT_NAMES: [&str; 5] = [
     "root_solver",
 ];
 
+/// Most rows of the FIFO occupancy history before its stride doubles.
+const HISTORY_ROWS: usize = 4096;
+
 /// Units by their index in [`UNIT_NAMES`].
 const CT: usize = 0;
 const PMU: usize = 1;
@@ -298,10 +301,13 @@ pub struct Machine<'w> {
     /// Simulate only the cycles and parts that can act (exact; off only to check that it
     /// is exact).
     event_driven: bool,
-    /// History rows of `links.len()` occupancies, one after the other.
-    history: Vec<u32>,
+    /// History rows, the occupancies of all six links (those that exist are picked at the
+    /// end), at most [`HISTORY_ROWS`].
+    history: Vec<[u32; 6]>,
     /// History stride minus one (the stride is a power of two).
     stride_mask: u64,
+    /// The first multiple of the stride not sampled yet.
+    next_sample: u64,
     vcd: Option<VcdRecorder>,
 }
 
@@ -347,8 +353,9 @@ impl<'w> Machine<'w> {
             pixels_written: 0,
             work_left: 0,
             event_driven: true,
-            history: Vec::new(),
+            history: Vec::with_capacity(HISTORY_ROWS),
             stride_mask: 0,
+            next_sample: 0,
             vcd: None,
         };
         if tree.levels == 0 {
@@ -422,9 +429,9 @@ impl<'w> Machine<'w> {
                     return Err(SimError::Deadlock(self.now));
                 }
                 debug_assert!(next >= self.now, "a part woke in the past");
-                self.sample_history(self.now, next);
+                self.sample_history(next);
                 self.cycle::<P>(next, false);
-                self.sample_history(next, next + 1);
+                self.sample_history(next + 1);
                 self.now = next + 1;
             }
         }
@@ -445,9 +452,9 @@ impl<'w> Machine<'w> {
             }
             debug_assert!(next >= self.now, "a part woke in the past");
             // Cycles `now .. next` repeat the last one.
-            self.sample_history(self.now, next);
+            self.sample_history(next);
             self.cycle::<P>(next, every);
-            self.sample_history(next, next + 1);
+            self.sample_history(next + 1);
             if every
                 && let Some(v) = &self.vcd
                 && v.window.contains(&next)
@@ -477,8 +484,8 @@ impl<'w> Machine<'w> {
                 fifos,
                 history: self
                     .history
-                    .chunks(self.links.len())
-                    .map(<[u32]>::to_vec)
+                    .iter()
+                    .map(|row| self.links.iter().map(|&l| row[l]).collect())
                     .collect(),
                 history_stride: self.stride_mask + 1,
                 pixels_written: self.pixels_written,
@@ -575,7 +582,7 @@ impl<'w> Machine<'w> {
                 st.pipe.pop_front();
             }
         } else {
-            while let Some(&(ready, item)) = st.pipe.front() {
+            while let Some(&(ready, _)) = st.pipe.front() {
                 if ready > c {
                     break;
                 }
@@ -584,8 +591,9 @@ impl<'w> Machine<'w> {
                     st.stall_now = true;
                     break;
                 }
-                f.push(item, c);
-                st.pipe.pop_front();
+                if let Some((_, item)) = st.pipe.pop_front() {
+                    f.push(item, c);
+                }
                 if let Some(w) = cons_wake {
                     Self::wake_at(wake, cons, w);
                 }
@@ -672,36 +680,33 @@ impl<'w> Machine<'w> {
         self.wake[DISPATCH] = if acted { c + 1 } else { u64::MAX };
     }
 
-    /// History rows of FIFO occupancies for the multiples of the stride in `from .. to`
-    /// (the occupancies are those at the end of `from`; the stride doubles when the
-    /// history is full).
+    /// History rows of FIFO occupancies for the multiples of the stride from the first not
+    /// sampled to `to` (exclusive; the occupancies are the current ones, those at the end
+    /// of every cycle since the last that acted; the stride doubles when the history is
+    /// full).
     #[inline(always)]
-    fn sample_history(&mut self, from: u64, to: u64) {
+    fn sample_history(&mut self, to: u64) {
         // Most simulated cycles are no multiple of the stride: no call for them.
-        let c = (from + self.stride_mask) & !self.stride_mask;
-        if c < to {
-            self.history_rows(c, to);
+        if self.next_sample < to {
+            self.history_rows(to);
         }
     }
 
-    /// The history rows for the multiples of the stride in `c .. to`, `c` the first.
     #[inline(never)]
-    fn history_rows(&mut self, mut c: u64, to: u64) {
-        let w = self.links.len();
-        while c < to {
-            for &l in &self.links {
-                self.history.push(self.fifos[l].len() as u32);
-            }
-            if self.history.len() >= 4096 * w {
+    fn history_rows(&mut self, to: u64) {
+        let row = std::array::from_fn(|l| self.fifos[l].len() as u32);
+        while self.next_sample < to {
+            self.history.push(row);
+            if self.history.len() >= HISTORY_ROWS {
                 // Keep every other row.
-                let rows = self.history.len() / w;
-                for r in 1..rows.div_ceil(2) {
-                    self.history.copy_within(2 * r * w..(2 * r + 1) * w, r * w);
+                let rows = self.history.len().div_ceil(2);
+                for r in 1..rows {
+                    self.history[r] = self.history[2 * r];
                 }
-                self.history.truncate(rows.div_ceil(2) * w);
+                self.history.truncate(rows);
                 self.stride_mask = 2 * self.stride_mask + 1;
             }
-            c = (c | self.stride_mask) + 1;
+            self.next_sample = (self.next_sample | self.stride_mask) + 1;
         }
     }
 
