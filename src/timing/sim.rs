@@ -141,6 +141,9 @@ struct Stage {
     input: usize,
     busy_until: u64,
     pipe: Ring<(u64, Item)>,
+    /// The cycle the oldest result in `pipe` is ready (`u64::MAX`: none), kept so that
+    /// the checks for a result due read no ring slot.
+    head_ready: u64,
     capacity: usize,
     /// `log2(lanes)` when the lane count is a power of two (no division per issue).
     lane_shift: Option<u32>,
@@ -161,6 +164,7 @@ impl Stage {
             input,
             busy_until: 0,
             pipe: Ring::new(capacity),
+            head_ready: u64::MAX,
             capacity,
             lane_shift: timing
                 .lanes
@@ -226,9 +230,9 @@ impl Stage {
         } else {
             u64::MAX
         };
-        if let Some(&(ready, _)) = self.pipe.front() {
-            if ready > now {
-                wake = wake.min(ready);
+        if self.head_ready != u64::MAX {
+            if self.head_ready > now {
+                wake = wake.min(self.head_ready);
             } else if !self.stall_now {
                 // Issued this cycle with no latency: it leaves next cycle.
                 wake = wake.min(now + 1);
@@ -236,6 +240,23 @@ impl Stage {
             // A blocked result waits for its consumer to make room (a wake from outside).
         }
         wake
+    }
+
+    /// Issue `item` into the pipeline, its result ready at cycle `ready`.
+    #[inline(always)]
+    fn pipe_push(&mut self, ready: u64, item: Item) {
+        if self.pipe.is_empty() {
+            self.head_ready = ready;
+        }
+        self.pipe.push_back((ready, item));
+    }
+
+    /// The oldest result, leaving the pipeline.
+    #[inline(always)]
+    fn pipe_pop(&mut self) -> Option<Item> {
+        let (_, item) = self.pipe.pop_front()?;
+        self.head_ready = self.pipe.front().map_or(u64::MAX, |e| e.0);
+        Some(item)
     }
 
     /// The cycle at which an item pushed into the input at cycle `c` can be taken, if the
@@ -282,6 +303,8 @@ pub struct Machine<'w> {
     /// The first cycle not simulated yet.
     now: u64,
     contexts: Vec<Context>,
+    /// Contexts without a tile in flight (dispatch has nothing to do when there is none).
+    idle: usize,
     rr: usize,
     /// Links by index ([`LINKS`]).
     fifos: [Fifo<Item>; 6],
@@ -337,6 +360,7 @@ impl<'w> Machine<'w> {
             tree,
             now: 0,
             contexts: vec![Context::default(); cfg.contexts.max(1) as usize],
+            idle: cfg.contexts.max(1) as usize,
             rr: 0,
             fifos,
             stages: [
@@ -551,6 +575,7 @@ impl<'w> Machine<'w> {
             fifos,
             wake,
             contexts,
+            idle,
             work_left,
             ..
         } = self;
@@ -570,28 +595,34 @@ impl<'w> Machine<'w> {
         st.settle(c);
         st.stall_now = false;
         if k == ET {
-            while let Some((ready, set)) = st.pipe.front_mut() {
-                if *ready > c {
-                    break;
-                }
+            while st.head_ready <= c
+                && let Some((_, set)) = st.pipe.front_mut()
+            {
                 let f = &mut fifos[out];
-                if !deliver_set(tree.levels, set, f, contexts, c, work_left, wake, cons_wake) {
+                if !deliver_set(
+                    tree.levels,
+                    set,
+                    f,
+                    contexts,
+                    idle,
+                    c,
+                    work_left,
+                    wake,
+                    cons_wake,
+                ) {
                     st.stall_now = true;
                     break;
                 }
-                st.pipe.pop_front();
+                st.pipe_pop();
             }
         } else {
-            while let Some(&(ready, _)) = st.pipe.front() {
-                if ready > c {
-                    break;
-                }
+            while st.head_ready <= c {
                 let f = &mut fifos[out];
                 if !f.can_push() {
                     st.stall_now = true;
                     break;
                 }
-                if let Some((_, item)) = st.pipe.pop_front() {
+                if let Some(item) = st.pipe_pop() {
                     f.push(item, c);
                 }
                 if let Some(w) = cons_wake {
@@ -627,8 +658,7 @@ impl<'w> Machine<'w> {
             st.busy_until = c + occ;
             st.c.items += 1;
             st.c.ops += n as u64;
-            st.pipe
-                .push_back((c + occ - 1 + st.timing.latency as u64, item));
+            st.pipe_push(c + occ - 1 + st.timing.latency as u64, item);
         }
         wake[k] = st.classify(c, fifos[input].is_empty());
     }
@@ -637,14 +667,35 @@ impl<'w> Machine<'w> {
     /// another context's stack.
     fn dispatch(&mut self, c: u64) {
         let n = self.contexts.len();
+        let rr = self.rr;
         let mut acted = false;
         // Round-robin indices without a division per step.
         let wrap = |i: usize| if i >= n { i - n } else { i };
+        // One pass in round-robin order from `rr`: the first idle context with an empty
+        // stack (it steals) and the first idle context with a tile (it issues).
+        let (mut thief, mut ready) = (None, None);
+        let mut seen = 0;
         for k in 0..n {
-            let i = wrap(self.rr + k);
-            if self.contexts[i].in_flight || !self.contexts[i].stack.is_empty() {
+            if seen == self.idle {
+                break;
+            }
+            let i = wrap(rr + k);
+            let ctx = &self.contexts[i];
+            if ctx.in_flight {
                 continue;
             }
+            seen += 1;
+            if ctx.stack.is_empty() {
+                thief.get_or_insert(k);
+            } else {
+                ready.get_or_insert(k);
+            }
+            if thief.is_some() && ready.is_some() {
+                break;
+            }
+        }
+        if let Some(k) = thief {
+            let i = wrap(rr + k);
             for d in 1..n {
                 let j = wrap(i + d);
                 let need = if self.contexts[j].in_flight { 1 } else { 2 };
@@ -653,26 +704,25 @@ impl<'w> Machine<'w> {
                     acted = true;
                     t.ctx = i as u16;
                     self.contexts[i].stack.push(t);
+                    // The thief now holds a tile: it issues if it comes first.
+                    ready = Some(ready.map_or(k, |r| r.min(k)));
                     break;
                 }
             }
-            break;
         }
-        if self.fifos[CTX_TO_CT].can_push() {
-            for k in 0..n {
-                let i = wrap(self.rr + k);
-                let ctx = &mut self.contexts[i];
-                if !ctx.in_flight
-                    && let Some(mut t) = ctx.stack.pop()
-                {
-                    t.ctx = i as u16;
-                    ctx.in_flight = true;
-                    self.fifos[CTX_TO_CT].push(t, c);
-                    Self::wake_at(&mut self.wake, CT, c + 1);
-                    self.rr = wrap(i + 1);
-                    acted = true;
-                    break;
-                }
+        if self.fifos[CTX_TO_CT].can_push()
+            && let Some(k) = ready
+        {
+            let i = wrap(rr + k);
+            let ctx = &mut self.contexts[i];
+            if let Some(mut t) = ctx.stack.pop() {
+                t.ctx = i as u16;
+                ctx.in_flight = true;
+                self.idle -= 1;
+                self.fifos[CTX_TO_CT].push(t, c);
+                Self::wake_at(&mut self.wake, CT, c + 1);
+                self.rr = wrap(i + 1);
+                acted = true;
             }
         }
         // Nothing changes for dispatch until it acts again or a neighbour wakes it (a
@@ -739,6 +789,7 @@ fn deliver_set(
     set: &mut Item,
     out: &mut Fifo<Item>,
     contexts: &mut [Context],
+    idle: &mut usize,
     c: u64,
     work_left: &mut u64,
     wake: &mut [u64; 7],
@@ -785,6 +836,7 @@ fn deliver_set(
         }
     }
     contexts[set.ctx as usize].in_flight = false;
+    *idle += 1;
     *work_left -= 1;
     Machine::wake_at(wake, DISPATCH, c);
     true
