@@ -76,6 +76,8 @@ fn timing(c: &mut Criterion) {
     for (name, file, n) in [
         ("fig8", "fig8.toml", 128u32),
         ("fig5", "fig5.toml", 128),
+        // The scene with the most events per simulated cycle (issue 9's worst case).
+        ("fig5", "fig5.toml", 256),
         ("uniform", "uniform.toml", 128),
     ] {
         let scene = load(file).with_size(n, n);
