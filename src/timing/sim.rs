@@ -18,10 +18,9 @@
 //! the same [`Run`]: it is the reference the event-driven clock is tested against.
 
 use super::config::{TimingConfig, UnitTiming};
-use super::fifo::{Fifo, FifoStats};
+use super::fifo::{Fifo, FifoStats, Ring};
 use super::vcd::{Probe, VcdRecorder};
 use crate::traversal::{CHILDREN, WorkTree};
-use std::collections::VecDeque;
 
 /// The units a scene instantiates, in pipeline order (the perturbation max unit only when
 /// some shell has perturbations).
@@ -32,6 +31,9 @@ pub const UNIT_NAMES: [&str; 5] = [
     "binary_depth",
     "root_solver",
 ];
+
+/// Most rows of the FIFO occupancy history before its stride doubles.
+const HISTORY_ROWS: usize = 4096;
 
 /// Units by their index in [`UNIT_NAMES`].
 const CT: usize = 0;
@@ -57,7 +59,37 @@ const CTX_TO_CT: usize = 0;
 const CT_TO_PMU: usize = 1;
 const PMU_TO_ET: usize = 2;
 const ET_TO_BDU: usize = 3;
+const BDU_TO_RS: usize = 4;
 const RS_TO_FB: usize = 5;
+
+/// The link unit `k` reads (`p`: the perturbation max unit exists).
+const fn input_of(k: usize, p: bool) -> usize {
+    match k {
+        CT => CTX_TO_CT,
+        PMU => CT_TO_PMU,
+        ET if p => PMU_TO_ET,
+        ET => CT_TO_PMU,
+        BDU => ET_TO_BDU,
+        _ => BDU_TO_RS,
+    }
+}
+
+/// The link unit `k` writes.
+const fn output_of(k: usize) -> usize {
+    match k {
+        CT => CT_TO_PMU,
+        PMU => PMU_TO_ET,
+        ET => ET_TO_BDU,
+        BDU => BDU_TO_RS,
+        _ => RS_TO_FB,
+    }
+}
+
+/// The part reading link `l` (the coefficient transformer's output feeds the envelope
+/// tester when there is no perturbation max unit).
+const fn consumer_of(l: usize, p: bool) -> usize {
+    if l == CT_TO_PMU && !p { ET } else { LINKS[l].2 }
+}
 
 /// Work in flight: a tile (its context, level and position; through the PMU and ET it
 /// stands for its four children, `next` the next child the envelope tester has to
@@ -105,11 +137,13 @@ enum Class {
 #[derive(Debug)]
 struct Stage {
     timing: UnitTiming,
-    /// Links it reads and writes.
+    /// The link it reads (for the waveform's valid bit).
     input: usize,
-    output: usize,
     busy_until: u64,
-    pipe: VecDeque<(u64, Item)>,
+    pipe: Ring<(u64, Item)>,
+    /// The cycle the oldest result in `pipe` is ready (`u64::MAX`: none), kept so that
+    /// the checks for a result due read no ring slot.
+    head_ready: u64,
     capacity: usize,
     /// `log2(lanes)` when the lane count is a power of two (no division per issue).
     lane_shift: Option<u32>,
@@ -123,14 +157,14 @@ struct Stage {
 }
 
 impl Stage {
-    fn new(timing: UnitTiming, input: usize, output: usize) -> Self {
+    fn new(timing: UnitTiming, input: usize) -> Self {
         let capacity = (timing.latency.div_ceil(timing.interval.max(1)) as usize).max(1) + 1;
         Self {
             timing,
             input,
-            output,
             busy_until: 0,
-            pipe: VecDeque::with_capacity(capacity),
+            pipe: Ring::new(capacity),
+            head_ready: u64::MAX,
             capacity,
             lane_shift: timing
                 .lanes
@@ -196,9 +230,9 @@ impl Stage {
         } else {
             u64::MAX
         };
-        if let Some(&(ready, _)) = self.pipe.front() {
-            if ready > now {
-                wake = wake.min(ready);
+        if self.head_ready != u64::MAX {
+            if self.head_ready > now {
+                wake = wake.min(self.head_ready);
             } else if !self.stall_now {
                 // Issued this cycle with no latency: it leaves next cycle.
                 wake = wake.min(now + 1);
@@ -206,6 +240,23 @@ impl Stage {
             // A blocked result waits for its consumer to make room (a wake from outside).
         }
         wake
+    }
+
+    /// Issue `item` into the pipeline, its result ready at cycle `ready`.
+    #[inline(always)]
+    fn pipe_push(&mut self, ready: u64, item: Item) {
+        if self.pipe.is_empty() {
+            self.head_ready = ready;
+        }
+        self.pipe.push_back((ready, item));
+    }
+
+    /// The oldest result, leaving the pipeline.
+    #[inline(always)]
+    fn pipe_pop(&mut self) -> Option<Item> {
+        let (_, item) = self.pipe.pop_front()?;
+        self.head_ready = self.pipe.front().map_or(u64::MAX, |e| e.0);
+        Some(item)
     }
 
     /// The cycle at which an item pushed into the input at cycle `c` can be taken, if the
@@ -252,6 +303,8 @@ pub struct Machine<'w> {
     /// The first cycle not simulated yet.
     now: u64,
     contexts: Vec<Context>,
+    /// Contexts without a tile in flight (dispatch has nothing to do when there is none).
+    idle: usize,
     rr: usize,
     /// Links by index ([`LINKS`]).
     fifos: [Fifo<Item>; 6],
@@ -260,8 +313,8 @@ pub struct Machine<'w> {
     /// The units that exist, in pipeline order, and the links that exist.
     units: Vec<usize>,
     links: Vec<usize>,
-    /// The unit reading each link.
-    consumer: [usize; 6],
+    /// The perturbation max unit exists.
+    has_pmu: bool,
     /// Per part (units, then [`FB`] and [`DISPATCH`]): the next cycle at which it can
     /// act (`u64::MAX`: not until a neighbour wakes it).
     wake: [u64; 7],
@@ -271,10 +324,13 @@ pub struct Machine<'w> {
     /// Simulate only the cycles and parts that can act (exact; off only to check that it
     /// is exact).
     event_driven: bool,
-    /// History rows of `links.len()` occupancies, one after the other.
-    history: Vec<u32>,
+    /// History rows, the occupancies of all six links (those that exist are picked at the
+    /// end), at most [`HISTORY_ROWS`].
+    history: Vec<[u32; 6]>,
     /// History stride minus one (the stride is a power of two).
     stride_mask: u64,
+    /// The first multiple of the stride not sampled yet.
+    next_sample: u64,
     vcd: Option<VcdRecorder>,
 }
 
@@ -284,7 +340,6 @@ impl<'w> Machine<'w> {
     pub fn new(tree: &'w WorkTree, cfg: &TimingConfig, has_pmu: bool) -> Self {
         let u = &cfg.units;
         let f = &cfg.fifos;
-        let et_input = if has_pmu { PMU_TO_ET } else { CT_TO_PMU };
         let depths = [
             f.ctx_to_ct,
             f.ct_to_pmu,
@@ -301,30 +356,30 @@ impl<'w> Machine<'w> {
             };
             Fifo::new(name, depths[k])
         });
-        let mut consumer = LINKS.map(|l| l.2);
-        consumer[CT_TO_PMU] = if has_pmu { PMU } else { ET };
         let mut m = Self {
             tree,
             now: 0,
             contexts: vec![Context::default(); cfg.contexts.max(1) as usize],
+            idle: cfg.contexts.max(1) as usize,
             rr: 0,
             fifos,
             stages: [
-                Stage::new(u.coefficient_transformer, CTX_TO_CT, CT_TO_PMU),
-                Stage::new(u.perturbation_max, CT_TO_PMU, PMU_TO_ET),
-                Stage::new(u.envelope_tester, et_input, ET_TO_BDU),
-                Stage::new(u.binary_depth, ET_TO_BDU, ET_TO_BDU + 1),
-                Stage::new(u.root_solver, ET_TO_BDU + 1, RS_TO_FB),
+                Stage::new(u.coefficient_transformer, input_of(CT, has_pmu)),
+                Stage::new(u.perturbation_max, input_of(PMU, has_pmu)),
+                Stage::new(u.envelope_tester, input_of(ET, has_pmu)),
+                Stage::new(u.binary_depth, input_of(BDU, has_pmu)),
+                Stage::new(u.root_solver, input_of(RS, has_pmu)),
             ],
             units: (0..5).filter(|&k| has_pmu || k != PMU).collect(),
             links: (0..6).filter(|&k| has_pmu || k != PMU_TO_ET).collect(),
-            consumer,
+            has_pmu,
             wake: [u64::MAX; 7],
             pixels_written: 0,
             work_left: 0,
             event_driven: true,
-            history: Vec::new(),
+            history: Vec::with_capacity(HISTORY_ROWS),
             stride_mask: 0,
+            next_sample: 0,
             vcd: None,
         };
         if tree.levels == 0 {
@@ -380,7 +435,30 @@ impl<'w> Machine<'w> {
     }
 
     /// Run to the end of the frame.
-    pub fn run(mut self) -> Result<(Run, Option<VcdRecorder>), SimError> {
+    pub fn run(self) -> Result<(Run, Option<VcdRecorder>), SimError> {
+        // The links and neighbours of each unit are constants of the monomorphised steps.
+        if self.has_pmu {
+            self.run_with::<true>()
+        } else {
+            self.run_with::<false>()
+        }
+    }
+
+    fn run_with<const P: bool>(mut self) -> Result<(Run, Option<VcdRecorder>), SimError> {
+        if self.event_driven && self.vcd.is_none() {
+            // The common case without the reference's ticking or a waveform window.
+            while self.work_left > 0 {
+                let next = self.wake.iter().copied().min().unwrap_or(u64::MAX);
+                if next == u64::MAX {
+                    return Err(SimError::Deadlock(self.now));
+                }
+                debug_assert!(next >= self.now, "a part woke in the past");
+                self.sample_history(next);
+                self.cycle::<P>(next, false);
+                self.sample_history(next + 1);
+                self.now = next + 1;
+            }
+        }
         while self.work_left > 0 {
             let mut next = self.wake.iter().copied().min().unwrap_or(u64::MAX);
             if next == u64::MAX {
@@ -398,9 +476,9 @@ impl<'w> Machine<'w> {
             }
             debug_assert!(next >= self.now, "a part woke in the past");
             // Cycles `now .. next` repeat the last one.
-            self.sample_history(self.now, next);
-            self.cycle(next, every);
-            self.sample_history(next, next + 1);
+            self.sample_history(next);
+            self.cycle::<P>(next, every);
+            self.sample_history(next + 1);
             if every
                 && let Some(v) = &self.vcd
                 && v.window.contains(&next)
@@ -430,8 +508,8 @@ impl<'w> Machine<'w> {
                 fifos,
                 history: self
                     .history
-                    .chunks(self.links.len())
-                    .map(<[u32]>::to_vec)
+                    .iter()
+                    .map(|row| self.links.iter().map(|&l| row[l]).collect())
                     .collect(),
                 history_stride: self.stride_mask + 1,
                 pixels_written: self.pixels_written,
@@ -442,16 +520,25 @@ impl<'w> Machine<'w> {
 
     /// Simulate cycle `c`: the parts that can act in it (`every`: all of them), the sink
     /// first, then the units from the back of the pipeline to the front, then dispatch.
-    #[inline]
-    fn cycle(&mut self, c: u64, every: bool) {
+    #[inline(always)]
+    fn cycle<const P: bool>(&mut self, c: u64, every: bool) {
         if every || self.wake[FB] <= c {
             self.framebuffer(c);
         }
-        for i in (0..self.units.len()).rev() {
-            let k = self.units[i];
-            if every || self.wake[k] <= c {
-                self.step(k, c);
-            }
+        if every || self.wake[RS] <= c {
+            self.step::<RS, P>(c);
+        }
+        if every || self.wake[BDU] <= c {
+            self.step::<BDU, P>(c);
+        }
+        if every || self.wake[ET] <= c {
+            self.step::<ET, P>(c);
+        }
+        if P && (every || self.wake[PMU] <= c) {
+            self.step::<PMU, P>(c);
+        }
+        if every || self.wake[CT] <= c {
+            self.step::<CT, P>(c);
         }
         if every || self.wake[DISPATCH] <= c {
             self.dispatch(c);
@@ -479,22 +566,24 @@ impl<'w> Machine<'w> {
 
     /// Unit `k` at cycle `c`: deliver the results that are ready while the output takes
     /// them, then issue the next item if the issue port is free and the pipeline has room.
-    fn step(&mut self, k: usize, c: u64) {
+    #[inline(always)]
+    fn step<const K: usize, const P: bool>(&mut self, c: u64) {
+        let k = K;
         let tree = self.tree;
         let Self {
             stages,
             fifos,
             wake,
             contexts,
-            consumer,
+            idle,
             work_left,
             ..
         } = self;
-        let (input, out) = (stages[k].input, stages[k].output);
+        let (input, out) = (input_of(K, P), output_of(K));
         // Neighbours are woken only when they can use what this unit does: the consumer
         // when it could issue next cycle (otherwise its own wake comes first), the producer
         // when a result of its waits for room (dispatch always looks).
-        let cons = consumer[out];
+        let cons = consumer_of(out, P);
         let cons_wake = if cons == FB {
             Some(c + 1)
         } else {
@@ -506,29 +595,36 @@ impl<'w> Machine<'w> {
         st.settle(c);
         st.stall_now = false;
         if k == ET {
-            while let Some((ready, set)) = st.pipe.front_mut() {
-                if *ready > c {
-                    break;
-                }
+            while st.head_ready <= c
+                && let Some((_, set)) = st.pipe.front_mut()
+            {
                 let f = &mut fifos[out];
-                if !deliver_set(tree.levels, set, f, contexts, c, work_left, wake, cons_wake) {
+                if !deliver_set(
+                    tree.levels,
+                    set,
+                    f,
+                    contexts,
+                    idle,
+                    c,
+                    work_left,
+                    wake,
+                    cons_wake,
+                ) {
                     st.stall_now = true;
                     break;
                 }
-                st.pipe.pop_front();
+                st.pipe_pop();
             }
         } else {
-            while let Some(&(ready, item)) = st.pipe.front() {
-                if ready > c {
-                    break;
-                }
+            while st.head_ready <= c {
                 let f = &mut fifos[out];
                 if !f.can_push() {
                     st.stall_now = true;
                     break;
                 }
-                f.push(item, c);
-                st.pipe.pop_front();
+                if let Some(item) = st.pipe_pop() {
+                    f.push(item, c);
+                }
                 if let Some(w) = cons_wake {
                     Self::wake_at(wake, cons, w);
                 }
@@ -542,7 +638,7 @@ impl<'w> Machine<'w> {
             if producer_waits {
                 Self::wake_at(wake, producer, c);
             }
-            let n = match k {
+            let n = match K {
                 CT => {
                     let w = tree.tile(item.level as u32, item.x, item.y);
                     item.survivors = w.survivors;
@@ -562,8 +658,7 @@ impl<'w> Machine<'w> {
             st.busy_until = c + occ;
             st.c.items += 1;
             st.c.ops += n as u64;
-            st.pipe
-                .push_back((c + occ - 1 + st.timing.latency as u64, item));
+            st.pipe_push(c + occ - 1 + st.timing.latency as u64, item);
         }
         wake[k] = st.classify(c, fifos[input].is_empty());
     }
@@ -572,14 +667,35 @@ impl<'w> Machine<'w> {
     /// another context's stack.
     fn dispatch(&mut self, c: u64) {
         let n = self.contexts.len();
+        let rr = self.rr;
         let mut acted = false;
         // Round-robin indices without a division per step.
         let wrap = |i: usize| if i >= n { i - n } else { i };
+        // One pass in round-robin order from `rr`: the first idle context with an empty
+        // stack (it steals) and the first idle context with a tile (it issues).
+        let (mut thief, mut ready) = (None, None);
+        let mut seen = 0;
         for k in 0..n {
-            let i = wrap(self.rr + k);
-            if self.contexts[i].in_flight || !self.contexts[i].stack.is_empty() {
+            if seen == self.idle {
+                break;
+            }
+            let i = wrap(rr + k);
+            let ctx = &self.contexts[i];
+            if ctx.in_flight {
                 continue;
             }
+            seen += 1;
+            if ctx.stack.is_empty() {
+                thief.get_or_insert(k);
+            } else {
+                ready.get_or_insert(k);
+            }
+            if thief.is_some() && ready.is_some() {
+                break;
+            }
+        }
+        if let Some(k) = thief {
+            let i = wrap(rr + k);
             for d in 1..n {
                 let j = wrap(i + d);
                 let need = if self.contexts[j].in_flight { 1 } else { 2 };
@@ -588,26 +704,25 @@ impl<'w> Machine<'w> {
                     acted = true;
                     t.ctx = i as u16;
                     self.contexts[i].stack.push(t);
+                    // The thief now holds a tile: it issues if it comes first.
+                    ready = Some(ready.map_or(k, |r| r.min(k)));
                     break;
                 }
             }
-            break;
         }
-        if self.fifos[CTX_TO_CT].can_push() {
-            for k in 0..n {
-                let i = wrap(self.rr + k);
-                let ctx = &mut self.contexts[i];
-                if !ctx.in_flight
-                    && let Some(mut t) = ctx.stack.pop()
-                {
-                    t.ctx = i as u16;
-                    ctx.in_flight = true;
-                    self.fifos[CTX_TO_CT].push(t, c);
-                    Self::wake_at(&mut self.wake, CT, c + 1);
-                    self.rr = wrap(i + 1);
-                    acted = true;
-                    break;
-                }
+        if self.fifos[CTX_TO_CT].can_push()
+            && let Some(k) = ready
+        {
+            let i = wrap(rr + k);
+            let ctx = &mut self.contexts[i];
+            if let Some(mut t) = ctx.stack.pop() {
+                t.ctx = i as u16;
+                ctx.in_flight = true;
+                self.idle -= 1;
+                self.fifos[CTX_TO_CT].push(t, c);
+                Self::wake_at(&mut self.wake, CT, c + 1);
+                self.rr = wrap(i + 1);
+                acted = true;
             }
         }
         // Nothing changes for dispatch until it acts again or a neighbour wakes it (a
@@ -615,36 +730,33 @@ impl<'w> Machine<'w> {
         self.wake[DISPATCH] = if acted { c + 1 } else { u64::MAX };
     }
 
-    /// History rows of FIFO occupancies for the multiples of the stride in `from .. to`
-    /// (the occupancies are those at the end of `from`; the stride doubles when the
-    /// history is full).
+    /// History rows of FIFO occupancies for the multiples of the stride from the first not
+    /// sampled to `to` (exclusive; the occupancies are the current ones, those at the end
+    /// of every cycle since the last that acted; the stride doubles when the history is
+    /// full).
     #[inline(always)]
-    fn sample_history(&mut self, from: u64, to: u64) {
+    fn sample_history(&mut self, to: u64) {
         // Most simulated cycles are no multiple of the stride: no call for them.
-        let c = (from + self.stride_mask) & !self.stride_mask;
-        if c < to {
-            self.history_rows(c, to);
+        if self.next_sample < to {
+            self.history_rows(to);
         }
     }
 
-    /// The history rows for the multiples of the stride in `c .. to`, `c` the first.
     #[inline(never)]
-    fn history_rows(&mut self, mut c: u64, to: u64) {
-        let w = self.links.len();
-        while c < to {
-            for &l in &self.links {
-                self.history.push(self.fifos[l].len() as u32);
-            }
-            if self.history.len() >= 4096 * w {
+    fn history_rows(&mut self, to: u64) {
+        let row = std::array::from_fn(|l| self.fifos[l].len() as u32);
+        while self.next_sample < to {
+            self.history.push(row);
+            if self.history.len() >= HISTORY_ROWS {
                 // Keep every other row.
-                let rows = self.history.len() / w;
-                for r in 1..rows.div_ceil(2) {
-                    self.history.copy_within(2 * r * w..(2 * r + 1) * w, r * w);
+                let rows = self.history.len().div_ceil(2);
+                for r in 1..rows {
+                    self.history[r] = self.history[2 * r];
                 }
-                self.history.truncate(rows.div_ceil(2) * w);
+                self.history.truncate(rows);
                 self.stride_mask = 2 * self.stride_mask + 1;
             }
-            c = (c | self.stride_mask) + 1;
+            self.next_sample = (self.next_sample | self.stride_mask) + 1;
         }
     }
 
@@ -677,6 +789,7 @@ fn deliver_set(
     set: &mut Item,
     out: &mut Fifo<Item>,
     contexts: &mut [Context],
+    idle: &mut usize,
     c: u64,
     work_left: &mut u64,
     wake: &mut [u64; 7],
@@ -723,6 +836,7 @@ fn deliver_set(
         }
     }
     contexts[set.ctx as usize].in_flight = false;
+    *idle += 1;
     *work_left -= 1;
     Machine::wake_at(wake, DISPATCH, c);
     true
