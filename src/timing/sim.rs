@@ -448,22 +448,12 @@ impl<'w> Machine<'w> {
         if self.event_driven && self.vcd.is_none() {
             // The common case without the reference's ticking or a waveform window.
             while self.work_left > 0 {
-                let next = self.wake.iter().copied().min().unwrap_or(u64::MAX);
-                if next == u64::MAX {
-                    return Err(SimError::Deadlock(self.now));
-                }
-                debug_assert!(next >= self.now, "a part woke in the past");
-                self.sample_history(next);
-                self.cycle::<P>(next, false);
-                self.sample_history(next + 1);
-                self.now = next + 1;
+                let next = self.next_wake()?;
+                self.advance::<P>(next, false);
             }
         }
         while self.work_left > 0 {
-            let mut next = self.wake.iter().copied().min().unwrap_or(u64::MAX);
-            if next == u64::MAX {
-                return Err(SimError::Deadlock(self.now));
-            }
+            let mut next = self.next_wake()?;
             let mut every = !self.event_driven;
             if every {
                 next = self.now;
@@ -474,18 +464,13 @@ impl<'w> Machine<'w> {
                 next = next.min(v.window.start.max(self.now));
                 every |= v.window.contains(&next);
             }
-            debug_assert!(next >= self.now, "a part woke in the past");
-            // Cycles `now .. next` repeat the last one.
-            self.sample_history(next);
-            self.cycle::<P>(next, every);
-            self.sample_history(next + 1);
+            self.advance::<P>(next, every);
             if every
                 && let Some(v) = &self.vcd
                 && v.window.contains(&next)
             {
                 self.sample_vcd(next);
             }
-            self.now = next + 1;
         }
         let end = self.now;
         let mut units = Vec::new();
@@ -516,6 +501,27 @@ impl<'w> Machine<'w> {
             },
             vcd,
         ))
+    }
+
+    /// The earliest cycle at which some part can act; no part able to act while work is
+    /// left is a deadlock.
+    #[inline(always)]
+    fn next_wake(&self) -> Result<u64, SimError> {
+        match self.wake.iter().copied().min().unwrap_or(u64::MAX) {
+            u64::MAX => Err(SimError::Deadlock(self.now)),
+            next => Ok(next),
+        }
+    }
+
+    /// Cycles `now .. next` repeat the last one; then cycle `next` (`every`: all parts
+    /// act), with the occupancy history sampled on both sides of it.
+    #[inline(always)]
+    fn advance<const P: bool>(&mut self, next: u64, every: bool) {
+        debug_assert!(next >= self.now, "a part woke in the past");
+        self.sample_history(next);
+        self.cycle::<P>(next, every);
+        self.sample_history(next + 1);
+        self.now = next + 1;
     }
 
     /// Simulate cycle `c`: the parts that can act in it (`every`: all of them), the sink
