@@ -195,7 +195,7 @@ fn fit64_new(q: i64, dp: Datapath, class: usize) -> Fx {
 /// is given ([`round_shr`] in `i64`): `rnd` adds one when the first dropped bit is set
 /// (the remainder is at least half an LSB).
 #[inline(always)]
-fn round_shr64(x: i64, s: u32, rnd_bit: u64) -> i64 {
+pub(super) fn round_shr64(x: i64, s: u32, rnd_bit: u64) -> i64 {
     if rnd_bit == 0 {
         return x >> s;
     }
@@ -469,7 +469,7 @@ impl Fx {
 
 /// `x · 2^-frac = d · 2^e` with `d = dm / 2^65 ∈ [1/4, 1)` and `e` even.
 #[inline]
-fn normalise_even(x: u64, frac: i32) -> (u128, i32) {
+pub(super) fn normalise_even(x: u64, frac: i32) -> (u128, i32) {
     let lz = x.leading_zeros();
     let m = (x << lz) as u128;
     let e = 64 - lz as i32 - frac;
@@ -483,7 +483,7 @@ fn normalise_even(x: u64, frac: i32) -> (u128, i32) {
 /// The raw integer [`Fx::from_f64`] forms on its fast path (before the word's range
 /// check, which [`fit64`] does), or `None` when `x` takes the general path.
 #[inline(always)]
-fn fast_raw(x: f64, dp: Datapath) -> Option<i64> {
+pub(super) fn fast_raw(x: f64, dp: Datapath) -> Option<i64> {
     let i = dp.info();
     if i.fast && x.is_finite() {
         let b = x.to_bits();
@@ -520,6 +520,11 @@ impl Real for Fx {
     #[inline(always)]
     fn as_fx(self) -> Option<Fx> {
         Some(self)
+    }
+
+    #[inline(always)]
+    fn from_fx(x: Fx) -> Option<Self> {
+        Some(x)
     }
 
     #[inline(always)]

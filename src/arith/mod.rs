@@ -11,6 +11,7 @@
 //!   width;
 //! - `shr`/`shl` are exact scalings by powers of two before the destination's rounding.
 
+pub mod batch;
 pub mod datapath;
 pub mod dual;
 pub mod fixed;
@@ -71,6 +72,12 @@ pub trait Real:
     /// operations on its raw words, recording their counts in one batch, starts from it.
     #[inline(always)]
     fn as_fx(self) -> Option<fixed::Fx> {
+        None
+    }
+    /// The fixed-point value `x` as `Self` (`None` unless `Self` is [`fixed::Fx`]): how a
+    /// batched kernel's results ([`batch`]) come back into generic code.
+    #[inline(always)]
+    fn from_fx(_x: fixed::Fx) -> Option<Self> {
         None
     }
 

@@ -238,6 +238,15 @@ pub(crate) fn record_fits(id: u32, ops: [u64; CLASSES], min: i64, max: i64) {
     });
 }
 
+/// The smallest and largest result that fitted datapath `id` on this thread so far
+/// (`(i64::MAX, i64::MIN)` before the first): where a batch starts its extremes, so that
+/// its results within them need no update.
+pub(crate) fn fit_range(id: u32) -> (i64, i64) {
+    let mut r = (i64::MAX, i64::MIN);
+    with(id, |c| r = (c.fit_min, c.fit_max));
+    r
+}
+
 /// A result `q` (raw, before overflow handling) that fitted an unsigned 64-bit word.
 #[cold]
 pub(crate) fn record(id: u32, q: i128) {

@@ -35,6 +35,7 @@
 // branch (no piece, no root), which `a <= b` would not.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+use crate::arith::batch::Batch;
 use crate::arith::{Dual, Real, V3};
 use crate::field::Primitive;
 
@@ -304,6 +305,19 @@ fn eval_clamped<R: Real>(
     cap: Option<R>,
     work: &mut RootWork,
 ) -> (R, R) {
+    eval_clamped_on(p, bound, ray, t, cap, work)
+}
+
+/// [`eval_clamped`] proper.
+#[inline]
+fn eval_clamped_on<R: Real>(
+    p: &Primitive,
+    bound: &super::field_bound::Bound,
+    ray: &RayR<R>,
+    t: R,
+    cap: Option<R>,
+    work: &mut RootWork,
+) -> (R, R) {
     let (f, d) = eval_at(p, ray, t);
     let Some(cap) = cap else {
         return (f, d);
@@ -485,7 +499,51 @@ pub struct RootSolver<'a> {
 
 impl<'a> RootSolver<'a> {
     /// The first hit along `ray` given the live primitives' spans, or `None`.
+    ///
+    /// In fixed point the ray is solved on one [`Batch`] of the field datapath (its
+    /// statistics recorded once per ray); a ray whose arithmetic leaves the batch's fast
+    /// path is solved again on [`Fx`](crate::arith::fixed::Fx), with the same bits and
+    /// counts either way.
     pub fn solve<R: Real>(
+        &self,
+        ray: &RayR<R>,
+        spans: &[Span<R>],
+        scratch: &mut Scratch<R>,
+        work: &mut RootWork,
+    ) -> Option<R> {
+        let proto = spans.first()?.ta.as_fx();
+        if let Some(b) = proto
+            .filter(|&x| R::from_fx(x).is_some())
+            .and_then(Batch::of)
+        {
+            let w = |x: R| b.word_of(x.as_fx());
+            let v = |x: V3<R>| V3::new(w(x.x), w(x.y), w(x.z));
+            let ray_w = RayR {
+                origin: v(ray.origin),
+                dir: v(ray.dir),
+            };
+            let spans_w: Vec<_> = spans
+                .iter()
+                .map(|s| Span {
+                    prim: s.prim,
+                    ta: w(s.ta),
+                    tb: w(s.tb),
+                })
+                .collect();
+            let before = *work;
+            let hit = self
+                .solve_on(&ray_w, &spans_w, &mut Scratch::new(), work)
+                .map(|h| b.fx(h));
+            if b.commit() {
+                return hit.and_then(R::from_fx);
+            }
+            *work = before;
+        }
+        self.solve_on(ray, spans, scratch, work)
+    }
+
+    /// [`RootSolver::solve`] on any arithmetic (the batch's words or the values).
+    fn solve_on<R: Real>(
         &self,
         ray: &RayR<R>,
         spans: &[Span<R>],
