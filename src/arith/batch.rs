@@ -3,58 +3,198 @@
 //! [`Fx`] checks its format and updates its datapath's counters in a thread-local table
 //! at every operation: right for code that mixes datapaths, but most of the hardware
 //! model's time in a unit that runs one datapath's formula (a field evaluation, a field
-//! bound). [`Word`] runs the same generic code (every unit is written once, against
-//! [`Real`]) on raw `i64` words of one datapath, reading its format from one [`Batch`]
-//! that the call owns; the batch sums the op counts by class and keeps the extremes, and
-//! [`Batch::commit`] records them into the datapath's counter in one step
-//! ([`stats::record_fits`]). Inlined, the format is loop-invariant and the counts and
-//! extremes live in registers.
+//! bound, a ray's root). [`Word`] runs the same generic code (every unit is written once,
+//! against [`Real`]) on raw `i64` words of one datapath. While a [`Batch`] is open, this
+//! thread's batch state holds that datapath's format, read once, and sums the op counts
+//! by class and the extremes; [`Batch::commit`] records them into the datapath's counter
+//! in one step ([`stats::record_fits`]). A word is 8 bytes and names no datapath, so the
+//! units' registers and buffers are plain integers.
 //!
 //! Every operation gives the raw word [`Fx`] gives and counts it in the same class, as
 //! long as every result fits the format and takes `Fx`'s fast path. Anything else — a
 //! result out of the format's range (an overflow), a shift or rounding the fast path
-//! leaves, a constant that takes the general conversion, a function unit with its own
-//! output datapath — marks the batch spoiled: the caller drops its results, records
-//! nothing and runs the same code on [`Fx`], which records the overflow as it always does.
-//! So the statistics and the bits cannot tell a batched call from an unbatched one.
+//! leaves, a function unit with its own output datapath, a value of another datapath —
+//! spoils the batch: the caller drops its results, records nothing and runs the same
+//! code on [`Fx`], which records the overflow as it always does. So the statistics and
+//! the bits cannot tell a batched call from an unbatched one.
+//!
+//! One batch is open per thread at a time ([`Batch::open`] refuses a second); words are
+//! only meaningful while theirs is open.
 
-use super::datapath::Datapath;
+use super::datapath::{Datapath, Info};
 use super::fixed::{Fx, fast_raw, normalise_even, round_shr64};
 use super::stats::{self, ADD, CLASSES, CONST, MUL, OTHER};
 use super::{Lits, Real};
-use std::cell::Cell;
+use std::cell::UnsafeCell;
 use std::cmp::Ordering;
 use std::fmt;
 use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
 
-/// One call's view of a datapath: its format, read once, and the counts and extremes of
-/// the results formed so far.
-pub struct Batch {
-    dp: Datapath,
-    info: &'static super::datapath::Info,
-    frac: i32,
-    lo: i64,
-    hi: i64,
+/// This thread's open batch: the datapath's format and the counts and extremes so far.
+struct State {
+    /// The open batch's datapath (`None`: no batch is open).
+    dp: Option<Datapath>,
+    info: Option<&'static Info>,
+    /// Fractional bits, 1..=63.
+    frac: u32,
     /// 1 when the format rounds to nearest (`rnd`), 0 for `trn`.
     rnd: u64,
-    ops: [Cell<u64>; CLASSES],
+    ops: [u64; CLASSES],
     /// The extremes as one unsigned range check, `seen_lo + [0, seen_len)` (empty while
     /// `seen_len` is 0): a result inside changes nothing but its count.
-    seen_lo: Cell<i64>,
-    seen_len: Cell<u64>,
-    /// The extremes of this thread's results so far, this batch's included.
-    min: Cell<i64>,
-    max: Cell<i64>,
+    seen_lo: i64,
+    seen_len: u64,
+    /// The extremes of this thread's results so far, the batch's included.
+    min: i64,
+    max: i64,
     /// A result left `Fx`'s fast path (see the module doc).
-    spoiled: Cell<bool>,
+    spoiled: bool,
+}
+
+thread_local! {
+    // Not a `RefCell`: every access is one of the short, non-reentrant functions below.
+    static STATE: UnsafeCell<State> = const {
+        UnsafeCell::new(State {
+            dp: None,
+            info: None,
+            frac: 1,
+            rnd: 0,
+            ops: [0; CLASSES],
+            seen_lo: 0,
+            seen_len: 0,
+            min: i64::MAX,
+            max: i64::MIN,
+            spoiled: false,
+        })
+    };
+}
+
+#[cfg(test)]
+thread_local! {
+    static COMMITTED: std::cell::Cell<u64> = const { std::cell::Cell::new(0) };
+}
+
+/// This thread's batch state.
+#[inline(always)]
+fn state() -> *mut State {
+    STATE.with(|s| s.get())
+}
+
+/// Runs `f` on this thread's batch state.
+#[inline(always)]
+fn with<T>(f: impl FnOnce(&mut State) -> T) -> T {
+    // SAFETY: the state is this thread's; every `f` here is a short update that calls
+    // nothing that reaches the state again (`widen` and `spoil` take it as their own
+    // argument), so no other reference to it is live meanwhile.
+    f(unsafe { &mut *state() })
+}
+
+impl State {
+    /// `seen_lo`/`seen_len` from `min`/`max` (empty also when they span all 2^64 words,
+    /// which only costs speed).
+    #[inline]
+    fn reseen(&mut self) {
+        if self.min <= self.max {
+            self.seen_lo = self.min;
+            self.seen_len = (self.max.wrapping_sub(self.min) as u64).wrapping_add(1);
+        } else {
+            self.seen_len = 0;
+        }
+    }
+
+    /// A result `q` of class `class`: counted, and the extremes widened if it lies
+    /// outside them (its range is checked once, in [`Batch::commit`]).
+    #[inline(always)]
+    fn fit(&mut self, q: i64, class: usize) -> Word {
+        self.ops[class] += 1;
+        if q.wrapping_sub(self.seen_lo) as u64 >= self.seen_len {
+            widen(self, q);
+        }
+        Word(q)
+    }
+
+    /// [`Fx`]'s exit for a function unit's `i64` result `x` at `f` fractional bits.
+    #[inline(always)]
+    fn finish64(&mut self, x: i64, f: i32) -> Word {
+        match f - self.frac as i32 {
+            0 => self.fit(x, OTHER),
+            s @ 1..=63 => self.fit(round_shr64(x, s as u32, self.rnd), OTHER),
+            _ => spoil(self),
+        }
+    }
+
+    /// A constant `x` as [`Fx::from_f64`] forms it.
+    #[inline(always)]
+    fn constant(&mut self, x: f64) -> Word {
+        match self.dp.and_then(|dp| fast_raw(x, dp)) {
+            Some(q) => self.fit(q, CONST),
+            None => constant_general(self, x),
+        }
+    }
+}
+
+/// A result outside the extremes so far: they widen.
+#[cold]
+#[inline(never)]
+fn widen(s: &mut State, q: i64) {
+    s.min = s.min.min(q);
+    s.max = s.max.max(q);
+    s.reseen();
+}
+
+/// A result that left the fast path: the batch is dropped.
+#[cold]
+#[inline(never)]
+fn spoil(s: &mut State) -> Word {
+    s.spoiled = true;
+    Word(0)
+}
+
+/// [`State::constant`] of an `x` whose exponent the fast path leaves: far below the LSB
+/// (a sine of π) or far above the word (an overflow, so the batch is spoiled).
+#[inline(never)]
+fn constant_general(s: &mut State, x: f64) -> Word {
+    if !x.is_finite() || s.dp.is_none() {
+        return spoil(s);
+    }
+    let b = x.to_bits();
+    let e = ((b >> 52) & 0x7ff) as i32;
+    let m = b & ((1u64 << 52) - 1);
+    let (m, e) = if e == 0 {
+        (m, -1074)
+    } else {
+        (m | 1u64 << 52, e - 1075)
+    };
+    let m = if x < 0.0 { -(m as i128) } else { m as i128 };
+    // The value is `m · 2^t` LSBs.
+    let t = e + s.frac as i32;
+    if t >= 0 {
+        return match i64::try_from(m << t.min(63)) {
+            Ok(q) if t < 63 => s.fit(q, CONST),
+            _ => spoil(s),
+        };
+    }
+    // Beyond 120 bits to drop, `|m| < 2^53` rounds as it does at 120 (to 0 or -1).
+    let k = t.unsigned_abs().min(120);
+    let q = (m >> k) + ((m >> (k - 1)) & s.rnd as i128);
+    s.fit(q as i64, CONST)
+}
+
+/// An open batch of one datapath on this thread (see the module doc). Dropping it
+/// without [`Batch::commit`] records nothing.
+pub struct Batch {
+    dp: Datapath,
+    id: u32,
+    lo: i64,
+    hi: i64,
 }
 
 impl Batch {
-    /// A batch of `x`'s datapath, when its every operation has a word fast path: a word
-    /// held in an `i64` rounding by `trn` or `rnd`, 1..=63 fractional bits, and function
-    /// units whose results stay in the datapath.
+    /// Opens a batch of `x`'s datapath, when its every operation has a word fast path (a
+    /// word held in an `i64` rounding by `trn` or `rnd`, 1..=63 fractional bits, function
+    /// units whose results stay in the datapath) and no batch is open on this thread.
     #[inline]
-    pub fn of(x: Fx) -> Option<Batch> {
+    pub fn open(x: Fx) -> Option<Batch> {
         let dp = x.datapath();
         let i = dp.info();
         let simple = i.fast
@@ -63,349 +203,298 @@ impl Batch {
             && i.recip_out.is_none()
             && i.sqrt_out.is_none()
             && i.atan2_out.is_none();
-        if !simple {
+        if !simple || with(|s| s.dp.is_some()) {
             return None;
         }
         // Start from the thread's extremes: most results then lie within them.
         let (min, max) = stats::fit_range(i.id);
-        let b = Batch {
+        with(|s| {
+            *s = State {
+                dp: Some(dp),
+                info: Some(i),
+                frac: i.frac as u32,
+                rnd: i.rnd_bit,
+                ops: [0; CLASSES],
+                seen_lo: 0,
+                seen_len: 0,
+                min,
+                max,
+                spoiled: false,
+            };
+            s.reseen();
+        });
+        Some(Batch {
             dp,
-            info: i,
-            frac: i.frac,
+            id: i.id,
             lo: i.lo64,
             hi: i.hi64,
-            rnd: i.rnd_bit,
-            ops: Default::default(),
-            seen_lo: Cell::new(0),
-            seen_len: Cell::new(0),
-            min: Cell::new(min),
-            max: Cell::new(max),
-            spoiled: Cell::new(false),
-        };
-        b.reseen();
-        Some(b)
-    }
-
-    /// `seen_lo`/`seen_len` from `min`/`max` (empty also when they span all 2^64 words,
-    /// which only costs speed).
-    #[inline]
-    fn reseen(&self) {
-        let (min, max) = (self.min.get(), self.max.get());
-        if min <= max {
-            self.seen_lo.set(min);
-            self.seen_len
-                .set((max.wrapping_sub(min) as u64).wrapping_add(1));
-        }
-    }
-
-    /// A result outside the extremes so far: they widen.
-    #[cold]
-    #[inline(never)]
-    fn widen(&self, q: i64) {
-        self.min.set(self.min.get().min(q));
-        self.max.set(self.max.get().max(q));
-        self.reseen();
+        })
     }
 
     /// `x` as a word: a register read, not counted. A value of another datapath (or
     /// none: `x` was not fixed point) spoils the batch (the call then runs unbatched).
     #[inline(always)]
-    pub fn word_of(&self, x: Option<Fx>) -> Word<'_> {
+    pub fn word_of(&self, x: Option<Fx>) -> Word {
         match x {
-            Some(x) if x.datapath() == self.dp => Word {
-                raw: x.raw() as i64,
-                b: self,
-            },
-            _ => self.spoil(),
+            Some(x) if x.datapath() == self.dp => Word(x.raw() as i64),
+            _ => with(spoil),
         }
     }
 
     /// A word's value as [`Fx`] (not counted: the result was counted when formed).
     #[inline(always)]
-    pub fn fx(&self, w: Word<'_>) -> Fx {
-        Fx::from_bits(w.raw as u64, self.dp)
+    pub fn fx(&self, w: Word) -> Fx {
+        Fx::from_bits(w.0 as u64, self.dp)
     }
 
-    /// Records the batch's counts and extremes into the datapath's counter, or nothing
-    /// and `false` when a result left the fast path (the caller then runs the call again
-    /// on [`Fx`]).
+    /// Records the batch's counts and extremes into the datapath's counter and closes
+    /// it; or records nothing and returns `false` when a result left the fast path (the
+    /// caller then runs the call again on [`Fx`]).
     #[inline]
     pub fn commit(self) -> bool {
-        let (min, max) = (self.min.get(), self.max.get());
-        if self.spoiled.get() || (min <= max && (min < self.lo || max > self.hi)) {
-            return false;
+        let (ok, ops, min, max) = with(|s| {
+            let ok = !s.spoiled && (s.min > s.max || (s.min >= self.lo && s.max <= self.hi));
+            (ok, s.ops, s.min, s.max)
+        });
+        if ok && ops.iter().any(|&n| n != 0) {
+            stats::record_fits(self.id, ops, min, max);
         }
-        let ops = self.ops.each_ref().map(Cell::get);
-        if ops.iter().any(|&n| n != 0) {
-            stats::record_fits(self.info.id, ops, min, max);
-        }
-        true
+        #[cfg(test)]
+        COMMITTED.with(|c| c.set(c.get() + ok as u64));
+        ok
     }
 
-    /// A result `q` of class `class`: counted and its extremes kept (its range is checked
-    /// once, in [`Batch::commit`]).
-    #[inline(always)]
-    fn fit(&self, q: i64, class: usize) -> Word<'_> {
-        let c = &self.ops[class];
-        c.set(c.get() + 1);
-        if q.wrapping_sub(self.seen_lo.get()) as u64 >= self.seen_len.get() {
-            self.widen(q);
-        }
-        Word { raw: q, b: self }
-    }
-
-    /// A result that left the fast path: the batch is dropped.
-    #[cold]
-    #[inline(never)]
-    fn spoil(&self) -> Word<'_> {
-        self.spoiled.set(true);
-        Word { raw: 0, b: self }
-    }
-
-    /// [`Fx`]'s exit for a function unit's `i64` result `x` at `f` fractional bits.
-    #[inline(always)]
-    fn finish64(&self, x: i64, f: i32) -> Word<'_> {
-        let s = f - self.frac;
-        match s {
-            0 => self.fit(x, OTHER),
-            1..=63 => self.fit(round_shr64(x, s as u32, self.rnd), OTHER),
-            _ => self.spoil(),
-        }
-    }
-
-    /// A constant `x` as [`Fx::from_f64`] forms it.
-    #[inline(always)]
-    fn constant(&self, x: f64) -> Word<'_> {
-        match fast_raw(x, self.dp) {
-            Some(q) => self.fit(q, CONST),
-            None => self.constant_general(x),
-        }
-    }
-
-    /// [`Batch::constant`] of a finite `x` whose exponent the fast path leaves: far below
-    /// the LSB (a sine of π) or far above the word (an overflow, so the batch is spoiled).
-    #[inline(never)]
-    fn constant_general(&self, x: f64) -> Word<'_> {
-        if !x.is_finite() {
-            return self.spoil();
-        }
-        let b = x.to_bits();
-        let e = ((b >> 52) & 0x7ff) as i32;
-        let m = b & ((1u64 << 52) - 1);
-        let (m, e) = if e == 0 {
-            (m, -1074)
-        } else {
-            (m | 1u64 << 52, e - 1075)
-        };
-        let m = if x < 0.0 { -(m as i128) } else { m as i128 };
-        // The value is `m · 2^t` LSBs.
-        let t = e + self.frac;
-        if t >= 0 {
-            return match i64::try_from(m << t.min(63)) {
-                Ok(q) if t < 63 => self.fit(q, CONST),
-                _ => self.spoil(),
-            };
-        }
-        // Beyond 120 bits to drop, `|m| < 2^53` rounds as it does at 120 (to 0 or -1).
-        let s = t.unsigned_abs().min(120);
-        let q = (m >> s) + ((m >> (s - 1)) & self.rnd as i128);
-        self.fit(q as i64, CONST)
+    /// Batches committed on this thread so far (tests check that a path is batched).
+    #[cfg(test)]
+    pub(crate) fn committed() -> u64 {
+        COMMITTED.with(|c| c.get())
     }
 }
 
-/// A raw word of a [`Batch`]'s datapath: the [`Real`] the batched code runs on.
-#[derive(Clone, Copy)]
-pub struct Word<'b> {
-    raw: i64,
-    b: &'b Batch,
-}
-
-impl<'b> Word<'b> {
-    #[inline(always)]
-    fn with(self, o: Word<'_>, f: impl FnOnce(i64, i64) -> Option<i64>, class: usize) -> Self {
-        match f(self.raw, o.raw) {
-            Some(q) => self.b.fit(q, class),
-            None => self.b.spoil(),
-        }
+impl Drop for Batch {
+    fn drop(&mut self) {
+        with(|s| {
+            s.dp = None;
+            s.info = None;
+        });
     }
 }
 
-impl Real for Word<'_> {
+/// A raw word of the open [`Batch`]'s datapath: the [`Real`] the batched code runs on.
+#[derive(Clone, Copy, Default)]
+pub struct Word(i64);
+
+impl Word {
+    /// `f` of two words, counted in `class`; `None` (the fast path left) spoils.
+    #[inline(always)]
+    fn with(self, o: Word, f: impl FnOnce(i64, i64, &State) -> Option<i64>, class: usize) -> Self {
+        with(|s| match f(self.0, o.0, s) {
+            Some(q) => s.fit(q, class),
+            None => spoil(s),
+        })
+    }
+
+    /// `f` of one word, counted in `class`; `None` spoils.
+    #[inline(always)]
+    fn map(self, f: impl FnOnce(i64) -> Option<i64>, class: usize) -> Self {
+        with(|s| match f(self.0) {
+            Some(q) => s.fit(q, class),
+            None => spoil(s),
+        })
+    }
+}
+
+impl Real for Word {
     #[inline(always)]
     fn lit(self, x: f64) -> Self {
-        self.b.constant(x)
+        with(|s| s.constant(x))
     }
 
     #[inline(always)]
     fn lit_of<const N: usize>(self, c: &Lits<N>, i: usize) -> Self {
-        if let Some(r) = c.raw_in(self.b.dp)
-            && let Some(q) = r.raw[i]
-        {
-            return self.b.fit(q, CONST);
-        }
-        lit_of_slow(self.b, c, i)
+        with(|s| {
+            if let Some(dp) = s.dp
+                && let Some(r) = c.raw_in(dp)
+                && let Some(q) = r.raw[i]
+            {
+                return s.fit(q, CONST);
+            }
+            lit_of_slow(s, c, i)
+        })
     }
 
     #[inline(always)]
     fn zero_like(self) -> Self {
-        self.b.fit(0, CONST)
+        with(|s| s.fit(0, CONST))
     }
 
     #[inline(always)]
     fn cast(self, _like: Self) -> Self {
         // Into its own datapath: `Fx::to` rounds nothing off and counts the result.
-        self.b.fit(self.raw, OTHER)
+        self.map(Some, OTHER)
     }
 
     #[inline]
     fn to_f64(self) -> f64 {
-        self.raw as f64 * super::format::pow2(-self.b.frac)
+        self.0 as f64 * super::format::pow2(-(with(|s| s.frac) as i32))
     }
 
     #[inline(always)]
     fn shr(self, n: u32) -> Self {
-        match n {
-            0 => self.b.fit(self.raw, OTHER),
-            1..=63 => self.b.fit(round_shr64(self.raw, n, self.b.rnd), OTHER),
-            _ => self.b.spoil(),
-        }
+        with(|s| match n {
+            0 => s.fit(self.0, OTHER),
+            1..=63 => s.fit(round_shr64(self.0, n, s.rnd), OTHER),
+            _ => spoil(s),
+        })
     }
 
     #[inline(always)]
     fn shl(self, n: u32) -> Self {
-        if n > 62 {
-            return self.b.spoil();
-        }
-        let q = (self.raw as i128) << n;
-        match i64::try_from(q) {
-            Ok(q) => self.b.fit(q, OTHER),
-            Err(_) => self.b.spoil(),
-        }
+        self.map(
+            |x| {
+                if n > 62 {
+                    return None;
+                }
+                i64::try_from((x as i128) << n).ok()
+            },
+            OTHER,
+        )
     }
 
     #[inline(always)]
     fn abs(self) -> Self {
-        match self.raw.checked_abs() {
-            Some(q) => self.b.fit(q, OTHER),
-            None => self.b.spoil(),
-        }
+        self.map(i64::checked_abs, OTHER)
     }
 
     #[inline(always)]
     fn sqrt(self) -> Self {
-        let b = self.b;
-        if self.raw <= 0 {
-            return b.fit(0, OTHER);
-        }
-        let (dm, e) = normalise_even(self.raw as u64, b.frac);
-        match i64::try_from(b.info.rsqrt.eval_sqrt(dm)) {
-            Ok(s) => b.finish64(s, 62 - e / 2),
-            Err(_) => b.spoil(),
-        }
+        with(|s| {
+            let (x, Some(i)) = (self.0, s.info) else {
+                return spoil(s);
+            };
+            if x <= 0 {
+                return s.fit(0, OTHER);
+            }
+            let (dm, e) = normalise_even(x as u64, s.frac as i32);
+            match i64::try_from(i.rsqrt.eval_sqrt(dm)) {
+                Ok(r) => s.finish64(r, 62 - e / 2),
+                Err(_) => spoil(s),
+            }
+        })
     }
 
     #[inline(always)]
     fn recip(self) -> Self {
-        let b = self.b;
-        let x = self.raw;
-        if x == 0 {
-            // `1/0` saturates: an overflow, recorded by the unbatched run.
-            return b.spoil();
-        }
-        let mag = x.unsigned_abs();
-        let lz = mag.leading_zeros();
-        let f = 62 + 64 - lz as i32 - b.frac;
-        match i64::try_from(b.info.recip.eval(mag << lz)) {
-            Ok(y) => b.finish64(if x < 0 { -y } else { y }, f),
-            Err(_) => b.spoil(),
-        }
+        with(|s| {
+            let (x, Some(i)) = (self.0, s.info) else {
+                return spoil(s);
+            };
+            if x == 0 {
+                // `1/0` saturates: an overflow, recorded by the unbatched run.
+                return spoil(s);
+            }
+            let mag = x.unsigned_abs();
+            let lz = mag.leading_zeros();
+            let f = 62 + 64 - lz as i32 - s.frac as i32;
+            match i64::try_from(i.recip.eval(mag << lz)) {
+                Ok(y) => s.finish64(if x < 0 { -y } else { y }, f),
+                Err(_) => spoil(s),
+            }
+        })
     }
 
     #[inline(always)]
     fn atan2(self, x: Self) -> Self {
-        let b = self.b;
-        let (yr, xr) = (self.raw, x.raw);
-        if yr == 0 && xr == 0 {
-            return b.fit(0, OTHER);
-        }
-        // As `Fx::atan2` with both operands at `frac` fractional bits: scaled by one power
-        // of two so the larger has 60 bits.
-        let top = |r: i64| 64 - r.unsigned_abs().leading_zeros() as i32 - b.frac;
-        let emax = match (yr != 0, xr != 0) {
-            (true, true) => top(yr).max(top(xr)),
-            (true, false) => top(yr),
-            _ => top(xr),
-        };
-        let k = 60 - emax - b.frac;
-        let scale = |r: i64| -> i64 {
-            if r == 0 {
-                0
-            } else if k >= 0 {
-                ((r as i128) << k) as i64
-            } else {
-                ((r as i128) >> (-k).min(127)) as i64
+        with(|s| {
+            let (yr, xr, Some(i)) = (self.0, x.0, s.info) else {
+                return spoil(s);
+            };
+            if yr == 0 && xr == 0 {
+                return s.fit(0, OTHER);
             }
-        };
-        b.finish64(b.info.cordic.eval(scale(yr), scale(xr)), 60)
+            // As `Fx::atan2` with both operands at `frac` fractional bits: scaled by one
+            // power of two so the larger has 60 bits.
+            let frac = s.frac as i32;
+            let top = |r: i64| 64 - r.unsigned_abs().leading_zeros() as i32 - frac;
+            let emax = match (yr != 0, xr != 0) {
+                (true, true) => top(yr).max(top(xr)),
+                (true, false) => top(yr),
+                _ => top(xr),
+            };
+            let k = 60 - emax - frac;
+            let scale = |r: i64| -> i64 {
+                if r == 0 {
+                    0
+                } else if k >= 0 {
+                    ((r as i128) << k) as i64
+                } else {
+                    ((r as i128) >> (-k).min(127)) as i64
+                }
+            };
+            s.finish64(i.cordic.eval(scale(yr), scale(xr)), 60)
+        })
     }
 }
 
 /// [`Real::lit_of`] when `c` keeps no raw word of the batch's datapath for constant `i`.
 #[inline(never)]
-fn lit_of_slow<'b, const N: usize>(b: &'b Batch, c: &Lits<N>, i: usize) -> Word<'b> {
-    if c.raw_in(b.dp).is_none() {
-        c.fill(b.dp, |x| fast_raw(x, b.dp));
+fn lit_of_slow<const N: usize>(s: &mut State, c: &Lits<N>, i: usize) -> Word {
+    let Some(dp) = s.dp else {
+        return spoil(s);
+    };
+    if c.raw_in(dp).is_none() {
+        c.fill(dp, |x| fast_raw(x, dp));
     }
-    b.constant(c.get(i))
+    s.constant(c.get(i))
 }
 
-impl PartialEq for Word<'_> {
+impl PartialEq for Word {
     #[inline(always)]
     fn eq(&self, o: &Self) -> bool {
-        self.raw == o.raw
+        self.0 == o.0
     }
 }
 
-impl PartialOrd for Word<'_> {
+impl PartialOrd for Word {
     #[inline(always)]
     fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
-        Some(self.raw.cmp(&o.raw))
+        Some(self.0.cmp(&o.0))
     }
 }
 
-impl Add for Word<'_> {
+impl Add for Word {
     type Output = Self;
     #[inline(always)]
     fn add(self, o: Self) -> Self {
-        self.with(o, i64::checked_add, ADD)
+        self.with(o, |a, b, _| a.checked_add(b), ADD)
     }
 }
 
-impl Sub for Word<'_> {
+impl Sub for Word {
     type Output = Self;
     #[inline(always)]
     fn sub(self, o: Self) -> Self {
-        self.with(o, i64::checked_sub, ADD)
+        self.with(o, |a, b, _| a.checked_sub(b), ADD)
     }
 }
 
-impl Mul for Word<'_> {
+impl Mul for Word {
     type Output = Self;
     /// `Fx`'s fast products: `p · 2^-frac`, truncated or rounded to nearest.
     #[inline(always)]
     fn mul(self, o: Self) -> Self {
-        // `s` is 1..=63 (see `Batch::of`): one double-word shift.
-        let (s, rnd) = (self.b.frac as u32 & 63, self.b.rnd);
         self.with(
             o,
-            |a, b| {
+            |a, b, st| {
+                // `s` is 1..=63 (see `Batch::open`): one double-word shift.
+                let s = st.frac & 63;
                 let p = a as i128 * b as i128;
                 let sh = p >> s;
                 let (q, top) = (sh as i64, (sh >> 64) as i64);
                 if top != q >> 63 {
                     return None;
                 }
-                if rnd == 0 {
+                if st.rnd == 0 {
                     return Some(q);
                 }
                 q.checked_add((((p as u64) >> (s - 1)) & 1) as i64)
@@ -415,7 +504,7 @@ impl Mul for Word<'_> {
     }
 }
 
-impl Div for Word<'_> {
+impl Div for Word {
     type Output = Self;
     /// `self · recip(o)`, as [`Fx`] divides.
     #[inline(always)]
@@ -425,42 +514,40 @@ impl Div for Word<'_> {
     }
 }
 
-impl Neg for Word<'_> {
+impl Neg for Word {
     type Output = Self;
     #[inline(always)]
     fn neg(self) -> Self {
-        match self.raw.checked_neg() {
-            Some(q) => self.b.fit(q, OTHER),
-            None => self.b.spoil(),
-        }
+        self.map(i64::checked_neg, OTHER)
     }
 }
 
-impl AddAssign for Word<'_> {
+impl AddAssign for Word {
     #[inline(always)]
     fn add_assign(&mut self, o: Self) {
         *self = *self + o;
     }
 }
 
-impl SubAssign for Word<'_> {
+impl SubAssign for Word {
     #[inline(always)]
     fn sub_assign(&mut self, o: Self) {
         *self = *self - o;
     }
 }
 
-impl MulAssign for Word<'_> {
+impl MulAssign for Word {
     #[inline(always)]
     fn mul_assign(&mut self, o: Self) {
         *self = *self * o;
     }
 }
 
-impl fmt::Debug for Word<'_> {
+impl fmt::Debug for Word {
     /// `1.25@field`, as [`Fx`] prints.
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}@{}", self.to_f64(), self.b.dp.name())
+        let dp = with(|s| s.dp.map_or("closed batch", |d| d.name()));
+        write!(f, "{}@{}", self.to_f64(), dp)
     }
 }
 
@@ -511,7 +598,7 @@ mod tests {
                     .with_overflow(Overflow::Wrap),
             ),
         ];
-        let c = Lits::new([0.7071067811865476, -3.0e-12]);
+        let c = Lits::new([std::f64::consts::FRAC_1_SQRT_2, -3.0e-12]);
         for (name, f) in formats {
             let dp = Datapath::with_format(name, f).unwrap();
             let mut next = stream(f.bits as u64);
@@ -523,7 +610,8 @@ mod tests {
                 stats::reset();
                 let want = formula(x, &c);
                 let want_stats = stats::take();
-                let b = Batch::of(x[0]).expect("a fast format batches");
+                let b = Batch::open(x[0]).expect("a fast format batches");
+                assert!(Batch::open(x[1]).is_none(), "one batch per thread");
                 let got = b.fx(formula(x.map(|v| b.word_of(Some(v))), &c));
                 if b.commit() {
                     batched += 1;
@@ -546,12 +634,12 @@ mod tests {
             Format::signed(32, 16).with_round(Round::RndConv),
         )
         .unwrap();
-        assert!(Batch::of(conv.lit(1.0)).is_none());
+        assert!(Batch::open(conv.lit(1.0)).is_none());
         let wide = Datapath::with_format("batch_test_u64", Format::unsigned(64, 32)).unwrap();
-        assert!(Batch::of(wide.lit(1.0)).is_none());
+        assert!(Batch::open(wide.lit(1.0)).is_none());
         // A value of another datapath spoils a batch.
         let a = Datapath::with_format("batch_test_a", Format::signed(32, 16)).unwrap();
-        let b = Batch::of(a.lit(1.0)).unwrap();
+        let b = Batch::open(a.lit(1.0)).unwrap();
         let _ = b.word_of(Some(conv.lit(1.0)));
         assert!(!b.commit());
     }

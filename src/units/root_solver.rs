@@ -35,9 +35,10 @@
 // branch (no piece, no root), which `a <= b` would not.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
-use crate::arith::batch::Batch;
+use crate::arith::batch::{Batch, Word};
 use crate::arith::{Dual, Real, V3};
 use crate::field::Primitive;
+use std::cell::RefCell;
 
 /// Root solver parameters.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -201,6 +202,13 @@ impl<R> Scratch<R> {
     }
 }
 
+thread_local! {
+    /// The buffers of the rays solved on a [`Batch`]'s words (per worker, as [`Scratch`]
+    /// is for the rays solved on their own values).
+    static WORDS: RefCell<(Scratch<Word>, Vec<Span<Word>>)> =
+        RefCell::new((Scratch::new(), Vec::new()));
+}
+
 /// Below this many spans the pieces' active spans are found by testing every span on
 /// every piece; from it on by [`Sweep`] (the same spans in the same order).
 const SWEEP_MIN: usize = 8;
@@ -298,19 +306,6 @@ pub fn eval_at<R: Real>(p: &Primitive, ray: &RayR<R>, t: R) -> (R, R) {
 /// stiff primitive reads as a field of 25 where it is 1e-10) is brought back into range.
 #[inline]
 fn eval_clamped<R: Real>(
-    p: &Primitive,
-    bound: &super::field_bound::Bound,
-    ray: &RayR<R>,
-    t: R,
-    cap: Option<R>,
-    work: &mut RootWork,
-) -> (R, R) {
-    eval_clamped_on(p, bound, ray, t, cap, work)
-}
-
-/// [`eval_clamped`] proper.
-#[inline]
-fn eval_clamped_on<R: Real>(
     p: &Primitive,
     bound: &super::field_bound::Bound,
     ray: &RayR<R>,
@@ -514,26 +509,25 @@ impl<'a> RootSolver<'a> {
         let proto = spans.first()?.ta.as_fx();
         if let Some(b) = proto
             .filter(|&x| R::from_fx(x).is_some())
-            .and_then(Batch::of)
+            .and_then(Batch::open)
         {
-            let w = |x: R| b.word_of(x.as_fx());
-            let v = |x: V3<R>| V3::new(w(x.x), w(x.y), w(x.z));
-            let ray_w = RayR {
-                origin: v(ray.origin),
-                dir: v(ray.dir),
-            };
-            let spans_w: Vec<_> = spans
-                .iter()
-                .map(|s| Span {
+            let before = *work;
+            let hit = WORDS.with_borrow_mut(|(scratch_w, spans_w)| {
+                let w = |x: R| b.word_of(x.as_fx());
+                let v = |x: V3<R>| V3::new(w(x.x), w(x.y), w(x.z));
+                let ray_w = RayR {
+                    origin: v(ray.origin),
+                    dir: v(ray.dir),
+                };
+                spans_w.clear();
+                spans_w.extend(spans.iter().map(|s| Span {
                     prim: s.prim,
                     ta: w(s.ta),
                     tb: w(s.tb),
-                })
-                .collect();
-            let before = *work;
-            let hit = self
-                .solve_on(&ray_w, &spans_w, &mut Scratch::new(), work)
-                .map(|h| b.fx(h));
+                }));
+                self.solve_on(&ray_w, spans_w, scratch_w, work)
+            });
+            let hit = hit.map(|h| b.fx(h));
             if b.commit() {
                 return hit.and_then(R::from_fx);
             }
@@ -1002,6 +996,107 @@ mod tests {
             tb: 1.0,
         }];
         assert!(!sweep.start(&nan, &[1.0]), "an unordered end falls back");
+    }
+
+    /// A ray solved on a batch's words gives the bits, the counts and the statistics of
+    /// the same ray solved on `Fx` (which it is while another batch is open), on every
+    /// primitive kind, near and far, hit and missed.
+    #[test]
+    fn batched_rays_match_unbatched_ones() {
+        use crate::arith::batch::Batch;
+        use crate::arith::datapath::Datapath;
+        use crate::arith::fixed::{Format, Fx};
+        use crate::arith::stats;
+        let m = Material {
+            radius: 0.3,
+            roundness: 0.7,
+            color: [0.5; 3],
+        };
+        let skeletons = [
+            Skeleton::Point {
+                center: DVec3::new(0.05, 0.02, 2.0),
+            },
+            Skeleton::Segment {
+                a: DVec3::new(-0.5, 0.1, 3.0),
+                b: DVec3::new(0.5, -0.1, 3.2),
+            },
+            Skeleton::Arc {
+                center: DVec3::new(0.0, 0.0, 4.0),
+                normal: DVec3::Y,
+                start: DVec3::X * 0.4,
+                angle: 3.0,
+            },
+            Skeleton::Triangle {
+                vertices: [
+                    DVec3::new(-0.4, -0.4, 5.0),
+                    DVec3::new(0.4, -0.3, 5.1),
+                    DVec3::new(0.0, 0.5, 5.2),
+                ],
+            },
+            Skeleton::Plane {
+                point: DVec3::new(0.0, 0.0, 7.0),
+                normal: DVec3::new(0.1, 0.0, -1.0).normalize(),
+            },
+        ];
+        let prims: Vec<Primitive> = skeletons
+            .into_iter()
+            .map(|sk| Primitive::new(sk.kind(), sk, m, 0.5).unwrap())
+            .collect();
+        let bounds: Vec<Bound> = prims.iter().map(Bound::new).collect();
+        let opts = Options::default();
+        let solver = RootSolver {
+            prims: &prims,
+            bounds: &bounds,
+            threshold: 0.5,
+            opts: &opts,
+        };
+        let dp = Datapath::with_format("rs_test_batch_field", Format::signed(64, 32)).unwrap();
+        let other = Datapath::with_format("rs_test_batch_other", Format::signed(32, 16)).unwrap();
+        let (mut batched, mut hits) = (0, 0);
+        for k in 0..60 {
+            let (x, y) = ((k % 8) as f64 * 0.35 - 1.2, (k / 8) as f64 * 0.3 - 1.0);
+            let fp = dp.lit(0.0);
+            let ray = RayR {
+                origin: V3::lit(fp, DVec3::new(x, y, 0.0)),
+                dir: V3::lit(fp, DVec3::new(x * 0.02, -y * 0.01, 1.0).normalize()),
+            };
+            let spans: Vec<Span<Fx>> = [
+                (0, 1.0, 3.0),
+                (1, 2.0, 4.2),
+                (2, 3.0, 5.0),
+                (3, 4.0, 6.5),
+                (4, 6.0, 9.0),
+            ]
+            .iter()
+            .skip(k % 3)
+            .filter(|s| s.0 != 4 || k % 4 == 0)
+            .map(|&(prim, ta, tb)| Span {
+                prim,
+                ta: fp.lit(ta),
+                tb: fp.lit(tb),
+            })
+            .collect();
+            let run = |hold: bool| {
+                let guard = hold.then(|| Batch::open(other.lit(0.0)).unwrap());
+                stats::reset();
+                let mut work = RootWork::default();
+                let commits = Batch::committed();
+                let hit = solver.solve(&ray, &spans, &mut Scratch::new(), &mut work);
+                let was_batched = Batch::committed() > commits;
+                drop(guard);
+                (hit.map(|h| h.raw()), work, stats::take(), was_batched)
+            };
+            let (want, got) = (run(true), run(false));
+            assert!(!want.3, "ray {k}: a second batch opened");
+            assert_eq!((got.0, got.1), (want.0, want.1), "ray {k}");
+            assert_eq!(got.2, want.2, "ray {k}: statistics");
+            batched += got.3 as u32;
+            hits += want.0.is_some() as u32;
+        }
+        assert!(
+            batched > 50 && hits > 10 && hits < 60,
+            "{batched} batched, {hits} hits"
+        );
     }
 
     #[test]
