@@ -5,6 +5,7 @@
 use super::coefficient_transformer::{Coefs, depth_child};
 use super::envelope_tester::{outside, upper_bound, upper_bound_in_depth};
 use super::perturbation_max::{self, Tree};
+use crate::arith::batch::Batch;
 use crate::arith::format::Round;
 use crate::arith::{Real, stats};
 use crate::golden::EnvelopeTest;
@@ -93,6 +94,14 @@ impl<R: Real> Query<'_, R> {
             work.steps += u64::from(start);
             return base_ends(scratch, cur, self, (start, cell), work);
         }
+        if !self.renormalize
+            && n == 1
+            && mask & 1 != 0
+            && let Some(cur) = descend_batched(&coefs[0], (start, cell))
+        {
+            work.steps += u64::from(start);
+            return base_ends(scratch, cur, self, (start, cell), work);
+        }
         for l in 0..start {
             let k: i8 = if (cell >> (start - 1 - l)) & 1 != 0 {
                 1
@@ -116,6 +125,26 @@ impl<R: Real> Query<'_, R> {
         }
         both_ends(scratch, self, mask, (start, cell), work)
     }
+}
+
+/// A lone quadric's coefficients at the cell `(start, cell)`, stepped down from `root`
+/// on one [`Batch`] of its datapath (the steps' bits and counts, recorded once); `None`
+/// when `R` is not fixed point or a step left the batch's fast path.
+fn descend_batched<R: Real>(root: &Coefs<R>, (start, cell): (u32, u64)) -> Option<Coefs<R>> {
+    let proto = root[0].as_fx().filter(|&x| R::from_fx(x).is_some())?;
+    let b = Batch::open(proto)?;
+    let mut cur = root.map(|x| b.word_of(x.as_fx()));
+    for l in 0..start {
+        let k = if (cell >> (start - 1 - l)) & 1 != 0 {
+            1
+        } else {
+            -1
+        };
+        cur = depth_child(&cur, k);
+    }
+    let cur = cur.map(|w| b.fx(w));
+    b.commit()
+        .then(|| cur.map(|x| R::from_fx(x).unwrap_or(root[0])))
 }
 
 /// Put the pixel's root coefficients at level 0 of `scratch`, grown to `levels + 1`
