@@ -29,6 +29,17 @@ use std::cell::UnsafeCell;
 use std::cmp::Ordering;
 use std::fmt;
 use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
+use std::sync::atomic::{AtomicBool, Ordering as AtomicOrdering};
+
+/// Whether batches open at all (see [`set_enabled`]).
+static ENABLED: AtomicBool = AtomicBool::new(true);
+
+/// Lets batches open (the default) or not, process-wide. Without them every unit runs
+/// on [`Fx`] operation by operation: the reference the batched arithmetic must equal bit
+/// for bit and count for count (`tests/batched_arithmetic.rs` renders both ways).
+pub fn set_enabled(on: bool) {
+    ENABLED.store(on, AtomicOrdering::Relaxed);
+}
 
 /// This thread's open batch: the datapath's format and the counts and extremes so far.
 struct State {
@@ -203,7 +214,7 @@ impl Batch {
             && i.recip_out.is_none()
             && i.sqrt_out.is_none()
             && i.atan2_out.is_none();
-        if !simple || with(|s| s.dp.is_some()) {
+        if !simple || !ENABLED.load(AtomicOrdering::Relaxed) || with(|s| s.dp.is_some()) {
             return None;
         }
         // Start from the thread's extremes: most results then lie within them.
@@ -236,15 +247,17 @@ impl Batch {
     #[inline(always)]
     pub fn word_of(&self, x: Option<Fx>) -> Word {
         match x {
-            Some(x) if x.datapath() == self.dp => Word(x.raw() as i64),
+            // The batch's datapath holds its words in an `i64` (see `Batch::open`).
+            Some(x) if x.datapath() == self.dp => Word(x.word()),
             _ => with(spoil),
         }
     }
 
-    /// A word's value as [`Fx`] (not counted: the result was counted when formed).
+    /// A word's value as [`Fx`] (not counted: the result was counted when formed). Only
+    /// a committed batch's words are values of the format (see [`Batch::commit`]).
     #[inline(always)]
     pub fn fx(&self, w: Word) -> Fx {
-        Fx::from_bits(w.0 as u64, self.dp)
+        Fx::from_word(w.0, self.dp)
     }
 
     /// Records the batch's counts and extremes into the datapath's counter and closes

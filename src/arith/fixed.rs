@@ -377,6 +377,19 @@ impl Fx {
         }
     }
 
+    /// The word as held (sign-extended; an unsigned 64-bit word's bit pattern).
+    #[inline(always)]
+    pub(super) fn word(self) -> i64 {
+        self.raw
+    }
+
+    /// The word `raw` of `dp`, already within its format (a batch's result, see
+    /// [`super::batch`]): not counted, not checked.
+    #[inline(always)]
+    pub(super) fn from_word(raw: i64, dp: Datapath) -> Self {
+        Fx { raw, dp }
+    }
+
     /// The integer `raw` as a raw value of `dp`, overflowed as its format says.
     #[inline]
     pub fn from_raw(raw: i128, dp: Datapath) -> Self {

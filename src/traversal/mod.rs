@@ -10,6 +10,7 @@ pub mod setup;
 
 pub use setup::{BoxShell, Setup};
 
+use crate::arith::batch::Batch;
 use crate::arith::stats;
 use crate::arith::{Real, V3};
 use crate::frame::{Frame, Pixel, PixelCost, RenderStats};
@@ -463,6 +464,11 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
         c.tiles_visited += 1;
         work.computed |= 1 << k;
         work.live = parent.live.len() as u32;
+        if !self.opts.renormalize && self.child_batched(parent, child, (i, j), rect, c, work) {
+            return self.child_done(child, work, k);
+        }
+        child.live.clear();
+        child.coefs.clear();
         for &(s, mask, off) in &parent.live {
             let shell = &self.setup.shells[s as usize];
             if let Some(e) = &shell.extent
@@ -504,11 +510,89 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
                 child.live.push((s, m, base as u32));
             }
         }
+        self.child_done(child, work, k);
         if child.live.is_empty() {
             c.tiles_culled += 1;
-        } else {
+        }
+    }
+
+    /// A child whose live shells are known: its survivor bit.
+    fn child_done(&self, child: &Tile<R>, work: &mut TileWork, k: usize) {
+        if !child.live.is_empty() {
             work.survivors |= 1 << k;
         }
+    }
+
+    /// [`Traversal::child`] for shells of one quadric each (no perturbation max unit) on
+    /// one [`Batch`] of the coefficient datapath: the coefficient transformer and the
+    /// envelope tester on raw words, their counts recorded once per child. `false`, with
+    /// nothing counted, when `R` is not fixed point, a shell has perturbations or the
+    /// batch left its fast path: the caller then runs the units one by one.
+    fn child_batched(
+        &self,
+        parent: &Tile<R>,
+        child: &mut Tile<R>,
+        (i, j): (i8, i8),
+        rect: [u32; 4],
+        c: &mut Counters,
+        work: &mut TileWork,
+    ) -> bool {
+        let Some(proto) = parent.coefs.first().and_then(|q| q[0].as_fx()) else {
+            return false;
+        };
+        let Some(b) = Some(proto)
+            .filter(|&x| R::from_fx(x).is_some())
+            .and_then(Batch::open)
+        else {
+            return false;
+        };
+        let back = |w| R::from_fx(b.fx(w));
+        let test = self.opts.envelope;
+        let (mut culls, mut transforms, mut tests) = (0u64, 0u64, 0u64);
+        for &(s, mask, off) in &parent.live {
+            let shell = &self.setup.shells[s as usize];
+            if let Some(e) = &shell.extent
+                && (rect[2] < e.x[0] || rect[0] > e.x[1] || rect[3] < e.y[0] || rect[1] > e.y[1])
+            {
+                culls += 1;
+                continue;
+            }
+            if shell.tree.len() != 1 {
+                return false;
+            }
+            let src = parent.coefs[off as usize].map(|x| b.word_of(x.as_fx()));
+            let node = if mask & 1 != 0 {
+                transforms += 1;
+                ct::quad_child(&src, i, j)
+            } else {
+                src
+            };
+            tests += 1;
+            let upper = et::upper_bound(&node, test);
+            let pert = self.dp.pert;
+            if !et::outside_by(upper, |minus| back(minus).is_some_and(|m| pert < m)) {
+                let mut q = [pert; 10];
+                for (d, w) in q.iter_mut().zip(node) {
+                    let Some(x) = back(w) else {
+                        return false;
+                    };
+                    *d = x;
+                }
+                child.live.push((s, mask, child.coefs.len() as u32));
+                child.coefs.push(q);
+            }
+        }
+        if !b.commit() {
+            return false;
+        }
+        c.extent_culls += culls;
+        c.envelope_tests += tests;
+        work.ct_ops += transforms as u32;
+        work.et_ops += (culls + tests) as u32;
+        if child.live.is_empty() {
+            c.tiles_culled += 1;
+        }
+        true
     }
 
     /// Depth-first over the quadtree below tile `(tx, ty)` at `level`, whose live shells

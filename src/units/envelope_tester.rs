@@ -45,7 +45,15 @@ pub fn upper_bound_in_depth<R: Real>(a: &Coefs<R>, column: &Coefs<R>, test: Enve
 /// datapaths' formats never meet in an adder.
 #[inline]
 pub fn outside<R: Real>(base_upper: R, r: R) -> bool {
-    base_upper < base_upper.zero_like() && r < -base_upper
+    outside_by(base_upper, |minus_upper| r < minus_upper)
+}
+
+/// [`outside`] with the compare `r < -upper` left to `below`, for a caller whose `r`
+/// lies in another arithmetic (a batch of the coefficient datapath compares its
+/// `-upper` with the perturbation datapath's `r`): the same operations.
+#[inline]
+pub fn outside_by<R: Real>(base_upper: R, below: impl FnOnce(R) -> bool) -> bool {
+    base_upper < base_upper.zero_like() && below(-base_upper)
 }
 
 #[cfg(test)]
