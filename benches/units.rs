@@ -2,11 +2,14 @@
 //! `hw_model/default.toml`): the coefficient transformer's quadtree and depth steps, the
 //! envelope test, the perturbation max unit, and the field of each primitive kind (at a
 //! point, and with `df/dt` along a ray as the root solver takes it), and each kind's field
-//! bound for the safe skip (over a ball, and over a piece with `segment_bound`).
+//! bound for the safe skip (over a ball, and over a piece with `segment_bound`). The
+//! hardware rows come twice where the model batches them (`arith::batch`): `fx`, operation
+//! by operation on `Fx`, and `batch`, on one batch's words with its open and commit.
 //!
 //! Run with `cargo bench --bench units`; inputs are the shells and primitives of
 //! `scenes/fig8.toml` (all five kinds). Not part of the test suite.
 
+use convpipe::arith::batch::Batch;
 use convpipe::arith::fixed::Fx;
 use convpipe::arith::{Real, V3};
 use convpipe::field::Kind;
@@ -164,12 +167,27 @@ fn fields(c: &mut Criterion) {
         g.bench_function(format!("{name}/dt_fx"), |b| {
             b.iter(|| eval_at(p, black_box(&rx), black_box(tx)))
         });
+        g.bench_function(format!("{name}/dt_batch"), |b| {
+            b.iter(|| {
+                let bt = Batch::open(tx).expect("the default field format batches");
+                let w = |x: Fx| bt.word_of(Some(x));
+                let v = |x: V3<Fx>| V3::new(w(x.x), w(x.y), w(x.z));
+                let ray = RayR {
+                    origin: v(black_box(rx.origin)),
+                    dir: v(rx.dir),
+                };
+                let (f, d) = eval_at(p, &ray, w(black_box(tx)));
+                let out = (bt.fx(f), bt.fx(d));
+                bt.commit().then_some(out)
+            })
+        });
     }
     g.finish();
 }
 
 fn bounds(c: &mut Criterion) {
     let scene = fig8();
+    let dp = fx();
     let mut g = c.benchmark_group("field_bound");
     for kind in Kind::ALL {
         let Some(p) = scene.primitives.iter().find(|p| p.kind() == kind) else {
@@ -194,6 +212,22 @@ fn bounds(c: &mut Criterion) {
                     black_box(mid),
                     black_box(0.25),
                 )
+            })
+        });
+        let fxv = |v: V3<f64>| V3::new(dp.field.lit(v.x), dp.field.lit(v.y), dp.field.lit(v.z));
+        let (xa_x, xb_x, mid_x) = (fxv(xa), fxv(xb), fxv(mid));
+        let half = dp.field.lit(0.25);
+        g.bench_function(format!("{name}/piece_fx"), |bn| {
+            bn.iter(|| b.upper_on(black_box(xa_x), xb_x, mid_x, half))
+        });
+        g.bench_function(format!("{name}/piece_batch"), |bn| {
+            bn.iter(|| {
+                let bt = Batch::open(half).expect("the default field format batches");
+                let w = |x: Fx| bt.word_of(Some(x));
+                let v = |x: V3<Fx>| V3::new(w(x.x), w(x.y), w(x.z));
+                let u = b.upper_on(v(black_box(xa_x)), v(xb_x), v(mid_x), w(half));
+                let out = bt.fx(u);
+                bt.commit().then_some(out)
             })
         });
     }

@@ -28,7 +28,7 @@ use super::{Lits, Real};
 use std::cell::UnsafeCell;
 use std::cmp::Ordering;
 use std::fmt;
-use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
+use std::ops::{Add, Mul, Neg, Sub};
 use std::sync::atomic::{AtomicBool, Ordering as AtomicOrdering};
 
 /// Whether batches open at all (see [`set_enabled`]).
@@ -517,16 +517,6 @@ impl Mul for Word {
     }
 }
 
-impl Div for Word {
-    type Output = Self;
-    /// `self · recip(o)`, as [`Fx`] divides.
-    #[inline(always)]
-    #[allow(clippy::suspicious_arithmetic_impl)] // division is a multiply by design
-    fn div(self, o: Self) -> Self {
-        self * o.recip()
-    }
-}
-
 impl Neg for Word {
     type Output = Self;
     #[inline(always)]
@@ -535,26 +525,7 @@ impl Neg for Word {
     }
 }
 
-impl AddAssign for Word {
-    #[inline(always)]
-    fn add_assign(&mut self, o: Self) {
-        *self = *self + o;
-    }
-}
-
-impl SubAssign for Word {
-    #[inline(always)]
-    fn sub_assign(&mut self, o: Self) {
-        *self = *self - o;
-    }
-}
-
-impl MulAssign for Word {
-    #[inline(always)]
-    fn mul_assign(&mut self, o: Self) {
-        *self = *self * o;
-    }
-}
+super::derived_ops!(Word);
 
 impl fmt::Debug for Word {
     /// `1.25@field`, as [`Fx`] prints.

@@ -16,7 +16,7 @@ use super::stats::{ADD, CONST, MUL, OTHER};
 use super::{Lits, Real};
 use std::cmp::Ordering;
 use std::fmt;
-use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
+use std::ops::{Add, Mul, Neg, Sub};
 
 pub use super::datapath::Datapath;
 pub use super::format::{Format, FormatError, Overflow, Round};
@@ -787,16 +787,6 @@ fn mul_general(x: Fx, y: Fx) -> Fx {
     }
 }
 
-impl Div for Fx {
-    type Output = Fx;
-    /// `self · recip(o)` (see the module docs).
-    #[inline]
-    #[allow(clippy::suspicious_arithmetic_impl)] // division is a multiply by design
-    fn div(self, o: Fx) -> Fx {
-        self * o.recip()
-    }
-}
-
 impl Neg for Fx {
     type Output = Fx;
     #[inline(always)]
@@ -810,26 +800,7 @@ impl Neg for Fx {
     }
 }
 
-impl AddAssign for Fx {
-    #[inline(always)]
-    fn add_assign(&mut self, o: Fx) {
-        *self = *self + o;
-    }
-}
-
-impl SubAssign for Fx {
-    #[inline(always)]
-    fn sub_assign(&mut self, o: Fx) {
-        *self = *self - o;
-    }
-}
-
-impl MulAssign for Fx {
-    #[inline(always)]
-    fn mul_assign(&mut self, o: Fx) {
-        *self = *self * o;
-    }
-}
+super::derived_ops!(Fx);
 
 impl fmt::Debug for Fx {
     /// `1.25@coefficients`.

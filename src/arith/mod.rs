@@ -28,6 +28,40 @@ pub use vec3::V3;
 use std::fmt::Debug;
 use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Neg, Sub, SubAssign};
 
+/// `/` as a product with the reciprocal (the hardware has no divider: a function unit
+/// and a multiply), and `+=`, `-=`, `*=` by `+`, `-`, `*`, for a fixed-point [`Real`].
+macro_rules! derived_ops {
+    ($t:ty) => {
+        impl std::ops::Div for $t {
+            type Output = Self;
+            #[inline(always)]
+            #[allow(clippy::suspicious_arithmetic_impl)] // division is a multiply by design
+            fn div(self, o: Self) -> Self {
+                self * o.recip()
+            }
+        }
+        impl std::ops::AddAssign for $t {
+            #[inline(always)]
+            fn add_assign(&mut self, o: Self) {
+                *self = *self + o;
+            }
+        }
+        impl std::ops::SubAssign for $t {
+            #[inline(always)]
+            fn sub_assign(&mut self, o: Self) {
+                *self = *self - o;
+            }
+        }
+        impl std::ops::MulAssign for $t {
+            #[inline(always)]
+            fn mul_assign(&mut self, o: Self) {
+                *self = *self * o;
+            }
+        }
+    };
+}
+pub(crate) use derived_ops;
+
 /// A number the pipeline's datapaths compute with.
 pub trait Real:
     Copy

@@ -471,9 +471,7 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
         child.coefs.clear();
         for &(s, mask, off) in &parent.live {
             let shell = &self.setup.shells[s as usize];
-            if let Some(e) = &shell.extent
-                && (rect[2] < e.x[0] || rect[0] > e.x[1] || rect[3] < e.y[0] || rect[1] > e.y[1])
-            {
+            if extent_culls(shell, rect) {
                 c.extent_culls += 1;
                 work.et_ops += 1;
                 continue;
@@ -551,9 +549,7 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
         let (mut culls, mut transforms, mut tests) = (0u64, 0u64, 0u64);
         for &(s, mask, off) in &parent.live {
             let shell = &self.setup.shells[s as usize];
-            if let Some(e) = &shell.extent
-                && (rect[2] < e.x[0] || rect[0] > e.x[1] || rect[3] < e.y[0] || rect[1] > e.y[1])
-            {
+            if extent_culls(shell, rect) {
                 culls += 1;
                 continue;
             }
@@ -771,6 +767,14 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
         px.normal = normal;
         px.rgb = crate::frame::shade(self.scene, normal, weights);
     }
+}
+
+/// Whether the tile with pixel rectangle `rect` lies outside the shell's screen extent
+/// (the envelope tester's cheap cull, before any coefficient is formed).
+fn extent_culls(shell: &BoxShell, rect: [u32; 4]) -> bool {
+    shell.extent.as_ref().is_some_and(|e| {
+        rect[2] < e.x[0] || rect[0] > e.x[1] || rect[3] < e.y[0] || rect[1] > e.y[1]
+    })
 }
 
 /// The quadtree level of the depth-coherence tiles of a quadtree of `levels` levels with

@@ -896,23 +896,32 @@ enum End<R> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::field::{Kind, Material, Skeleton};
+    use crate::field::{Material, Skeleton};
     use crate::units::field_bound::Bound;
     use glam::DVec3;
 
-    /// Point primitives at `centers`, and the first hit along +z from the origin with the
-    /// given spans `(prim, ta, tb)`.
-    fn solve_points(centers: &[DVec3], spans: &[(u32, f64, f64)]) -> (Option<f64>, RootWork) {
+    /// Primitives of one material on `skeletons` (threshold 0.5), and their bounds.
+    fn prims_and_bounds(
+        skeletons: impl IntoIterator<Item = Skeleton>,
+    ) -> (Vec<Primitive>, Vec<Bound>) {
         let m = Material {
             radius: 0.3,
             roundness: 0.7,
             color: [0.5; 3],
         };
-        let prims: Vec<Primitive> = centers
-            .iter()
-            .map(|&center| Primitive::new(Kind::Point, Skeleton::Point { center }, m, 0.5).unwrap())
+        let prims: Vec<Primitive> = skeletons
+            .into_iter()
+            .map(|sk| Primitive::new(sk.kind(), sk, m, 0.5).unwrap())
             .collect();
-        let bounds: Vec<Bound> = prims.iter().map(Bound::new).collect();
+        let bounds = prims.iter().map(Bound::new).collect();
+        (prims, bounds)
+    }
+
+    /// Point primitives at `centers`, and the first hit along +z from the origin with the
+    /// given spans `(prim, ta, tb)`.
+    fn solve_points(centers: &[DVec3], spans: &[(u32, f64, f64)]) -> (Option<f64>, RootWork) {
+        let (prims, bounds) =
+            prims_and_bounds(centers.iter().map(|&center| Skeleton::Point { center }));
         let opts = Options::default();
         let solver = RootSolver {
             prims: &prims,
@@ -1007,11 +1016,6 @@ mod tests {
         use crate::arith::datapath::Datapath;
         use crate::arith::fixed::{Format, Fx};
         use crate::arith::stats;
-        let m = Material {
-            radius: 0.3,
-            roundness: 0.7,
-            color: [0.5; 3],
-        };
         let skeletons = [
             Skeleton::Point {
                 center: DVec3::new(0.05, 0.02, 2.0),
@@ -1038,11 +1042,7 @@ mod tests {
                 normal: DVec3::new(0.1, 0.0, -1.0).normalize(),
             },
         ];
-        let prims: Vec<Primitive> = skeletons
-            .into_iter()
-            .map(|sk| Primitive::new(sk.kind(), sk, m, 0.5).unwrap())
-            .collect();
-        let bounds: Vec<Bound> = prims.iter().map(Bound::new).collect();
+        let (prims, bounds) = prims_and_bounds(skeletons);
         let opts = Options::default();
         let solver = RootSolver {
             prims: &prims,
