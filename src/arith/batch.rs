@@ -22,7 +22,7 @@
 //! only meaningful while theirs is open.
 
 use super::datapath::{Datapath, Info};
-use super::fixed::{Fx, fast_raw, normalise_even, round_shr64};
+use super::fixed::{Fx, f64_parts, fast_raw, normalise_even, round_shr64};
 use super::stats::{self, ADD, CLASSES, CONST, MUL, OTHER};
 use super::{Lits, Real};
 use std::cell::UnsafeCell;
@@ -168,15 +168,7 @@ fn constant_general(s: &mut State, x: f64) -> Word {
     if !x.is_finite() || s.dp.is_none() {
         return spoil(s);
     }
-    let b = x.to_bits();
-    let e = ((b >> 52) & 0x7ff) as i32;
-    let m = b & ((1u64 << 52) - 1);
-    let (m, e) = if e == 0 {
-        (m, -1074)
-    } else {
-        (m | 1u64 << 52, e - 1075)
-    };
-    let m = if x < 0.0 { -(m as i128) } else { m as i128 };
+    let (m, e) = f64_parts(x);
     // The value is `m · 2^t` LSBs.
     let t = e + s.frac as i32;
     if t >= 0 {

@@ -422,15 +422,7 @@ impl Fx {
             let raw = (if x > 0.0 { i.hi } else { i.lo }) as i64;
             return Fx { raw, dp };
         }
-        let b = x.to_bits();
-        let e = ((b >> 52) & 0x7ff) as i32;
-        let m = b & ((1u64 << 52) - 1);
-        let (m, e) = if e == 0 {
-            (m, -1074)
-        } else {
-            (m | 1u64 << 52, e - 1075)
-        };
-        let m = if x < 0.0 { -(m as i128) } else { m as i128 };
+        let (m, e) = f64_parts(x);
         finish(m, -e, dp, CONST)
     }
 
@@ -478,6 +470,20 @@ impl Fx {
             Err(_) => finish(r as i128, 62 + e / 2, dest, OTHER),
         }
     }
+}
+
+/// A finite `x` as `m · 2^e` exactly (`m` the signed significand, subnormals included).
+#[inline]
+pub(super) fn f64_parts(x: f64) -> (i128, i32) {
+    let b = x.to_bits();
+    let e = ((b >> 52) & 0x7ff) as i32;
+    let m = b & ((1u64 << 52) - 1);
+    let (m, e) = if e == 0 {
+        (m, -1074)
+    } else {
+        (m | 1u64 << 52, e - 1075)
+    };
+    (if x < 0.0 { -(m as i128) } else { m as i128 }, e)
 }
 
 /// `x · 2^-frac = d · 2^e` with `d = dm / 2^65 ∈ [1/4, 1)` and `e` even.

@@ -917,18 +917,27 @@ mod tests {
         (prims, bounds)
     }
 
+    /// The solver of `prims` at threshold 0.5.
+    fn solver<'a>(
+        prims: &'a [Primitive],
+        bounds: &'a [Bound],
+        opts: &'a Options,
+    ) -> RootSolver<'a> {
+        RootSolver {
+            prims,
+            bounds,
+            threshold: 0.5,
+            opts,
+        }
+    }
+
     /// Point primitives at `centers`, and the first hit along +z from the origin with the
     /// given spans `(prim, ta, tb)`.
     fn solve_points(centers: &[DVec3], spans: &[(u32, f64, f64)]) -> (Option<f64>, RootWork) {
         let (prims, bounds) =
             prims_and_bounds(centers.iter().map(|&center| Skeleton::Point { center }));
         let opts = Options::default();
-        let solver = RootSolver {
-            prims: &prims,
-            bounds: &bounds,
-            threshold: 0.5,
-            opts: &opts,
-        };
+        let solver = solver(&prims, &bounds, &opts);
         let ray = RayR {
             origin: V3::from(DVec3::ZERO),
             dir: V3::from(DVec3::Z),
@@ -1044,12 +1053,7 @@ mod tests {
         ];
         let (prims, bounds) = prims_and_bounds(skeletons);
         let opts = Options::default();
-        let solver = RootSolver {
-            prims: &prims,
-            bounds: &bounds,
-            threshold: 0.5,
-            opts: &opts,
-        };
+        let solver = solver(&prims, &bounds, &opts);
         let dp = Datapath::with_format("rs_test_batch_field", Format::signed(64, 32)).unwrap();
         let other = Datapath::with_format("rs_test_batch_other", Format::signed(32, 16)).unwrap();
         let (mut batched, mut hits) = (0, 0);
