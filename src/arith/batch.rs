@@ -21,7 +21,7 @@
 //! One batch is open per thread at a time ([`Batch::open`] refuses a second); words are
 //! only meaningful while theirs is open.
 
-use super::datapath::{Datapath, Info};
+use super::datapath::Datapath;
 use super::fixed::{Fx, f64_parts, fast_raw, normalise_even, round_shr64};
 use super::stats::{self, ADD, CLASSES, CONST, MUL, OTHER};
 use super::{Lits, Real};
@@ -45,7 +45,6 @@ pub fn set_enabled(on: bool) {
 struct State {
     /// The open batch's datapath (`None`: no batch is open).
     dp: Option<Datapath>,
-    info: Option<&'static Info>,
     /// Fractional bits, 1..=63.
     frac: u32,
     /// 1 when the format rounds to nearest (`rnd`), 0 for `trn`.
@@ -67,7 +66,6 @@ thread_local! {
     static STATE: UnsafeCell<State> = const {
         UnsafeCell::new(State {
             dp: None,
-            info: None,
             frac: 1,
             rnd: 0,
             ops: [0; CLASSES],
@@ -214,7 +212,6 @@ impl Batch {
         with(|s| {
             *s = State {
                 dp: Some(dp),
-                info: Some(i),
                 frac: i.frac as u32,
                 rnd: i.rnd_bit,
                 ops: [0; CLASSES],
@@ -232,6 +229,28 @@ impl Batch {
             lo: i.lo64,
             hi: i.hi64,
         })
+    }
+
+    /// [`Batch::open`] for a value of generic code: a batch of `x`'s datapath when `R` is
+    /// fixed point (so the batch's words can come back as `R`, see [`Batch::value`]).
+    #[inline]
+    pub fn of<R: Real>(x: R) -> Option<Batch> {
+        x.as_fx()
+            .filter(|&fx| R::from_fx(fx).is_some())
+            .and_then(Batch::open)
+    }
+
+    /// [`Batch::word_of`] a value of generic code.
+    #[inline(always)]
+    pub fn word<R: Real>(&self, x: R) -> Word {
+        self.word_of(x.as_fx())
+    }
+
+    /// A word as a value of generic code (`None` unless `R` is fixed point; never for a
+    /// batch from [`Batch::of`]). Not counted, as [`Batch::fx`].
+    #[inline(always)]
+    pub fn value<R: Real>(&self, w: Word) -> Option<R> {
+        R::from_fx(self.fx(w))
     }
 
     /// `x` as a word: a register read, not counted. A value of another datapath (or
@@ -280,7 +299,6 @@ impl Drop for Batch {
     fn drop(&mut self) {
         with(|s| {
             s.dp = None;
-            s.info = None;
         });
     }
 }
@@ -374,7 +392,7 @@ impl Real for Word {
     #[inline(always)]
     fn sqrt(self) -> Self {
         with(|s| {
-            let (x, Some(i)) = (self.0, s.info) else {
+            let (x, Some(i)) = (self.0, s.dp.map(Datapath::info)) else {
                 return spoil(s);
             };
             if x <= 0 {
@@ -391,7 +409,7 @@ impl Real for Word {
     #[inline(always)]
     fn recip(self) -> Self {
         with(|s| {
-            let (x, Some(i)) = (self.0, s.info) else {
+            let (x, Some(i)) = (self.0, s.dp.map(Datapath::info)) else {
                 return spoil(s);
             };
             if x == 0 {
@@ -411,7 +429,7 @@ impl Real for Word {
     #[inline(always)]
     fn atan2(self, x: Self) -> Self {
         with(|s| {
-            let (yr, xr, Some(i)) = (self.0, x.0, s.info) else {
+            let (yr, xr, Some(i)) = (self.0, x.0, s.dp.map(Datapath::info)) else {
                 return spoil(s);
             };
             if yr == 0 && xr == 0 {

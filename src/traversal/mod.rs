@@ -154,6 +154,9 @@ pub struct Traversal<'s, R> {
     pub dp: Datapaths<R>,
     root: Tile<R>,
     bounds: Vec<crate::units::field_bound::Bound>,
+    /// Every shell is one quadric and nothing renormalises: a child tile's units may run
+    /// on one batch ([`Traversal::child_batched`]).
+    batch_children: bool,
 }
 
 /// One block's output.
@@ -307,6 +310,7 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
                 .iter()
                 .map(crate::units::field_bound::Bound::new)
                 .collect(),
+            batch_children: !opts.renormalize && setup.shells.iter().all(|s| s.tree.len() == 1),
         }
     }
 
@@ -458,15 +462,35 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
         work: &mut TileWork,
         k: usize,
     ) {
-        let test = self.opts.envelope;
         child.live.clear();
         child.coefs.clear();
         c.tiles_visited += 1;
         work.computed |= 1 << k;
         work.live = parent.live.len() as u32;
-        if !self.opts.renormalize && self.child_batched(parent, child, (i, j), rect, c, work) {
-            return self.child_done(child, work, k);
+        let batched =
+            self.batch_children && self.child_batched(parent, child, (i, j), rect, c, work);
+        if !batched {
+            self.child_units(parent, child, (i, j), rect, c, work);
         }
+        if child.live.is_empty() {
+            c.tiles_culled += 1;
+        } else {
+            work.survivors |= 1 << k;
+        }
+    }
+
+    /// [`Traversal::child`]'s units one operation at a time: the coefficient transformer,
+    /// perturbation max unit and envelope tester on every live shell of `parent`.
+    fn child_units(
+        &self,
+        parent: &Tile<R>,
+        child: &mut Tile<R>,
+        (i, j): (i8, i8),
+        rect: [u32; 4],
+        c: &mut Counters,
+        work: &mut TileWork,
+    ) {
+        let test = self.opts.envelope;
         child.live.clear();
         child.coefs.clear();
         for &(s, mask, off) in &parent.live {
@@ -508,24 +532,13 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
                 child.live.push((s, m, base as u32));
             }
         }
-        self.child_done(child, work, k);
-        if child.live.is_empty() {
-            c.tiles_culled += 1;
-        }
-    }
-
-    /// A child whose live shells are known: its survivor bit.
-    fn child_done(&self, child: &Tile<R>, work: &mut TileWork, k: usize) {
-        if !child.live.is_empty() {
-            work.survivors |= 1 << k;
-        }
     }
 
     /// [`Traversal::child`] for shells of one quadric each (no perturbation max unit) on
     /// one [`Batch`] of the coefficient datapath: the coefficient transformer and the
     /// envelope tester on raw words, their counts recorded once per child. `false`, with
-    /// nothing counted, when `R` is not fixed point, a shell has perturbations or the
-    /// batch left its fast path: the caller then runs the units one by one.
+    /// nothing counted, when `R` is not fixed point or the batch left its fast path: the
+    /// caller then runs the units one by one.
     fn child_batched(
         &self,
         parent: &Tile<R>,
@@ -535,16 +548,10 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
         c: &mut Counters,
         work: &mut TileWork,
     ) -> bool {
-        let Some(proto) = parent.coefs.first().and_then(|q| q[0].as_fx()) else {
+        let Some(b) = parent.coefs.first().and_then(|q| Batch::of(q[0])) else {
             return false;
         };
-        let Some(b) = Some(proto)
-            .filter(|&x| R::from_fx(x).is_some())
-            .and_then(Batch::open)
-        else {
-            return false;
-        };
-        let back = |w| R::from_fx(b.fx(w));
+        let back = |w| b.value::<R>(w);
         let test = self.opts.envelope;
         let (mut culls, mut transforms, mut tests) = (0u64, 0u64, 0u64);
         for &(s, mask, off) in &parent.live {
@@ -553,10 +560,7 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
                 culls += 1;
                 continue;
             }
-            if shell.tree.len() != 1 {
-                return false;
-            }
-            let src = parent.coefs[off as usize].map(|x| b.word_of(x.as_fx()));
+            let src = parent.coefs[off as usize].map(|x| b.word(x));
             let node = if mask & 1 != 0 {
                 transforms += 1;
                 ct::quad_child(&src, i, j)
@@ -585,9 +589,6 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
         c.envelope_tests += tests;
         work.ct_ops += transforms as u32;
         work.et_ops += (culls + tests) as u32;
-        if child.live.is_empty() {
-            c.tiles_culled += 1;
-        }
         true
     }
 

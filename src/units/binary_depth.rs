@@ -131,9 +131,8 @@ impl<R: Real> Query<'_, R> {
 /// on one [`Batch`] of its datapath (the steps' bits and counts, recorded once); `None`
 /// when `R` is not fixed point or a step left the batch's fast path.
 fn descend_batched<R: Real>(root: &Coefs<R>, (start, cell): (u32, u64)) -> Option<Coefs<R>> {
-    let proto = root[0].as_fx().filter(|&x| R::from_fx(x).is_some())?;
-    let b = Batch::open(proto)?;
-    let mut cur = root.map(|x| b.word_of(x.as_fx()));
+    let b = Batch::of(root[0])?;
+    let mut cur = root.map(|x| b.word(x));
     for l in 0..start {
         let k = if (cell >> (start - 1 - l)) & 1 != 0 {
             1
@@ -142,9 +141,11 @@ fn descend_batched<R: Real>(root: &Coefs<R>, (start, cell): (u32, u64)) -> Optio
         };
         cur = depth_child(&cur, k);
     }
-    let cur = cur.map(|w| b.fx(w));
-    b.commit()
-        .then(|| cur.map(|x| R::from_fx(x).unwrap_or(root[0])))
+    let mut out = *root;
+    for (o, w) in out.iter_mut().zip(cur) {
+        *o = b.value(w)?;
+    }
+    b.commit().then_some(out)
 }
 
 /// Put the pixel's root coefficients at level 0 of `scratch`, grown to `levels + 1`

@@ -506,14 +506,10 @@ impl<'a> RootSolver<'a> {
         scratch: &mut Scratch<R>,
         work: &mut RootWork,
     ) -> Option<R> {
-        let proto = spans.first()?.ta.as_fx();
-        if let Some(b) = proto
-            .filter(|&x| R::from_fx(x).is_some())
-            .and_then(Batch::open)
-        {
+        if let Some(b) = Batch::of(spans.first()?.ta) {
             let before = *work;
             let hit = WORDS.with_borrow_mut(|(scratch_w, spans_w)| {
-                let w = |x: R| b.word_of(x.as_fx());
+                let w = |x: R| b.word(x);
                 let v = |x: V3<R>| V3::new(w(x.x), w(x.y), w(x.z));
                 let ray_w = RayR {
                     origin: v(ray.origin),
@@ -527,9 +523,9 @@ impl<'a> RootSolver<'a> {
                 }));
                 self.solve_on(&ray_w, spans_w, scratch_w, work)
             });
-            let hit = hit.map(|h| b.fx(h));
-            if b.commit() {
-                return hit.and_then(R::from_fx);
+            let hit: Option<Option<R>> = hit.map(|h| b.value(h));
+            if !matches!(hit, Some(None)) && b.commit() {
+                return hit.flatten();
             }
             *work = before;
         }
