@@ -106,14 +106,9 @@ fn timing(c: &mut Criterion) {
     g.finish();
 }
 
-/// CPU time of the calling thread so far (Linux `/proc/thread-self/schedstat`; zero
-/// elsewhere).
+/// CPU time of the calling thread so far (zero where the platform does not tell it).
 fn thread_cpu() -> Duration {
-    std::fs::read_to_string("/proc/thread-self/schedstat")
-        .ok()
-        .and_then(|s| s.split_whitespace().next()?.parse().ok())
-        .map(Duration::from_nanos)
-        .unwrap_or_default()
+    convpipe::timing::thread_cpu().unwrap_or_default()
 }
 
 criterion_group!(benches, frames, timing);

@@ -56,9 +56,9 @@ fn live_lists_only_shrink_going_down() {
     for name in ["fig5.toml", "fig8.toml"] {
         let (tree, _) = work(&scene(name, 64));
         for l in 1..tree.levels {
-            let cols = tree.grid(l).0 as usize;
-            for (idx, t) in tree.tiles[l as usize].iter().enumerate() {
-                let (tx, ty) = ((idx % cols) as u32, (idx / cols) as u32);
+            let (cols, rows) = tree.grid(l);
+            for (tx, ty) in (0..rows).flat_map(|ty| (0..cols).map(move |tx| (tx, ty))) {
+                let t = tree.tile(l, tx, ty);
                 let parent = tree.tile(l - 1, tx / 2, ty / 2);
                 assert!(t.live <= parent.live, "{name}: level {l} tile {tx},{ty}");
                 let k = (ty % 2) * 2 + tx % 2;
@@ -85,8 +85,8 @@ fn work_tree_holds_the_image_not_the_padded_square() {
         assert_eq!((cols, rows), (100u32.div_ceil(side), 3u32.div_ceil(side)));
         assert_eq!(tree.tiles[l as usize].len(), (cols * rows) as usize);
         // Children outside the image are never computed, so never survive.
-        for (idx, t) in tree.tiles[l as usize].iter().enumerate() {
-            let (tx, ty) = ((idx % cols as usize) as u32, (idx / cols as usize) as u32);
+        for (tx, ty) in (0..rows).flat_map(|ty| (0..cols).map(move |tx| (tx, ty))) {
+            let t = tree.tile(l, tx, ty);
             for k in 0..4u32 {
                 let (cx, cy) = (2 * tx + k % 2, 2 * ty + k / 2);
                 if t.computed & (1 << k) != 0 {

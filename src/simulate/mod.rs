@@ -40,6 +40,8 @@ pub struct Simulation {
     pub cost: crate::cost::CostReport,
     /// Host time of the timing model alone, ms.
     pub timing_ms: f64,
+    /// CPU time of the timing model's thread, ms (0 where unknown).
+    pub timing_cpu_ms: f64,
     /// Host time of the whole simulation, ms.
     pub wall_ms: f64,
 }
@@ -63,6 +65,7 @@ pub fn simulate(
     let hwr = hw::render(scene, cfg, cfg_source, true)?;
     phase("timing model");
     let t0 = std::time::Instant::now();
+    let cpu0 = crate::timing::thread_cpu();
     let work = hwr.work.as_ref().expect("recorded");
     let has_pmu = hwr.units.iter().any(|u| u == "perturbation_max");
     let tcfg = cfg.timing();
@@ -74,9 +77,16 @@ pub fn simulate(
         .run()
         .map_err(|e| crate::Error::input(cfg_source, "", e.to_string()))?;
     let timing_ms = t0.elapsed().as_secs_f64() * 1e3;
+    let timing_cpu_ms = match (cpu0, crate::timing::thread_cpu()) {
+        (Some(a), Some(b)) => (b - a).as_secs_f64() * 1e3,
+        _ => 0.0,
+    };
     let pixels = scene.image.width as u64 * scene.image.height as u64;
     let mut timing = TimingReport::new(&run, &tcfg, pixels);
     timing.sim_cycles_per_s = run.cycles as f64 / (timing_ms / 1e3).max(1e-9);
+    if timing_cpu_ms > 0.0 {
+        timing.sim_cycles_per_cpu_s = run.cycles as f64 / (timing_cpu_ms / 1e3);
+    }
     if let (Some((path, _)), Some(v)) = (&opts.vcd, vcd) {
         let comment = format!(
             "scene {} config {}",
@@ -103,6 +113,7 @@ pub fn simulate(
         error,
         cost,
         timing_ms,
+        timing_cpu_ms,
         wall_ms: start.elapsed().as_secs_f64() * 1e3,
     })
 }
@@ -131,6 +142,7 @@ impl Simulation {
             "efficiency": t.efficiency,
             "contexts": t.contexts,
             "sim_cycles_per_s": t.sim_cycles_per_s,
+            "sim_cycles_per_cpu_s": t.sim_cycles_per_cpu_s,
             "units": units,
             "fifos": t.fifos,
             "error": self.error,
@@ -141,6 +153,7 @@ impl Simulation {
             "hw_stats": self.hw.stats,
             "wall_ms": self.wall_ms,
             "timing_ms": self.timing_ms,
+            "timing_cpu_ms": self.timing_cpu_ms,
             "config": self.config,
         })
     }
@@ -214,6 +227,14 @@ impl Simulation {
             t.sim_cycles_per_s / 1e6,
             t.cycles as f64 / (self.wall_ms / 1e3).max(1e-9) / 1e6
         );
+        // On a shared machine the wall time includes time the host gave to others.
+        if self.timing_cpu_ms > 0.0 {
+            s += &format!(
+                "timing model thread CPU {:.1} ms ({:.1} M simulated cycles per CPU second)\n",
+                self.timing_cpu_ms,
+                t.sim_cycles_per_cpu_s / 1e6
+            );
+        }
         s
     }
 

@@ -66,6 +66,16 @@ pub(super) fn render(s: &Simulation) -> String {
         format!("{:.0}", t.sim_cycles_per_s),
         "Simulated cycles per host second",
     );
+    line(
+        "host.timing_cpu_ms",
+        format!("{:.1}", s.timing_cpu_ms),
+        "CPU time of the timing model's thread (ms; 0: unknown)",
+    );
+    line(
+        "host.sim_cycles_per_cpu_s",
+        format!("{:.0}", t.sim_cycles_per_cpu_s),
+        "Simulated cycles per CPU second of the timing model's thread",
+    );
     for (name, u) in &t.units {
         let p = format!("unit.{name}");
         line(&format!("{p}.items"), u.items.to_string(), "Items accepted");

@@ -44,8 +44,11 @@ pub struct TimingReport {
     pub contexts: u32,
     pub units: BTreeMap<String, UnitReport>,
     pub fifos: BTreeMap<String, FifoReport>,
-    /// Simulated cycles per second of host time (filled by the caller).
+    /// Simulated cycles per second of host (wall) time (filled by the caller).
     pub sim_cycles_per_s: f64,
+    /// Simulated cycles per second of the timing model's thread CPU time (filled by the
+    /// caller; 0 where the platform does not tell it, see [`super::thread_cpu`]).
+    pub sim_cycles_per_cpu_s: f64,
 }
 
 impl TimingReport {
@@ -102,6 +105,7 @@ impl TimingReport {
             units,
             fifos,
             sim_cycles_per_s: 0.0,
+            sim_cycles_per_cpu_s: 0.0,
         }
     }
 }

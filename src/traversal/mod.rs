@@ -209,6 +209,12 @@ pub struct PixelWork {
 /// model so the timing model can schedule it without recomputing it. Only tiles and
 /// pixels that intersect the image are stored (the traversal never visits the padding of
 /// the square quadtree), so its size follows the image, not the padded square.
+///
+/// Each level's records are stored in blocks of [`WORK_BLOCK`]² (see
+/// [`WorkTree::tile_index`]), not row by row: the timing model reads them in quadtree
+/// order, eight contexts at a time, and a row-major grid put every 2×2 quad on two rows
+/// a whole image row apart (a cache miss per record at 512², most of the replay's time
+/// on fig5).
 #[derive(Clone, Debug, Default)]
 pub struct WorkTree {
     /// Quadtree levels to the pixel.
@@ -216,11 +222,26 @@ pub struct WorkTree {
     /// Image size.
     pub width: u32,
     pub height: u32,
-    /// Per level `l < levels`, the tiles that intersect the image, row-major over the
+    /// Per level `l < levels`, the tiles that intersect the image, in blocks over the
     /// level's grid ([`WorkTree::grid`], [`WorkTree::tile_index`]).
     pub tiles: Vec<Vec<TileWork>>,
-    /// `width · height` pixels, row-major ([`WorkTree::pixel_index`]).
+    /// `width · height` pixels, in blocks ([`WorkTree::pixel_index`]).
     pub pixels: Vec<PixelWork>,
+}
+
+/// Side of the blocks a [`WorkTree`] level is stored in (a power of two).
+pub const WORK_BLOCK: u32 = 8;
+
+/// Index of `(x, y)` in a `cols × rows` grid stored in bands of [`WORK_BLOCK`] rows, each
+/// band in blocks of [`WORK_BLOCK`] columns, each block row-major: a bijection onto
+/// `0 .. cols · rows` that keeps every block's records together.
+#[inline]
+fn block_index(x: u32, y: u32, cols: u32, rows: u32) -> usize {
+    let (b, m) = (WORK_BLOCK, WORK_BLOCK - 1);
+    let (y0, x0) = ((y & !m) as usize, (x & !m) as usize);
+    let band = (rows - (y & !m)).min(b) as usize;
+    let width = (cols - (x & !m)).min(b) as usize;
+    y0 * cols as usize + x0 * band + (y & m) as usize * width + (x & m) as usize
 }
 
 impl WorkTree {
@@ -253,10 +274,14 @@ impl WorkTree {
         )
     }
 
-    /// Index in `tiles[level]` of tile `(tx, ty)`, which must intersect the image.
+    /// Index in `tiles[level]` of tile `(tx, ty)`, which must intersect the image: the
+    /// level's grid in bands of [`WORK_BLOCK`] rows, each band in blocks of
+    /// [`WORK_BLOCK`] columns, each block row-major (the last band and block of a row
+    /// are narrower, so the indices are exactly `0 .. cols · rows`).
     #[inline]
     pub fn tile_index(&self, level: u32, tx: u32, ty: u32) -> usize {
-        ty as usize * self.grid(level).0 as usize + tx as usize
+        let (cols, rows) = self.grid(level);
+        block_index(tx, ty, cols, rows)
     }
 
     /// The work of tile `(tx, ty)` at `level`.
@@ -265,10 +290,10 @@ impl WorkTree {
         &self.tiles[level as usize][self.tile_index(level, tx, ty)]
     }
 
-    /// Index in `pixels` of pixel `(x, y)`.
+    /// Index in `pixels` of pixel `(x, y)`, in the blocks of [`WorkTree::tile_index`].
     #[inline]
     pub fn pixel_index(&self, x: u32, y: u32) -> usize {
-        y as usize * self.width as usize + x as usize
+        block_index(x, y, self.width, self.height)
     }
 
     /// The work of pixel `(x, y)`.
@@ -400,11 +425,10 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
                         t.tiles[l as usize][i] = work;
                     }
                     if let Some(pw) = b.pixel_work {
-                        for dy in 0..b.h {
-                            let i = t.pixel_index(b.x0, b.y0 + dy);
-                            let row = (dy * b.w) as usize;
-                            t.pixels[i..i + b.w as usize]
-                                .copy_from_slice(&pw[row..row + b.w as usize]);
+                        for (k, &p) in pw.iter().enumerate() {
+                            let (dx, dy) = (k as u32 % b.w, k as u32 / b.w);
+                            let i = t.pixel_index(b.x0 + dx, b.y0 + dy);
+                            t.pixels[i] = p;
                         }
                     }
                 }
@@ -909,6 +933,37 @@ fn mark_culled(frame: &mut Frame, x0: u32, y0: u32, side: u32, level: u32) {
     for y in y0..(y0 + side).min(frame.height) {
         for x in x0..(x0 + side).min(frame.width) {
             frame.at_mut(x, y).cost.tiles = level;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn work_blocks_index_every_record_once() {
+        for (cols, rows) in [
+            (1, 1),
+            (3, 100),
+            (100, 3),
+            (8, 8),
+            (17, 9),
+            (64, 64),
+            (1000, 3),
+        ] {
+            let mut seen = vec![false; (cols * rows) as usize];
+            for y in 0..rows {
+                for x in 0..cols {
+                    let i = block_index(x, y, cols, rows);
+                    assert!(!seen[i], "{cols}×{rows}: ({x}, {y}) -> {i} twice");
+                    seen[i] = true;
+                    // A block's records are together: its first is within a block's reach.
+                    let first =
+                        block_index(x & !(WORK_BLOCK - 1), y & !(WORK_BLOCK - 1), cols, rows);
+                    assert!(i - first < (WORK_BLOCK * WORK_BLOCK) as usize);
+                }
+            }
         }
     }
 }
