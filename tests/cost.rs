@@ -114,3 +114,33 @@ fn simulate_reports_the_cost() {
     assert_eq!(json["cost"]["total"].as_f64(), Some(sim.cost.total));
     assert!(sim.summary().contains("cost:"));
 }
+
+#[test]
+fn simulate_reports_the_timing_models_wall_and_cpu_time() {
+    let scene = Scene::load(&root().join("scenes/fig5.toml"))
+        .unwrap()
+        .with_size(64, 64);
+    let sim = simulate(
+        &scene,
+        &HwConfig::default_config(),
+        Path::new("hw_model/default.toml"),
+        &SimulateOptions::default(),
+    )
+    .unwrap();
+    let json = sim.report_json();
+    let cycles = json["cycles"].as_f64().unwrap();
+    let (wall, cpu) = (sim.timing_ms, sim.timing_cpu_ms);
+    assert!(wall > 0.0);
+    let rate = |key: &str| json[key].as_f64().unwrap();
+    assert!(
+        (rate("sim_cycles_per_s") - cycles / (wall / 1e3)).abs() <= 1e-6 * rate("sim_cycles_per_s")
+    );
+    if cfg!(target_os = "linux") {
+        // One thread's CPU time within an interval is at most the interval.
+        assert!(cpu > 0.0 && cpu <= wall, "cpu {cpu} ms, wall {wall} ms");
+        let per_cpu = rate("sim_cycles_per_cpu_s");
+        assert!((per_cpu - cycles / (cpu / 1e3)).abs() <= 1e-6 * per_cpu);
+        assert!(sim.summary().contains("M simulated cycles per CPU second"));
+        assert!(sim.stats_txt().contains("host.sim_cycles_per_cpu_s"));
+    }
+}

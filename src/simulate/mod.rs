@@ -76,8 +76,10 @@ pub fn simulate(
     let (run, vcd) = machine
         .run()
         .map_err(|e| crate::Error::input(cfg_source, "", e.to_string()))?;
+    // The CPU interval inside the wall one.
+    let cpu1 = crate::timing::thread_cpu();
     let timing_ms = t0.elapsed().as_secs_f64() * 1e3;
-    let timing_cpu_ms = match (cpu0, crate::timing::thread_cpu()) {
+    let timing_cpu_ms = match (cpu0, cpu1) {
         (Some(a), Some(b)) => (b - a).as_secs_f64() * 1e3,
         _ => 0.0,
     };

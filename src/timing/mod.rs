@@ -13,13 +13,25 @@ pub use config::{FifoDepths, TimingConfig, UnitTiming, UnitsTiming};
 pub use report::TimingReport;
 pub use sim::{Machine, Run, SimError};
 
-/// CPU time the calling thread has run so far (Linux `/proc/thread-self/schedstat`;
-/// `None` elsewhere). The timing model runs on one thread, and on a shared virtual
-/// machine its wall time also counts the time the host ran someone else (steal): its
-/// CPU time is the host time the simulation itself took.
+/// CPU time the calling thread has run so far (`CLOCK_THREAD_CPUTIME_ID`; `None` where
+/// the platform has no such clock). The timing model runs on one thread, and on a shared
+/// virtual machine its wall time also counts the time the host ran someone else
+/// (steal): its CPU time is the host time the simulation itself took. (Linux's
+/// `/proc/thread-self/schedstat` lags a running thread by up to a scheduler tick, 4 ms
+/// here: too coarse for a 10 ms replay.)
+#[cfg(unix)]
 pub fn thread_cpu() -> Option<std::time::Duration> {
-    std::fs::read_to_string("/proc/thread-self/schedstat")
-        .ok()
-        .and_then(|s| s.split_whitespace().next()?.parse().ok())
-        .map(std::time::Duration::from_nanos)
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: `ts` is a valid timespec that the call only writes.
+    let ok = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) } == 0;
+    ok.then(|| std::time::Duration::new(ts.tv_sec as u64, ts.tv_nsec as u32))
+}
+
+/// See the Unix version: no thread CPU clock here.
+#[cfg(not(unix))]
+pub fn thread_cpu() -> Option<std::time::Duration> {
+    None
 }
