@@ -671,6 +671,7 @@ impl<'w> Machine<'w> {
 
     /// One context issues its next tile; an idle context first steals the oldest tile of
     /// another context's stack.
+    #[inline(always)]
     fn dispatch(&mut self, c: u64) {
         let n = self.contexts.len();
         let rr = self.rr;
@@ -790,6 +791,7 @@ impl<'w> Machine<'w> {
 /// children into `out` (false, with `set.next` at the first one not delivered, when `out`
 /// is full), surviving tile children onto their context's stack.
 #[allow(clippy::too_many_arguments)]
+#[inline(always)]
 fn deliver_set(
     levels: u32,
     set: &mut Item,
