@@ -213,8 +213,8 @@ pub struct PixelWork {
 /// Each level's records are stored in blocks of [`WORK_BLOCK`]² (see
 /// [`WorkTree::tile_index`]), not row by row: the timing model reads them in quadtree
 /// order, eight contexts at a time, and a row-major grid put every 2×2 quad on two rows
-/// a whole image row apart (a cache miss per record at 512², most of the replay's time
-/// on fig5).
+/// a whole image row apart (a cache miss per record at 512²: the replay's two costliest
+/// instructions on fig5).
 #[derive(Clone, Debug, Default)]
 pub struct WorkTree {
     /// Quadtree levels to the pixel.
