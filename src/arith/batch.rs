@@ -99,16 +99,10 @@ fn with<T>(f: impl FnOnce(&mut State) -> T) -> T {
 }
 
 impl State {
-    /// `seen_lo`/`seen_len` from `min`/`max` (empty also when they span all 2^64 words,
-    /// which only costs speed).
+    /// `seen_lo`/`seen_len` from `min`/`max` ([`stats::seen_range`]).
     #[inline]
     fn reseen(&mut self) {
-        if self.min <= self.max {
-            self.seen_lo = self.min;
-            self.seen_len = (self.max.wrapping_sub(self.min) as u64).wrapping_add(1);
-        } else {
-            self.seen_len = 0;
-        }
+        (self.seen_lo, self.seen_len) = stats::seen_range(self.min, self.max);
     }
 
     /// A result `q` of class `class`: counted, and the extremes widened if it lies

@@ -63,21 +63,27 @@ const EMPTY: Counter = Counter {
     max: i128::MIN,
 };
 
+/// `min..=max` as one unsigned range check `lo + [0, len)`: `x` lies inside exactly when
+/// `x.wrapping_sub(lo) as u64 < len`. Empty (`len` 0) when `min > max` (nothing seen),
+/// and also when the range is all 2^64 words, which only costs speed.
+#[inline]
+pub(super) fn seen_range(min: i64, max: i64) -> (i64, u64) {
+    if min <= max {
+        (min, (max.wrapping_sub(min) as u64).wrapping_add(1))
+    } else {
+        (min, 0)
+    }
+}
+
 impl Counter {
     fn total_ops(&self) -> u64 {
         self.ops.iter().sum()
     }
 
-    /// `seen_lo`/`seen_len` from `fit_min`/`fit_max` (empty when nothing fitted; also when
-    /// the range is all 2^64 values of a 64-bit word, which only costs speed).
+    /// `seen_lo`/`seen_len` from `fit_min`/`fit_max` (see [`seen_range`]).
     #[inline]
     fn reseen(&mut self) {
-        if self.fit_min <= self.fit_max {
-            self.seen_lo = self.fit_min;
-            self.seen_len = (self.fit_max.wrapping_sub(self.fit_min) as u64).wrapping_add(1);
-        } else {
-            self.seen_len = 0;
-        }
+        (self.seen_lo, self.seen_len) = seen_range(self.fit_min, self.fit_max);
     }
 
     /// The smallest and largest result over both kinds of record.

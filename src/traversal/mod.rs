@@ -425,10 +425,11 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
                         t.tiles[l as usize][i] = work;
                     }
                     if let Some(pw) = b.pixel_work {
-                        for (k, &p) in pw.iter().enumerate() {
-                            let (dx, dy) = (k as u32 % b.w, k as u32 / b.w);
-                            let i = t.pixel_index(b.x0 + dx, b.y0 + dy);
-                            t.pixels[i] = p;
+                        for (dy, row) in pw.chunks(b.w as usize).enumerate() {
+                            for (dx, &p) in row.iter().enumerate() {
+                                let i = t.pixel_index(b.x0 + dx as u32, b.y0 + dy as u32);
+                                t.pixels[i] = p;
+                            }
                         }
                     }
                 }
@@ -486,14 +487,17 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
         work: &mut TileWork,
         k: usize,
     ) {
-        child.live.clear();
-        child.coefs.clear();
         c.tiles_visited += 1;
         work.computed |= 1 << k;
         work.live = parent.live.len() as u32;
+        child.live.clear();
+        child.coefs.clear();
         let batched =
             self.batch_children && self.child_batched(parent, child, (i, j), rect, c, work);
         if !batched {
+            // A batch that fell back may have kept some survivors: the units start over.
+            child.live.clear();
+            child.coefs.clear();
             self.child_units(parent, child, (i, j), rect, c, work);
         }
         if child.live.is_empty() {
@@ -504,7 +508,8 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
     }
 
     /// [`Traversal::child`]'s units one operation at a time: the coefficient transformer,
-    /// perturbation max unit and envelope tester on every live shell of `parent`.
+    /// perturbation max unit and envelope tester on every live shell of `parent`, into an
+    /// empty `child`.
     fn child_units(
         &self,
         parent: &Tile<R>,
@@ -515,8 +520,6 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
         work: &mut TileWork,
     ) {
         let test = self.opts.envelope;
-        child.live.clear();
-        child.coefs.clear();
         for &(s, mask, off) in &parent.live {
             let shell = &self.setup.shells[s as usize];
             if extent_culls(shell, rect) {
