@@ -150,15 +150,29 @@ pub struct RenderStats {
 /// Shade a hit: Lambert plus ambient from the scene's light, colour blended by the
 /// primitives' field contributions `(index, f_i)` at the hit point.
 pub fn shade(scene: &crate::scene::Scene, normal: DVec3, weights: &[(usize, f64)]) -> [f32; 3] {
-    let mut rgb = [0.0f64; 3];
-    let mut total = 0.0;
-    for &(i, f) in weights {
-        let f = f.max(0.0);
-        let c = scene.primitives[i].material.color;
-        for k in 0..3 {
-            rgb[k] += f * c[k];
+    let blend = |scale: &dyn Fn(f64) -> f64| {
+        let mut rgb = [0.0f64; 3];
+        let mut total = 0.0;
+        for &(i, f) in weights {
+            let f = scale(f.max(0.0));
+            let c = scene.primitives[i].material.color;
+            for k in 0..3 {
+                rgb[k] += f * c[k];
+            }
+            total += f;
         }
-        total += f;
+        (rgb, total)
+    };
+    let (mut rgb, mut total) = blend(&|f| f);
+    if !total.is_finite() {
+        // A contribution so large the sum overflowed (an extreme scene's closed form can
+        // reach `inf`): blend relative to the largest, an infinite one outweighing the rest.
+        let m = weights.iter().fold(0.0f64, |m, &(_, f)| m.max(f));
+        (rgb, total) = if m.is_finite() {
+            blend(&|f| f / m)
+        } else {
+            blend(&|f| f64::from(u8::from(f == f64::INFINITY)))
+        };
     }
     if total > 0.0 {
         rgb = rgb.map(|c| c / total);
@@ -169,4 +183,24 @@ pub fn shade(scene: &crate::scene::Scene, normal: DVec3, weights: &[(usize, f64)
     let lambert = normal.dot(l.direction).max(0.0);
     let k = l.ambient + (1.0 - l.ambient) * lambert;
     rgb.map(|c| (c * k).clamp(0.0, 1.0) as f32)
+}
+
+#[cfg(test)]
+mod shade_tests {
+    use super::*;
+
+    #[test]
+    fn overflowing_contributions_still_shade_a_colour() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/fig8.toml");
+        let scene = crate::scene::Scene::load(&path).unwrap();
+        let n = scene.light.direction;
+        let alone = |i| shade(&scene, n, &[(i, 1.0)]);
+        // An infinite contribution outweighs every finite one.
+        assert_eq!(shade(&scene, n, &[(1, f64::INFINITY), (2, 5.0)]), alone(1));
+        // Finite contributions whose sum overflows blend as their ratios say.
+        let big = shade(&scene, n, &[(1, f64::MAX), (2, f64::MAX)]);
+        let small = shade(&scene, n, &[(1, 1.0), (2, 1.0)]);
+        assert_eq!(big, small);
+        assert!(big.iter().all(|c| (0.0..=1.0).contains(c)));
+    }
 }
