@@ -13,7 +13,7 @@
 use convpipe::hw::{self, HwConfig};
 use convpipe::scene::Scene;
 use convpipe::timing::Machine;
-use convpipe::{golden, shell};
+use convpipe::{golden, pipeline, shell};
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use std::path::Path;
@@ -27,10 +27,10 @@ fn load(name: &str) -> Scene {
 }
 
 fn frames(c: &mut Criterion) {
-    let opts = golden::Options::default();
-    let coherent = golden::Options {
+    let opts = pipeline::Options::default();
+    let coherent = pipeline::Options {
         depth_tile_levels: 2,
-        ..golden::Options::default()
+        ..pipeline::Options::default()
     };
     let cfg = HwConfig::default_config();
     let cfg_path = Path::new("hw_model/default.toml");
@@ -83,7 +83,7 @@ fn timing(c: &mut Criterion) {
         let scene = load(file).with_size(n, n);
         let r = hw::render(&scene, &cfg, cfg_path, true).expect("renders");
         let work = r.work.expect("recorded");
-        let pmu = r.units.iter().any(|u| u == "perturbation_max");
+        let pmu = hw::has_pmu(&r.units);
         let (run, _) = Machine::new(&work, &tcfg, pmu).run().expect("no deadlock");
         eprintln!("timing/{name}/{n}: {} simulated cycles", run.cycles);
         // This thread's CPU time, not wall time: the machine is shared. `ticked` is the

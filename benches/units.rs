@@ -13,8 +13,8 @@ use convpipe::arith::batch::Batch;
 use convpipe::arith::fixed::Fx;
 use convpipe::arith::{Real, V3};
 use convpipe::field::Kind;
-use convpipe::golden::EnvelopeTest;
 use convpipe::hw::{self, HwConfig};
+use convpipe::pipeline::EnvelopeTest;
 use convpipe::scene::Scene;
 use convpipe::traversal::Setup;
 use convpipe::units::field_bound::Bound;
@@ -32,7 +32,7 @@ fn fig8() -> Scene {
 }
 
 /// The hardware datapaths of the default configuration.
-fn fx() -> convpipe::traversal::Datapaths<Fx> {
+fn fx() -> convpipe::pipeline::Datapaths<Fx> {
     hw::datapaths(
         &HwConfig::default_config(),
         Path::new("hw_model/default.toml"),

@@ -11,6 +11,7 @@
 
 use crate::arith::format::Format;
 use crate::hw::HwConfig;
+use crate::pipeline::{FunctionUnit, Instance, LinkId};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -138,7 +139,7 @@ pub struct CostReport {
 }
 
 /// [`estimate_with`] the bundled constants.
-pub fn estimate(cfg: &HwConfig, units: &[String]) -> CostReport {
+pub fn estimate(cfg: &HwConfig, units: &[Instance]) -> CostReport {
     estimate_with(&CostModel::bundled(), cfg, units)
 }
 
@@ -149,65 +150,47 @@ fn width_of(cfg: &HwConfig, d: DatapathName) -> Format {
     }
 }
 
-/// Price the instantiated `units` (as [`crate::hw::instantiated_units`] names them) of `cfg`.
-pub fn estimate_with(model: &CostModel, cfg: &HwConfig, units: &[String]) -> CostReport {
+/// Price the instantiated `units` (as [`crate::hw::instantiated_units`] gives them) of
+/// `cfg`.
+pub fn estimate_with(model: &CostModel, cfg: &HwConfig, units: &[Instance]) -> CostReport {
     let w = &model.weights;
     let mut per_unit = Vec::new();
     let mut unpriced = Vec::new();
-    let top_timing = |name: &str| {
-        let u = &cfg.units;
-        match name {
-            "coefficient_transformer" => Some(u.coefficient_transformer),
-            "perturbation_max" => Some(u.perturbation_max),
-            "envelope_tester" => Some(u.envelope_tester),
-            "binary_depth" => Some(u.binary_depth),
-            "root_solver" => Some(u.root_solver),
-            _ => None,
-        }
-    };
-    for name in units {
-        let parent = name.split('.').next().unwrap_or(name);
-        let Some(t) = top_timing(parent) else {
-            unpriced.push(name.clone());
-            continue;
-        };
-        let is_top = parent == name;
+    for &inst in units {
+        let name = inst.name();
+        let t = cfg.units.get(inst.unit());
         if let Some(r) = model.unit.get(name.as_str()) {
             let bits = width_of(cfg, r.datapath).bits as f64;
             let logic = r.adders as f64 * bits * w.adder_bit
                 + r.multipliers as f64 * bits * bits * w.multiplier_bit;
-            let stages = if is_top { t.latency.max(1) as f64 } else { 1.0 };
+            let stages = if matches!(inst, Instance::Unit(_)) {
+                t.latency.max(1) as f64
+            } else {
+                1.0
+            };
             let storage = r.stage_words as f64 * bits * stages * w.register_bit;
-            per_unit.push(priced(name, t.lanes, bits, logic, storage));
-        } else if let Some(fu) = name
-            .strip_prefix("root_solver.")
-            .and_then(|f| model.function_unit.get(f).map(|r| (f, r)))
+            per_unit.push(priced(&name, t.lanes, bits, logic, storage));
+        } else if let Instance::Function(f) = inst
+            && let Some(r) = model.function_unit.get(f.name())
         {
-            let (logic, storage, bits) = function_unit(w, cfg, fu.0, fu.1);
-            per_unit.push(priced(name, t.lanes, bits, logic, storage));
+            let (logic, storage, bits) = function_unit(w, cfg, f, r);
+            per_unit.push(priced(&name, t.lanes, bits, logic, storage));
         } else {
-            unpriced.push(name.clone());
+            unpriced.push(name);
         }
     }
-    let has_pmu = units.iter().any(|u| u == "perturbation_max");
-    let f = &cfg.fifos;
-    for (name, depth) in [
-        ("ctx_to_ct", f.ctx_to_ct),
-        ("ct_to_pmu", f.ct_to_pmu),
-        ("pmu_to_et", f.pmu_to_et),
-        ("et_to_bdu", f.et_to_bdu),
-        ("bdu_to_rs", f.bdu_to_rs),
-        ("rs_to_fb", f.rs_to_fb),
-    ] {
-        if name == "pmu_to_et" && !has_pmu {
+    let has_pmu = crate::hw::has_pmu(units);
+    for link in LinkId::ALL {
+        if !link.exists(has_pmu) {
             continue;
         }
+        let name = link.name();
         let Some(s) = model.fifo.get(name) else {
             unpriced.push(format!("fifo.{name}"));
             continue;
         };
         let bits = width_of(cfg, s.datapath).bits as f64;
-        let storage = depth as f64 * s.words as f64 * bits * w.fifo_bit;
+        let storage = cfg.fifos.get(link) as f64 * s.words as f64 * bits * w.fifo_bit;
         per_unit.push(priced(&format!("fifo.{name}"), 1, bits, 0.0, storage));
     }
     let c = &model.contexts;
@@ -237,28 +220,27 @@ fn priced(name: &str, lanes: u32, bits: f64, logic: f64, storage: f64) -> UnitCo
 fn function_unit(
     w: &Weights,
     cfg: &HwConfig,
-    which: &str,
+    which: FunctionUnit,
     r: &FunctionUnitRecipe,
 ) -> (f64, f64, f64) {
     let fu = &cfg.function_units;
     let input = cfg.formats.field.bits as f64;
     let (iterations, table_bits, out) = match which {
-        "recip" => {
+        FunctionUnit::Recip => {
             let tb = fu.recip.table_bits as u32;
             let rom = (1u64 << tb) as f64 * (tb + 5) as f64;
             (fu.recip.iterations as u32, rom, fu.recip.out)
         }
-        "sqrt" => {
+        FunctionUnit::Sqrt => {
             let tb = fu.sqrt.table_bits as u32;
             let rom = 0.75 * (1u64 << tb) as f64 * (tb + 5) as f64;
             (fu.sqrt.iterations as u32, rom, fu.sqrt.out)
         }
-        "atan2" => {
+        FunctionUnit::Atan2 => {
             let it = fu.atan2.iterations as u32;
             let out_bits = fu.atan2.out.unwrap_or(cfg.formats.field).bits as f64;
             (it, it as f64 * out_bits, fu.atan2.out)
         }
-        _ => (0, 0.0, None),
     };
     let out = out.unwrap_or(cfg.formats.field).bits as f64;
     let adders = (r.adders + r.adders_per_iteration * iterations) as f64;
@@ -271,24 +253,13 @@ fn function_unit(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::pipeline::UnitId;
 
-    fn all_units() -> Vec<String> {
-        let mut v: Vec<String> = [
-            "coefficient_transformer",
-            "perturbation_max",
-            "envelope_tester",
-            "binary_depth",
-            "root_solver",
-        ]
-        .map(String::from)
-        .to_vec();
-        for k in ["point", "segment", "arc", "triangle", "plane"] {
-            v.push(format!("root_solver.field.{k}"));
-        }
-        v.push("root_solver.polynomial".into());
-        for f in ["recip", "sqrt", "atan2"] {
-            v.push(format!("root_solver.{f}"));
-        }
+    fn all_units() -> Vec<Instance> {
+        let mut v: Vec<Instance> = UnitId::ALL.map(Instance::Unit).to_vec();
+        v.extend(crate::field::Kind::ALL.map(Instance::Field));
+        v.push(Instance::Polynomial);
+        v.extend(FunctionUnit::ALL.map(Instance::Function));
         v
     }
 
@@ -305,9 +276,12 @@ mod tests {
     fn only_instantiated_units_count() {
         let cfg = HwConfig::default_config();
         let all = estimate(&cfg, &all_units());
-        let some: Vec<String> = all_units()
+        let some: Vec<Instance> = all_units()
             .into_iter()
-            .filter(|u| u != "perturbation_max" && u != "root_solver.field.triangle")
+            .filter(|u| {
+                *u != Instance::Unit(UnitId::PerturbationMax)
+                    && *u != Instance::Field(crate::field::Kind::Triangle)
+            })
             .collect();
         let fewer = estimate(&cfg, &some);
         assert!(fewer.total < all.total);
@@ -343,8 +317,8 @@ mod tests {
     fn multipliers_scale_with_the_product_of_widths() {
         let mut cfg = HwConfig::default_config();
         let units = vec![
-            "root_solver".to_string(),
-            "root_solver.field.plane".to_string(),
+            Instance::Unit(UnitId::RootSolver),
+            Instance::Field(crate::field::Kind::Plane),
         ];
         let plane = |c: &HwConfig| {
             estimate(c, &units)

@@ -1,50 +1,9 @@
 //! The float golden model: the five units in `f64`, driven by [`crate::traversal`].
 
 use crate::frame::{Frame, RenderStats};
+use crate::pipeline::{Datapaths, Options};
 use crate::scene::Scene;
-use crate::traversal::{Datapaths, Setup, Traversal};
-
-pub use crate::units::root_solver::Options as RootOptions;
-
-/// Which envelope test the envelope tester and binary-depth unit use (ALGORITHM.md §3.3).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum EnvelopeTest {
-    /// The paper's eq. (10)–(11): `|Aii|` in the bound.
-    Paper,
-    /// Sign-aware: a square term adds only `max(0, Aii)` to the upper bound.
-    #[default]
-    Tight,
-}
-
-/// Algorithm parameters shared by the golden and hardware models.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Options {
-    pub envelope: EnvelopeTest,
-    /// Binary-depth levels per pixel.
-    pub depth_levels: u32,
-    /// Root solver parameters.
-    pub root: RootOptions,
-    /// Block floating point per shell after each step (see
-    /// [`crate::units::coefficient_transformer::renormalize`]).
-    pub renormalize: bool,
-    /// Depth coherence: each quadtree tile this many levels above the pixel (2: 4×4
-    /// pixels) searches the depth tree once for its whole box, and its pixels search only
-    /// below that interval (0: every pixel searches alone, the paper's scheme).
-    pub depth_tile_levels: u32,
-}
-
-impl Default for Options {
-    fn default() -> Self {
-        Self {
-            envelope: EnvelopeTest::Tight,
-            depth_levels: 12,
-            root: RootOptions::default(),
-            renormalize: false,
-            depth_tile_levels: 2,
-        }
-    }
-}
+use crate::traversal::{Setup, Traversal};
 
 /// Render `scene` at its image size with the golden model.
 pub fn render(scene: &Scene, opts: &Options) -> Result<(Frame, RenderStats), crate::Error> {

@@ -29,6 +29,7 @@ pub mod frame;
 pub mod golden;
 pub mod hw;
 pub mod io;
+pub mod pipeline;
 pub mod reference;
 pub mod report;
 pub mod scene;

@@ -3,7 +3,8 @@
 //! `simulate` reports it.
 
 use convpipe::cost::{CostModel, estimate};
-use convpipe::hw::{HwConfig, instantiated_units};
+use convpipe::hw::{HwConfig, has_pmu, instantiated_units};
+use convpipe::pipeline::Instance;
 use convpipe::scene::Scene;
 use convpipe::simulate::{SimulateOptions, simulate};
 use std::path::{Path, PathBuf};
@@ -12,7 +13,7 @@ fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
-fn units_of(scene: &str) -> Vec<String> {
+fn units_of(scene: &str) -> Vec<Instance> {
     let s = Scene::load(&root().join("scenes").join(scene)).unwrap();
     instantiated_units(&s, &convpipe::shell::scene_shells(&s))
 }
@@ -36,15 +37,16 @@ fn only_the_units_a_scene_needs_are_priced() {
         assert!(r.unpriced.is_empty(), "{:?}", r.unpriced);
         for u in &r.per_unit {
             assert!(
-                units.contains(&u.name) || u.name.starts_with("fifo.") || u.name == "contexts",
+                units.iter().any(|i| i.name() == u.name)
+                    || u.name.starts_with("fifo.")
+                    || u.name == "contexts",
                 "{} priced but not instantiated",
                 u.name
             );
         }
-        let has_pmu = units.iter().any(|u| u == "perturbation_max");
         assert_eq!(
             r.per_unit.iter().any(|u| u.name == "fifo.pmu_to_et"),
-            has_pmu
+            has_pmu(units)
         );
     }
     // Points only: no segment, arc or triangle field units, no sqrt or atan2: cheaper

@@ -4,7 +4,7 @@
 //! culls every box the paper's does.
 
 use convpipe::arith::V3;
-use convpipe::golden::EnvelopeTest;
+use convpipe::pipeline::EnvelopeTest;
 use convpipe::units::perturbation_max::{self, Tree};
 use convpipe::units::{Coefs, coefficient_transformer as ct, envelope_tester as et};
 use proptest::prelude::*;

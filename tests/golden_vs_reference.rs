@@ -18,7 +18,7 @@ fn check(name: &str, size: u32, max_coverage: f64) {
         .join("scenes")
         .join(name);
     let scene = Scene::load(&path).unwrap().with_size(size, size);
-    let (g, _) = convpipe::golden::render(&scene, &convpipe::golden::Options::default()).unwrap();
+    let (g, _) = convpipe::golden::render(&scene, &convpipe::pipeline::Options::default()).unwrap();
     let (r, _) = convpipe::reference::render(&scene);
     let range = scene.camera.far - scene.camera.near;
     let c = compare(&r, &g, range);

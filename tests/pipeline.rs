@@ -3,9 +3,10 @@
 //! changes a pixel, no deadlock, cycle counts that respond to lanes and contexts, and
 //! waveforms that agree with the counters.
 
+use convpipe::pipeline::{Datapaths, WorkTree};
 use convpipe::scene::Scene;
 use convpipe::timing::{FifoDepths, Machine, TimingConfig, TimingReport};
-use convpipe::traversal::{Datapaths, Setup, Traversal, WorkTree};
+use convpipe::traversal::{Setup, Traversal};
 use std::path::Path;
 
 fn scene(name: &str, size: u32) -> Scene {
@@ -18,7 +19,7 @@ fn scene(name: &str, size: u32) -> Scene {
 fn work(scene: &Scene) -> (WorkTree, bool) {
     let shells = convpipe::shell::scene_shells(scene);
     let setup = Setup::new(scene, &shells).unwrap();
-    let opts = convpipe::golden::Options::default();
+    let opts = convpipe::pipeline::Options::default();
     let dp = Datapaths {
         coef: 0.0,
         pert: 0.0,
@@ -41,14 +42,14 @@ fn run(tree: &WorkTree, pmu: bool, cfg: &TimingConfig) -> TimingReport {
 
 #[test]
 fn perturbation_max_unit_runs_only_for_perturbations() {
-    let opts = convpipe::golden::Options::default();
+    let opts = convpipe::pipeline::Options::default();
     let (_, plain) = convpipe::golden::render(&scene("fig1.toml", 32), &opts).unwrap();
     assert_eq!(plain.extra["pmu_runs"], 0);
     let (_, perturbed) = convpipe::golden::render(&scene("fig5.toml", 32), &opts).unwrap();
     assert!(perturbed.extra["pmu_runs"] > 0);
     let fig1 = scene("fig1.toml", 32);
     let units = convpipe::hw::instantiated_units(&fig1, &convpipe::shell::scene_shells(&fig1));
-    assert!(!units.iter().any(|u| u == "perturbation_max"));
+    assert!(!convpipe::hw::has_pmu(&units));
 }
 
 #[test]
@@ -226,6 +227,11 @@ fn vcd_parses_and_matches_the_counters() {
     if level {
         high += run.cycles - last_t;
     }
-    let rs = run.units.iter().find(|u| u.0 == "root_solver").unwrap().2;
+    let rs = run
+        .units
+        .iter()
+        .find(|u| u.0 == convpipe::pipeline::UnitId::RootSolver)
+        .unwrap()
+        .2;
     assert_eq!(high, rs.busy);
 }

@@ -434,7 +434,8 @@ fn tiles_restrict_the_walk_and_writing_is_atomic() {
 /// (`depth.tile_levels = 2`).
 #[test]
 fn root_solver_vectors_match_the_hardware_render() {
-    use convpipe::vectors::{Options, Unit, generate};
+    use convpipe::pipeline::UnitId;
+    use convpipe::vectors::{Options, generate};
     let dir = temp_dir("agree");
     let mid = dir.join("mid.toml");
     std::fs::write(&mid, MID_DEPTH).unwrap();
@@ -479,7 +480,7 @@ fn root_solver_vectors_match_the_hardware_render() {
             .unwrap()
             .with_size(48, 40);
         let opts = Options {
-            units: Some(vec![Unit::RootSolver]),
+            units: Some(vec![UnitId::RootSolver]),
             ..Options::default()
         };
         let set = generate(&scene, &text, &hw, &opts).unwrap();
@@ -526,9 +527,10 @@ fn root_solver_vectors_match_the_hardware_render() {
 /// default), on fig8 and on a scene with perturbations.
 #[test]
 fn binary_depth_vectors_replay_on_the_hw_model_with_and_without_depth_coherence() {
+    use convpipe::pipeline::UnitId;
     use convpipe::units::binary_depth;
     use convpipe::units::perturbation_max::Tree;
-    use convpipe::vectors::{Options, Unit, generate};
+    use convpipe::vectors::{Options, generate};
     let dir = temp_dir("bdu");
     let mid = dir.join("mid.toml");
     std::fs::write(&mid, MID_DEPTH).unwrap();
@@ -561,7 +563,7 @@ fn binary_depth_vectors_replay_on_the_hw_model_with_and_without_depth_coherence(
             .unwrap()
             .with_size(48, 40);
         let opts = Options {
-            units: Some(vec![Unit::BinaryDepth]),
+            units: Some(vec![UnitId::BinaryDepth]),
             ..Options::default()
         };
         let set = generate(&scene, &text, &hw, &opts).unwrap();
@@ -585,9 +587,9 @@ fn binary_depth_vectors_replay_on_the_hw_model_with_and_without_depth_coherence(
                 .map(|q| names.map(|n| Fx::from_bits(g(&format!("node{q}_{n}")), cdp)))
                 .collect();
             let test = if g("tight") == 1 {
-                convpipe::golden::EnvelopeTest::Tight
+                convpipe::pipeline::EnvelopeTest::Tight
             } else {
-                convpipe::golden::EnvelopeTest::Paper
+                convpipe::pipeline::EnvelopeTest::Paper
             };
             let (tile, inside) = if coherent {
                 (g("tile") == 1, g("within") == 1)

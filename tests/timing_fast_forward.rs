@@ -3,9 +3,10 @@
 //! ticking every cycle, over scenes and timing configurations that stress different
 //! units.
 
+use convpipe::pipeline::{Datapaths, WorkTree};
 use convpipe::scene::Scene;
 use convpipe::timing::{FifoDepths, Machine, TimingConfig};
-use convpipe::traversal::{Datapaths, Setup, Traversal, WorkTree};
+use convpipe::traversal::{Setup, Traversal};
 use std::path::Path;
 
 fn work(name: &str, w: u32, h: u32) -> (WorkTree, bool) {
@@ -15,7 +16,7 @@ fn work(name: &str, w: u32, h: u32) -> (WorkTree, bool) {
     let scene = Scene::load(&path).unwrap().with_size(w, h);
     let shells = convpipe::shell::scene_shells(&scene);
     let setup = Setup::new(&scene, &shells).unwrap();
-    let opts = convpipe::golden::Options::default();
+    let opts = convpipe::pipeline::Options::default();
     let dp = Datapaths {
         coef: 0.0,
         pert: 0.0,

@@ -17,7 +17,7 @@ pub mod rays_bv;
 use crate::camera::Ray;
 use crate::frame::{Frame, Pixel, shade};
 use crate::scene::Scene;
-use crate::{golden, reference};
+use crate::{golden, pipeline, reference};
 use glam::DVec3;
 use std::fmt::Write as _;
 use std::time::Instant;
@@ -121,7 +121,7 @@ pub(crate) fn shade_hit(
 pub struct Options {
     pub march: march::Options,
     /// Subdivision's options; `rays-bv` shares its root solver options.
-    pub golden: golden::Options,
+    pub golden: pipeline::Options,
     pub reference: reference::Options,
 }
 

@@ -8,15 +8,16 @@ use super::{Work, ray_shell, shade_hit};
 use crate::arith::V3;
 use crate::camera::Camera;
 use crate::frame::{Frame, Pixel};
+use crate::pipeline;
 use crate::scene::Scene;
 use crate::shell::Shell;
 use crate::units::field_bound::Bound;
-use crate::units::root_solver::{self, RayR, RootSolver, RootWork, Scratch, Span};
+use crate::units::root_solver::{RayR, RootSolver, RootWork, Scratch, Span};
 use rayon::prelude::*;
 
 /// Render `scene` at its image size with its `shells` (from
 /// [`crate::shell::scene_shells`]); rows in parallel, the same result for any thread count.
-pub fn render(scene: &Scene, shells: &[Shell], opts: &root_solver::Options) -> (Frame, Work) {
+pub fn render(scene: &Scene, shells: &[Shell], opts: &pipeline::RootOptions) -> (Frame, Work) {
     let (w, h) = (scene.image.width, scene.image.height);
     let mut frame = Frame::new(w, h, scene.image.background);
     let cam = Camera::new(&scene.camera, w, h);

@@ -4,7 +4,7 @@ use convpipe::frame::heat::{self, CostMetric};
 use convpipe::frame::{pfm, png};
 use convpipe::report::{Model, ModelOptions};
 use convpipe::scene::Scene;
-use convpipe::{Error, golden, reference};
+use convpipe::{Error, pipeline, reference};
 use std::path::{Path, PathBuf};
 
 /// `--envelope`: which envelope test the golden model runs.
@@ -23,11 +23,11 @@ pub struct ModelArgs {
     #[arg(long, value_enum, default_value_t = Envelope::Tight)]
     pub envelope: Envelope,
     /// Golden model: binary-depth levels per pixel.
-    #[arg(long, default_value_t = golden::Options::default().depth_levels,
+    #[arg(long, default_value_t = pipeline::Options::default().depth_levels,
           value_parser = clap::value_parser!(u32).range(1..=60))]
     pub depth_levels: u32,
     /// Golden model: sub-intervals per primitive depth interval (the paper: 2).
-    #[arg(long, default_value_t = golden::Options::default().root.subintervals,
+    #[arg(long, default_value_t = pipeline::Options::default().root.subintervals,
           value_parser = clap::value_parser!(u32).range(1..=1024))]
     pub subintervals: u32,
     /// Reference model: dense steps per feature length (see docs/rendering.md).
@@ -57,8 +57,8 @@ impl ModelArgs {
         // Start from the defaults so that options added to a model keep their defaults.
         let mut opts = ModelOptions::default();
         opts.golden.envelope = match self.envelope {
-            Envelope::Paper => golden::EnvelopeTest::Paper,
-            Envelope::Tight => golden::EnvelopeTest::Tight,
+            Envelope::Paper => pipeline::EnvelopeTest::Paper,
+            Envelope::Tight => pipeline::EnvelopeTest::Tight,
         };
         opts.golden.depth_levels = self.depth_levels;
         opts.golden.root.subintervals = self.subintervals;

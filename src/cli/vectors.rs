@@ -2,7 +2,8 @@
 
 use convpipe::Error;
 use convpipe::hw::config::DEFAULT_TOML;
-use convpipe::vectors::{self, Options, Unit};
+use convpipe::pipeline::UnitId;
+use convpipe::vectors::{self, Options};
 use std::path::{Path, PathBuf};
 
 /// Arguments of `convpipe vectors`.
@@ -34,13 +35,13 @@ fn bad(flag: &str, msg: String) -> Error {
     Error::input(Path::new("<command line>"), flag, msg)
 }
 
-fn parse_units(s: &str) -> Result<Vec<Unit>, Error> {
+fn parse_units(s: &str) -> Result<Vec<UnitId>, Error> {
     s.split(',')
         .map(str::trim)
         .filter(|n| !n.is_empty())
         .map(|n| {
-            Unit::from_name(n).ok_or_else(|| {
-                let all: Vec<&str> = Unit::ALL.iter().map(|u| u.name()).collect();
+            UnitId::from_name(n).ok_or_else(|| {
+                let all: Vec<&str> = UnitId::ALL.iter().map(|u| u.name()).collect();
                 bad(
                     "--units",
                     format!("unknown unit `{n}`; the units are {}", all.join(", ")),

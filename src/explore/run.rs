@@ -10,8 +10,8 @@ use crate::Error;
 use crate::arith::stats::DatapathStats;
 use crate::cost::{CostModel, CostReport, estimate_with};
 use crate::frame::Frame;
-use crate::golden::Options;
 use crate::hw::{self, HwConfig};
+use crate::pipeline::Options;
 use crate::report::{Comparison, compare};
 use crate::scene::Scene;
 use crate::timing::{Machine, TimingReport};
@@ -63,7 +63,7 @@ pub fn evaluate(
     let hwr = hw::render(scene, cfg, source, with_timing)?;
     let timing = match &hwr.work {
         Some(work) if with_timing => {
-            let has_pmu = hwr.units.iter().any(|u| u == "perturbation_max");
+            let has_pmu = crate::hw::has_pmu(&hwr.units);
             let tcfg = cfg.timing();
             let (run, _) = Machine::new(work, &tcfg, has_pmu)
                 .run()

@@ -4,7 +4,7 @@
 
 use crate::arith::format::Format;
 use crate::arith::funits::FunctionUnits;
-use crate::golden::{EnvelopeTest, Options, RootOptions};
+use crate::pipeline::{EnvelopeTest, LinkId, Options, RootOptions, UnitId};
 use crate::timing::{FifoDepths, TimingConfig, UnitsTiming};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -31,7 +31,7 @@ pub struct DepthConfig {
     pub levels: u32,
     /// Depth coherence: quadtree levels above the pixel of the tile that searches depth
     /// first (0: off, the paper's per-pixel search), see
-    /// `golden::Options::depth_tile_levels`. Omitted: 2, which gave 1.4–1.6× the frame
+    /// `pipeline::Options::depth_tile_levels`. Omitted: 2, which gave 1.4–1.6× the frame
     /// rate on fig5, fig8 and uniform with the same images.
     #[serde(default = "default_tile_levels")]
     pub tile_levels: u32,
@@ -168,14 +168,8 @@ impl HwConfig {
                 format!("must be in 1..=1024, got {}", self.timing.contexts),
             );
         }
-        let u = &self.units;
-        for (name, t) in [
-            ("coefficient_transformer", u.coefficient_transformer),
-            ("perturbation_max", u.perturbation_max),
-            ("envelope_tester", u.envelope_tester),
-            ("binary_depth", u.binary_depth),
-            ("root_solver", u.root_solver),
-        ] {
+        for u in UnitId::ALL {
+            let (name, t) = (u.name(), self.units.get(u));
             if !(1..=1024).contains(&t.lanes) {
                 return err(
                     &format!("units.{name}.lanes"),
@@ -195,18 +189,11 @@ impl HwConfig {
                 );
             }
         }
-        let f = &self.fifos;
-        for (name, d) in [
-            ("ctx_to_ct", f.ctx_to_ct),
-            ("ct_to_pmu", f.ct_to_pmu),
-            ("pmu_to_et", f.pmu_to_et),
-            ("et_to_bdu", f.et_to_bdu),
-            ("bdu_to_rs", f.bdu_to_rs),
-            ("rs_to_fb", f.rs_to_fb),
-        ] {
+        for l in LinkId::ALL {
+            let d = self.fifos.get(l);
             if !(1..=1_000_000).contains(&d) {
                 return err(
-                    &format!("fifos.{name}"),
+                    &format!("fifos.{}", l.name()),
                     format!("must be in 1..=1000000, got {d}"),
                 );
             }

@@ -10,9 +10,10 @@ use crate::arith::fixed::Fx;
 use crate::arith::stats::{self, DatapathStats};
 use crate::field::Kind;
 use crate::frame::{Frame, RenderStats};
+use crate::pipeline::{Datapaths, FunctionUnit, Instance, UnitId, WorkTree};
 use crate::scene::Scene;
 use crate::shell::Shell;
-use crate::traversal::{Datapaths, Setup, Traversal, WorkTree};
+use crate::traversal::{Setup, Traversal};
 use std::collections::BTreeSet;
 use std::path::Path;
 
@@ -25,7 +26,7 @@ pub struct HwRender {
     /// The work the timing model replays, when asked for.
     pub work: Option<WorkTree>,
     /// The units and sub-units this scene instantiates.
-    pub units: Vec<String>,
+    pub units: Vec<Instance>,
 }
 
 /// The datapaths of a configuration.
@@ -45,32 +46,32 @@ pub fn datapaths(cfg: &HwConfig, source: &Path) -> Result<Datapaths<Fx>, crate::
     })
 }
 
-/// The units and sub-units `scene` needs: no perturbation max unit without perturbations,
-/// a field datapath only for the primitive kinds present, and only the function units
-/// those kinds use.
-pub fn instantiated_units(scene: &Scene, shells: &[Shell]) -> Vec<String> {
-    let mut v = vec!["coefficient_transformer".to_string()];
+/// The units and sub-units `scene` needs, in pipeline order: no perturbation max unit
+/// without perturbations, a field datapath only for the primitive kinds present, and only
+/// the function units those kinds use.
+pub fn instantiated_units(scene: &Scene, shells: &[Shell]) -> Vec<Instance> {
+    let mut v = vec![Instance::Unit(UnitId::CoefficientTransformer)];
     if shells.iter().any(|s| s.form.perturbation_count() > 0) {
-        v.push("perturbation_max".into());
+        v.push(Instance::Unit(UnitId::PerturbationMax));
     }
-    v.push("envelope_tester".into());
-    v.push("binary_depth".into());
-    v.push("root_solver".into());
+    v.push(Instance::Unit(UnitId::EnvelopeTester));
+    v.push(Instance::Unit(UnitId::BinaryDepth));
+    v.push(Instance::Unit(UnitId::RootSolver));
     let kinds: BTreeSet<Kind> = scene.primitives.iter().map(|p| p.kind()).collect();
     let mut funits = BTreeSet::new();
-    for k in &kinds {
-        v.push(format!("root_solver.field.{}", k.name()));
-        funits.insert("recip");
-        if matches!(k, Kind::Segment | Kind::Arc | Kind::Triangle) {
-            funits.insert("sqrt");
-            funits.insert("atan2");
-        }
+    for &k in &kinds {
+        v.push(Instance::Field(k));
+        funits.extend(FunctionUnit::used_by(k));
     }
-    v.push("root_solver.polynomial".into());
-    for f in funits {
-        v.push(format!("root_solver.{f}"));
-    }
+    v.push(Instance::Polynomial);
+    v.extend(funits.into_iter().map(Instance::Function));
     v
+}
+
+/// Whether `units` (as [`instantiated_units`] gives them) include the perturbation max
+/// unit: the timing model then has the unit and its link.
+pub fn has_pmu(units: &[Instance]) -> bool {
+    units.contains(&Instance::Unit(UnitId::PerturbationMax))
 }
 
 /// Render `scene` with the hardware model of `cfg`; `record` keeps the work tree for the

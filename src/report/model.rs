@@ -4,7 +4,7 @@
 
 use crate::frame::{Frame, RenderStats};
 use crate::scene::Scene;
-use crate::{golden, reference};
+use crate::{golden, pipeline, reference};
 
 /// A renderer of convolution surfaces.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, clap::ValueEnum, serde::Serialize)]
@@ -44,7 +44,7 @@ impl Model {
                 let r = crate::hw::render(scene, &opts.hw, &opts.hw_source, false)?;
                 let mut stats = r.stats;
                 stats.datapaths = Some(r.datapaths);
-                stats.units = Some(r.units);
+                stats.units = Some(r.units.iter().map(|u| u.name()).collect());
                 Ok((r.frame, stats))
             }
         }
@@ -60,7 +60,7 @@ impl std::fmt::Display for Model {
 /// Each model's own options; a model reads only its field.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ModelOptions {
-    pub golden: golden::Options,
+    pub golden: pipeline::Options,
     pub reference: reference::Options,
     /// The hardware model's configuration and the file it came from.
     pub hw: crate::hw::HwConfig,
@@ -70,7 +70,7 @@ pub struct ModelOptions {
 impl Default for ModelOptions {
     fn default() -> Self {
         Self {
-            golden: golden::Options::default(),
+            golden: pipeline::Options::default(),
             reference: reference::Options::default(),
             hw: crate::hw::HwConfig::default_config(),
             hw_source: "hw_model/default.toml".into(),

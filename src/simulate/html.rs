@@ -238,7 +238,7 @@ pub(super) fn render(s: &Simulation) -> String {
     let _ = write!(
         o,
         "</table><h2>Units instantiated</h2><p>{}</p><h2>Configuration</h2><p>{}</p><pre>{}</pre><p>Simulator wall time {:.0} ms; timing model {:.1} M cycles/s ({:.1} M per CPU second of its thread).</p></body></html>",
-        esc(&s.hw.units.join(", ")),
+        esc(&crate::pipeline::unit::list(&s.hw.units)),
         esc(&s.config_source.display().to_string()),
         esc(&s.config.to_toml()),
         s.wall_ms,

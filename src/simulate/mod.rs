@@ -67,7 +67,7 @@ pub fn simulate(
     let t0 = std::time::Instant::now();
     let cpu0 = crate::timing::thread_cpu();
     let work = hwr.work.as_ref().expect("recorded");
-    let has_pmu = hwr.units.iter().any(|u| u == "perturbation_max");
+    let has_pmu = hw::has_pmu(&hwr.units);
     let tcfg = cfg.timing();
     let mut machine = Machine::new(work, &tcfg, has_pmu);
     if let Some((_, window)) = &opts.vcd {

@@ -223,6 +223,10 @@ pub(super) fn render(s: &Simulation) -> String {
     for l in s.config.to_toml().lines() {
         let _ = writeln!(o, "# {l}");
     }
-    let _ = writeln!(o, "# Instantiated units: {}", s.hw.units.join(", "));
+    let _ = writeln!(
+        o,
+        "# Instantiated units: {}",
+        crate::pipeline::unit::list(&s.hw.units)
+    );
     o
 }

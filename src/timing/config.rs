@@ -1,6 +1,7 @@
 //! Timing parameters from `hw_model/*.toml`: per unit latency, initiation interval and
 //! lanes; per link FIFO depth; traversal contexts; clock.
 
+use crate::pipeline::{LinkId, UnitId};
 use serde::{Deserialize, Serialize};
 
 /// One unit's timing.
@@ -35,6 +36,19 @@ pub struct UnitsTiming {
     pub root_solver: UnitTiming,
 }
 
+impl UnitsTiming {
+    /// The timing of unit `u`.
+    pub fn get(&self, u: UnitId) -> UnitTiming {
+        match u {
+            UnitId::CoefficientTransformer => self.coefficient_transformer,
+            UnitId::PerturbationMax => self.perturbation_max,
+            UnitId::EnvelopeTester => self.envelope_tester,
+            UnitId::BinaryDepth => self.binary_depth,
+            UnitId::RootSolver => self.root_solver,
+        }
+    }
+}
+
 /// FIFO depths of the links between units.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -54,6 +68,18 @@ pub struct FifoDepths {
 }
 
 impl FifoDepths {
+    /// The depth of link `l`.
+    pub fn get(&self, l: LinkId) -> u32 {
+        match l {
+            LinkId::CtxToCt => self.ctx_to_ct,
+            LinkId::CtToPmu => self.ct_to_pmu,
+            LinkId::PmuToEt => self.pmu_to_et,
+            LinkId::EtToBdu => self.et_to_bdu,
+            LinkId::BduToRs => self.bdu_to_rs,
+            LinkId::RsToFb => self.rs_to_fb,
+        }
+    }
+
     /// Every link at the same depth.
     pub fn uniform(d: u32) -> Self {
         Self {

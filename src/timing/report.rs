@@ -58,7 +58,8 @@ impl TimingReport {
         let mut units = BTreeMap::new();
         let mut bottleneck = ("", 0u64);
         let mut bound = 0.0f64;
-        for (name, t, c) in &run.units {
+        for (unit, t, c) in &run.units {
+            let name = unit.name();
             if c.busy > bottleneck.1 || bottleneck.0.is_empty() {
                 bottleneck = (name, c.busy);
             }

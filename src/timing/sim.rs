@@ -20,47 +20,39 @@
 use super::config::{TimingConfig, UnitTiming};
 use super::fifo::{Fifo, FifoStats, Ring};
 use super::vcd::{Probe, VcdRecorder};
-use crate::traversal::{CHILDREN, WorkTree};
-
-/// The units a scene instantiates, in pipeline order (the perturbation max unit only when
-/// some shell has perturbations).
-pub const UNIT_NAMES: [&str; 5] = [
-    "coefficient_transformer",
-    "perturbation_max",
-    "envelope_tester",
-    "binary_depth",
-    "root_solver",
-];
+use crate::pipeline::{CHILDREN, LinkId, UnitId, WorkTree, child_position};
 
 /// Most rows of the FIFO occupancy history before its stride doubles.
 const HISTORY_ROWS: usize = 4096;
 
-/// Units by their index in [`UNIT_NAMES`].
-const CT: usize = 0;
-const PMU: usize = 1;
-const ET: usize = 2;
-const BDU: usize = 3;
-const RS: usize = 4;
+/// The parts of the machine by index: the units by their place in pipeline order
+/// ([`UnitId::index`]), then the framebuffer and the contexts' dispatch.
+const CT: usize = UnitId::CoefficientTransformer.index();
+const PMU: usize = UnitId::PerturbationMax.index();
+const ET: usize = UnitId::EnvelopeTester.index();
+const BDU: usize = UnitId::BinaryDepth.index();
+const RS: usize = UnitId::RootSolver.index();
 /// The two parts that are not units, after the units in the wake table.
 const FB: usize = 5;
 const DISPATCH: usize = 6;
 
-/// The links, by index: `(name, producer, consumer)`; the link after the coefficient
-/// transformer feeds the envelope tester when there is no perturbation max unit.
-const LINKS: [(&str, usize, usize); 6] = [
-    ("ctx_to_ct", DISPATCH, CT),
-    ("ct_to_pmu", CT, PMU),
-    ("pmu_to_et", PMU, ET),
-    ("et_to_bdu", ET, BDU),
-    ("bdu_to_rs", BDU, RS),
-    ("rs_to_fb", RS, FB),
+/// The links by their place in pipeline order ([`LinkId::index`]), each as `(producer,
+/// consumer)`; the link after the coefficient transformer feeds the envelope tester when
+/// there is no perturbation max unit.
+const LINKS: [(usize, usize); 6] = [
+    (DISPATCH, CT),
+    (CT, PMU),
+    (PMU, ET),
+    (ET, BDU),
+    (BDU, RS),
+    (RS, FB),
 ];
-const CTX_TO_CT: usize = 0;
-const CT_TO_PMU: usize = 1;
-const PMU_TO_ET: usize = 2;
-const ET_TO_BDU: usize = 3;
-const BDU_TO_RS: usize = 4;
-const RS_TO_FB: usize = 5;
+const CTX_TO_CT: usize = LinkId::CtxToCt.index();
+const CT_TO_PMU: usize = LinkId::CtToPmu.index();
+const PMU_TO_ET: usize = LinkId::PmuToEt.index();
+const ET_TO_BDU: usize = LinkId::EtToBdu.index();
+const BDU_TO_RS: usize = LinkId::BduToRs.index();
+const RS_TO_FB: usize = LinkId::RsToFb.index();
 
 /// The link unit `k` reads (`p`: the perturbation max unit exists).
 const fn input_of(k: usize, p: bool) -> usize {
@@ -88,7 +80,7 @@ const fn output_of(k: usize) -> usize {
 /// The part reading link `l` (the coefficient transformer's output feeds the envelope
 /// tester when there is no perturbation max unit).
 const fn consumer_of(l: usize, p: bool) -> usize {
-    if l == CT_TO_PMU && !p { ET } else { LINKS[l].2 }
+    if l == CT_TO_PMU && !p { ET } else { LINKS[l].1 }
 }
 
 /// Work in flight: a tile (its context, level and position; through the PMU and ET it
@@ -279,8 +271,8 @@ struct Context {
 pub struct Run {
     /// Cycles for the frame.
     pub cycles: u64,
-    /// Counters per unit that exists, by name.
-    pub units: Vec<(&'static str, UnitTiming, UnitCounters)>,
+    /// Counters per unit that exists, in pipeline order.
+    pub units: Vec<(UnitId, UnitTiming, UnitCounters)>,
     /// Statistics per FIFO that exists, by name.
     pub fifos: Vec<(&'static str, FifoStats)>,
     /// FIFO occupancies sampled every `history_stride` cycles.
@@ -308,7 +300,7 @@ pub struct Machine<'w> {
     rr: usize,
     /// Links by index ([`LINKS`]).
     fifos: [Fifo<Item>; 6],
-    /// Units by index ([`UNIT_NAMES`]).
+    /// Units by index ([`UnitId::index`]).
     stages: [Stage; 5],
     /// The units that exist, in pipeline order, and the links that exist.
     units: Vec<usize>,
@@ -338,24 +330,7 @@ impl<'w> Machine<'w> {
     /// A machine ready to run `tree` with `cfg`; `has_pmu` when some shell has
     /// perturbations (otherwise the unit and its FIFO do not exist).
     pub fn new(tree: &'w WorkTree, cfg: &TimingConfig, has_pmu: bool) -> Self {
-        let u = &cfg.units;
-        let f = &cfg.fifos;
-        let depths = [
-            f.ctx_to_ct,
-            f.ct_to_pmu,
-            f.pmu_to_et,
-            f.et_to_bdu,
-            f.bdu_to_rs,
-            f.rs_to_fb,
-        ];
-        let fifos = std::array::from_fn(|k| {
-            let name = if k == CT_TO_PMU && !has_pmu {
-                "ct_to_et"
-            } else {
-                LINKS[k].0
-            };
-            Fifo::new(name, depths[k])
-        });
+        let fifos = LinkId::ALL.map(|l| Fifo::new(l.name_in(has_pmu), cfg.fifos.get(l)));
         let mut m = Self {
             tree,
             now: 0,
@@ -363,13 +338,7 @@ impl<'w> Machine<'w> {
             idle: cfg.contexts.max(1) as usize,
             rr: 0,
             fifos,
-            stages: [
-                Stage::new(u.coefficient_transformer, input_of(CT, has_pmu)),
-                Stage::new(u.perturbation_max, input_of(PMU, has_pmu)),
-                Stage::new(u.envelope_tester, input_of(ET, has_pmu)),
-                Stage::new(u.binary_depth, input_of(BDU, has_pmu)),
-                Stage::new(u.root_solver, input_of(RS, has_pmu)),
-            ],
+            stages: UnitId::ALL.map(|u| Stage::new(cfg.units.get(u), input_of(u.index(), has_pmu))),
             units: (0..5).filter(|&k| has_pmu || k != PMU).collect(),
             links: (0..6).filter(|&k| has_pmu || k != PMU_TO_ET).collect(),
             has_pmu,
@@ -422,7 +391,7 @@ impl<'w> Machine<'w> {
                 ("busy", Probe::Bit),
                 ("stall", Probe::Bit),
             ] {
-                v.push((format!("{}.{sig}", UNIT_NAMES[k]), p));
+                v.push((format!("{}.{sig}", UnitId::ALL[k].name()), p));
             }
         }
         for &l in &self.links {
@@ -477,7 +446,7 @@ impl<'w> Machine<'w> {
         for &k in &self.units {
             let s = &mut self.stages[k];
             s.settle(end);
-            units.push((UNIT_NAMES[k], s.timing, s.c));
+            units.push((UnitId::ALL[k], s.timing, s.c));
         }
         let mut fifos = Vec::new();
         for &l in &self.links {
@@ -595,7 +564,7 @@ impl<'w> Machine<'w> {
         } else {
             stages[cons].wake_for_input(c)
         };
-        let producer = LINKS[input].1;
+        let producer = LINKS[input].0;
         let producer_waits = producer == DISPATCH || stages[producer].stall_now;
         let st = &mut stages[k];
         st.settle(c);
@@ -811,11 +780,11 @@ fn deliver_set(
                 if !out.can_push() {
                     return false;
                 }
-                let (i, j) = CHILDREN[k];
+                let (x, y) = child_position(set.x, set.y, CHILDREN[k]);
                 out.push(
                     Item {
-                        x: 2 * set.x + (i > 0) as u32,
-                        y: 2 * set.y + (j < 0) as u32,
+                        x,
+                        y,
                         ..Item::default()
                     },
                     c,
@@ -831,12 +800,12 @@ fn deliver_set(
         let ctx = &mut contexts[set.ctx as usize];
         for k in (0..4).rev() {
             if set.survivors & (1 << k) != 0 {
-                let (i, j) = CHILDREN[k];
+                let (x, y) = child_position(set.x, set.y, CHILDREN[k]);
                 ctx.stack.push(Item {
                     ctx: set.ctx,
                     level: child_level as u8,
-                    x: 2 * set.x + (i > 0) as u32,
-                    y: 2 * set.y + (j < 0) as u32,
+                    x,
+                    y,
                     ..Item::default()
                 });
                 *work_left += 1;

@@ -14,24 +14,16 @@ use crate::arith::batch::Batch;
 use crate::arith::stats;
 use crate::arith::{Real, V3};
 use crate::frame::{Frame, Pixel, PixelCost, RenderStats};
-use crate::golden::{EnvelopeTest, Options};
+use crate::pipeline::{
+    CHILDREN, Datapaths, EnvelopeTest, Options, PixelWork, TileWork, WorkTree, child_position,
+    coherence_level, quadtree::BLOCK_LEVEL, tile_rect,
+};
 use crate::scene::Scene;
 use crate::units::binary_depth::{self, DepthWork};
 use crate::units::root_solver::{RayR, RootSolver, RootWork, Scratch, Span};
 use crate::units::{Coefs, coefficient_transformer as ct, envelope_tester as et, perturbation_max};
 use glam::DVec3;
 use rayon::prelude::*;
-
-/// Prototype values that carry each datapath's format: zeros, used as zeros too.
-#[derive(Clone, Copy, Debug)]
-pub struct Datapaths<R> {
-    /// Shell coefficients (coefficient transformer, envelope tester, binary-depth unit).
-    pub coef: R,
-    /// Perturbation bounds `R` (perturbation max unit): squares of coefficient bounds.
-    pub pert: R,
-    /// Distances along the ray and field values (root solver).
-    pub field: R,
-}
 
 /// Counters a walk accumulates; summed over blocks (order-free, so deterministic).
 #[derive(Clone, Copy, Debug, Default)]
@@ -175,137 +167,6 @@ struct Block {
     pixel_work: Option<Vec<PixelWork>>,
 }
 
-/// What the coefficient transformer, perturbation max unit and envelope tester did for
-/// one tile (producing its four children): the timing model replays these.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct TileWork {
-    /// Bit `k` set when child `k` (top-left, top-right, bottom-left, bottom-right)
-    /// survived the envelope test.
-    pub survivors: u8,
-    /// Bit `k` set when child `k` lies in the image (padding children are skipped).
-    pub computed: u8,
-    /// Quadric transforms (one per live quadric per computed child).
-    pub ct_ops: u32,
-    /// Perturbation bounds (one per live shell with perturbations per computed child).
-    pub pmu_ops: u32,
-    /// Envelope tests (one per live shell per computed child).
-    pub et_ops: u32,
-    /// Shells live at this tile (its children's live lists are subsets).
-    pub live: u32,
-}
-
-/// What the binary-depth unit and root solver did for one pixel.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct PixelWork {
-    /// The pixel was reached by the quadtree (some shell live at its leaf).
-    pub reached: bool,
-    /// Depth cells transformed.
-    pub bdu_ops: u32,
-    /// Primitive field evaluations.
-    pub rs_ops: u32,
-}
-
-/// The traversal's work, tile by tile and pixel by pixel, recorded by the functional
-/// model so the timing model can schedule it without recomputing it. Only tiles and
-/// pixels that intersect the image are stored (the traversal never visits the padding of
-/// the square quadtree), so its size follows the image, not the padded square.
-///
-/// Each level's records are stored in blocks of [`WORK_BLOCK`]² (see
-/// [`WorkTree::tile_index`]), not row by row: the timing model reads them in quadtree
-/// order, eight contexts at a time, and a row-major grid put every 2×2 quad on two rows
-/// a whole image row apart (a cache miss per record at 512²: the replay's two costliest
-/// instructions on fig5).
-#[derive(Clone, Debug, Default)]
-pub struct WorkTree {
-    /// Quadtree levels to the pixel.
-    pub levels: u32,
-    /// Image size.
-    pub width: u32,
-    pub height: u32,
-    /// Per level `l < levels`, the tiles that intersect the image, in blocks over the
-    /// level's grid ([`WorkTree::grid`], [`WorkTree::tile_index`]).
-    pub tiles: Vec<Vec<TileWork>>,
-    /// `width · height` pixels, in blocks ([`WorkTree::pixel_index`]).
-    pub pixels: Vec<PixelWork>,
-}
-
-/// Side of the blocks a [`WorkTree`] level is stored in (a power of two).
-pub const WORK_BLOCK: u32 = 8;
-
-/// Index of `(x, y)` in a `cols × rows` grid stored in bands of [`WORK_BLOCK`] rows, each
-/// band in blocks of [`WORK_BLOCK`] columns, each block row-major: a bijection onto
-/// `0 .. cols · rows` that keeps every block's records together.
-#[inline]
-fn block_index(x: u32, y: u32, cols: u32, rows: u32) -> usize {
-    let (b, m) = (WORK_BLOCK, WORK_BLOCK - 1);
-    let (y0, x0) = ((y & !m) as usize, (x & !m) as usize);
-    let band = (rows - (y & !m)).min(b) as usize;
-    let width = (cols - (x & !m)).min(b) as usize;
-    y0 * cols as usize + x0 * band + (y & m) as usize * width + (x & m) as usize
-}
-
-impl WorkTree {
-    /// Empty records for an image of `width × height` pixels under `levels` levels.
-    pub fn new(levels: u32, width: u32, height: u32) -> Self {
-        let mut t = Self {
-            levels,
-            width,
-            height,
-            tiles: Vec::new(),
-            pixels: vec![PixelWork::default(); width as usize * height as usize],
-        };
-        t.tiles = (0..levels)
-            .map(|l| {
-                let (cols, rows) = t.grid(l);
-                vec![TileWork::default(); cols as usize * rows as usize]
-            })
-            .collect();
-        t
-    }
-
-    /// Columns and rows of level `level`'s tiles that intersect the image.
-    #[inline]
-    pub fn grid(&self, level: u32) -> (u32, u32) {
-        let shift = self.levels - level;
-        let side = 1u64 << shift;
-        (
-            ((self.width as u64 + side - 1) >> shift) as u32,
-            ((self.height as u64 + side - 1) >> shift) as u32,
-        )
-    }
-
-    /// Index in `tiles[level]` of tile `(tx, ty)`, which must intersect the image: the
-    /// level's grid in bands of [`WORK_BLOCK`] rows, each band in blocks of
-    /// [`WORK_BLOCK`] columns, each block row-major (the last band and block of a row
-    /// are narrower, so the indices are exactly `0 .. cols · rows`).
-    #[inline]
-    pub fn tile_index(&self, level: u32, tx: u32, ty: u32) -> usize {
-        let (cols, rows) = self.grid(level);
-        block_index(tx, ty, cols, rows)
-    }
-
-    /// The work of tile `(tx, ty)` at `level`.
-    #[inline]
-    pub fn tile(&self, level: u32, tx: u32, ty: u32) -> &TileWork {
-        &self.tiles[level as usize][self.tile_index(level, tx, ty)]
-    }
-
-    /// Index in `pixels` of pixel `(x, y)`, in the blocks of [`WorkTree::tile_index`].
-    #[inline]
-    pub fn pixel_index(&self, x: u32, y: u32) -> usize {
-        block_index(x, y, self.width, self.height)
-    }
-
-    /// The work of pixel `(x, y)`.
-    #[inline]
-    pub fn pixel(&self, x: u32, y: u32) -> &PixelWork {
-        &self.pixels[self.pixel_index(x, y)]
-    }
-}
-
-/// Children of a tile in the order the units produce them: `(i, j)` of eq. (9).
-pub const CHILDREN: [(i8, i8); 4] = [(-1, 1), (1, 1), (-1, -1), (1, -1)];
-
 impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
     /// Prepare the root tile: every shell live, with its coefficients in the coefficient
     /// datapath's format.
@@ -350,7 +211,7 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
     /// are assembled in a fixed order.
     pub fn render_recorded(&self, record: bool) -> (Frame, Counters, Option<WorkTree>) {
         let levels = self.setup.levels;
-        let block_level = levels.min(4);
+        let block_level = levels.min(BLOCK_LEVEL);
         let (w, h) = (self.scene.image.width, self.scene.image.height);
         let mut total = Counters::default();
         let mut tree = record.then(|| WorkTree::new(levels, w, h));
@@ -363,8 +224,7 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
             for (tx, ty, tile) in &frontier {
                 let mut work = TileWork::default();
                 for (k, &(i, j)) in CHILDREN.iter().enumerate() {
-                    let cx = 2 * tx + if i > 0 { 1 } else { 0 };
-                    let cy = 2 * ty + if j > 0 { 0 } else { 1 };
+                    let (cx, cy) = child_position(*tx, *ty, (i, j));
                     if cx * cside >= w || cy * cside >= h {
                         continue;
                     }
@@ -372,12 +232,7 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
                         live: Vec::new(),
                         coefs: Vec::new(),
                     };
-                    let rect = [
-                        cx * cside,
-                        cy * cside,
-                        (cx + 1) * cside - 1,
-                        (cy + 1) * cside - 1,
-                    ];
+                    let rect = tile_rect(cx, cy, cside);
                     self.child(tile, &mut child, (i, j), rect, &mut total, &mut work, k);
                     if child.live.is_empty() {
                         mark_culled(&mut frame, cx * cside, cy * cside, cside, l + 1);
@@ -642,19 +497,13 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
         let cside = 1u32 << (levels - level - 1);
         let mut work = TileWork::default();
         for (k, &(i, j)) in CHILDREN.iter().enumerate() {
-            let cx = 2 * tx + if i > 0 { 1 } else { 0 };
-            let cy = 2 * ty + if j > 0 { 0 } else { 1 };
+            let (cx, cy) = child_position(tx, ty, (i, j));
             // Pad and skip: tiles wholly outside the image are never looked at.
             if cx * cside >= iw || cy * cside >= ih {
                 continue;
             }
             let (head, tail) = tiles.split_at_mut(level as usize + 1);
-            let rect = [
-                cx * cside,
-                cy * cside,
-                (cx + 1) * cside - 1,
-                (cy + 1) * cside - 1,
-            ];
+            let rect = tile_rect(cx, cy, cside);
             self.child(
                 &head[level as usize],
                 &mut tail[0],
@@ -805,15 +654,6 @@ fn extent_culls(shell: &BoxShell, rect: [u32; 4]) -> bool {
     })
 }
 
-/// The quadtree level of the depth-coherence tiles of a quadtree of `levels` levels with
-/// `depth.tile_levels = k`: `k` levels above the pixel, but not above the block level
-/// (blocks are walked independently); `None` when off. Public so the test-vector walk
-/// places the tile searches where the traversal does.
-pub fn coherence_level(levels: u32, k: u32) -> Option<u32> {
-    let l = levels.saturating_sub(k).max(levels.min(4));
-    (k > 0 && l < levels).then_some(l)
-}
-
 /// A shell's depth range as leaf cells at `depth_levels` halvings (its extent, or every
 /// cell); shared with the test-vector walk.
 pub fn depth_leaves(shell: &BoxShell, depth_levels: u32) -> (u64, u64) {
@@ -936,37 +776,6 @@ fn mark_culled(frame: &mut Frame, x0: u32, y0: u32, side: u32, level: u32) {
     for y in y0..(y0 + side).min(frame.height) {
         for x in x0..(x0 + side).min(frame.width) {
             frame.at_mut(x, y).cost.tiles = level;
-        }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn work_blocks_index_every_record_once() {
-        for (cols, rows) in [
-            (1, 1),
-            (3, 100),
-            (100, 3),
-            (8, 8),
-            (17, 9),
-            (64, 64),
-            (1000, 3),
-        ] {
-            let mut seen = vec![false; (cols * rows) as usize];
-            for y in 0..rows {
-                for x in 0..cols {
-                    let i = block_index(x, y, cols, rows);
-                    assert!(!seen[i], "{cols}×{rows}: ({x}, {y}) -> {i} twice");
-                    seen[i] = true;
-                    // A block's records are together: its first is within a block's reach.
-                    let first =
-                        block_index(x & !(WORK_BLOCK - 1), y & !(WORK_BLOCK - 1), cols, rows);
-                    assert!(i - first < (WORK_BLOCK * WORK_BLOCK) as usize);
-                }
-            }
         }
     }
 }

@@ -8,7 +8,7 @@ use super::perturbation_max::{self, Tree};
 use crate::arith::batch::Batch;
 use crate::arith::format::Round;
 use crate::arith::{Real, stats};
-use crate::golden::EnvelopeTest;
+use crate::pipeline::EnvelopeTest;
 use std::cell::RefCell;
 
 /// Work done by one search, for the statistics.

@@ -3,7 +3,7 @@
 
 use super::coefficient_transformer::Coefs;
 use crate::arith::Real;
-use crate::golden::EnvelopeTest;
+use crate::pipeline::EnvelopeTest;
 use crate::shell::quadric::idx::*;
 
 /// An upper bound of the quadric over `[-1, 1]³`. The paper (eq. 10) bounds

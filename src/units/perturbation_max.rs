@@ -8,7 +8,7 @@
 use super::coefficient_transformer::Coefs;
 use super::envelope_tester::upper_bound;
 use crate::arith::Real;
-use crate::golden::EnvelopeTest;
+use crate::pipeline::EnvelopeTest;
 
 /// Largest number of quadrics (base plus perturbations) one shell may have: the live mask
 /// is one 64-bit word.

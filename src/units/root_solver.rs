@@ -38,58 +38,8 @@
 use crate::arith::batch::{Batch, Word};
 use crate::arith::{Dual, Real, V3};
 use crate::field::Primitive;
+use crate::pipeline::RootOptions;
 use std::cell::RefCell;
-
-/// Root solver parameters.
-#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct Options {
-    /// Uniform sub-intervals per primitive interval (the paper: 2, split at `t_mid`).
-    pub subintervals: u32,
-    /// Check each piece against the exact field at its midpoint and split it when the
-    /// cubic is off by more than `refine_tol · T`.
-    pub adaptive: bool,
-    /// Accepted midpoint error, as a fraction of the threshold `T`.
-    pub refine_tol: f64,
-    /// Most halvings of one piece by the adaptive check.
-    pub max_refine: u32,
-    /// Longest piece the adaptive check accepts, in kernel widths `1/s` of its stiffest
-    /// active primitive: shorter than the field's features, so no peak hides between
-    /// samples.
-    pub max_piece_widths: f64,
-    /// De Casteljau halvings that isolate a root (depth precision `piece / 2^levels`).
-    pub root_levels: u32,
-    /// Most splits (adaptive, root check, tangent) of one ray, all pieces together.
-    pub ray_refine_budget: u32,
-    /// Each primitive's field is clamped at `field_clamp · T` (exact for `>= 1`; 0: off).
-    pub field_clamp: f64,
-    /// Check the exact field at each root and split there when it is off (adaptive only).
-    pub root_check: bool,
-    /// Decide near-tangent pieces by the exact field at the cubic's peak (adaptive only).
-    pub tangent_check: bool,
-    /// The safe skip bounds each primitive on the piece itself (its least distance to a
-    /// point, plane, triangle's or arc's plane) rather than on the ball around its
-    /// midpoint only: long empty pieces are skipped without halving them.
-    pub segment_bound: bool,
-}
-
-impl Default for Options {
-    fn default() -> Self {
-        Self {
-            subintervals: 2,
-            adaptive: true,
-            refine_tol: 1e-3,
-            max_refine: 12,
-            max_piece_widths: 2.0,
-            root_levels: 24,
-            ray_refine_budget: 4096,
-            field_clamp: 2.0,
-            root_check: true,
-            tangent_check: true,
-            segment_bound: true,
-        }
-    }
-}
 
 /// One primitive's depth interval along the ray.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -489,7 +439,7 @@ pub struct RootSolver<'a> {
     /// Field bounds of the same primitives (the adaptive check's safe skip).
     pub bounds: &'a [super::field_bound::Bound],
     pub threshold: f64,
-    pub opts: &'a Options,
+    pub opts: &'a RootOptions,
 }
 
 impl<'a> RootSolver<'a> {
@@ -917,7 +867,7 @@ mod tests {
     fn solver<'a>(
         prims: &'a [Primitive],
         bounds: &'a [Bound],
-        opts: &'a Options,
+        opts: &'a RootOptions,
     ) -> RootSolver<'a> {
         RootSolver {
             prims,
@@ -932,7 +882,7 @@ mod tests {
     fn solve_points(centers: &[DVec3], spans: &[(u32, f64, f64)]) -> (Option<f64>, RootWork) {
         let (prims, bounds) =
             prims_and_bounds(centers.iter().map(|&center| Skeleton::Point { center }));
-        let opts = Options::default();
+        let opts = RootOptions::default();
         let solver = solver(&prims, &bounds, &opts);
         let ray = RayR {
             origin: V3::from(DVec3::ZERO),
@@ -1048,7 +998,7 @@ mod tests {
             },
         ];
         let (prims, bounds) = prims_and_bounds(skeletons);
-        let opts = Options::default();
+        let opts = RootOptions::default();
         let solver = solver(&prims, &bounds, &opts);
         let dp = Datapath::with_format("rs_test_batch_field", Format::signed(64, 32)).unwrap();
         let other = Datapath::with_format("rs_test_batch_other", Format::signed(32, 16)).unwrap();

@@ -23,6 +23,7 @@ pub mod walk;
 
 use crate::Error;
 use crate::hw::{self, HwConfig};
+use crate::pipeline::{Instance, UnitId};
 use crate::scene::Scene;
 use crate::traversal::Setup;
 use layout::Field;
@@ -31,48 +32,11 @@ use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-/// The five pipeline units, by their contract names (HARDWARE.md).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
-pub enum Unit {
-    CoefficientTransformer,
-    PerturbationMax,
-    EnvelopeTester,
-    BinaryDepth,
-    RootSolver,
-}
-
-impl Unit {
-    /// All units, in pipeline order.
-    pub const ALL: [Unit; 5] = [
-        Unit::CoefficientTransformer,
-        Unit::PerturbationMax,
-        Unit::EnvelopeTester,
-        Unit::BinaryDepth,
-        Unit::RootSolver,
-    ];
-
-    /// The contract name, which also names the files.
-    pub fn name(self) -> &'static str {
-        match self {
-            Unit::CoefficientTransformer => "coefficient_transformer",
-            Unit::PerturbationMax => "perturbation_max",
-            Unit::EnvelopeTester => "envelope_tester",
-            Unit::BinaryDepth => "binary_depth",
-            Unit::RootSolver => "root_solver",
-        }
-    }
-
-    /// The unit of a contract name.
-    pub fn from_name(s: &str) -> Option<Unit> {
-        Unit::ALL.into_iter().find(|u| u.name() == s)
-    }
-}
-
 /// What to dump.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Options {
     /// Only these units (each must be one the scene instantiates); all of those when `None`.
-    pub units: Option<Vec<Unit>>,
+    pub units: Option<Vec<UnitId>>,
     /// Most transactions per unit.
     pub limit: Option<u64>,
     /// Only tiles overlapping this pixel rectangle `[x0, y0, x1, y1]` (inclusive).
@@ -100,7 +64,7 @@ pub struct Manifest {
     /// The order transactions appear in.
     pub order: String,
     /// Every unit and sub-unit the scene instantiates (not only those written).
-    pub instantiated: Vec<String>,
+    pub instantiated: Vec<Instance>,
     /// The units written, by name.
     pub units: BTreeMap<String, UnitEntry>,
 }
@@ -163,9 +127,9 @@ pub fn generate(
     let shells = crate::shell::scene_shells(scene);
     let setup = Setup::new(scene, &shells)?;
     let instantiated = hw::instantiated_units(scene, &shells);
-    let present: Vec<Unit> = Unit::ALL
+    let present: Vec<UnitId> = UnitId::ALL
         .into_iter()
-        .filter(|u| instantiated.iter().any(|n| n == u.name()))
+        .filter(|&u| instantiated.contains(&Instance::Unit(u)))
         .collect();
     let want = match &opts.units {
         None => present.clone(),
@@ -225,7 +189,7 @@ pub fn generate(
     };
     let tx = walk.run();
     let coherent =
-        crate::traversal::coherence_level(setup.levels, options.depth_tile_levels).is_some();
+        crate::pipeline::coherence_level(setup.levels, options.depth_tile_levels).is_some();
     let coef = dp.coef.format();
     let pert = dp.pert.format();
     let field = dp.field.format();
@@ -234,13 +198,13 @@ pub fn generate(
     let units: Vec<UnitVectors> = want
         .iter()
         .map(|u| match u {
-            Unit::CoefficientTransformer => pack::coefficient_transformer(&tx, coef),
-            Unit::PerturbationMax => pack::perturbation_max(&tx, coef, pert, nmax),
-            Unit::EnvelopeTester => pack::envelope_tester(&tx, coef, pert),
-            Unit::BinaryDepth => {
+            UnitId::CoefficientTransformer => pack::coefficient_transformer(&tx, coef),
+            UnitId::PerturbationMax => pack::perturbation_max(&tx, coef, pert, nmax),
+            UnitId::EnvelopeTester => pack::envelope_tester(&tx, coef, pert),
+            UnitId::BinaryDepth => {
                 pack::binary_depth(&tx, coef, nmax, options.depth_levels, coherent)
             }
-            Unit::RootSolver => pack::root_solver(&tx, field, scene.primitives.len()),
+            UnitId::RootSolver => pack::root_solver(&tx, field, scene.primitives.len()),
         })
         .collect();
     let entries = units

@@ -1,11 +1,11 @@
 //! Each unit's transactions as packed words: the layouts the manifest describes and the
 //! hex lines of the stimulus and response files.
 
-use super::Unit;
 use super::layout::{Layout, bits_for};
 use super::walk::Transactions;
 use crate::arith::fixed::{Format, Fx};
-use crate::golden::EnvelopeTest;
+use crate::pipeline::EnvelopeTest;
+use crate::pipeline::UnitId;
 use crate::units::Coefs;
 
 /// Width of a quadtree level field (levels to the pixel, and depth levels).
@@ -23,7 +23,7 @@ pub const COEF_NAMES: [&str; 10] = [
 /// One unit's vectors, ready to write.
 #[derive(Clone, Debug)]
 pub struct UnitVectors {
-    pub unit: Unit,
+    pub unit: UnitId,
     pub stim: Layout,
     pub resp: Layout,
     /// One line per transaction, each ending in `\n`.
@@ -34,7 +34,7 @@ pub struct UnitVectors {
 
 /// Collects rows of field values and packs them.
 struct Rows {
-    unit: Unit,
+    unit: UnitId,
     stim: Layout,
     resp: Layout,
     stim_hex: String,
@@ -43,7 +43,7 @@ struct Rows {
 }
 
 impl Rows {
-    fn new(unit: Unit, stim: Layout, resp: Layout) -> Self {
+    fn new(unit: UnitId, stim: Layout, resp: Layout) -> Self {
         Self {
             unit,
             stim,
@@ -112,7 +112,7 @@ pub fn coefficient_transformer(t: &Transactions, coef: Format) -> UnitVectors {
     coefs(&mut s, "", coef);
     let mut r = Layout::new();
     coefs(&mut r, "", coef);
-    let mut rows = Rows::new(Unit::CoefficientTransformer, s, r);
+    let mut rows = Rows::new(UnitId::CoefficientTransformer, s, r);
     let (mut sv, mut rv) = (Vec::new(), Vec::new());
     for x in &t.ct {
         sv.clear();
@@ -139,7 +139,7 @@ pub fn envelope_tester(t: &Transactions, coef: Format, pert: Format) -> UnitVect
     s.fixed("r", pert).flag("tight");
     let mut r = Layout::new();
     r.flag("outside").fixed("upper", coef);
-    let mut rows = Rows::new(Unit::EnvelopeTester, s, r);
+    let mut rows = Rows::new(UnitId::EnvelopeTester, s, r);
     let (mut sv, mut rv) = (Vec::new(), Vec::new());
     for x in &t.et {
         sv.clear();
@@ -191,7 +191,7 @@ pub fn perturbation_max(t: &Transactions, coef: Format, pert: Format, nmax: usiz
     tree_fields(&mut s, nmax, coef);
     let mut r = Layout::new();
     r.fixed("r", pert).uint("mask", nmax as u32);
-    let mut rows = Rows::new(Unit::PerturbationMax, s, r);
+    let mut rows = Rows::new(UnitId::PerturbationMax, s, r);
     let (mut sv, mut rv) = (Vec::new(), Vec::new());
     for x in &t.pmu {
         sv.clear();
@@ -228,7 +228,7 @@ pub fn binary_depth(
     tree_fields(&mut s, nmax, coef);
     let mut r = Layout::new();
     r.flag("found").uint("first", levels).uint("last", levels);
-    let mut rows = Rows::new(Unit::BinaryDepth, s, r);
+    let mut rows = Rows::new(UnitId::BinaryDepth, s, r);
     let (mut sv, mut rv) = (Vec::new(), Vec::new());
     for x in &t.bdu {
         sv.clear();
@@ -269,7 +269,7 @@ pub fn root_solver(t: &Transactions, field: Format, primitives: usize) -> UnitVe
     }
     let mut r = Layout::new();
     r.flag("hit").fixed("t", field);
-    let mut rows = Rows::new(Unit::RootSolver, s, r);
+    let mut rows = Rows::new(UnitId::RootSolver, s, r);
     let (mut sv, mut rv) = (Vec::new(), Vec::new());
     for x in &t.rs {
         sv.clear();

@@ -9,14 +9,13 @@
 //! coherence) and the level of the coherence tiles are the traversal's own functions. `tests/rtl_vectors.rs`
 //! checks that both agree pixel for pixel.
 
-use super::Unit;
 use crate::arith::fixed::Fx;
 use crate::arith::{Real, V3};
-use crate::golden::{EnvelopeTest, Options};
+use crate::pipeline::UnitId;
+use crate::pipeline::{CHILDREN, Datapaths, child_position, coherence_level, tile_rect};
+use crate::pipeline::{EnvelopeTest, Options};
 use crate::scene::Scene;
-use crate::traversal::{
-    CHILDREN, Datapaths, LiveShells, Searched, Setup, coherence_level, shell_depth, tile_depth,
-};
+use crate::traversal::{LiveShells, Searched, Setup, shell_depth, tile_depth};
 use crate::units::binary_depth::DepthWork;
 use crate::units::field_bound::Bound;
 use crate::units::root_solver::{RayR, RootSolver, RootWork, Scratch, Span};
@@ -153,7 +152,7 @@ pub struct Walk<'a> {
     /// Pixel rectangle `[x0, y0, x1, y1]`, inclusive.
     pub rect: [u32; 4],
     /// Units to record.
-    pub want: Vec<Unit>,
+    pub want: Vec<UnitId>,
     /// Most transactions per unit.
     pub limit: u64,
 }
@@ -201,18 +200,18 @@ impl Walk<'_> {
         st.tx
     }
 
-    fn count(&self, st: &State, u: Unit) -> usize {
+    fn count(&self, st: &State, u: UnitId) -> usize {
         match u {
-            Unit::CoefficientTransformer => st.tx.ct.len(),
-            Unit::PerturbationMax => st.tx.pmu.len(),
-            Unit::EnvelopeTester => st.tx.et.len(),
-            Unit::BinaryDepth => st.tx.bdu.len(),
-            Unit::RootSolver => st.tx.rs.len(),
+            UnitId::CoefficientTransformer => st.tx.ct.len(),
+            UnitId::PerturbationMax => st.tx.pmu.len(),
+            UnitId::EnvelopeTester => st.tx.et.len(),
+            UnitId::BinaryDepth => st.tx.bdu.len(),
+            UnitId::RootSolver => st.tx.rs.len(),
         }
     }
 
     /// Record a transaction of `u`? (Wanted and below the limit.)
-    fn take(&self, st: &State, u: Unit) -> bool {
+    fn take(&self, st: &State, u: UnitId) -> bool {
         self.want.contains(&u) && (self.count(st, u) as u64) < self.limit
     }
 
@@ -227,7 +226,7 @@ impl Walk<'_> {
     fn wants_pixels(&self) -> bool {
         self.want
             .iter()
-            .any(|u| matches!(u, Unit::BinaryDepth | Unit::RootSolver))
+            .any(|u| matches!(u, UnitId::BinaryDepth | UnitId::RootSolver))
     }
 
     /// `coherent` is the current depth-coherence tile and its top-left pixel, once the
@@ -265,17 +264,11 @@ impl Walk<'_> {
             if self.done(st) {
                 return;
             }
-            let cx = 2 * tx + if i > 0 { 1 } else { 0 };
-            let cy = 2 * ty + if j > 0 { 0 } else { 1 };
+            let (cx, cy) = child_position(tx, ty, (i, j));
             if cx * cside >= iw || cy * cside >= ih {
                 continue;
             }
-            let rect = [
-                cx * cside,
-                cy * cside,
-                (cx + 1) * cside - 1,
-                (cy + 1) * cside - 1,
-            ];
+            let rect = tile_rect(cx, cy, cside);
             let r = self.rect;
             if rect[2] < r[0] || rect[0] > r[2] || rect[3] < r[1] || rect[1] > r[3] {
                 continue;
@@ -314,7 +307,7 @@ impl Walk<'_> {
                 let src = &parent.coefs[off as usize + q];
                 child.coefs.push(if mask & (1 << q) != 0 {
                     let out = ct::quad_child(src, i, j);
-                    if self.take(st, Unit::CoefficientTransformer) {
+                    if self.take(st, UnitId::CoefficientTransformer) {
                         st.tx.ct.push(CtTx {
                             level,
                             tx,
@@ -338,7 +331,7 @@ impl Walk<'_> {
             let nodes = &child.coefs[base..base + n];
             let (r, m) = if n > 1 {
                 let (r, m) = perturbation_max::bound(nodes, &shell.tree, mask, test, self.dp.pert);
-                if self.take(st, Unit::PerturbationMax) {
+                if self.take(st, UnitId::PerturbationMax) {
                     st.tx.pmu.push(PmuTx {
                         test,
                         nodes: nodes.to_vec(),
@@ -354,7 +347,7 @@ impl Walk<'_> {
             };
             let upper = et::upper_bound(&nodes[0], test);
             let outside = et::outside(upper, r);
-            if self.take(st, Unit::EnvelopeTester) {
+            if self.take(st, UnitId::EnvelopeTester) {
                 st.tx.et.push(EtTx {
                     test,
                     base: nodes[0],
@@ -375,7 +368,7 @@ impl Walk<'_> {
     /// box, as `Traversal::tile_depth` runs it (when its first pixel is reached).
     fn tile_depth(&self, (tile, x0, y0): (&Tile, u32, u32), st: &mut State) {
         let mut dw = DepthWork::default();
-        let record = self.want.contains(&Unit::BinaryDepth);
+        let record = self.want.contains(&UnitId::BinaryDepth);
         let bdu = &mut st.tx.bdu;
         tile_depth(
             tile.live_shells(),
@@ -410,7 +403,7 @@ impl Walk<'_> {
         let ray = self.setup.ray(px, py);
         let depth_levels = self.opts.depth_levels;
         let fp = self.dp.field;
-        let want_rs = self.want.contains(&Unit::RootSolver);
+        let want_rs = self.want.contains(&UnitId::RootSolver);
         st.spans.clear();
         let mut dw = DepthWork::default();
         for (s, shell, mask, coefs) in tile.live_shells().iter(self.setup) {
@@ -434,7 +427,7 @@ impl Walk<'_> {
                 &mut st.depth,
                 &mut dw,
             );
-            if self.take(st, Unit::BinaryDepth) {
+            if self.take(st, UnitId::BinaryDepth) {
                 let search = Searched {
                     shell,
                     coefs,
@@ -461,7 +454,7 @@ impl Walk<'_> {
                 });
             }
         }
-        if st.spans.is_empty() || !self.take(st, Unit::RootSolver) {
+        if st.spans.is_empty() || !self.take(st, UnitId::RootSolver) {
             return;
         }
         let rr = RayR {
