@@ -13,7 +13,7 @@
 use convpipe::hw::{self, HwConfig};
 use convpipe::scene::Scene;
 use convpipe::timing::Machine;
-use convpipe::{golden, pipeline, shell};
+use convpipe::{golden, pipeline};
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use std::path::Path;
@@ -47,7 +47,7 @@ fn frames(c: &mut Criterion) {
         for &n in sizes {
             let scene = load(file).with_size(n, n);
             // Build (and memoise) the automatic shells outside the measurement.
-            let _ = shell::scene_shells(&scene);
+            let _ = scene.shells();
             g.bench_function(format!("golden/{name}/{n}"), |b| {
                 b.iter(|| golden::render(&scene, &opts).expect("renders"))
             });

@@ -43,7 +43,7 @@ fn fx() -> convpipe::pipeline::Datapaths<Fx> {
 /// Every shell's node coefficients three quadtree levels below the root, towards the
 /// centre of the screen, where the shells of fig8 are.
 fn shell_nodes(scene: &Scene) -> (Setup, Vec<Vec<Coefs<f64>>>) {
-    let shells = convpipe::shell::scene_shells(scene);
+    let shells = scene.shells();
     let setup = Setup::new(scene, &shells).expect("fig8 sets up");
     let nodes = setup
         .shells

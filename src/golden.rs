@@ -8,7 +8,7 @@ use crate::traversal::{Setup, Traversal};
 /// Render `scene` at its image size with the golden model.
 pub fn render(scene: &Scene, opts: &Options) -> Result<(Frame, RenderStats), crate::Error> {
     let start = std::time::Instant::now();
-    let shells = crate::shell::scene_shells(scene);
+    let shells = scene.shells();
     let setup = Setup::new(scene, &shells)?;
     let t = Traversal::new(
         scene,

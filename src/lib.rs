@@ -21,6 +21,7 @@
 pub mod arith;
 pub mod bench;
 pub mod camera;
+pub mod check;
 pub mod cost;
 pub mod error;
 pub mod explore;

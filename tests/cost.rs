@@ -15,7 +15,7 @@ fn root() -> PathBuf {
 
 fn units_of(scene: &str) -> Vec<Instance> {
     let s = Scene::load(&root().join("scenes").join(scene)).unwrap();
-    instantiated_units(&s, &convpipe::shell::scene_shells(&s))
+    instantiated_units(&s, &s.shells())
 }
 
 #[test]

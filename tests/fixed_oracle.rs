@@ -538,7 +538,7 @@ fn wide_raw(rng: &mut Rng, f: Format) -> i128 {
 /// (operations, wraps, saturations, ranges) they leave against the ones expected.
 #[test]
 fn wide_formats_and_their_counters_match_the_reference() {
-    use convpipe::arith::fixed::stats;
+    use convpipe::arith::stats;
     let mut rng = Rng(0x6464);
     for case in 0..300 {
         let (fa, fb) = (wide_format(&mut rng), wide_format(&mut rng));

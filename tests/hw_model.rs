@@ -61,7 +61,7 @@ fn default_meets_its_bounds_on_every_bundled_scene() {
 fn units_are_only_those_the_scene_needs() {
     let units = |name: &str| {
         let s = scene(name, 8);
-        let units = convpipe::hw::instantiated_units(&s, &convpipe::shell::scene_shells(&s));
+        let units = convpipe::hw::instantiated_units(&s, &s.shells());
         units.iter().map(|u| u.name()).collect::<Vec<String>>()
     };
     let fig1 = units("fig1.toml");

@@ -17,7 +17,7 @@ fn scene(name: &str, size: u32) -> Scene {
 }
 
 fn work(scene: &Scene) -> (WorkTree, bool) {
-    let shells = convpipe::shell::scene_shells(scene);
+    let shells = scene.shells();
     let setup = Setup::new(scene, &shells).unwrap();
     let opts = convpipe::pipeline::Options::default();
     let dp = Datapaths {
@@ -48,7 +48,7 @@ fn perturbation_max_unit_runs_only_for_perturbations() {
     let (_, perturbed) = convpipe::golden::render(&scene("fig5.toml", 32), &opts).unwrap();
     assert!(perturbed.extra["pmu_runs"] > 0);
     let fig1 = scene("fig1.toml", 32);
-    let units = convpipe::hw::instantiated_units(&fig1, &convpipe::shell::scene_shells(&fig1));
+    let units = convpipe::hw::instantiated_units(&fig1, &fig1.shells());
     assert!(!convpipe::hw::has_pmu(&units));
 }
 

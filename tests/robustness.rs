@@ -11,9 +11,9 @@
 //! - Outputs are atomic: a finished run leaves no temporary file, and a run interrupted
 //!   by SIGINT leaves no file under a target name.
 
+use convpipe::check::check_shell;
 use convpipe::hw::{self, HwConfig};
 use convpipe::scene::Scene;
-use convpipe::shell::{sample::check_shell, scene_shells};
 use convpipe::simulate::{SimulateOptions, simulate};
 use convpipe::{Error, golden};
 use proptest::prelude::*;
@@ -350,7 +350,7 @@ fn pipeline(text: &str, cfg: &HwConfig, hw_in_range: bool) {
         Ok(s) => s,
         Err(e) => return assert_clean_error(&e, "fuzz.toml"),
     };
-    for shell in scene_shells(&scene) {
+    for shell in scene.shells() {
         let c = check_shell(&scene, &shell, 64, 1);
         assert!(c.violations <= c.samples, "{c:?}");
         assert!(!c.max_field_outside.is_nan(), "{c:?}");

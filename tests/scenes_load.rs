@@ -262,11 +262,10 @@ fn the_documented_examples_are_valid_scenes() {
 
 #[test]
 fn every_bundled_scene_passes_the_shell_check() {
-    use convpipe::shell::sample::check_shell;
-    use convpipe::shell::scene_shells;
+    use convpipe::check::check_shell;
     for name in SCENES {
         let s = load(name);
-        let shells = scene_shells(&s);
+        let shells = s.shells();
         // Fewer samples per shell where there are many shells: the property is per shell.
         let samples = if shells.len() > 100 { 400 } else { 4000 };
         for (i, sh) in shells.iter().enumerate() {

@@ -2,9 +2,10 @@
 //! kind over a range of R and B leave no point with `f_i >= ε` outside; the offset-body
 //! covers contain their body; an explicit shell that is too small is reported.
 
+use convpipe::check;
 use convpipe::field::{Kind, Material, Primitive, Skeleton};
 use convpipe::scene::{CameraSpec, ExplicitShell, ImageSpec, Light, Projection, Scene};
-use convpipe::shell::{auto, sample, scene_shells};
+use convpipe::shell::{auto, rng::SplitMix64};
 use glam::DVec3;
 use std::path::PathBuf;
 
@@ -114,9 +115,9 @@ fn automatic_shells_have_no_violations() {
         let p = prim(sk, r, b, t);
         let kind = p.kind();
         let sc = scene(vec![p], vec![], t, 0.01);
-        let shells = scene_shells(&sc);
+        let shells = sc.shells();
         assert_eq!(shells.len(), 1, "{name}");
-        let c = sample::check_shell(&sc, &shells[0], 20_000, 11);
+        let c = check::check_shell(&sc, &shells[0], 20_000, 11);
         let what = format!("{name} R={r} B={b}: {c:?}");
         assert_eq!(c.kind, format!("auto:{}", kind.name()), "{what}");
         assert_eq!(c.samples, 20_000, "{what}");
@@ -138,8 +139,8 @@ fn other_cutoffs_and_thresholds_have_no_violations() {
         for (name, sk, r, b) in [all[1].clone(), all[4].clone(), all[8].clone()] {
             let p = prim(sk, r, b, t);
             let sc = scene(vec![p], vec![], t, cutoff);
-            let shells = scene_shells(&sc);
-            let c = sample::check_shell(&sc, &shells[0], 20_000, 5);
+            let shells = sc.shells();
+            let c = check::check_shell(&sc, &shells[0], 20_000, 5);
             assert_eq!(c.violations, 0, "{name} T={t} cutoff={cutoff}: {c:?}");
             assert!(
                 c.max_field_outside < cutoff,
@@ -166,19 +167,19 @@ fn shells_far_from_the_origin_hold_their_cut() {
     for (sk, r) in [(point, 0.008), (segment, 0.006)] {
         let p = prim(sk, r, 1.0, t);
         let sc = scene(vec![p], vec![], t, 0.01);
-        let c = sample::check_shell(&sc, &scene_shells(&sc)[0], 20_000, 7);
+        let c = check::check_shell(&sc, &sc.shells()[0], 20_000, 7);
         assert_eq!(c.violations, 0, "{c:?}");
         assert!(c.max_field_outside < 0.01, "{c:?}");
     }
     assert!(auto::far_pad(1.0, 0.5) == 1.0, "no padding near the origin");
     let file = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenes/stress/tiny_far.toml");
     let sc = Scene::load(&file).unwrap();
-    for (k, sh) in scene_shells(&sc).iter().enumerate() {
+    for (k, sh) in sc.shells().iter().enumerate() {
         assert!(
             sh.level < sc.shell_cutoff * sc.threshold,
             "shell {k} blends"
         );
-        let c = sample::check_shell(&sc, sh, 20_000, 7);
+        let c = check::check_shell(&sc, sh, 20_000, 7);
         assert_eq!(c.violations, 0, "shell {k}: {c:?}");
         assert!(
             c.max_field_outside * sc.threshold < sh.level,
@@ -206,7 +207,7 @@ fn exact_kinds_are_exact() {
     ] {
         let p = prim(sk, 0.5, 1.0, 0.5);
         let sc = scene(vec![p], vec![], 0.5, 0.01);
-        let c = sample::check_shell(&sc, &scene_shells(&sc)[0], 40_000, 3);
+        let c = check::check_shell(&sc, &sc.shells()[0], 40_000, 3);
         assert_eq!(c.violations, 0, "{name}");
         // Sphere and slab are the region itself; what is left is sampling noise.
         let tight = c.tightness.unwrap();
@@ -232,13 +233,13 @@ fn degenerate_skeletons_get_the_reduced_kinds_shell() {
     )
     .unwrap();
     let sc = scene(vec![p], vec![], 0.5, 0.01);
-    let c = sample::check_shell(&sc, &scene_shells(&sc)[0], 10_000, 3);
+    let c = check::check_shell(&sc, &sc.shells()[0], 10_000, 3);
     assert_eq!(c.kind, "auto:point");
     assert_eq!(c.violations, 0);
 }
 
 /// Points of `skeleton ⊕ B(d)`: a random skeleton point plus a random offset of length < d.
-fn body_points(sk: &Skeleton, d: f64, n: usize, rng: &mut sample::SplitMix64) -> Vec<DVec3> {
+fn body_points(sk: &Skeleton, d: f64, n: usize, rng: &mut SplitMix64) -> Vec<DVec3> {
     (0..n)
         .map(|_| {
             let k = match sk {
@@ -271,7 +272,7 @@ fn body_points(sk: &Skeleton, d: f64, n: usize, rng: &mut sample::SplitMix64) ->
 
 #[test]
 fn offset_body_covers_contain_the_body() {
-    let mut rng = sample::SplitMix64::new(99);
+    let mut rng = SplitMix64::new(99);
     let mut with_perturbations = 0;
     let skels = [
         (
@@ -357,13 +358,13 @@ fn too_small_explicit_shell_is_reported() {
         form: ellipsoid(DVec3::new(-0.2, 0.2, 0.0), [0.8, 0.5, 0.3]),
     };
     let sc = scene(two_segments(t), vec![small], t, 0.01);
-    let shells = scene_shells(&sc);
+    let shells = sc.shells();
     assert_eq!(
         shells.len(),
         1,
         "the explicit shell replaces both automatic shells"
     );
-    let c = sample::check_shell(&sc, &shells[0], 20_000, 1);
+    let c = check::check_shell(&sc, &shells[0], 20_000, 1);
     assert_eq!(c.kind, "explicit");
     assert!(c.violations > 0, "{c:?}");
     assert!(c.max_field_outside >= 1.0, "{c:?}");
@@ -389,7 +390,7 @@ fn generous_explicit_shell_passes_and_reports_what_it_cuts_off() {
         t,
         0.01,
     );
-    let c = sample::check_shell(&sc, &scene_shells(&sc)[0], 20_000, 1);
+    let c = check::check_shell(&sc, &sc.shells()[0], 20_000, 1);
     assert_eq!(c.violations, 0, "{c:?}");
     assert!(
         c.max_field_outside > 0.0 && c.max_field_outside < 1.0,
@@ -402,10 +403,10 @@ fn generous_explicit_shell_passes_and_reports_what_it_cuts_off() {
 fn checks_are_deterministic() {
     let t = 0.5;
     let sc = scene(two_segments(t), vec![], t, 0.01);
-    let shells = scene_shells(&sc);
+    let shells = sc.shells();
     assert_eq!(shells.len(), 2);
-    let a = sample::check_shell(&sc, &shells[1], 5_000, 42);
-    let b = sample::check_shell(&sc, &shells[1], 5_000, 42);
+    let a = check::check_shell(&sc, &shells[1], 5_000, 42);
+    let b = check::check_shell(&sc, &shells[1], 5_000, 42);
     assert_eq!(a, b);
     let f1 = auto::shell_for_skeleton(
         &Skeleton::Segment {
@@ -434,9 +435,9 @@ fn measure_tightness() {
         let p = prim(sk, r, b, t);
         let t0 = std::time::Instant::now();
         let sc = scene(vec![p], vec![], t, 0.01);
-        let shells = scene_shells(&sc);
+        let shells = sc.shells();
         let built = t0.elapsed();
-        let c = sample::check_shell(&sc, &shells[0], 400_000, 17);
+        let c = check::check_shell(&sc, &shells[0], 400_000, 17);
         println!(
             "| {name} | {r} | {b} | {:.3} | {} | {:.4} | {} | {:.0?} |",
             c.tightness.unwrap_or(f64::NAN),

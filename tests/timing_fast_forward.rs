@@ -14,7 +14,7 @@ fn work(name: &str, w: u32, h: u32) -> (WorkTree, bool) {
         .join("scenes")
         .join(name);
     let scene = Scene::load(&path).unwrap().with_size(w, h);
-    let shells = convpipe::shell::scene_shells(&scene);
+    let shells = scene.shells();
     let setup = Setup::new(&scene, &shells).unwrap();
     let opts = convpipe::pipeline::Options::default();
     let dp = Datapaths {

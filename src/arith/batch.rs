@@ -7,7 +7,7 @@
 //! against [`Real`]) on raw `i64` words of one datapath. While a [`Batch`] is open, this
 //! thread's batch state holds that datapath's format, read once, and sums the op counts
 //! by class and the extremes; [`Batch::commit`] records them into the datapath's counter
-//! in one step ([`stats::record_fits`]). A word is 8 bytes and names no datapath, so the
+//! in one step ([`counters::record_fits`]). A word is 8 bytes and names no datapath, so the
 //! units' registers and buffers are plain integers.
 //!
 //! Every operation gives the raw word [`Fx`] gives and counts it in the same class, as
@@ -21,9 +21,9 @@
 //! One batch is open per thread at a time ([`Batch::open`] refuses a second); words are
 //! only meaningful while theirs is open.
 
+use super::counters::{self, ADD, CLASSES, CONST, MUL, OTHER};
 use super::datapath::Datapath;
 use super::fixed::{Fx, f64_parts, fast_raw, normalise_even, round_shr64};
-use super::stats::{self, ADD, CLASSES, CONST, MUL, OTHER};
 use super::{Lits, Real};
 use std::cell::UnsafeCell;
 use std::cmp::Ordering;
@@ -99,10 +99,10 @@ fn with<T>(f: impl FnOnce(&mut State) -> T) -> T {
 }
 
 impl State {
-    /// `seen_lo`/`seen_len` from `min`/`max` ([`stats::seen_range`]).
+    /// `seen_lo`/`seen_len` from `min`/`max` ([`counters::seen_range`]).
     #[inline]
     fn reseen(&mut self) {
-        (self.seen_lo, self.seen_len) = stats::seen_range(self.min, self.max);
+        (self.seen_lo, self.seen_len) = counters::seen_range(self.min, self.max);
     }
 
     /// A result `q` of class `class`: counted, and the extremes widened if it lies
@@ -202,7 +202,7 @@ impl Batch {
             return None;
         }
         // Start from the thread's extremes: most results then lie within them.
-        let (min, max) = stats::fit_range(i.id);
+        let (min, max) = counters::fit_range(i.id);
         with(|s| {
             *s = State {
                 dp: Some(dp),
@@ -275,7 +275,7 @@ impl Batch {
             (ok, s.ops, s.min, s.max)
         });
         if ok && ops.iter().any(|&n| n != 0) {
-            stats::record_fits(self.id, ops, min, max);
+            counters::record_fits(self.id, ops, min, max);
         }
         #[cfg(test)]
         COMMITTED.with(|c| c.set(c.get() + ok as u64));
@@ -543,6 +543,7 @@ impl fmt::Debug for Word {
 mod tests {
     use super::*;
     use crate::arith::format::{Format, Overflow, Round};
+    use crate::arith::stats;
 
     /// Every operation a unit uses, in one formula (constants from a [`Lits`] and inline).
     fn formula<R: Real>(x: [R; 4], c: &Lits<2>) -> R {

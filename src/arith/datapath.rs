@@ -11,13 +11,11 @@
 //!
 //! [`Fx`]: super::fixed::Fx
 
-use super::fixed::Fx;
+use super::counters::{self, Slot};
 use super::format::{Format, FormatError, Round};
 use super::funits::{CordicKernel, FunctionUnits, RecipKernel, RsqrtKernel};
-use super::stats::Slot;
 use std::fmt;
 use std::sync::Mutex;
-use std::sync::atomic::{AtomicUsize, Ordering as AtomicOrdering};
 
 /// A configured datapath (`coefficients`, `field`, …): the format its registers share
 /// and the function units it owns. Cheap to copy (one pointer); compare by identity.
@@ -61,14 +59,6 @@ pub(crate) struct Info {
 }
 
 static REGISTRY: Mutex<Vec<&'static Info>> = Mutex::new(Vec::new());
-/// How many datapaths [`REGISTRY`] holds: every id a thread has counted lies below it.
-static REGISTERED: AtomicUsize = AtomicUsize::new(0);
-
-/// The number of datapaths made so far (ids are `0..registered()`).
-#[inline]
-pub(crate) fn registered() -> usize {
-    REGISTERED.load(AtomicOrdering::Acquire)
-}
 
 impl Datapath {
     /// The datapath `name` with `format` and function units `units`. A unit with an `out`
@@ -110,28 +100,6 @@ impl Datapath {
         [self.0.recip_out, self.0.sqrt_out, self.0.atan2_out]
             .into_iter()
             .flatten()
-    }
-
-    /// `x` in this datapath's format (rounded and overflowed as the format says).
-    #[inline]
-    pub fn lit(self, x: f64) -> Fx {
-        Fx::from_f64(x, self)
-    }
-
-    /// Zero.
-    #[inline]
-    pub fn zero(self) -> Fx {
-        Fx::from_raw(0, self)
-    }
-
-    /// The largest value of the format.
-    pub fn max(self) -> Fx {
-        Fx::from_raw(self.0.hi, self)
-    }
-
-    /// The smallest value of the format.
-    pub fn min(self) -> Fx {
-        Fx::from_raw(self.0.lo, self)
     }
 
     /// The stats index; `None` if no datapath has that id.
@@ -193,7 +161,7 @@ fn intern(
         atan2_out,
     }));
     reg.push(info);
-    REGISTERED.store(reg.len(), AtomicOrdering::Release);
+    counters::register(reg.len());
     Datapath(info)
 }
 

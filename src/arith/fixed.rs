@@ -11,8 +11,8 @@
 //! Division `a / b` is `a · recip(b)`: `b`'s reciprocal unit (into its output format),
 //! then a multiply into `a`'s format — the hardware has no divider.
 
+use super::counters::{self, ADD, CONST, MUL, OTHER};
 use super::format::pow2;
-use super::stats::{ADD, CONST, MUL, OTHER};
 use super::{Lits, Real};
 use std::cmp::Ordering;
 use std::fmt;
@@ -21,8 +21,6 @@ use std::ops::{Add, Mul, Neg, Sub};
 pub use super::datapath::Datapath;
 pub use super::format::{Format, FormatError, Overflow, Round};
 pub use super::funits::{Atan2Unit, FunctionUnits, RecipUnit, SqrtUnit};
-pub use super::stats;
-pub use super::stats::{Counts, DatapathStats};
 
 /// A fixed-point value: the integer `raw` standing for `raw · 2^-frac` of its datapath's
 /// format. 16 bytes, `Copy`.
@@ -158,7 +156,7 @@ fn fit(q: i128, dp: Datapath, class: usize) -> Fx {
 fn fit_u64word(q: i128, dp: Datapath) -> Fx {
     let i = dp.info();
     if q >= i.lo && q <= i.hi {
-        stats::record(i.id, q);
+        counters::record(i.id, q);
         Fx { raw: q as i64, dp }
     } else {
         overflow(q, dp)
@@ -172,7 +170,7 @@ fn fit_u64word(q: i128, dp: Datapath) -> Fx {
 fn fit64(q: i64, dp: Datapath, class: usize) -> Fx {
     let i = dp.info();
     debug_assert!(!i.u64word);
-    if stats::count_seen(i.slot, q, class) {
+    if counters::count_seen(i.slot, q, class) {
         return Fx { raw: q, dp };
     }
     fit64_new(q, dp, class)
@@ -184,7 +182,7 @@ fn fit64(q: i64, dp: Datapath, class: usize) -> Fx {
 fn fit64_new(q: i64, dp: Datapath, class: usize) -> Fx {
     let i = dp.info();
     if q >= i.lo64 && q <= i.hi64 {
-        stats::record_fit(i.id, q, class);
+        counters::record_fit(i.id, q, class);
         Fx { raw: q, dp }
     } else {
         overflow(q as i128, dp)
@@ -218,7 +216,7 @@ fn wrap_word(w: u64, dp: Datapath) -> i64 {
 fn overflow(q: i128, dp: Datapath) -> Fx {
     let i = dp.info();
     let sat = i.format.overflow == Overflow::Sat;
-    stats::record_overflow(i.id, q, sat);
+    counters::record_overflow(i.id, q, sat);
     let raw = if sat {
         (if q < i.lo { i.lo } else { i.hi }) as i64
     } else {
@@ -233,7 +231,7 @@ fn overflow_big(low: u128, negative: bool, dp: Datapath) -> Fx {
     let i = dp.info();
     let sat = i.format.overflow == Overflow::Sat;
     let pre = if negative { i128::MIN } else { i128::MAX };
-    stats::record_overflow(i.id, pre, sat);
+    counters::record_overflow(i.id, pre, sat);
     let raw = if sat {
         (if negative { i.lo } else { i.hi }) as i64
     } else {
@@ -247,7 +245,7 @@ fn overflow_big(low: u128, negative: bool, dp: Datapath) -> Fx {
 #[cold]
 fn saturate_max(dp: Datapath) -> Fx {
     let i = dp.info();
-    stats::record_overflow(i.id, i128::MAX, true);
+    counters::record_overflow(i.id, i128::MAX, true);
     Fx {
         raw: i.hi as i64,
         dp,
@@ -413,12 +411,12 @@ impl Fx {
             return fit(0, dp, CONST);
         }
         if x.is_nan() {
-            stats::record_invalid(dp.info().id);
+            counters::record_invalid(dp.info().id);
             return Fx { raw: 0, dp };
         }
         if x.is_infinite() {
             let i = dp.info();
-            stats::record_overflow(i.id, if x > 0.0 { i128::MAX } else { i128::MIN }, true);
+            counters::record_overflow(i.id, if x > 0.0 { i128::MAX } else { i128::MIN }, true);
             let raw = (if x > 0.0 { i.hi } else { i.lo }) as i64;
             return Fx { raw, dp };
         }
@@ -523,6 +521,32 @@ pub(super) fn fast_raw(x: f64, dp: Datapath) -> Option<i64> {
         }
     }
     None
+}
+
+/// Values of a datapath (here, beside [`Fx`], so that the registry knows nothing of the
+/// values it describes).
+impl Datapath {
+    /// `x` in this datapath's format (rounded and overflowed as the format says).
+    #[inline]
+    pub fn lit(self, x: f64) -> Fx {
+        Fx::from_f64(x, self)
+    }
+
+    /// Zero.
+    #[inline]
+    pub fn zero(self) -> Fx {
+        Fx::from_raw(0, self)
+    }
+
+    /// The largest value of the format.
+    pub fn max(self) -> Fx {
+        Fx::from_raw(self.info().hi, self)
+    }
+
+    /// The smallest value of the format.
+    pub fn min(self) -> Fx {
+        Fx::from_raw(self.info().lo, self)
+    }
 }
 
 /// [`Real::lit_of`] when `c` holds no raw word of `dp` for constant `i`: the plain
@@ -824,6 +848,7 @@ impl fmt::Display for Fx {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::arith::stats;
 
     fn dp(name: &str, f: Format) -> Datapath {
         Datapath::with_format(name, f).unwrap()

@@ -11,7 +11,9 @@
 //!   width;
 //! - `shr`/`shl` are exact scalings by powers of two before the destination's rounding.
 
+pub mod atan;
 pub mod batch;
+pub(crate) mod counters;
 pub mod datapath;
 pub mod dual;
 pub mod fixed;
@@ -181,7 +183,7 @@ impl Real for f64 {
     }
     #[inline]
     fn atan2(self, x: Self) -> Self {
-        crate::field::atan::atan2(self, x)
+        atan::atan2(self, x)
     }
     #[inline]
     fn atan(self) -> Self {

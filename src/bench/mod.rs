@@ -166,7 +166,7 @@ pub fn render(
     match method {
         Method::March => Ok(march::render(scene, &opts.march)),
         Method::RaysBv => {
-            let shells = crate::shell::scene_shells(scene);
+            let shells = scene.shells();
             Ok(rays_bv::render(scene, &shells, &opts.golden.root))
         }
         Method::Subdivision => {
@@ -225,7 +225,7 @@ pub fn run_with(
 ) -> Result<Report, crate::Error> {
     stage(Stage::Shells);
     let start = Instant::now();
-    let shells = crate::shell::scene_shells(scene);
+    let shells = scene.shells();
     let shells_ms = ms(start);
     stage(Stage::Reference);
     let start = Instant::now();

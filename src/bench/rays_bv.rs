@@ -16,7 +16,7 @@ use crate::units::root_solver::{RayR, RootSolver, RootWork, Scratch, Span};
 use rayon::prelude::*;
 
 /// Render `scene` at its image size with its `shells` (from
-/// [`crate::shell::scene_shells`]); rows in parallel, the same result for any thread count.
+/// [`crate::scene::shells`]); rows in parallel, the same result for any thread count.
 pub fn render(scene: &Scene, shells: &[Shell], opts: &pipeline::RootOptions) -> (Frame, Work) {
     let (w, h) = (scene.image.width, scene.image.height);
     let mut frame = Frame::new(w, h, scene.image.background);

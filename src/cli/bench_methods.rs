@@ -1,7 +1,7 @@
 //! `convpipe bench-methods`: one scene drawn three ways (march, per-ray bounding shells,
 //! subdivision), each judged against the reference, in one table.
 
-use super::render::{SizeArgs, write_json};
+use super::args::{SizeArgs, write_json};
 use convpipe::Error;
 use convpipe::bench::{self, Method, MethodResult};
 use std::io::IsTerminal;

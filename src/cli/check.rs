@@ -4,9 +4,9 @@
 //! (the scene file or the options).
 
 use convpipe::Error;
+use convpipe::check::{ShellCheck, check_shell};
 use convpipe::scene::Scene;
-use convpipe::shell::sample::{ShellCheck, check_shell};
-use convpipe::shell::{Shell, ShellOrigin, scene_shells};
+use convpipe::shell::{Shell, ShellOrigin};
 use rayon::prelude::*;
 use serde::Serialize;
 use std::io::Write;
@@ -145,7 +145,7 @@ pub fn run(args: Args) -> Result<i32, Error> {
         ));
     }
     let scene = Scene::load(&args.scene)?;
-    let shells = scene_shells(&scene);
+    let shells = scene.shells();
     let rows: Vec<Row> = shells
         .par_iter()
         .enumerate()

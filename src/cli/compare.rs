@@ -1,6 +1,6 @@
 //! `convpipe compare`: render one scene with two models and print how far apart they are.
 
-use super::render::{ModelArgs, SizeArgs, write_json};
+use super::args::{ModelArgs, SizeArgs, write_json};
 use convpipe::Error;
 use convpipe::frame::{RenderStats, heat};
 use convpipe::report::{self, Comparison, Model};

@@ -1,5 +1,6 @@
 //! Argument parsing and dispatch; one file per subcommand.
 
+mod args;
 mod bench_methods;
 mod check;
 mod compare;

@@ -29,7 +29,7 @@ pub struct Args {
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1024))]
     pub jobs: Option<u32>,
     #[command(flatten)]
-    pub size: super::render::SizeArgs,
+    pub size: super::args::SizeArgs,
 }
 
 /// Run it; returns the exit code: 1 when no configuration met the target (the best one
@@ -49,7 +49,7 @@ pub fn run(args: Args) -> Result<i32, Error> {
         return Err(bad("--target-coverage", args.target_coverage));
     }
     let scene = args.size.load(&args.scene)?;
-    let cfg = super::simulate::load_config(&args.hw)?;
+    let cfg = super::args::load_config(&args.hw)?;
     let target = Target {
         depth_lsb16: args.target_depth_lsb,
         coverage: args.target_coverage,

@@ -20,17 +20,17 @@ pub struct Args {
     #[arg(long)]
     pub json: Option<PathBuf>,
     #[command(flatten)]
-    pub size: super::render::SizeArgs,
+    pub size: super::args::SizeArgs,
 }
 
 /// Run it; returns the exit code.
 pub fn run(args: Args) -> Result<i32, Error> {
     let scene = args.size.load(&args.scene)?;
-    let cfg = super::simulate::load_config(&args.hw)?;
+    let cfg = super::args::load_config(&args.hw)?;
     let report = analyze(&scene, &cfg, &args.hw, args.margin)?;
     print!("{}", report.table());
     if let Some(p) = &args.json {
-        super::render::write_json(p, &report)?;
+        super::args::write_json(p, &report)?;
     }
     Ok(0)
 }

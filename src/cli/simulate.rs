@@ -1,7 +1,7 @@
 //! `convpipe simulate`: golden, bit-accurate and timing models on one scene, with the
 //! reports an architect reads.
 
-use convpipe::hw::HwConfig;
+use super::args::load_config;
 use convpipe::simulate::{SimulateOptions, simulate};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -18,22 +18,13 @@ pub struct Args {
     #[arg(long, short = 'o', default_value = "out")]
     pub out: PathBuf,
     #[command(flatten)]
-    pub size: super::render::SizeArgs,
+    pub size: super::args::SizeArgs,
     /// Write waveforms (per-unit valid/busy/stall, FIFO occupancy) to this VCD file.
     #[arg(long)]
     pub vcd: Option<PathBuf>,
     /// Cycles to record in the VCD, `START..END` (default the first 10000).
     #[arg(long, value_name = "START..END")]
     pub vcd_window: Option<String>,
-}
-
-/// Load a configuration; the bundled default when the default path is absent (so the
-/// command works from any directory).
-pub fn load_config(path: &Path) -> Result<HwConfig, convpipe::Error> {
-    if !path.exists() && path == Path::new("hw_model/default.toml") {
-        return Ok(HwConfig::default_config());
-    }
-    HwConfig::load(path)
 }
 
 /// Parse `START..END`.

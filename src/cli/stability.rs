@@ -21,7 +21,7 @@ pub struct Args {
     #[arg(long, default_value = "scenes/stress")]
     pub scenes: PathBuf,
     #[command(flatten)]
-    pub size: super::render::SizeArgs,
+    pub size: super::args::SizeArgs,
 }
 
 fn progress(file: &str) {
@@ -32,7 +32,7 @@ fn progress(file: &str) {
 
 /// Run it; returns the exit code.
 pub fn run(args: Args) -> Result<i32, convpipe::Error> {
-    let hw = super::simulate::load_config(&args.hw)?;
+    let hw = super::args::load_config(&args.hw)?;
     let opts = Options {
         scenes_dir: args.scenes.clone(),
         hw,

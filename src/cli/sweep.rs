@@ -37,7 +37,7 @@ pub struct Args {
     #[arg(long = "cost-model", value_name = "FILE")]
     pub cost_model: Option<PathBuf>,
     #[command(flatten)]
-    pub size: super::render::SizeArgs,
+    pub size: super::args::SizeArgs,
 }
 
 /// Run it; returns the exit code.
@@ -52,7 +52,7 @@ pub fn run(args: Args) -> Result<i32, Error> {
         None => Shard::ALL,
     };
     let scene = args.size.load(&args.scene)?;
-    let cfg = super::simulate::load_config(&args.hw)?;
+    let cfg = super::args::load_config(&args.hw)?;
     let cost_model = match &args.cost_model {
         Some(p) => CostModel::load(p)?,
         None => CostModel::bundled(),

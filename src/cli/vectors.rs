@@ -28,7 +28,7 @@ pub struct Args {
     #[arg(long, value_name = "X0,Y0,X1,Y1")]
     pub tiles: Option<String>,
     #[command(flatten)]
-    pub size: super::render::SizeArgs,
+    pub size: super::args::SizeArgs,
 }
 
 fn bad(flag: &str, msg: String) -> Error {

@@ -5,7 +5,6 @@
 //! numbers of either for exact gradients and `df/dt` along a ray.
 
 pub mod arc;
-pub mod atan;
 pub mod plane;
 pub mod point;
 pub mod segment;

@@ -84,7 +84,7 @@ pub fn render(
 ) -> Result<HwRender, crate::Error> {
     let start = std::time::Instant::now();
     let dp = datapaths(cfg, cfg_source)?;
-    let shells = crate::shell::scene_shells(scene);
+    let shells = scene.shells();
     let setup = Setup::new(scene, &shells)?;
     let opts = cfg.options();
     // This thread's counters before the render are put back afterwards: the render's

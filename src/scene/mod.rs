@@ -3,6 +3,7 @@
 
 pub mod file;
 pub(crate) mod locate;
+pub mod shells;
 pub mod validate;
 
 pub use validate::check_image_size;

@@ -396,7 +396,7 @@ mod tests {
                 angle: 4.0,
             },
         ];
-        let mut rng = crate::shell::sample::SplitMix64::new(4);
+        let mut rng = crate::shell::rng::SplitMix64::new(4);
         for sk in sks {
             for b in [0.1, 1.0, 5.0] {
                 let p = prim(sk.clone(), 0.3, b);

@@ -339,7 +339,7 @@ mod tests {
     /// a view pyramid (crowded near the eye), some wide, some far and tiny, some without
     /// a support, with the support and core radii of real cuts.
     fn deep_scene(n: usize, seed: u64) -> (Balls, Vec<f64>) {
-        let mut rng = crate::shell::sample::SplitMix64::new(seed);
+        let mut rng = crate::shell::rng::SplitMix64::new(seed);
         let t = 20f64.to_radians().tan();
         let mut balls = Vec::with_capacity(n);
         let mut soft = Vec::with_capacity(n);

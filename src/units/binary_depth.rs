@@ -7,7 +7,7 @@ use super::envelope_tester::{outside, upper_bound, upper_bound_in_depth};
 use super::perturbation_max::{self, Tree};
 use crate::arith::batch::Batch;
 use crate::arith::format::Round;
-use crate::arith::{Real, stats};
+use crate::arith::{Real, counters};
 use crate::pipeline::EnvelopeTest;
 use std::cell::RefCell;
 
@@ -711,7 +711,7 @@ fn search_fixed<R: Real>(
     let (found, steps, ops, (min, max)) =
         run(&raw, range, cut, (ctx.levels, ctx.leaves), start, front)?;
     if steps > 0 {
-        stats::record_fits(i.id, ops, min, max);
+        counters::record_fits(i.id, ops, min, max);
     }
     work.steps += steps;
     work.tests += steps;
@@ -721,7 +721,12 @@ fn search_fixed<R: Real>(
 
 /// What [`run_fixed`] found: the search's result and range culls, its steps, the op
 /// counts per class and the extremes of the results.
-type FixedRun = ((Option<u64>, u64), u64, [u64; stats::CLASSES], (i64, i64));
+type FixedRun = (
+    (Option<u64>, u64),
+    u64,
+    [u64; counters::CLASSES],
+    (i64, i64),
+);
 
 /// [`search_fixed`]'s search for one envelope test and rounding mode.
 fn run_fixed<const TIGHT: bool, const MODE: u8>(
@@ -756,10 +761,10 @@ fn run_fixed<const TIGHT: bool, const MODE: u8>(
         // Per step: `depth_child`'s 9 shifts and 5 adds, the bound's zero, 6 abs values
         // (9 for the paper's test) and 9 adds, `outside`'s zero; negations counted apart.
         let abs = if TIGHT { 6 } else { 9 };
-        let mut ops = [0; stats::CLASSES];
-        ops[stats::ADD] = 14 * steps;
-        ops[stats::CONST] = 2 * steps;
-        ops[stats::OTHER] = (9 + abs) * steps + 4 * k.near + k.negative;
+        let mut ops = [0; counters::CLASSES];
+        ops[counters::ADD] = 14 * steps;
+        ops[counters::CONST] = 2 * steps;
+        ops[counters::OTHER] = (9 + abs) * steps + 4 * k.near + k.negative;
         Some(((found, culls), steps, ops, (k.min, k.max)))
     })
 }
@@ -839,6 +844,7 @@ mod tests {
     use super::*;
     use crate::arith::datapath::Datapath;
     use crate::arith::format::{Format, Overflow};
+    use crate::arith::stats;
 
     /// A deterministic stream of 53-bit integers (an LCG's high bits), seeded.
     fn stream(seed: u64) -> impl FnMut() -> u64 {

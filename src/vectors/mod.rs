@@ -124,7 +124,7 @@ pub fn generate(
 ) -> Result<VectorSet, Error> {
     let cfg = HwConfig::parse(cfg_text, cfg_path)?;
     let dp = hw::datapaths(&cfg, cfg_path)?;
-    let shells = crate::shell::scene_shells(scene);
+    let shells = scene.shells();
     let setup = Setup::new(scene, &shells)?;
     let instantiated = hw::instantiated_units(scene, &shells);
     let present: Vec<UnitId> = UnitId::ALL

@@ -2,7 +2,7 @@
 //! `convpipe check` reports).
 //!
 //! - Automatic shell of primitive `i`: the region is `{ f_i >= ε k_i }`, `ε = shell_cutoff · T`
-//!   and `k_i` its cut factor ([`super::overlap`]); a sample outside the shell with
+//!   and `k_i` its cut factor ([`crate::shell::overlap`]); a sample outside the shell with
 //!   `f_i >= ε k_i` is a violation.
 //! - Explicit shell: the region is the surface's inside `{ Σ_j f_j >= T }` over its
 //!   primitives; a sample outside with that sum `>= T` is a violation, and the largest sum
@@ -14,11 +14,12 @@
 //! without a bound (a plane's slab) are measured within the box around the camera's view
 //! volume.
 
-use super::bounds::{Extent, free_form_extent};
-use super::{Shell, ShellOrigin, support};
 use crate::camera::Camera;
 use crate::field::{Primitive, Skeleton};
 use crate::scene::{Projection, Scene};
+use crate::shell::bounds::{Extent, free_form_extent};
+use crate::shell::rng::SplitMix64;
+use crate::shell::{Shell, ShellOrigin, support};
 use glam::DVec3;
 
 /// What sampling found for one shell.
@@ -37,39 +38,6 @@ pub struct ShellCheck {
     pub tightness: Option<f64>,
     /// `"auto:<kind>"` (the kind the skeleton evaluates as) or `"explicit"`.
     pub kind: String,
-}
-
-/// A small seeded generator (SplitMix64): deterministic, no dependencies.
-#[derive(Clone, Debug)]
-pub struct SplitMix64(u64);
-
-impl SplitMix64 {
-    /// A generator started from `seed`.
-    pub fn new(seed: u64) -> Self {
-        Self(seed)
-    }
-
-    /// The next 64 random bits.
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in `[0, 1)`.
-    pub fn unit(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
-    }
-
-    /// Uniform on the unit sphere.
-    pub fn direction(&mut self) -> DVec3 {
-        let z = 2.0 * self.unit() - 1.0;
-        let phi = std::f64::consts::TAU * self.unit();
-        let r = (1.0 - z * z).max(0.0).sqrt();
-        DVec3::new(r * phi.cos(), r * phi.sin(), z)
-    }
 }
 
 /// Sample `shell` of `scene` with `samples` points from `seed` (see the module doc).
