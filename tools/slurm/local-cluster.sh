@@ -43,7 +43,7 @@ fail() {
 live_pid() { # NAME PIDFILE
     local pid comm
     [[ -s $2 ]] || return 1
-    pid=$(<"$2")
+    pid=$(cat "$2" 2>/dev/null) || return 1
     [[ $pid =~ ^[0-9]+$ ]] || return 1
     comm=$(cat "/proc/$pid/comm" 2>/dev/null) || return 1
     [[ $comm == "$1"* ]] || return 1
@@ -130,6 +130,8 @@ ReturnToService=2
 MpiDefault=none
 MailProg=/bin/true
 KillWait=5
+# Tasks keep the niceness of the sbatch that submitted them (nice -n 10 sweep-array.sh).
+PropagatePrioProcess=1
 PlugStackConfig=$STATE/plugstack.conf
 NodeName=$NODE NodeHostname=$NODE NodeAddr=127.0.0.1 CPUs=$(node_cpus) RealMemory=$(node_memory) State=UNKNOWN
 PartitionName=$PARTITION Nodes=$NODE Default=YES MaxTime=INFINITE State=UP

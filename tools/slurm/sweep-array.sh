@@ -15,6 +15,7 @@
 #                  OUT/status/task-K.rc    task K's exit code, once convpipe has exited
 #                  OUT/logs/task-K.N.out   task K's output, attempt N (0 = first)
 #                  OUT/sweep.csv           the merged table
+#                  OUT/job                 the array job id while it runs
 #   SWEEP-OPTION   the rest of the `convpipe sweep` command line: `--vary KEY=VALUES`...,
 #                  `--hw`, `--width`, `--height`, `--cost-model` (not `--csv`, `--shard`,
 #                  `--jobs`: the script sets them)
@@ -138,7 +139,6 @@ array_spec() { # K...
 }
 
 # Wait until the job has left the queue (squeue shows nothing, or no longer knows it).
-job=""
 wait_job() { # JOBID
     local s errors=0
     while :; do
@@ -152,7 +152,19 @@ wait_job() { # JOBID
         sleep 1
     done
 }
-trap '[[ -n $job ]] && scancel "$job" 2>/dev/null; say "interrupted; cancelled job $job"; exit 130' INT TERM
+# Interrupted (^C, kill): cancel the array rather than leave it running unwatched. A hangup
+# leaves it running; the next run of the same command waits for it (OUT/job).
+job=""
+trap '[[ -n $job ]] && scancel "$job" 2>/dev/null && rm -f "$out/job"; say "interrupted; cancelled job $job"; exit 130' INT TERM
+if [[ -s $out/job ]]; then
+    job=$(<"$out/job")
+    if [[ -n $(squeue -h -j "$job" -o %i 2>/dev/null) ]]; then
+        say "job $job of an earlier run of this sweep is still queued; waiting for it"
+        wait_job "$job"
+    fi
+    job=""
+    rm -f "$out/job"
+fi
 
 merge() {
     local parts=("$out"/parts/part-*.csv)
@@ -179,9 +191,11 @@ for ((attempt = 0; attempt <= retries; attempt++)); do
         "$task_script" "$convpipe" "$out" "$tasks" "$scene" "${sweep_opts[@]}" 2>&1) ||
         fail "sbatch failed: $job"
     job=${job%%;*}
+    echo "$job" >"$out/job"
     say "submitted job $job: task(s) $spec of $tasks, $cpus CPU(s) each"
     wait_job "$job"
     job=""
+    rm -f "$out/job"
     merge
     merged=$?
 done

@@ -32,9 +32,11 @@ else
 fi
 
 rc_file=$out/status/task-$id.rc
+mkdir -p "$out/parts" "$out/status"
 rm -f "$rc_file" "$out/parts/part-$id.csv"
-echo "task $id of $parts (job ${SLURM_JOB_ID:-?}, array ${SLURM_ARRAY_JOB_ID:-?}) on $(hostname): $cpus CPU(s), --shard $shard" >&2
-"$convpipe" sweep "$@" --shard "$shard" --jobs "$cpus" --csv "$out/parts/part-$id.csv"
+echo "task $id of $parts (${SLURM_ARRAY_JOB_ID:-?}_$id) on $(hostname): $cpus CPU(s), --shard $shard" >&2
+TIMEFORMAT="task $id: %R s wall, %U s user, %S s system"
+time "$convpipe" sweep "$@" --shard "$shard" --jobs "$cpus" --csv "$out/parts/part-$id.csv"
 rc=$?
 echo "$rc" >"$rc_file.tmp" && mv "$rc_file.tmp" "$rc_file"
 exit "$rc"
