@@ -41,16 +41,36 @@ fn cluster_cmd(what: &str) -> Output {
         .expect("run tools/slurm/local-cluster.sh")
 }
 
+/// Holds an exclusive lock on a file while it lives: runs of this test from two checkouts
+/// on one machine take turns, so that one never stops the cluster the other is using.
+struct Turn {
+    _lock: std::fs::File,
+}
+
+impl Turn {
+    fn take() -> Turn {
+        use std::os::fd::AsRawFd;
+        let f = std::fs::File::create(std::env::temp_dir().join("convpipe-slurm-test.lock"))
+            .expect("create the lock file");
+        // SAFETY: flock on a file descriptor this File owns.
+        let r = unsafe { libc::flock(f.as_raw_fd(), libc::LOCK_EX) };
+        assert_eq!(r, 0, "flock: {}", std::io::Error::last_os_error());
+        Turn { _lock: f }
+    }
+}
+
 /// The cluster for the test's length: started if it was not running, stopped again then
 /// (also when the test fails); a cluster that was already running is left running.
 struct Cluster {
     slurm_conf: String,
     started: bool,
     cancel: Vec<String>,
+    _turn: Turn,
 }
 
 impl Cluster {
     fn up() -> Result<Cluster, String> {
+        let turn = Turn::take();
         let was_running = cluster_cmd("status").status.success();
         let out = cluster_cmd("start");
         let stderr = text(&out.stderr);
@@ -66,6 +86,7 @@ impl Cluster {
             slurm_conf,
             started: !was_running,
             cancel: Vec::new(),
+            _turn: turn,
         })
     }
 
