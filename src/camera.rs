@@ -121,7 +121,7 @@ impl Camera {
         )
     }
 
-    /// Eye space → NDC (ALGORITHM.md §3.1): `X = x/(z tx)`, `Y = y/(z ty)`,
+    /// Eye space → NDC (docs/algorithm.md §3.1): `X = x/(z tx)`, `Y = y/(z ty)`,
     /// `Z = a − b/z` (perspective) or the affine map of `[near, far]` to `[-1, 1]`
     /// (orthographic). The homogeneous weight is `z` (perspective) or 1.
     pub fn eye_to_ndc(&self) -> DMat4 {

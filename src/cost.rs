@@ -1,6 +1,6 @@
 //! The hardware cost proxy: an area estimate per unit from its datapath widths, so sweeps
-//! can weigh error against silicon as well as against cycles (HARDWARE.md, "Error against
-//! run time").
+//! can weigh error against silicon as well as against cycles (docs/hardware.md
+//! §Error against run time).
 //!
 //! Cost is counted in *adder-bit equivalents* (the area of one full adder): adders cost
 //! their width, multipliers the product of their input widths, tables entries × word bits,

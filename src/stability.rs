@@ -1,6 +1,6 @@
 //! The stress suite (`scenes/stress/`): every scene through the reference, the golden model
 //! and the bit-accurate model, and one Markdown table of how far apart they are, which
-//! datapaths overflowed and which numerical fixes fired (ALGORITHM.md §5).
+//! datapaths overflowed and which numerical fixes fired (docs/algorithm.md §5).
 //!
 //! The golden model runs with the configuration's algorithm parameters, so that
 //! `hw vs golden` measures the arithmetic alone and `golden vs reference` the algorithm.

@@ -1,4 +1,4 @@
-//! Property tests of the envelope tests (ALGORITHM.md §3.3): over random quadrics and free
+//! Property tests of the envelope tests (docs/algorithm.md §3.3): over random quadrics and free
 //! forms and random boxes at random levels, neither the paper's test nor the sign-aware
 //! one ever culls a box that contains a point inside the shell, and the sign-aware test
 //! culls every box the paper's does.

@@ -1,7 +1,7 @@
-//! Every closed form of ALGORITHM.md §1.2 and its dual-number gradient against numerical
+//! Every closed form of docs/algorithm.md §1.2 and its dual-number gradient against numerical
 //! quadrature of the Cauchy kernel (and of the kernel's gradient
 //! `∇h(d) = -4 s² d / (1 + s²|d|²)³`) over the skeleton, at random points of every class the
-//! spec names: near, on the skeleton, on axes, in planes, far (100 × the primitive's size),
+//! docs/algorithm.md names: near, on the skeleton, on axes, in planes, far (100 × the primitive's size),
 //! and degenerate primitives against the kind they reduce to.
 //!
 //! Quadrature: adaptive Gauss–Kronrod G7K15 written here, split at the point's projection
@@ -852,7 +852,7 @@ impl convpipe::arith::Real for F32 {
     }
 }
 
-/// The spec's two segment forms on the axis (`ρ = 0`, `P = 1`), `x` from the start.
+/// docs/algorithm.md's two segment forms on the axis (`ρ = 0`, `P = 1`), `x` from the start.
 fn segment_forms_on_axis<R: convpipe::arith::Real>(x: R, l: R, s: R) -> (R, R) {
     let one = s.lit(1.0);
     let two = s.lit(2.0);
@@ -865,7 +865,7 @@ fn segment_forms_on_axis<R: convpipe::arith::Real>(x: R, l: R, s: R) -> (R, R) {
     (first, second)
 }
 
-/// Single precision 30 lengths out along a segment's axis: the spec's first form loses
+/// Single precision 30 lengths out along a segment's axis: docs/algorithm.md's first form loses
 /// most of its digits, its atan2 form some, ours (the far-axis series) none to speak of.
 #[test]
 fn segment_forms_in_single_precision() {

@@ -1,6 +1,6 @@
-//! R and B to `s` and `w` (ALGORITHM.md §1.1): an isolated primitive's field is `T` at its
+//! R and B to `s` and `w` (docs/algorithm.md §1.1): an isolated primitive's field is `T` at its
 //! reference point, at distance `R` from the skeleton, so its surface lies there; degenerate
-//! skeletons reduce as the spec says; bad input is an error naming the scene-file key; and
+//! skeletons reduce as docs/algorithm.md says; bad input is an error naming the scene-file key; and
 //! the ε-support distances of §2 bound the field.
 
 use convpipe::field::{Kind, Material, Primitive, PrimitiveError, Skeleton};

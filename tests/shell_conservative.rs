@@ -1,4 +1,4 @@
-//! Conservativeness of every shell by sampling (ALGORITHM.md §2): automatic shells of every
+//! Conservativeness of every shell by sampling (docs/algorithm.md §2): automatic shells of every
 //! kind over a range of R and B leave no point with `f_i >= ε` outside; the offset-body
 //! covers contain their body; an explicit shell that is too small is reported.
 

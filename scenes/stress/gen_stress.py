@@ -4,7 +4,7 @@
 - coincident_1000.toml: 1000 points at one centre. Their fields add up to 1000 times
   one point's, so the surface is far outside every primitive's own shell (each shell
   only promises to hold its own field above shell_cutoff * T): many overlapping
-  primitives, large field sums (ALGORITHM.md section 5).
+  primitives, large field sums (docs/algorithm.md §5).
 - uniform_10k.toml: 10 000 small points spread evenly through the view volume, stratified
   in equal-volume depth slices like scenes/gen_uniform.py, ten times as many and smaller.
 

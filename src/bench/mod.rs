@@ -1,4 +1,4 @@
-//! The paper's claim measured (ALGORITHM.md §4): one scene drawn three ways — `march`
+//! The paper's claim measured (docs/algorithm.md §4): one scene drawn three ways — `march`
 //! (fixed steps through every primitive's field, no shells), `rays-bv` (per-ray bounding
 //! shells, Sherstyuk 1999) and `subdivision` (this algorithm, [`crate::golden`]) — each
 //! judged against [`crate::reference`], with the work each one did.

@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 pub enum Envelope {
     /// The paper's eq. (10)–(11).
     Paper,
-    /// The sign-aware test (ALGORITHM.md §3.3).
+    /// The sign-aware test (docs/algorithm.md §3.3).
     Tight,
 }
 

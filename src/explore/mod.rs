@@ -1,4 +1,4 @@
-//! Design-space exploration (HARDWARE.md, "Error against run time"): sweeps of
+//! Design-space exploration (docs/hardware.md §Error against run time): sweeps of
 //! configuration keys with error, cycles and cost per point, the Pareto frontier, plots,
 //! range analysis of the datapaths and proposals of the fewest fraction bits that meet an
 //! error target; sweeps split into shards for batch schedulers and merged back.

@@ -1,20 +1,20 @@
 //! Arc primitive: the Cauchy kernel integrated along a circular arc, arc-length measure
-//! (ALGORITHM.md §1.2, the `G(ψ)` form, all angles up to 2π, with the factor `r`).
+//! (docs/algorithm.md §1.2, the `G(ψ)` form, all angles up to 2π, with the factor `r`).
 //!
 //! In the arc's frame (`x` towards the first end, `y = n̂ × x`, `z` along the normal) the
-//! spec's `sin ψ`, `cos ψ` only ever appear multiplied by `c = 2 r s² ρ`, so every term is
+//! docs/algorithm.md's `sin ψ`, `cos ψ` only ever appear multiplied by `c = 2 r s² ρ`, so every term is
 //! written with `ρ cos ψ`, `ρ sin ψ` — the point's coordinates in the frames of the two ends —
 //! and no `1/ρ` and no trigonometry enters the value (`φ0 = atan2(y, x)` is computed, on
 //! values, only to choose a branch):
 //!
 //! - `b - c cos ψ` at an end is `1 + s²|p - end|²`, computed as such (no cancellation);
 //! - off the axis (`c ≥ b/2`) with the kernel's peak on the arc, the two `atan2` terms are
-//!   the spec's, and the odd-multiple-of-π correction follows from the fact that the
+//!   docs/algorithm.md's, and the odd-multiple-of-π correction follows from the fact that the
 //!   unwrapped angle lies in `(0, 2π]`;
-//! - off the axis with the peak off the arc, where the spec's form cancels, the integral is
+//! - off the axis with the peak off the arc, where docs/algorithm.md's form cancels, the integral is
 //!   taken about the far side of the circle (`far_side`);
 //! - near the axis (`c < b/2`, including `ρ = 0`) the sum of the two `atan2` terms is
-//!   `θ + arg w1 + arg w2` with `w1 = z1/u`, `w2 = z2/v` the spec's complex arguments
+//!   `θ + arg w1 + arg w2` with `w1 = z1/u`, `w2 = z2/v` docs/algorithm.md's complex arguments
 //!   divided by the point's in-plane position `u = x + iy`, `v = e^{iθ} ū`: polynomials in
 //!   `x, y`, so the value and its dual-number derivative stay exact on the axis itself.
 
@@ -192,7 +192,7 @@ impl Arc {
 
     /// `cr · ∫ dψ / (b - c cos ψ)²` over the arc when the arc lies on the far side of the peak.
     ///
-    /// There the spec's `G(ψ2) - G(ψ1)` is a difference of two values of the order of the
+    /// There docs/algorithm.md's `G(ψ2) - G(ψ1)` is a difference of two values of the order of the
     /// whole circle's integral (a loss of up to `(s r)²·…` ulps for thin arcs). With
     /// `χ = ψ - π`, `τ = tan(χ/2)`, `α = b + c`, `β = b - c`, `ε = τ √(β/α)`:
     /// `∫ = (2/K³) [2b J(ε) + β ε/(1 + ε²)]` between the ends, both parts increasing, with

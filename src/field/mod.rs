@@ -1,4 +1,4 @@
-//! The field: the Cauchy kernel convolved with each primitive kind (ALGORITHM.md §1).
+//! The field: the Cauchy kernel convolved with each primitive kind (docs/algorithm.md §1).
 //!
 //! Each kind's closed form lives in its own file, written once, generic over
 //! [`Real`]: `f64` for the golden model, fixed point for the hardware model, and dual
@@ -291,7 +291,7 @@ impl Primitive {
         weight::extent(&self.skeleton)
     }
 
-    /// Distance `d` from the skeleton beyond which `f_i < eps` (ALGORITHM.md §2: sphere,
+    /// Distance `d` from the skeleton beyond which `f_i < eps` (docs/algorithm.md §2: sphere,
     /// capsule, offset triangle, tube, slab). `None` when `f_i < eps` everywhere.
     pub fn support_distance(&self, eps: f64) -> Option<f64> {
         weight::support_distance(self, eps)

@@ -1,8 +1,8 @@
-//! Segment primitive: the Cauchy kernel integrated along `a → b` (ALGORITHM.md §1.2).
+//! Segment primitive: the Cauchy kernel integrated along `a → b` (docs/algorithm.md §1.2).
 //!
 //! Two evaluations of the same integral, chosen by value so dual numbers follow the branch:
 //!
-//! - the spec's atan2 form, everywhere except in a thin cone around the axis beyond an end;
+//! - docs/algorithm.md's atan2 form, everywhere except in a thin cone around the axis beyond an end;
 //! - beyond an end and near the axis, where the atan2 form's two terms cancel (relative loss
 //!   about `z²/2`, `z = s·(distance past the end)/P`), a series in `1/z` whose terms are all
 //!   computed without cancellation.

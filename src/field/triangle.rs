@@ -1,9 +1,9 @@
 //! Triangle primitive: the Cauchy kernel integrated over a triangle, area measure
-//! (ALGORITHM.md §1.2), divided by `2 q s⁴` (not HyperFun's `2 q s`).
+//! (docs/algorithm.md §1.2), divided by `2 q s⁴` (not HyperFun's `2 q s`).
 //!
-//! The frame is the spec's: origin at the foot `f` of the altitude from the vertex opposite
+//! The frame is docs/algorithm.md's: origin at the foot `f` of the altitude from the vertex opposite
 //! the longest edge `A1A2`, `û` along that edge, `v̂` towards `A3`, so in-plane coordinates
-//! are `A1 = (-a1, 0)`, `A2 = (a2, 0)`, `A3 = (0, h)`. The spec's three terms
+//! are `A1 = (-a1, 0)`, `A2 = (a2, 0)`, `A3 = (0, h)`. docs/algorithm.md's three terms
 //! `(k/A)(…) + (m/B)(…) + (v/C)(…)` are one term per edge of the whole triangle (the two
 //! halves' shared altitude terms cancel): for an edge at in-plane distance `δ` from the
 //! point's projection (positive inside), whose ends lie at `τa < τb` along it,

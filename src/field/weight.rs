@@ -1,5 +1,5 @@
 //! From the scene's words to an evaluable primitive: validation, reduction of degenerate
-//! skeletons, `s = 1/(B R)` and the weight `w` of ALGORITHM.md §1.1, and the ε-support
+//! skeletons, `s = 1/(B R)` and the weight `w` of docs/algorithm.md §1.1, and the ε-support
 //! distances of §2.
 //!
 //! The weight is set with the closed form itself at the reference point, so `w·F(q) = T`

@@ -18,7 +18,7 @@ pub struct AlgorithmConfig {
     pub envelope: EnvelopeTest,
     /// Block floating point: after each step, a shell whose coefficients all fell below a
     /// quarter of full scale is shifted up (base by 2 bits, perturbations by 1), which
-    /// changes no sign and keeps the fraction bits in use (ALGORITHM.md §5).
+    /// changes no sign and keeps the fraction bits in use (docs/algorithm.md §5).
     #[serde(default)]
     pub renormalize: bool,
 }

@@ -1,4 +1,4 @@
-//! The distance between two renders of one scene (HARDWARE.md, "Error against run time").
+//! The distance between two renders of one scene (docs/hardware.md §Error against run time).
 //!
 //! Depth and normal metrics run over the pixels both frames hit; coverage over all pixels;
 //! PSNR over the shaded images as 8-bit sRGB (what a PNG shows), all three channels.

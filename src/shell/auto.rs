@@ -1,4 +1,4 @@
-//! Automatic conservative shells per primitive kind (ALGORITHM.md §2; `docs/shells.md`
+//! Automatic conservative shells per primitive kind (docs/algorithm.md §2; `docs/shells.md`
 //! has the proofs and the measured tightness).
 //!
 //! - point: the sphere of radius `D` ([`support::support_radius`]), exactly `{ f >= ε }`;

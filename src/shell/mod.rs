@@ -1,4 +1,4 @@
-//! Shells: quadrics and free forms (ALGORITHM.md §2), automatic conservative shells per
+//! Shells: quadrics and free forms (docs/algorithm.md §2), automatic conservative shells per
 //! primitive kind, explicit shells from the scene file, and their projection to NDC.
 
 pub mod auto;

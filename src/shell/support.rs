@@ -8,11 +8,11 @@
 //!
 //! - point: exact;
 //! - segment of length `L`: at most the field at distance `D` from the midpoint of a segment
-//!   of length `L` (tighter than the spec's infinite line; equal for `L → ∞`);
+//!   of length `L` (tighter than docs/algorithm.md's infinite line; equal for `L → ∞`);
 //! - triangle of area `A`: at most the field at height `D` above the centre of a disc of
 //!   area `A`, `π/s² · (1/(1+s²D²) - 1/(1+s²(D²+A/π)))` (tighter than both the infinite
 //!   plane and `A·h(D)`);
-//! - arc of length `L`: `L·h(D)` (the spec's; it is attained on the axis of a full circle);
+//! - arc of length `L`: `L·h(D)` (docs/algorithm.md's; it is attained on the axis of a full circle);
 //! - plane: exact.
 //!
 //! Each radius carries a relative margin of `1e-9`.

@@ -1,4 +1,4 @@
-//! The cycle-approximate timing model (HARDWARE.md, Timing model): bounded FIFOs, units
+//! The cycle-approximate timing model (docs/hardware.md §Timing model): bounded FIFOs, units
 //! with latency, initiation interval and lanes, traversal contexts, one clock; counters
 //! gathered by tracers, waveforms as VCD. It schedules the work the functional model
 //! recorded and never alters a result.

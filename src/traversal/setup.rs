@@ -1,5 +1,5 @@
 //! From world-space shells to the quadtree's root box: the view pyramid as a cube
-//! (ALGORITHM.md §3.1), padded to a power-of-two square of pixels, each free form
+//! (docs/algorithm.md §3.1), padded to a power-of-two square of pixels, each free form
 //! flattened into a perturbation tree and normalised.
 
 use crate::camera::{Camera, Ray};

@@ -57,7 +57,7 @@ pub fn depth_child<R: Real>(a: &Coefs<R>, k: i8) -> Coefs<R> {
     c
 }
 
-/// Block floating point (ALGORITHM.md §5): when every live quadric of a shell has fallen
+/// Block floating point (docs/algorithm.md §5): when every live quadric of a shell has fallen
 /// below a quarter of full scale (its base) or a half (its perturbations), scale the base
 /// by 4 and the perturbations by 2 — shifts that keep `F + Σ Q²` scaled by one positive
 /// factor, so no sign and no cull decision changes, while fixed point keeps its fraction

@@ -1,6 +1,6 @@
 //! Field bound: an upper bound of one primitive's field over a ball (a piece of a ray
 //! seen from its midpoint), from a lower bound of the distance to the skeleton and the
-//! kernel's monotone bounds of ALGORITHM.md §2 (a convex primitive's field is at most that
+//! kernel's monotone bounds of docs/algorithm.md §2 (a convex primitive's field is at most that
 //! of its infinite extension at the same distance; an arc's at most `L · h(d)`).
 //!
 //! The root solver skips a piece whose bounds sum to less than `T`: no root can be there,

@@ -1,4 +1,4 @@
-//! The five pipeline units (HARDWARE.md). Each is a pure function of its input item,
+//! The five pipeline units (docs/hardware.md §Units). Each is a pure function of its input item,
 //! generic over [`crate::arith::Real`]: the golden model runs them in `f64`, the hardware
 //! model in fixed point, and the timing model only decides when they run.
 

@@ -6,7 +6,7 @@
 //! check against the exact field at each piece's midpoint splits pieces where one cubic
 //! is not accurate enough (stiff fields), bounded and counted.
 //!
-//! Stability measures (ALGORITHM.md §5, `docs/stability.md`), all exact or bounded:
+//! Stability measures (docs/algorithm.md §5, `docs/stability.md`), all exact or bounded:
 //!
 //! - **Field clamp.** Each primitive's contribution is clamped at `C = field_clamp · T`
 //!   (`C >= T`) before summing. This leaves the set `{ Σ f_i >= T }`, and so the first root,

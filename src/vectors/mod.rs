@@ -1,4 +1,4 @@
-//! Golden test vectors for RTL (HARDWARE.md, "Test vectors"): per unit, the inputs and
+//! Golden test vectors for RTL (docs/hardware.md §Test vectors): per unit, the inputs and
 //! expected outputs of every transaction the bit-accurate model ran, as hex words that
 //! Verilog `$readmemh` reads as they are, with a JSON manifest of the fields.
 //!

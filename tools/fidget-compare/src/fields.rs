@@ -1,7 +1,7 @@
 //! Each primitive's field `fᵢ = wᵢ Fᵢ(p; sᵢ)` as a fidget [`Tree`], one closed form per kind
-//! (ALGORITHM.md §1.2, the same frames and `w`, `s` as `convpipe::field`).
+//! (docs/algorithm.md §1.2, the same frames and `w`, `s` as `convpipe::field`).
 //!
-//! The spec's forms, valid everywhere, plus those of convpipe's stability branches that
+//! docs/algorithm.md's forms, valid everywhere, plus those of convpipe's stability branches that
 //! `f32` needs (measured by [`crate::check`]): the segment's series far out along its axis,
 //! and for stiff arcs (`s r ≥ 30`) the far-side form and an exact `atan2` denominator near
 //! the circle. Not ported: the triangle's far-field rule and end-on series, and the arc's
@@ -86,7 +86,7 @@ pub fn primitive(p: &Primitive) -> Tree {
     }
 }
 
-/// `fᵢ` where `p` is within its ε-support (ALGORITHM.md §2's radius `d`, measured from a
+/// `fᵢ` where `p` is within its ε-support (docs/algorithm.md §2's radius `d`, measured from a
 /// superset of the skeleton's offset: a torus for an arc, a lower bound of the distance
 /// for a triangle), else 0 — the golden model's truncation at its shells, written as an
 /// `and` choice so that fidget's tape simplification drops `fᵢ` from tiles outside it.
@@ -155,8 +155,8 @@ fn point(at: &P3, c: DVec3, s: f64, w: f64) -> Tree {
     (k(w.sqrt()) / q).square()
 }
 
-/// The spec's second segment form (accurate far along the axis in `f32` to ~1e-4 at 30
-/// lengths): `l (P² + m) / (2 P² eₐ e_b) + atan2(s l P, P² − m) / (2 s P³)`, `m = s² x (l − x)`.
+/// docs/algorithm.md's second segment form (the one that keeps its accuracy far along the
+/// axis; docs/field.md gives its `f32` error): `l (P² + m) / (2 P² eₐ e_b) + atan2(s l P, P² − m) / (2 s P³)`, `m = s² x (l − x)`.
 fn segment(at: &P3, a: DVec3, b: DVec3, s: f64, w: f64) -> Tree {
     let l = a.distance(b);
     let u = (b - a) / l;
@@ -214,7 +214,7 @@ fn j_diff(hi: &Tree, lo: &Tree, d: Tree) -> Tree {
     d * sum
 }
 
-/// The spec's `G(ψ)` form with every `sin ψ`, `cos ψ` multiplied by `ρ` (no `1/ρ`, no
+/// docs/algorithm.md's `G(ψ)` form with every `sin ψ`, `cos ψ` multiplied by `ρ` (no `1/ρ`, no
 /// trigonometry): `w r [G(θ − φ0) − G(−φ0) + n 2π b/K³]`, the `n 2π` being `+2π` exactly
 /// where the principal sum of the two `atan2` terms is ≤ 0 (the unwrapped angle lies in
 /// `(0, 2π]`); a full circle is `2π w r b / K³`. Normalised by `b` as convpipe's arc is.
