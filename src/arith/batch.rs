@@ -258,6 +258,34 @@ impl Batch {
         }
     }
 
+    /// `x`, a value of any datapath, as a word of this batch's format when it is exactly
+    /// one (a register of another datapath read for an exact compare: not counted);
+    /// otherwise, or when `x` is not fixed point, the batch is spoiled.
+    #[inline]
+    pub fn word_exact<R: Real>(&self, x: R) -> Word {
+        let Some(x) = x.as_fx() else {
+            return with(spoil);
+        };
+        if x.datapath() == self.dp {
+            return Word(x.word());
+        }
+        let (raw, from) = (x.raw(), x.datapath().info().frac);
+        let to = self.dp.info().frac;
+        let q = if to >= from {
+            let k = (to - from) as u32;
+            (k < 64)
+                .then(|| raw.checked_shl(k).filter(|q| q >> k == raw))
+                .flatten()
+        } else {
+            let k = (from - to).unsigned_abs().min(127);
+            (raw & ((1i128 << k) - 1) == 0).then_some(raw >> k)
+        };
+        match q.and_then(|q| i64::try_from(q).ok()) {
+            Some(q) if q >= self.lo && q <= self.hi => Word(q),
+            _ => with(spoil),
+        }
+    }
+
     /// A word's value as [`Fx`] (not counted: the result was counted when formed). Only
     /// a committed batch's words are values of the format (see [`Batch::commit`]).
     #[inline(always)]

@@ -122,6 +122,12 @@ pub trait Real:
     fn zero_like(self) -> Self {
         self.lit(0.0)
     }
+    /// `-self` when `neg`, else `self` (the `±` of a step toward a child): a negation
+    /// when it is one.
+    #[inline(always)]
+    fn neg_if(self, neg: bool) -> Self {
+        if neg { -self } else { self }
+    }
     /// `max(self, o)`; on equality `self`.
     #[inline]
     fn max(self, o: Self) -> Self {
@@ -188,5 +194,10 @@ impl Real for f64 {
     #[inline]
     fn atan(self) -> Self {
         f64::atan(self)
+    }
+    /// The sign bit flipped when `neg`: `-self` bit for bit, without a branch.
+    #[inline(always)]
+    fn neg_if(self, neg: bool) -> Self {
+        f64::from_bits(self.to_bits() ^ (u64::from(neg) << 63))
     }
 }

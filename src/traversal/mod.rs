@@ -19,7 +19,7 @@ use crate::pipeline::{
     coherence_level, quadtree::BLOCK_LEVEL, tile_rect,
 };
 use crate::scene::Scene;
-use crate::units::binary_depth::{self, DepthWork};
+use crate::units::binary_depth::{self, DepthStack, DepthWork};
 use crate::units::root_solver::{RayR, RootSolver, RootWork, Scratch, Span};
 use crate::units::{Coefs, coefficient_transformer as ct, envelope_tester as et, perturbation_max};
 use glam::DVec3;
@@ -318,7 +318,7 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
             .collect();
         tiles[level as usize] = tile.clone();
         let mut scratch = Walker {
-            depth: Vec::new(),
+            depth: DepthStack::new(),
             spans: Vec::new(),
             weights: Vec::new(),
             root: Scratch::new(),
@@ -687,7 +687,7 @@ pub fn tile_depth<R: Real>(
     setup: &Setup,
     opts: &Options,
     pert: R,
-    (scratch, work): (&mut Vec<Coefs<R>>, &mut DepthWork),
+    (scratch, work): (&mut DepthStack<R>, &mut DepthWork),
     intervals: &mut [Option<(u64, u64)>],
     mut record: impl FnMut(&Searched<'_, R>),
 ) {
@@ -717,7 +717,7 @@ pub fn shell_depth<R: Real>(
     opts: &Options,
     within: Option<(u64, u64)>,
     pert: R,
-    scratch: &mut Vec<Coefs<R>>,
+    scratch: &mut DepthStack<R>,
     work: &mut DepthWork,
 ) -> ((u64, u64), Option<(u64, u64)>) {
     let levels = opts.depth_levels;
@@ -742,7 +742,7 @@ pub fn shell_depth<R: Real>(
 
 /// Per-worker buffers.
 struct Walker<R> {
-    depth: Vec<Coefs<R>>,
+    depth: DepthStack<R>,
     spans: Vec<Span<R>>,
     /// A hit's shading weights `(primitive, field)`, reused pixel to pixel.
     weights: Vec<(usize, f64)>,

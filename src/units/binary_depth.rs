@@ -1,14 +1,26 @@
 //! Binary-depth unit: below a pixel's quadtree leaf, the box is halved in depth only
 //! (the binary tree whose root is the leaf). Searching front to back finds the shell's
-//! first entry, back to front its last exit, each to `levels` halvings.
+//! first entry, back to front its last exit, each to `levels` halvings
+//! (docs/units.md §Binary-depth unit).
+//!
+//! One search, written once against [`Real`]: depth first over the depth cells, the near
+//! child first from the front, each cell stepped from its parent by the depth step and
+//! tested by the envelope test (with the perturbation max unit's bound when the shell has
+//! perturbations), cells outside the searched leaves culled by integer compares alone.
+//! The golden model runs it in `f64`; the hardware model runs a lone quadric's search on
+//! one [`Batch`] of the coefficient datapath (raw words, counted once per search) and
+//! everything else on [`Fx`](crate::arith::fixed::Fx), with the same bits and counts
+//! either way.
 
-use super::coefficient_transformer::{Coefs, depth_child};
-use super::envelope_tester::{outside, upper_bound, upper_bound_in_depth};
+use super::coefficient_transformer::{
+    Coefs, DepthCell, depth_cell, depth_child, depth_step, renormalize, with_cell,
+};
+use super::envelope_tester::{outside, upper_bound_cell};
 use super::perturbation_max::{self, Tree};
-use crate::arith::batch::Batch;
-use crate::arith::format::Round;
-use crate::arith::{Real, counters};
+use crate::arith::Real;
+use crate::arith::batch::{Batch, Word};
 use crate::pipeline::EnvelopeTest;
+use crate::shell::quadric::idx::A44;
 use std::cell::RefCell;
 
 /// Work done by one search, for the statistics.
@@ -26,10 +38,21 @@ pub struct DepthWork {
     pub renormalizations: u64,
 }
 
+impl DepthWork {
+    /// Adds another search's work.
+    pub fn add(&mut self, o: &DepthWork) {
+        self.steps += o.steps;
+        self.tests += o.tests;
+        self.pmu_runs += o.pmu_runs;
+        self.range_culls += o.range_culls;
+        self.renormalizations += o.renormalizations;
+    }
+}
+
 /// One shell's depth search in one column: what stays fixed while it runs. The
-/// traversal, the vector walk and the RTL test bench build it once and ask for the
-/// column's interval ([`Query::interval`]) or, below a tile that already searched,
-/// the restricted one ([`Query::interval_within`]).
+/// traversal and the RTL test benches build it once and ask for the column's interval
+/// ([`Query::interval`]) or, below a tile that already searched, the restricted one
+/// ([`Query::interval_within`]).
 pub struct Query<'a, R> {
     /// The shell's free-form tree.
     pub tree: &'a Tree,
@@ -44,9 +67,40 @@ pub struct Query<'a, R> {
     pub test: EnvelopeTest,
     /// Block floating point after each step.
     pub renormalize: bool,
-    /// The perturbation bound's datapath zero (the format the search runs in).
+    /// The perturbation bound of a shell without perturbations: the perturbation
+    /// datapath's zero (the format the bounds are formed in).
     pub pert: R,
 }
+
+/// The binary-depth unit's depth stack, kept by the caller and reused search to search:
+/// per level of the path, the base quadric's depth cell and (for a shell with
+/// perturbations, or with block floating point) the level's whole node set.
+#[derive(Clone, Debug, Default)]
+pub struct DepthStack<R> {
+    /// Level `l`'s node set at `l · n ..` (`n` quadrics per set).
+    nodes: Vec<Coefs<R>>,
+    /// Level `l`'s base cell.
+    cells: Vec<DepthCell<R>>,
+}
+
+impl<R> DepthStack<R> {
+    /// An empty stack (it grows to the deepest search's size and stays).
+    pub const fn new() -> Self {
+        Self {
+            nodes: Vec::new(),
+            cells: Vec::new(),
+        }
+    }
+}
+
+thread_local! {
+    /// The depth stack of the searches run on a [`Batch`]'s words (per worker, as the
+    /// caller's stack is for the searches run on their own values).
+    static WORDS: RefCell<DepthStack<Word>> = const { RefCell::new(DepthStack::new()) };
+}
+
+/// Most depth levels a search takes (the per-level masks live in a fixed array).
+pub const MAX_LEVELS: u32 = 63;
 
 impl<R: Real> Query<'_, R> {
     /// The shell's depth interval in the column whose root coefficients are `coefs`, as
@@ -55,11 +109,10 @@ impl<R: Real> Query<'_, R> {
     pub fn interval(
         &self,
         coefs: &[Coefs<R>],
-        scratch: &mut Vec<Coefs<R>>,
+        stack: &mut DepthStack<R>,
         work: &mut DepthWork,
     ) -> Option<(u64, u64)> {
-        load_root(coefs, self.tree.len(), self.levels, scratch);
-        both_ends(scratch, self, self.mask, (0, 0), work)
+        self.run(coefs, (0, 0), stack, work)
     }
 
     /// [`Query::interval`] for a pixel whose quadtree tile already bounded the shell to
@@ -70,781 +123,274 @@ impl<R: Real> Query<'_, R> {
     pub fn interval_within(
         &self,
         coefs: &[Coefs<R>],
-        scratch: &mut Vec<Coefs<R>>,
+        stack: &mut DepthStack<R>,
         work: &mut DepthWork,
     ) -> Option<(u64, u64)> {
         let (lo, hi) = self.leaves;
-        let (levels, mask, tree) = (self.levels, self.mask, self.tree);
-        if lo > hi || levels == 0 {
+        if lo > hi || self.levels == 0 {
             return None;
         }
         // Depth level of the common ancestor of `lo` and `hi`, and its index there.
-        let differ = (64 - (lo ^ hi).leading_zeros()).min(levels);
-        let start = levels - differ;
-        let cell = lo >> differ;
-        let n = tree.len();
-        load_root(coefs, n, levels, scratch);
-        if R::FLOAT && !self.renormalize && n == 1 && mask & 1 != 0 {
-            // A lone quadric in floating point: the path in registers, the step's sign a
-            // bit (`depth_child`'s operations in its order).
-            let mut cur = coefs[0];
-            for l in 0..start {
-                cur = depth_child_float(&cur, (cell >> (start - 1 - l)) & 1);
-            }
-            work.steps += u64::from(start);
-            return base_ends(scratch, cur, self, (start, cell), work);
-        }
-        if !self.renormalize
-            && n == 1
-            && mask & 1 != 0
-            && let Some(cur) = descend_batched(&coefs[0], (start, cell))
+        let differ = (64 - (lo ^ hi).leading_zeros()).min(self.levels);
+        self.run(coefs, (self.levels - differ, lo >> differ), stack, work)
+    }
+
+    /// The search from the cell `start`, on one batch of the coefficient datapath when
+    /// the arithmetic allows (a lone quadric in fixed point without block floating
+    /// point: one datapath throughout), else on `R` itself.
+    fn run(
+        &self,
+        coefs: &[Coefs<R>],
+        start: (u32, u64),
+        stack: &mut DepthStack<R>,
+        work: &mut DepthWork,
+    ) -> Option<(u64, u64)> {
+        if self.tree.len() == 1
+            && !self.renormalize
+            && let Some(b) = Batch::of(coefs[0][A44])
         {
-            work.steps += u64::from(start);
-            return base_ends(scratch, cur, self, (start, cell), work);
+            let before = *work;
+            let found = WORDS.with_borrow_mut(|words| {
+                let q = Query {
+                    tree: self.tree,
+                    mask: self.mask,
+                    levels: self.levels,
+                    leaves: self.leaves,
+                    test: self.test,
+                    renormalize: false,
+                    pert: b.word_exact(self.pert),
+                };
+                q.ends(&[coefs[0].map(|x| b.word(x))], start, words, work)
+            });
+            if b.commit() {
+                return found;
+            }
+            *work = before;
         }
-        for l in 0..start {
-            let k: i8 = if (cell >> (start - 1 - l)) & 1 != 0 {
+        self.ends(coefs, start, stack, work)
+    }
+
+    /// First entry and last exit from the cell `(start, cell)`, whose coefficients are
+    /// stepped there from the column's root `coefs` without tests.
+    fn ends(
+        &self,
+        coefs: &[Coefs<R>],
+        (start, cell): (u32, u64),
+        stack: &mut DepthStack<R>,
+        work: &mut DepthWork,
+    ) -> Option<(u64, u64)> {
+        let n = self.tree.len();
+        let levels = self.levels as usize + 1;
+        // The stack grows, and a level is written before it is read: never cleared.
+        if stack.nodes.len() < levels * n {
+            stack.nodes.resize(levels * n, coefs[0]);
+        }
+        if stack.cells.len() < levels {
+            stack.cells.resize(levels, depth_cell(&coefs[0]));
+        }
+        let nodes = &mut stack.nodes;
+        nodes[..n].copy_from_slice(&coefs[..n]);
+        for l in 0..start as usize {
+            let k: i8 = if (cell >> (start as usize - 1 - l)) & 1 != 0 {
                 1
             } else {
                 -1
             };
-            let (head, tail) = scratch.split_at_mut((l as usize + 1) * n);
-            let parent = &head[l as usize * n..];
-            let child = &mut tail[..n];
+            let (head, tail) = nodes.split_at_mut((l + 1) * n);
+            let (parent, child) = (&head[l * n..], &mut tail[..n]);
             for q in 0..n {
-                child[q] = if mask & (1 << q) != 0 {
+                child[q] = if self.mask & (1 << q) != 0 {
                     depth_child(&parent[q], k)
                 } else {
                     parent[q]
                 };
             }
             work.steps += 1;
-            if self.renormalize && super::coefficient_transformer::renormalize(child, tree, mask) {
+            if self.renormalize && renormalize(child, self.tree, self.mask) {
                 work.renormalizations += 1;
             }
         }
-        both_ends(scratch, self, mask, (start, cell), work)
-    }
-}
-
-/// A lone quadric's coefficients at the cell `(start, cell)`, stepped down from `root`
-/// on one [`Batch`] of its datapath (the steps' bits and counts, recorded once); `None`
-/// when `R` is not fixed point or a step left the batch's fast path.
-fn descend_batched<R: Real>(root: &Coefs<R>, (start, cell): (u32, u64)) -> Option<Coefs<R>> {
-    let b = Batch::of(root[0])?;
-    let mut cur = root.map(|x| b.word(x));
-    for l in 0..start {
-        let k = if (cell >> (start - 1 - l)) & 1 != 0 {
-            1
-        } else {
-            -1
+        stack.cells[start as usize] = depth_cell(&stack.nodes[start as usize * n]);
+        // A lone quadric's search has no perturbation bounds and no masks to keep, and
+        // without block floating point a cell's A11, A22 and A12 are the column's: the
+        // same search, with that (and the envelope test) known when it is compiled.
+        let tight = self.test == EnvelopeTest::Tight;
+        let search = match (n == 1, self.renormalize, tight) {
+            (true, false, true) => Self::search::<true, false, true>,
+            (true, false, false) => Self::search::<true, false, false>,
+            (true, true, true) => Self::search::<true, true, true>,
+            (true, true, false) => Self::search::<true, true, false>,
+            (false, false, true) => Self::search::<false, false, true>,
+            (false, false, false) => Self::search::<false, false, false>,
+            (false, true, true) => Self::search::<false, true, true>,
+            (false, true, false) => Self::search::<false, true, false>,
         };
-        cur = depth_child(&cur, k);
+        let first = search(self, stack, (start, cell), true, work)?;
+        let last = search(self, stack, (start, cell), false, work)?;
+        Some((first, last))
     }
-    let mut out = *root;
-    for (o, w) in out.iter_mut().zip(cur) {
-        *o = b.value(w)?;
-    }
-    b.commit().then_some(out)
-}
 
-/// Put the pixel's root coefficients at level 0 of `scratch`, grown to `levels + 1`
-/// levels of `n` quadrics (levels below 0 are always written before they are read, so
-/// the buffer is only grown, never cleared).
-fn load_root<R: Real>(coefs: &[Coefs<R>], n: usize, levels: u32, scratch: &mut Vec<Coefs<R>>) {
-    let need = (levels as usize + 1) * n;
-    if scratch.len() < need {
-        scratch.resize(need, coefs[0]);
-    }
-    scratch[..n].copy_from_slice(&coefs[..n]);
-}
-
-/// First entry and last exit from the depth cell `(level, cell)`, whose coefficients are
-/// at `scratch[level * n ..]`.
-fn both_ends<R: Real>(
-    scratch: &mut [Coefs<R>],
-    ctx: &Query<R>,
-    mask: u64,
-    (level, cell): (u32, u64),
-    work: &mut DepthWork,
-) -> Option<(u64, u64)> {
-    if ctx.tree.len() == 1 && mask & 1 != 0 {
-        // A lone base quadric (no perturbations): the same steps and tests, with the
-        // current cell's coefficients in registers.
-        return base_ends(scratch, scratch[level as usize], ctx, (level, cell), work);
-    }
-    let first = search(scratch, ctx, mask, level, cell, true, work)?;
-    let last = search(scratch, ctx, mask, level, cell, false, work)?;
-    Some((first, last))
-}
-
-/// [`both_ends`] for a lone base quadric whose cell `(level, cell)` has coefficients
-/// `root`; `scratch` serves as the stack.
-fn base_ends<R: Real>(
-    scratch: &mut [Coefs<R>],
-    root: Coefs<R>,
-    ctx: &Query<R>,
-    (level, cell): (u32, u64),
-    work: &mut DepthWork,
-) -> Option<(u64, u64)> {
-    let first = search_base(scratch, root, ctx, (level, cell), true, work)?;
-    let last = search_base(scratch, root, ctx, (level, cell), false, work)?;
-    Some((first, last))
-}
-
-/// [`depth_child`] of floating-point coefficients toward child `bit` (0 the near one),
-/// the same operations in `f64` with the sign as a bit instead of a branch.
-#[inline(always)]
-fn depth_child_float<R: Real>(a: &Coefs<R>, bit: u64) -> Coefs<R> {
-    use crate::shell::quadric::idx::*;
-    let m = (bit ^ 1) << 63;
-    let sg = |x: f64| f64::from_bits(x.to_bits() ^ m);
-    let f = |i: usize| a[i].to_f64();
-    let like = a[A44];
-    let mut c = *a;
-    c[A33] = like.lit(f(A33) * 0.25);
-    c[A13] = like.lit(f(A13) * 0.5);
-    c[A23] = like.lit(f(A23) * 0.5);
-    c[A34] = like.lit(f(A34) * 0.5 + sg(f(A33) * 0.5));
-    c[A14] = like.lit(f(A14) + sg(f(A13) * 0.5));
-    c[A24] = like.lit(f(A24) + sg(f(A23) * 0.5));
-    c[A44] = like.lit((f(A44) + sg(f(A34) * 0.5)) + f(A33) * 0.25);
-    c
-}
-
-/// [`search`] for a shell of one live quadric: no perturbation bound, so `R` is the
-/// datapath's zero (`ctx.pert`) and the mask never changes. The same depth-first order,
-/// steps, tests and range culls, as a loop: the current cell's coefficients stay in
-/// registers, `stack[l]` keeps the path's cell at level `l` for trying its other child,
-/// and a range-culled first child is passed over without a branch (a cell that overlaps
-/// the leaves has a child that does). The counters are kept in locals and added once.
-/// Without block floating point, a start that holds a leaf searches on plain scalars:
-/// `f64` for floating point, raw words for fixed point whose format allows it.
-fn search_base<R: Real>(
-    stack: &mut [Coefs<R>],
-    root: Coefs<R>,
-    ctx: &Query<R>,
-    (level, cell): (u32, u64),
-    front: bool,
-    work: &mut DepthWork,
-) -> Option<u64> {
-    let (levels, (lo, hi)) = (ctx.levels, ctx.leaves);
-    if level == levels {
-        return Some(cell);
-    }
-    // A start holding no leaf is left to the loop's range culls.
-    let top = levels - level;
-    let holds = lo <= hi && cell >= lo >> top && cell <= hi >> top;
-    if holds && !ctx.renormalize {
-        if R::FLOAT {
-            return match ctx.test {
-                EnvelopeTest::Tight => {
-                    search_float::<R, true>(stack, root, ctx, (level, cell), front, work)
-                }
-                EnvelopeTest::Paper => {
-                    search_float::<R, false>(stack, root, ctx, (level, cell), front, work)
-                }
-            };
+    /// Depth first from the cell `(level, cell)` (its base cell at `stack.cells[level]`,
+    /// its node set at `stack.nodes[level · n ..]`) to the first leaf of `leaves` no
+    /// envelope test culls: the near child first when `front`. Each child's base cell is
+    /// stepped from its parent's (in registers) and so is every live perturbation, the
+    /// perturbation max unit bounds the perturbations (clearing the ones out of play
+    /// there and below), and the envelope test decides the child; a child holding no
+    /// leaf of `leaves` is culled before any step. `LONE`: the shell is one quadric;
+    /// `RENORM`: block floating point (`self.renormalize`), which also scales a cell's
+    /// `A11`, `A22`, `A12` (without it they are the column's); `TIGHT`: the sign-aware
+    /// envelope test (`self.test`). The counters are kept in locals and added once.
+    fn search<const LONE: bool, const RENORM: bool, const TIGHT: bool>(
+        &self,
+        stack: &mut DepthStack<R>,
+        (level, cell): (u32, u64),
+        front: bool,
+        work: &mut DepthWork,
+    ) -> Option<u64> {
+        let (levels, (lo, hi)) = (self.levels, self.leaves);
+        if level >= levels {
+            return Some(cell);
         }
-        if let Some(found) = search_fixed(&root, ctx, (level, cell), front, work) {
-            return found;
+        debug_assert!(levels <= MAX_LEVELS && RENORM == self.renormalize);
+        let test = if TIGHT {
+            EnvelopeTest::Tight
+        } else {
+            EnvelopeTest::Paper
+        };
+        debug_assert_eq!(test, self.test);
+        let n = if LONE { 1 } else { self.tree.len() };
+        let DepthStack { nodes, cells } = stack;
+        // The start's base gives every cell's A11, A22, A12 without block floating point
+        // (a depth step leaves them alone); with it, each cell's own base does, kept in
+        // its node set.
+        let column = nodes[level as usize * n];
+        // The live nodes at each level of the path (a lone quadric's never change).
+        let mut masks = [0u64; MAX_LEVELS as usize + 1];
+        if !LONE {
+            masks[level as usize] = self.mask;
         }
-    }
-    search_base_loop(stack, root, ctx, (level, cell), front, work)
-}
-
-/// [`search_base`] for every datapath (the floating-point path's reference).
-fn search_base_loop<R: Real>(
-    stack: &mut [Coefs<R>],
-    root: Coefs<R>,
-    ctx: &Query<R>,
-    (level, cell): (u32, u64),
-    front: bool,
-    work: &mut DepthWork,
-) -> Option<u64> {
-    let levels = ctx.levels;
-    let (lo, hi) = ctx.leaves;
-    if level == levels {
-        return Some(cell);
-    }
-    // The child tried first: the near one (bit 0) from the front.
-    let first = u64::from(!front);
-    let (mut lvl, mut cell, mut cur) = (level, cell, root);
-    // Children of `cell` already tried (in the search's order).
-    let mut tried = 0u64;
-    let mut w = DepthWork::default();
-    let found = loop {
-        let span = levels - lvl - 1;
-        // A child `c` holds no leaf of `lo..=hi` when it precedes `lo`'s ancestor at its
-        // level or follows `hi`'s.
-        let (lo_at, hi_at) = (lo >> span, hi >> span);
-        let culled = |c: u64| (c < lo_at) | (c > hi_at);
-        let next = if tried == 0 {
-            let skip = culled(2 * cell + first);
-            w.range_culls += u64::from(skip);
-            tried = 1 + u64::from(skip);
-            if skip & culled(2 * cell + (first ^ 1)) {
-                // Only where `lo > hi`: a cell that overlaps the leaves has a child that does.
+        let culled = |lvl: u32, c: u64| {
+            let span = levels - lvl - 1;
+            (c < lo >> span) | (c > hi >> span)
+        };
+        // The child tried first: the near one (bit 0) from the front.
+        let first = u64::from(!front);
+        let (mut lvl, mut cell) = (level, cell);
+        let mut cur = cells[lvl as usize];
+        let mut w = DepthWork::default();
+        // The child of `cell` tested next, and whether the other one is still to try.
+        // Where the first child is culled the second is tried (a cell that holds a leaf
+        // of `lo..=hi` has a child that does; only where `lo > hi` can both be culled).
+        let skip = culled(lvl, 2 * cell + first);
+        w.range_culls += u64::from(skip);
+        let (mut bit, mut second_left) = (first ^ u64::from(skip), !skip);
+        let mut both_culled = skip && culled(lvl, 2 * cell + bit);
+        let found = 'search: loop {
+            if both_culled {
                 w.range_culls += 1;
-                None
+                both_culled = false;
+                second_left = false;
             } else {
-                Some(first ^ u64::from(skip))
+                let k: i8 = if bit != 0 { 1 } else { -1 };
+                let mask = if LONE { self.mask } else { masks[lvl as usize] };
+                let child = (lvl as usize + 1) * n;
+                // (The base is live at every cell: the perturbation max unit clears only
+                // perturbations.)
+                let mut base = if mask & 1 != 0 {
+                    depth_step(&cur, k)
+                } else {
+                    cur
+                };
+                if !LONE {
+                    let (head, tail) = nodes.split_at_mut(child);
+                    let parent = &head[lvl as usize * n..];
+                    for q in 1..n {
+                        if mask & (1 << q) != 0 {
+                            tail[q] = depth_child(&parent[q], k);
+                        }
+                    }
+                }
+                w.steps += 1;
+                let top = if RENORM {
+                    let (head, set) = nodes.split_at_mut(child);
+                    set[0] = with_cell(&head[lvl as usize * n], &base);
+                    if renormalize(&mut set[..n], self.tree, mask) {
+                        w.renormalizations += 1;
+                        base = depth_cell(&set[0]);
+                    }
+                    set[0]
+                } else {
+                    column
+                };
+                let (r, m) = if LONE {
+                    (self.pert, mask)
+                } else {
+                    w.pmu_runs += 1;
+                    let set = &nodes[child..child + n];
+                    perturbation_max::bound(set, self.tree, mask, test, self.pert)
+                };
+                w.tests += 1;
+                if !outside(upper_bound_cell(&top, &base, test), r) {
+                    let c = 2 * cell + bit;
+                    if lvl + 1 == levels {
+                        break Some(c);
+                    }
+                    cells[lvl as usize + 1] = base;
+                    if !LONE {
+                        masks[lvl as usize + 1] = m;
+                    }
+                    (lvl, cell, cur) = (lvl + 1, c, base);
+                    let skip = culled(lvl, 2 * cell + first);
+                    w.range_culls += u64::from(skip);
+                    (bit, second_left) = (first ^ u64::from(skip), !skip);
+                    both_culled = skip && culled(lvl, 2 * cell + bit);
+                    continue;
+                }
             }
-        } else if tried == 1 {
-            tried = 2;
-            let skip = culled(2 * cell + (first ^ 1));
-            w.range_culls += u64::from(skip);
-            (!skip).then_some(first ^ 1)
-        } else {
-            None
+            if second_left {
+                // The first child failed: the second, unless culled.
+                second_left = false;
+                if culled(lvl, 2 * cell + (first ^ 1)) {
+                    w.range_culls += 1;
+                } else {
+                    bit = first ^ 1;
+                    continue;
+                }
+            }
+            // Both children done: up to the nearest cell on the path whose second child
+            // is still to try.
+            loop {
+                if lvl == level {
+                    break 'search None;
+                }
+                lvl -= 1;
+                let from_first = cell & 1 == first;
+                cell >>= 1;
+                if !from_first {
+                    continue;
+                }
+                if culled(lvl, 2 * cell + (first ^ 1)) {
+                    w.range_culls += 1;
+                    continue;
+                }
+                cur = cells[lvl as usize];
+                (bit, second_left) = (first ^ 1, false);
+                continue 'search;
+            }
         };
-        let Some(bit) = next else {
-            // Both children done: back to the parent's next child.
-            if lvl == level {
-                break None;
-            }
-            lvl -= 1;
-            cur = stack[lvl as usize];
-            tried = if cell & 1 == first { 1 } else { 2 };
-            cell >>= 1;
-            continue;
-        };
-        let k: i8 = if bit != 0 { 1 } else { -1 };
-        let mut child = depth_child(&cur, k);
-        w.steps += 1;
-        let upper = if ctx.renormalize {
-            if super::coefficient_transformer::renormalize(
-                std::slice::from_mut(&mut child),
-                ctx.tree,
-                1,
-            ) {
-                w.renormalizations += 1;
-            }
-            upper_bound(&child, ctx.test)
-        } else {
-            // Without block floating point the column's A11, A22, A12 stay the root's.
-            upper_bound_in_depth(&child, &root, ctx.test)
-        };
-        w.tests += 1;
-        if outside(upper, ctx.pert) {
-            continue;
-        }
-        if lvl + 1 == levels {
-            break Some(2 * cell + bit);
-        }
-        stack[lvl as usize] = cur;
-        (lvl, cell, cur, tried) = (lvl + 1, 2 * cell + bit, child, 0);
-    };
-    add_work(work, &w);
-    found
-}
-
-/// A lone quadric's depth cell as [`search_cells`] keeps it: A13, A23, A33, A14, A24,
-/// A34, A44 (a depth step leaves A11, A22 and A12 alone).
-type Cell<S> = [S; 7];
-
-/// The arithmetic of [`search_cells`] on plain scalars `S`: the depth step and envelope
-/// test of a lone quadric's cell, and the path's cells kept for their second children.
-trait CellSearch {
-    type S: Copy;
-    /// The child of `a` toward `bit` (0 the near one) and whether the envelope test culls
-    /// it; `None` abandons the search.
-    fn child(&mut self, a: &Cell<Self::S>, bit: u64) -> Option<(Cell<Self::S>, bool)>;
-    /// Keeps the path's cell at level `lvl`.
-    fn push(&mut self, lvl: u32, a: &Cell<Self::S>);
-    /// The path's cell at level `lvl`, as kept.
-    fn pop(&self, lvl: u32) -> Cell<Self::S>;
-}
-
-/// [`search_base_loop`] for a start `(level, cell)` below `levels` that holds a leaf of
-/// `lo..=hi`, on the cells of `k`: the same cells in the same order, the cell in
-/// registers and the step's `±` a bit. Returns the leaf found, the steps (each one test)
-/// and the range culls, or `None` when `k` abandons.
-fn search_cells<K: CellSearch>(
-    k: &mut K,
-    root: Cell<K::S>,
-    levels: u32,
-    (lo, hi): (u64, u64),
-    (level, cell): (u32, u64),
-    front: bool,
-) -> Option<(Option<u64>, u64, u64)> {
-    let first = u64::from(!front);
-    let (mut lvl, mut cell, mut cur) = (level, cell, root);
-    let (mut steps, mut culls) = (0u64, 0u64);
-    let culled = |lvl: u32, c: u64| {
-        let span = levels - lvl - 1;
-        (c < lo >> span) | (c > hi >> span)
-    };
-    // The child of `cell` tested next, and whether the other one is still to try. The
-    // cell holds a leaf of `lo..=hi`, so where its first child is culled its second is
-    // not.
-    let skip = culled(lvl, 2 * cell + first);
-    culls += u64::from(skip);
-    let (mut bit, mut second_left) = (first ^ u64::from(skip), !skip);
-    let found = 'search: loop {
-        let (child, out) = k.child(&cur, bit)?;
-        steps += 1;
-        if !out {
-            let c = 2 * cell + bit;
-            if lvl + 1 == levels {
-                break Some(c);
-            }
-            k.push(lvl, &cur);
-            (lvl, cell, cur) = (lvl + 1, c, child);
-            let skip = culled(lvl, 2 * cell + first);
-            culls += u64::from(skip);
-            (bit, second_left) = (first ^ u64::from(skip), !skip);
-            continue;
-        }
-        if second_left {
-            // The first child failed: the second, unless culled.
-            second_left = false;
-            if culled(lvl, 2 * cell + (first ^ 1)) {
-                culls += 1;
-            } else {
-                bit = first ^ 1;
-                continue;
-            }
-        }
-        // Both children done: up to the nearest cell on the path whose second child is
-        // still to try.
-        loop {
-            if lvl == level {
-                break 'search None;
-            }
-            lvl -= 1;
-            let from_first = cell & 1 == first;
-            cell >>= 1;
-            if !from_first {
-                continue;
-            }
-            if culled(lvl, 2 * cell + (first ^ 1)) {
-                culls += 1;
-                continue;
-            }
-            cur = k.pop(lvl);
-            (bit, second_left) = (first ^ 1, false);
-            continue 'search;
-        }
-    };
-    Some((found, steps, culls))
-}
-
-/// The cell of a lone quadric's search as the seven scalars of [`Cell`].
-#[inline(always)]
-fn cell_of<R: Copy, S>(a: &Coefs<R>, f: impl Fn(R) -> S) -> Cell<S> {
-    use crate::shell::quadric::idx::*;
-    [
-        f(a[A13]),
-        f(a[A23]),
-        f(a[A33]),
-        f(a[A14]),
-        f(a[A24]),
-        f(a[A34]),
-        f(a[A44]),
-    ]
-}
-
-/// Floating point in `f64` (`to_f64` and `lit` are exact there); `TIGHT` the envelope
-/// test. Each value is formed by the same operations in the same order as
-/// [`depth_child`] and [`upper_bound_in_depth`], so every decision is the same.
-struct FloatCells<'s, R, const TIGHT: bool> {
-    stack: &'s mut [Coefs<R>],
-    like: R,
-    pert: f64,
-    /// The bound's terms a depth step leaves alone: `|A12|` and the first two squares.
-    a12: f64,
-    sq01: f64,
-}
-
-impl<R: Real, const TIGHT: bool> CellSearch for FloatCells<'_, R, TIGHT> {
-    type S = f64;
-
-    #[inline(always)]
-    fn child(&mut self, a: &Cell<f64>, bit: u64) -> Option<(Cell<f64>, bool)> {
-        let [a13, a23, a33, a14, a24, a34, a44] = *a;
-        // `signed(x, k)`: the near child (`bit` 0, `k = -1`) negates.
-        let m = (bit ^ 1) << 63;
-        let sg = |x: f64| f64::from_bits(x.to_bits() ^ m);
-        let h13 = a13 * 0.5;
-        let h23 = a23 * 0.5;
-        let h33 = a33 * 0.5;
-        let q33 = a33 * 0.25;
-        let h34 = a34 * 0.5;
-        let c14 = a14 + sg(h13);
-        let c24 = a24 + sg(h23);
-        let c34 = h34 + sg(h33);
-        let c44 = (a44 + sg(h34)) + q33;
-        let lin = self.a12
-            + Real::abs(h13)
-            + Real::abs(h23)
-            + Real::abs(c14)
-            + Real::abs(c24)
-            + Real::abs(c34);
-        let sq = if TIGHT {
-            self.sq01 + Real::max(q33, 0.0)
-        } else {
-            self.sq01 + Real::abs(q33)
-        };
-        let u = c44 + (sq + lin);
-        let out = (u < 0.0) & (self.pert < -u);
-        Some(([h13, h23, q33, c14, c24, c34, c44], out))
+        work.add(&w);
+        found
     }
-
-    #[inline(always)]
-    fn push(&mut self, lvl: u32, a: &Cell<f64>) {
-        use crate::shell::quadric::idx::*;
-        let (p, l) = (&mut self.stack[lvl as usize], self.like);
-        let [a13, a23, a33, a14, a24, a34, a44] = *a;
-        (p[A13], p[A23], p[A33]) = (l.lit(a13), l.lit(a23), l.lit(a33));
-        (p[A14], p[A24], p[A34], p[A44]) = (l.lit(a14), l.lit(a24), l.lit(a34), l.lit(a44));
-    }
-
-    #[inline(always)]
-    fn pop(&self, lvl: u32) -> Cell<f64> {
-        cell_of(&self.stack[lvl as usize], R::to_f64)
-    }
-}
-
-/// [`search_base_loop`] for floating point without block floating point (the golden
-/// model; `TIGHT` the envelope test), on [`FloatCells`]: the same cells in the same
-/// order and the same counters, the stack keeping only the seven coefficients a depth
-/// step changes. For a start that holds a leaf.
-fn search_float<R: Real, const TIGHT: bool>(
-    stack: &mut [Coefs<R>],
-    root: Coefs<R>,
-    ctx: &Query<R>,
-    (level, cell): (u32, u64),
-    front: bool,
-    work: &mut DepthWork,
-) -> Option<u64> {
-    use crate::shell::quadric::idx::*;
-    let col: Coefs<f64> = root.map(|x| x.to_f64());
-    // The first two square terms of the bound are the column's.
-    let sq01 = if TIGHT {
-        Real::max(col[A11], 0.0) + Real::max(col[A22], 0.0)
-    } else {
-        Real::abs(col[A11]) + Real::abs(col[A22])
-    };
-    let mut k = FloatCells::<R, TIGHT> {
-        stack,
-        like: ctx.pert,
-        pert: ctx.pert.to_f64(),
-        a12: Real::abs(col[A12]),
-        sq01,
-    };
-    let start = cell_of(&col, |x| x);
-    let (found, steps, culls) =
-        search_cells(&mut k, start, ctx.levels, ctx.leaves, (level, cell), front)?;
-    work.steps += steps;
-    work.tests += steps;
-    work.range_culls += culls;
-    found
-}
-
-/// Rounding modes of [`FixedCells`], as const parameters.
-const TRN: u8 = 0;
-const RND: u8 = 1;
-const RND_CONV: u8 = 2;
-
-/// The widest coefficient format [`FixedCells`] takes: every value a step forms from
-/// in-range operands stays below `2^(bits + 4)` in magnitude, so no `i64` op overflows.
-const FIXED_MAX_BITS: u32 = 58;
-
-/// Fixed point on the raw words of one datapath (signed or unsigned, at most
-/// [`FIXED_MAX_BITS`] wide), rounding by `MODE` (`TIGHT` the envelope test): each
-/// value formed by the same operations, roundings and order as [`depth_child`],
-/// [`upper_bound_in_depth`] and [`outside`] through `Fx`. No result is recorded: the
-/// cells count the steps whose operations differ (near children negate four halves;
-/// a negative bound is negated for the compare) and keep the least and greatest result
-/// (over a set that dominates the rest), and abandon at the first step whose results
-/// leave the format's range (an overflow, whose wrap or saturation the generic path
-/// keeps exactly).
-struct FixedCells<'s, const TIGHT: bool, const MODE: u8> {
-    stack: &'s mut [Cell<i64>; 64],
-    /// `|A12|` and the first two square terms, as [`upper_bound_in_depth`] forms them.
-    a12: i64,
-    sq01: i64,
-    /// A cell is culled when its bound is below this (see [`cull_threshold`]).
-    cut: i64,
-    /// The format's range.
-    lo: i64,
-    hi: i64,
-    /// The least and greatest result so far (0, a constant of every step, included).
-    min: i64,
-    max: i64,
-    /// Steps toward a near child, and tests whose bound was negative.
-    near: u64,
-    negative: u64,
-}
-
-thread_local! {
-    /// [`FixedCells`]' stack, one per thread: a stack made per search would be cleared
-    /// each time (a `memset` that cost more than the search).
-    static FIXED_STACK: RefCell<[Cell<i64>; 64]> = const { RefCell::new([[0; 7]; 64]) };
-}
-
-/// `x · 2^-s` rounded by `MODE` (`s` 1 or 2): `Fx::shr`'s result.
-#[inline(always)]
-fn shr_round<const MODE: u8>(x: i64, s: u32) -> i64 {
-    let q = x >> s;
-    match MODE {
-        TRN => q,
-        RND => q + ((x >> (s - 1)) & 1),
-        _ => {
-            let (r, half) = (x & ((1 << s) - 1), 1 << (s - 1));
-            q + i64::from((r > half) | ((r == half) & (q & 1 == 1)))
-        }
-    }
-}
-
-impl<const TIGHT: bool, const MODE: u8> CellSearch for FixedCells<'_, TIGHT, MODE> {
-    type S = i64;
-
-    #[inline(always)]
-    fn child(&mut self, a: &Cell<i64>, bit: u64) -> Option<(Cell<i64>, bool)> {
-        let [a13, a23, a33, a14, a24, a34, a44] = *a;
-        // `signed(x, k)`: the near child (`bit` 0) negates, `(x ^ -1) + 1`.
-        let s = bit as i64 - 1;
-        let sg = |x: i64| (x ^ s) - s;
-        let h = |x| shr_round::<MODE>(x, 1);
-        // `depth_child`: A33/4, A13/2, A23/2, then the sums.
-        let (q33, h13, h23) = (shr_round::<MODE>(a33, 2), h(a13), h(a23));
-        let (h34, h33) = (h(a34), h(a33));
-        let (n33, n13, n23, n34) = (sg(h33), sg(h13), sg(h23), sg(h34));
-        let c34 = h34 + n33;
-        let c14 = a14 + n13;
-        let c24 = a24 + n23;
-        let t44 = a44 + n34;
-        let c44 = t44 + q33;
-        // `upper_bound_in_depth` (its zero, the abs values and partial sums are at least
-        // 0 and at most `sum`).
-        let lin = self.a12 + h13.abs() + h23.abs() + c14.abs() + c24.abs() + c34.abs();
-        let sq = self.sq01 + if TIGHT { q33.max(0) } else { q33.abs() };
-        let sum = sq + lin;
-        let u = c44 + sum;
-        // `outside`: another zero, and `-u` where `u < 0`.
-        self.near += bit ^ 1;
-        self.negative += u64::from(u < 0);
-        // The extremes: `q33` lies between `h33` and 0, the values below `sum` at or
-        // above 0, and `c44 <= u`.
-        // (As trees: the running extremes wait on one compare per step, not on 21.)
-        let low = (h13.min(h23).min(h33.min(h34)))
-            .min(n13.min(n23).min(n33.min(n34)))
-            .min(c34.min(c14).min(c24.min(t44)).min(c44));
-        let high = (h33.max(n33).max(h34.max(n34))).max(t44.max(u).max((-u).max(sum)));
-        self.min = self.min.min(low);
-        self.max = self.max.max(high);
-        if (self.min < self.lo) | (self.max > self.hi) {
-            return None;
-        }
-        Some(([h13, h23, q33, c14, c24, c34, c44], u < self.cut))
-    }
-
-    #[inline(always)]
-    fn push(&mut self, lvl: u32, a: &Cell<i64>) {
-        self.stack[lvl as usize] = *a;
-    }
-
-    #[inline(always)]
-    fn pop(&self, lvl: u32) -> Cell<i64> {
-        self.stack[lvl as usize]
-    }
-}
-
-/// The bound `u` (raw, `frac` fractional bits) of a cell is culled, `u < 0 && r < -u`
-/// for the perturbation bound `r` (raw `p`, `frac_r` fractional bits), exactly when
-/// `u < -t` for the `t >= 0` returned: for a raw `v = -u >= 1`, `p · 2^-frac_r < v ·
-/// 2^-frac` holds exactly when `v > floor(p · 2^(frac - frac_r))`.
-fn cull_threshold(p: i128, frac_r: i32, frac: i32) -> i64 {
-    if p <= 0 {
-        return 0;
-    }
-    let d = frac - frac_r;
-    let t = if d >= 63 {
-        i128::MAX
-    } else if d >= 0 {
-        p << d
-    } else {
-        p >> d.unsigned_abs().min(127)
-    };
-    t.min(i64::MAX as i128) as i64
-}
-
-/// [`search_base_loop`] on [`FixedCells`] for a start that holds a leaf, when every
-/// coefficient of `root` is a fixed-point value of one datapath whose format they take:
-/// the same result and counters, and the datapath's statistics recorded in one batch as
-/// the generic path records them op by op. `None` (nothing counted, nothing recorded)
-/// when the format does not allow it or a result would overflow.
-fn search_fixed<R: Real>(
-    root: &Coefs<R>,
-    ctx: &Query<R>,
-    start: (u32, u64),
-    front: bool,
-    work: &mut DepthWork,
-) -> Option<Option<u64>> {
-    use crate::shell::quadric::idx::*;
-    let pert = ctx.pert.as_fx()?;
-    let dp = root[A44].as_fx()?.datapath();
-    let mut raw = [0i64; 10];
-    for (r, x) in raw.iter_mut().zip(root) {
-        let x = x.as_fx()?;
-        if x.datapath() != dp {
-            return None;
-        }
-        *r = x.raw() as i64;
-    }
-    let i = dp.info();
-    if i.u64word || u32::from(i.format.bits) > FIXED_MAX_BITS || ctx.levels > 64 {
-        return None;
-    }
-    let cut = -cull_threshold(pert.raw(), pert.datapath().info().frac, i.frac);
-    let run = match (ctx.test, i.format.round) {
-        (EnvelopeTest::Tight, Round::Trn) => run_fixed::<true, TRN>,
-        (EnvelopeTest::Tight, Round::Rnd) => run_fixed::<true, RND>,
-        (EnvelopeTest::Tight, Round::RndConv) => run_fixed::<true, RND_CONV>,
-        (EnvelopeTest::Paper, Round::Trn) => run_fixed::<false, TRN>,
-        (EnvelopeTest::Paper, Round::Rnd) => run_fixed::<false, RND>,
-        (EnvelopeTest::Paper, Round::RndConv) => run_fixed::<false, RND_CONV>,
-    };
-    let range = (i.lo64, i.hi64);
-    let (found, steps, ops, (min, max)) =
-        run(&raw, range, cut, (ctx.levels, ctx.leaves), start, front)?;
-    if steps > 0 {
-        counters::record_fits(i.id, ops, min, max);
-    }
-    work.steps += steps;
-    work.tests += steps;
-    work.range_culls += found.1;
-    Some(found.0)
-}
-
-/// What [`run_fixed`] found: the search's result and range culls, its steps, the op
-/// counts per class and the extremes of the results.
-type FixedRun = (
-    (Option<u64>, u64),
-    u64,
-    [u64; counters::CLASSES],
-    (i64, i64),
-);
-
-/// [`search_fixed`]'s search for one envelope test and rounding mode.
-fn run_fixed<const TIGHT: bool, const MODE: u8>(
-    raw: &[i64; 10],
-    (lo, hi): (i64, i64),
-    cut: i64,
-    (levels, leaves): (u32, (u64, u64)),
-    start: (u32, u64),
-    front: bool,
-) -> Option<FixedRun> {
-    use crate::shell::quadric::idx::*;
-    let sq01 = if TIGHT {
-        raw[A11].max(0) + raw[A22].max(0)
-    } else {
-        raw[A11].abs() + raw[A22].abs()
-    };
-    FIXED_STACK.with_borrow_mut(|stack| {
-        let mut k = FixedCells::<TIGHT, MODE> {
-            stack,
-            a12: raw[A12].abs(),
-            sq01,
-            cut,
-            lo,
-            hi,
-            min: 0,
-            max: 0,
-            near: 0,
-            negative: 0,
-        };
-        let cell = cell_of(raw, |x| x);
-        let (found, steps, culls) = search_cells(&mut k, cell, levels, leaves, start, front)?;
-        // Per step: `depth_child`'s 9 shifts and 5 adds, the bound's zero, 6 abs values
-        // (9 for the paper's test) and 9 adds, `outside`'s zero; negations counted apart.
-        let abs = if TIGHT { 6 } else { 9 };
-        let mut ops = [0; counters::CLASSES];
-        ops[counters::ADD] = 14 * steps;
-        ops[counters::CONST] = 2 * steps;
-        ops[counters::OTHER] = (9 + abs) * steps + 4 * k.near + k.negative;
-        Some(((found, culls), steps, ops, (k.min, k.max)))
-    })
-}
-
-fn add_work(work: &mut DepthWork, w: &DepthWork) {
-    work.steps += w.steps;
-    work.tests += w.tests;
-    work.range_culls += w.range_culls;
-    work.renormalizations += w.renormalizations;
-    work.pmu_runs += w.pmu_runs;
-}
-
-/// Depth-first search from the cell at `level` whose coefficients are in
-/// `scratch[level*n ..]`; near child first when `front`.
-fn search<R: Real>(
-    scratch: &mut [Coefs<R>],
-    ctx: &Query<R>,
-    mask: u64,
-    level: u32,
-    cell: u64,
-    front: bool,
-    work: &mut DepthWork,
-) -> Option<u64> {
-    let (tree, levels, test) = (ctx.tree, ctx.levels, ctx.test);
-    if level == levels {
-        return Some(cell);
-    }
-    let n = tree.len();
-    let order: [i8; 2] = if front { [-1, 1] } else { [1, -1] };
-    for k in order {
-        let c = 2 * cell + if k > 0 { 1 } else { 0 };
-        let span = levels - level - 1;
-        if (c << span) > ctx.leaves.1 || (((c + 1) << span) - 1) < ctx.leaves.0 {
-            work.range_culls += 1;
-            continue;
-        }
-        let (head, tail) = scratch.split_at_mut((level as usize + 1) * n);
-        let parent = &head[level as usize * n..];
-        let child = &mut tail[..n];
-        // The base quadric's new coefficients stay in registers for the envelope test
-        // (reading them back from `child` stalls on the stores just made).
-        let mut base = if mask & 1 != 0 {
-            depth_child(&parent[0], k)
-        } else {
-            child[0]
-        };
-        child[0] = base;
-        for q in 1..n {
-            if mask & (1 << q) != 0 {
-                child[q] = depth_child(&parent[q], k);
-            }
-        }
-        work.steps += 1;
-        if ctx.renormalize && super::coefficient_transformer::renormalize(child, tree, mask) {
-            work.renormalizations += 1;
-            base = child[0];
-        }
-        let (r, m) = if n > 1 {
-            work.pmu_runs += 1;
-            perturbation_max::bound(child, tree, mask, test, ctx.pert)
-        } else {
-            (ctx.pert, mask)
-        };
-        work.tests += 1;
-        if outside(upper_bound(&base, test), r) {
-            continue;
-        }
-        if let Some(found) = search(scratch, ctx, m, level + 1, c, front, work) {
-            return Some(found);
-        }
-    }
-    None
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::arith::datapath::Datapath;
-    use crate::arith::format::{Format, Overflow};
+    use crate::arith::fixed::Fx;
+    use crate::arith::format::{Format, Overflow, Round};
     use crate::arith::stats;
+    use crate::units::envelope_tester::upper_bound;
 
     /// A deterministic stream of 53-bit integers (an LCG's high bits), seeded.
     fn stream(seed: u64) -> impl FnMut() -> u64 {
@@ -862,17 +408,126 @@ mod tests {
         (x as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
     }
 
-    /// A random lone quadric's query over a random leaf range (reversed, i.e. empty,
-    /// when `empty`), alternating the envelope tests by `i`; its quadric mostly negative
-    /// at the centre (`offset` below zero) so that many columns miss the shell.
-    fn random_case<'t>(
+    /// The search as a recursion over the depth cells, the definition the loop keeps:
+    /// for each child in order, culled by the leaf range, or stepped (every live node),
+    /// renormalised, bounded by the perturbation max unit and tested; the first leaf
+    /// that passes.
+    fn reference<R: Real>(
+        stack: &mut [Coefs<R>],
+        q: &Query<R>,
+        mask: u64,
+        (level, cell): (u32, u64),
+        front: bool,
+        work: &mut DepthWork,
+    ) -> Option<u64> {
+        if level == q.levels {
+            return Some(cell);
+        }
+        let n = q.tree.len();
+        let order: [i8; 2] = if front { [-1, 1] } else { [1, -1] };
+        let span = q.levels - level - 1;
+        for k in order {
+            let c = 2 * cell + u64::from(k > 0);
+            if (c << span) > q.leaves.1 || (((c + 1) << span) - 1) < q.leaves.0 {
+                work.range_culls += 1;
+                continue;
+            }
+            let (head, tail) = stack.split_at_mut((level as usize + 1) * n);
+            let parent = &head[level as usize * n..];
+            let child = &mut tail[..n];
+            for i in 0..n {
+                if mask & (1 << i) != 0 {
+                    child[i] = depth_child(&parent[i], k);
+                }
+            }
+            work.steps += 1;
+            if q.renormalize && renormalize(child, q.tree, mask) {
+                work.renormalizations += 1;
+            }
+            let (r, m) = if n > 1 {
+                work.pmu_runs += 1;
+                perturbation_max::bound(child, q.tree, mask, q.test, q.pert)
+            } else {
+                (q.pert, mask)
+            };
+            work.tests += 1;
+            if outside(upper_bound(&child[0], q.test), r) {
+                continue;
+            }
+            if let Some(found) = reference(stack, q, m, (level + 1, c), front, work) {
+                return Some(found);
+            }
+        }
+        None
+    }
+
+    /// Both ends by [`reference`] from the column root `coefs`, stepped down to `start`
+    /// without tests first.
+    fn reference_ends<R: Real>(
+        q: &Query<R>,
+        coefs: &[Coefs<R>],
+        (start, cell): (u32, u64),
+        work: &mut DepthWork,
+    ) -> Option<(u64, u64)> {
+        let n = q.tree.len();
+        let mut stack = vec![coefs[0]; (q.levels as usize + 1) * n];
+        stack[..n].copy_from_slice(coefs);
+        for l in 0..start as usize {
+            let k = if (cell >> (start as usize - 1 - l)) & 1 != 0 {
+                1
+            } else {
+                -1
+            };
+            for i in 0..n {
+                stack[(l + 1) * n + i] = if q.mask & (1 << i) != 0 {
+                    depth_child(&stack[l * n + i], k)
+                } else {
+                    stack[l * n + i]
+                };
+            }
+            work.steps += 1;
+            let child = &mut stack[(l + 1) * n..(l + 2) * n];
+            if q.renormalize && renormalize(child, q.tree, q.mask) {
+                work.renormalizations += 1;
+            }
+        }
+        let first = reference(&mut stack, q, q.mask, (start, cell), true, work)?;
+        let last = reference(&mut stack, q, q.mask, (start, cell), false, work)?;
+        Some((first, last))
+    }
+
+    /// The start of a restricted search over `leaves` (`lo <= hi`): the deepest cell
+    /// holding them.
+    fn within_start((lo, hi): (u64, u64), levels: u32) -> (u32, u64) {
+        let differ = (64 - (lo ^ hi).leading_zeros()).min(levels);
+        (levels - differ, lo >> differ)
+    }
+
+    /// A random free form: a base mostly negative at the centre (so many columns miss
+    /// the shell) and up to `max_perts` perturbations, nested at random; its query over a
+    /// random leaf range (reversed, i.e. empty, when `empty`), alternating the envelope
+    /// tests and block floating point by `i`.
+    fn random_case(
         r: &mut impl FnMut() -> u64,
-        tree: &'t Tree,
         i: usize,
-        (max_levels, offset, empty): (u64, f64, bool),
-    ) -> (Coefs<f64>, Query<'t, f64>) {
-        let mut q: Coefs<f64> = std::array::from_fn(|_| unit(r()));
-        q[9] -= offset;
+        (max_levels, max_perts, empty): (u64, usize, bool),
+    ) -> (Vec<Coefs<f64>>, Tree, u32, (u64, u64), EnvelopeTest, bool) {
+        let perts = if max_perts == 0 {
+            0
+        } else {
+            (r() % (max_perts as u64 + 1)) as usize
+        };
+        let mut nodes = Vec::new();
+        let mut parent = vec![0u8];
+        let mut base: Coefs<f64> = std::array::from_fn(|_| unit(r()));
+        base[9] -= 2.0;
+        nodes.push(base);
+        for k in 1..=perts {
+            let mut q: Coefs<f64> = std::array::from_fn(|_| unit(r()) * 0.6);
+            q[9] -= 0.3;
+            nodes.push(q);
+            parent.push((r() % k as u64) as u8);
+        }
         let levels = 1 + (r() % max_levels) as u32;
         let cells = 1u64 << levels;
         let (a, b) = (r() % cells, r() % cells);
@@ -886,150 +541,56 @@ mod tests {
         } else {
             EnvelopeTest::Paper
         };
-        let ctx = Query {
-            tree,
-            mask: 1,
-            levels,
-            leaves,
-            test,
-            renormalize: false,
-            pert: 0.0,
-        };
-        (q, ctx)
-    }
-
-    /// The recursive search the loop replaced, kept as its reference.
-    fn reference<R: Real>(
-        parent: &Coefs<R>,
-        ctx: &Query<R>,
-        (level, cell): (u32, u64),
-        front: bool,
-        work: &mut DepthWork,
-    ) -> Option<u64> {
-        if level == ctx.levels {
-            return Some(cell);
-        }
-        let order: [i8; 2] = if front { [-1, 1] } else { [1, -1] };
-        let span = ctx.levels - level - 1;
-        for k in order {
-            let c = 2 * cell + u64::from(k > 0);
-            if (c << span) > ctx.leaves.1 || (((c + 1) << span) - 1) < ctx.leaves.0 {
-                work.range_culls += 1;
-                continue;
-            }
-            let child = depth_child(parent, k);
-            work.steps += 1;
-            work.tests += 1;
-            if outside(upper_bound(&child, ctx.test), ctx.pert) {
-                continue;
-            }
-            if let Some(found) = reference(&child, ctx, (level + 1, c), front, work) {
-                return Some(found);
-            }
-        }
-        None
-    }
-
-    /// The floating-point depth step is `depth_child` bit for bit.
-    #[test]
-    fn float_depth_step_is_depth_child() {
-        let mut r = stream(3);
-        for _ in 0..2000 {
-            let q: Coefs<f64> = std::array::from_fn(|_| unit(r()) * 32.0);
-            for (bit, k) in [(0, -1), (1, 1)] {
-                let want = depth_child(&q, k).map(f64::to_bits);
-                assert_eq!(depth_child_float(&q, bit).map(f64::to_bits), want);
-            }
-        }
-    }
-
-    /// A restricted search in floating point (the path in registers) finds what the
-    /// path of `depth_child` steps and the recursion find, with the same counters.
-    #[test]
-    fn float_interval_within_is_the_path_and_the_recursion() {
-        let mut r = stream(9);
-        let tree = Tree { parent: vec![0] };
-        let mut scratch = Vec::new();
-        let mut found = 0;
-        for i in 0..2000 {
-            let (q, ctx) = random_case(&mut r, &tree, i, (12, 2.0, false));
-            let levels = ctx.levels;
-            let (lo, hi) = ctx.leaves;
-            let differ = (64 - (lo ^ hi).leading_zeros()).min(levels);
-            let (start, cell) = (levels - differ, lo >> differ);
-            let mut want_work = DepthWork {
-                steps: u64::from(start),
-                ..DepthWork::default()
-            };
-            let mut cur = q;
-            for l in 0..start {
-                let k = if (cell >> (start - 1 - l)) & 1 != 0 {
-                    1
-                } else {
-                    -1
-                };
-                cur = depth_child(&cur, k);
-            }
-            let want = reference(&cur, &ctx, (start, cell), true, &mut want_work).and_then(|f| {
-                reference(&cur, &ctx, (start, cell), false, &mut want_work).map(|l| (f, l))
-            });
-            let mut work = DepthWork::default();
-            let got = ctx.interval_within(&[q], &mut scratch, &mut work);
-            assert_eq!(got, want, "case {i}");
-            assert_eq!(work, want_work, "case {i}");
-            found += usize::from(got.is_some());
-        }
-        assert!(found > 200 && found < 1800, "{found} of 2000 found");
+        let renorm = i % 5 == 4;
+        (nodes, Tree { parent }, levels, leaves, test, renorm)
     }
 
     /// The loop visits the cells of the recursion in its order: the same ends and the same
-    /// steps, tests and range culls, for either envelope test, any depth range (also an
-    /// empty one, `lo > hi`) and any start.
+    /// steps, tests, bounds, renormalisations and range culls, for either envelope test,
+    /// with and without perturbations and block floating point, any depth range (also an
+    /// empty one, `lo > hi`), from the root and from a coherence tile's start.
     #[test]
-    fn lone_quadric_search_is_the_recursion() {
+    fn the_search_is_the_recursion() {
         let mut r = stream(5);
-        let tree = Tree { parent: vec![0] };
-        let mut stack = Vec::new();
-        let mut found = 0;
-        for i in 0..4000 {
-            let (q, ctx) = random_case(&mut r, &tree, i, (10, 3.0, i % 17 == 0));
-            let (levels, leaves) = (ctx.levels, ctx.leaves);
-            let cells = 1u64 << levels;
-            let level = (r() % u64::from(levels + 1)) as u32;
-            let cell = leaves.0.min(cells - 1) >> (levels - level);
-            stack.resize(levels as usize + 1, q);
-            for front in [true, false] {
+        let mut stack = DepthStack::new();
+        let (mut found, mut with_perts) = (0, 0);
+        for i in 0..6000 {
+            let (nodes, tree, levels, leaves, test, renormalize) =
+                random_case(&mut r, i, (10, 3, i % 17 == 0));
+            with_perts += usize::from(tree.len() > 1);
+            let q = Query {
+                tree: &tree,
+                mask: tree.full_mask(),
+                levels,
+                leaves,
+                test,
+                renormalize,
+                pert: 0.0,
+            };
+            let (mut w0, mut w1) = (DepthWork::default(), DepthWork::default());
+            let want = reference_ends(&q, &nodes, (0, 0), &mut w0);
+            let got = q.interval(&nodes, &mut stack, &mut w1);
+            assert_eq!(got, want, "case {i}");
+            assert_eq!(w1, w0, "case {i}");
+            found += usize::from(got.is_some());
+            // The restricted search: the path to the common ancestor, then the search.
+            if leaves.0 <= leaves.1 {
                 let (mut w0, mut w1) = (DepthWork::default(), DepthWork::default());
-                let want = reference(&q, &ctx, (level, cell), front, &mut w0);
-                let got = search_base_loop(&mut stack, q, &ctx, (level, cell), front, &mut w1);
-                assert_eq!(got, want, "case {i}");
-                assert_eq!(w1, w0, "case {i}");
-                // The floating-point path against the loop.
-                let mut w2 = DepthWork::default();
-                let fast = search_base(&mut stack, q, &ctx, (level, cell), front, &mut w2);
-                assert_eq!(fast, want, "case {i}");
-                assert_eq!(w2, w0, "case {i}");
-                found += usize::from(got.is_some());
+                let want = reference_ends(&q, &nodes, within_start(leaves, levels), &mut w0);
+                let got = q.interval_within(&nodes, &mut stack, &mut w1);
+                assert_eq!(got, want, "case {i} within");
+                assert_eq!(w1, w0, "case {i} within");
             }
         }
-        // Both outcomes occur often enough for the comparison to mean something.
-        assert!(found > 1000 && found < 7000, "{found} of 8000 found");
-    }
-
-    /// Which fixed-point searches a format must see: never the generic fallback, some
-    /// fallbacks (it overflows), or no fast search at all (too wide).
-    #[derive(Clone, Copy, PartialEq, Debug)]
-    enum Expect {
-        Fast,
-        Overflows,
-        Generic,
+        // Both outcomes and both kinds of shell occur often enough to mean something.
+        assert!(found > 600 && found < 5400, "{found} of 6000 found");
+        assert!(with_perts > 3000, "{with_perts} with perturbations");
     }
 
     /// Coefficient formats for the fixed-point tests, with the scale of the random
-    /// quadric: fraction bits from 10 to 50, every rounding mode, both overflow modes,
-    /// an unsigned word, formats narrow enough to overflow and ones too wide.
-    fn fixed_formats() -> Vec<(Format, f64, Expect)> {
-        use Expect::*;
+    /// quadric: fraction bits from 10 to 54, every rounding mode, both overflow modes,
+    /// an unsigned word, formats narrow enough to overflow.
+    fn fixed_formats() -> Vec<(Format, f64)> {
         use Overflow::{Sat, Wrap};
         use Round::{Rnd, RndConv, Trn};
         let f = |bits, frac, round, overflow| {
@@ -1038,114 +599,89 @@ mod tests {
                 .with_overflow(overflow)
         };
         vec![
-            (f(48, 40, Trn, Sat), 1.0, Fast),
-            (f(32, 20, Rnd, Wrap), 1.0, Fast),
-            (f(40, 30, RndConv, Sat), 1.0, Fast),
-            (f(58, 50, RndConv, Wrap), 1.0, Fast),
-            (f(20, 10, Trn, Wrap), 3.0, Fast),
-            (f(12, 9, Trn, Sat), 1.0, Overflows),
-            (f(10, 6, Rnd, Wrap), 2.0, Overflows),
-            (f(11, 8, RndConv, Sat), 1.0, Overflows),
-            (Format::unsigned(20, 12).with_round(Rnd), 1.0, Overflows),
-            (f(59, 50, Trn, Sat), 1.0, Generic),
-            (f(64, 54, Trn, Sat), 1.0, Generic),
+            (f(48, 40, Trn, Sat), 1.0),
+            (f(32, 20, Rnd, Wrap), 1.0),
+            (f(40, 30, RndConv, Sat), 1.0),
+            (f(58, 50, RndConv, Wrap), 1.0),
+            (f(20, 10, Trn, Wrap), 3.0),
+            (f(12, 9, Trn, Sat), 1.0),
+            (f(10, 6, Rnd, Wrap), 2.0),
+            (f(11, 8, RndConv, Sat), 1.0),
+            (Format::unsigned(20, 12).with_round(Rnd), 1.0),
+            (f(59, 50, Trn, Sat), 1.0),
+            (f(64, 54, Trn, Sat), 1.0),
         ]
     }
 
-    /// The fixed-point search on raw words gives what the generic loop gives through
-    /// `Fx`: the same ends, the same counters and the same datapath statistics (ops per
-    /// class, extremes, overflows), recorded on top of earlier results; where a result
-    /// would overflow it records nothing and the loop runs instead.
+    /// In fixed point the search gives what the recursion gives on `Fx` op by op: the
+    /// same ends, the same counters and the same datapath statistics (ops, extremes,
+    /// overflows), recorded on top of earlier results — whether it ran on one batch of
+    /// raw words (a lone quadric in a format that allows it) or on `Fx`; and lone
+    /// quadrics in the formats a batch takes do run batched.
     #[test]
-    fn fixed_search_is_the_loop_with_the_same_statistics() {
+    fn fixed_point_search_has_the_recursions_bits_and_statistics() {
         let mut r = stream(13);
-        let tree = Tree { parent: vec![0] };
-        let mut stack = Vec::new();
+        let mut stack = DepthStack::new();
         let perts = [
             Datapath::with_format("bdu_test_pert_a", Format::signed(48, 24)).unwrap(),
             Datapath::with_format("bdu_test_pert_b", Format::signed(40, 44)).unwrap(),
         ];
-        for (fi, (format, scale, expect)) in fixed_formats().into_iter().enumerate() {
+        for (fi, (format, scale)) in fixed_formats().into_iter().enumerate() {
             let dp = Datapath::with_format(&format!("bdu_test_coef_{fi}"), format).unwrap();
-            let (mut fast, mut generic, mut found) = (0, 0, 0);
-            for i in 0..400 {
-                let (q, c) = random_case(&mut r, &tree, i, (10, 3.0, i % 17 == 0));
-                let q = q.map(|x| if format.signed { x * scale } else { x.abs() });
-                let pv = match i % 4 {
-                    0 | 1 => 0.0,
-                    2 => unit(r()).abs() * 0.5,
-                    _ => unit(r()) * 0.01,
+            let (mut found, mut batched) = (0, 0);
+            for i in 0..300 {
+                let perts_max = if i % 3 == 0 { 2 } else { 0 };
+                let (nodes, tree, levels, leaves, test, renormalize) =
+                    random_case(&mut r, i, (10, perts_max, i % 17 == 0));
+                let nodes: Vec<Coefs<Fx>> = nodes
+                    .iter()
+                    .map(|c| c.map(|x| dp.lit(if format.signed { x * scale } else { x.abs() })))
+                    .collect();
+                let q = Query {
+                    tree: &tree,
+                    mask: tree.full_mask(),
+                    levels,
+                    leaves,
+                    test,
+                    renormalize,
+                    pert: perts[i % 2].zero(),
                 };
-                let ctx = Query {
-                    tree: c.tree,
-                    mask: c.mask,
-                    levels: c.levels,
-                    leaves: c.leaves,
-                    test: c.test,
-                    renormalize: false,
-                    pert: perts[i % 2].lit(pv),
-                };
-                let (levels, leaves) = (ctx.levels, ctx.leaves);
-                let level = (r() % u64::from(levels + 1)) as u32;
-                let cell = leaves.0.min((1 << levels) - 1) >> (levels - level);
                 // Earlier results in the datapath, which the search's extend or not.
                 let earlier = unit(r()) * 2.0;
-                let qx = q.map(|x| dp.lit(x));
-                stack.resize(levels as usize + 1, qx);
-                for front in [true, false] {
-                    let mut runs = Vec::new();
-                    for fixed in [false, true] {
-                        stats::reset();
-                        let _ = dp.lit(earlier);
-                        let mut w = DepthWork::default();
-                        let at = (level, cell);
-                        let got = if fixed {
-                            search_base(&mut stack, qx, &ctx, at, front, &mut w)
-                        } else {
-                            search_base_loop(&mut stack, qx, &ctx, at, front, &mut w)
-                        };
-                        runs.push((got, w, stats::take()));
-                    }
-                    assert_eq!(runs[1], runs[0], "format {fi} case {i}");
-                    found += usize::from(runs[0].0.is_some());
-                    // The raw-word search alone, where it applies: all or nothing.
-                    let top = levels - level;
-                    let (lo, hi) = leaves;
-                    if level == levels || lo > hi || cell < lo >> top || cell > hi >> top {
-                        continue;
-                    }
+                let within = i % 2 == 1 && leaves.0 <= leaves.1;
+                let mut runs = Vec::new();
+                for ours in [false, true] {
                     stats::reset();
                     let _ = dp.lit(earlier);
                     let mut w = DepthWork::default();
-                    let direct = search_fixed(&qx, &ctx, (level, cell), front, &mut w);
-                    let st = stats::take();
-                    match direct {
-                        Some(got) => {
-                            fast += 1;
-                            assert_eq!((got, w, st), runs[0], "format {fi} case {i}");
-                        }
-                        None => {
-                            generic += 1;
-                            assert_eq!(w, DepthWork::default(), "format {fi} case {i}");
-                            let ops = st.get(dp.name()).map(|c| c.ops);
-                            assert_eq!(ops, Some(1), "format {fi} case {i}");
-                        }
-                    }
+                    let got = if ours {
+                        let before = Batch::committed();
+                        let got = if within {
+                            q.interval_within(&nodes, &mut stack, &mut w)
+                        } else {
+                            q.interval(&nodes, &mut stack, &mut w)
+                        };
+                        batched += Batch::committed() - before;
+                        got
+                    } else {
+                        let start = if within {
+                            within_start(leaves, levels)
+                        } else {
+                            (0, 0)
+                        };
+                        reference_ends(&q, &nodes, start, &mut w)
+                    };
+                    runs.push((got, w, stats::take()));
                 }
+                assert_eq!(runs[1], runs[0], "format {fi} case {i}");
+                found += usize::from(runs[0].0.is_some());
             }
-            let seen = (fast > 0, generic > 0);
-            let want = match expect {
-                Expect::Fast => (true, false),
-                Expect::Overflows => (true, true),
-                Expect::Generic => (false, true),
-            };
-            assert_eq!(seen, want, "format {fi}: {fast} fast, {generic} generic");
-            // (An unsigned quadric is never negative: every search of a range finds.)
-            let (least, most) = if format.signed { (50, 750) } else { (700, 800) };
-            assert!(
-                (least..=most).contains(&found),
-                "format {fi}: {found} of 800 found"
-            );
+            // The formats a batch takes (words held in an i64, rounding by trn or rnd,
+            // 1..=63 fraction bits: here all but rnd_conv) run batched; the others never
+            // do.
+            let batchable = format.round != Round::RndConv;
+            assert_eq!(batched > 0, batchable, "format {fi}: {batched} batched");
+            assert!(found > 20, "format {fi}: {found} of 300 found");
         }
     }
 }

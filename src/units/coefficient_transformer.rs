@@ -10,9 +10,9 @@ use crate::shell::quadric::idx::*;
 pub type Coefs<R> = [R; 10];
 
 /// `x` or `-x` by a sign `±1`.
-#[inline]
+#[inline(always)]
 fn signed<R: Real>(x: R, sign: i8) -> R {
-    if sign > 0 { x } else { -x }
+    x.neg_if(sign < 0)
 }
 
 /// Eq. (9): the coefficients of screen child `(i, j)`, `i, j = ±1` (`i = -1` the left half,
@@ -33,28 +33,64 @@ pub fn quad_child<R: Real>(a: &Coefs<R>, i: i8, j: i8) -> Coefs<R> {
     c
 }
 
+/// The seven coefficients a depth step changes (every one but `A11`, `A22`, `A12`), as
+/// the binary-depth unit keeps a depth cell: indices [`cell::C33`] … [`cell::C44`].
+pub type DepthCell<R> = [R; 7];
+
+/// Indices into a [`DepthCell`].
+pub mod cell {
+    /// `A33`.
+    pub const C33: usize = 0;
+    /// `A13`.
+    pub const C13: usize = 1;
+    /// `A23`.
+    pub const C23: usize = 2;
+    /// `A14`.
+    pub const C14: usize = 3;
+    /// `A24`.
+    pub const C24: usize = 4;
+    /// `A34`.
+    pub const C34: usize = 5;
+    /// `A44`.
+    pub const C44: usize = 6;
+}
+
+/// The depth cell of coefficients `a` (its seven coefficients a depth step changes).
+#[inline(always)]
+pub fn depth_cell<R: Copy>(a: &Coefs<R>) -> DepthCell<R> {
+    [a[A33], a[A13], a[A23], a[A14], a[A24], a[A34], a[A44]]
+}
+
+/// Coefficients with `a`'s `A11`, `A22`, `A12` and the other seven from the cell `c`.
+#[inline(always)]
+pub fn with_cell<R: Copy>(a: &Coefs<R>, c: &DepthCell<R>) -> Coefs<R> {
+    let mut out = *a;
+    (out[A33], out[A13], out[A23]) = (c[cell::C33], c[cell::C13], c[cell::C23]);
+    (out[A14], out[A24], out[A34], out[A44]) =
+        (c[cell::C14], c[cell::C24], c[cell::C34], c[cell::C44]);
+    out
+}
+
+/// The binary depth step on a depth cell: the cell of depth child `k = ±1` (`k = -1` the
+/// near half), formed value by value (no copy of the parent), so it can stay in
+/// registers.
+#[inline(always)]
+pub fn depth_step<R: Real>(a: &DepthCell<R>, k: i8) -> DepthCell<R> {
+    use cell::*;
+    let c33 = a[C33].shr(2);
+    let c13 = a[C13].shr(1);
+    let c23 = a[C23].shr(1);
+    let c34 = a[C34].shr(1) + signed(a[C33].shr(1), k);
+    let c14 = a[C14] + signed(a[C13].shr(1), k);
+    let c24 = a[C24] + signed(a[C23].shr(1), k);
+    let c44 = a[C44] + signed(a[C34].shr(1), k) + a[C33].shr(2);
+    [c33, c13, c23, c14, c24, c34, c44]
+}
+
 /// The binary depth step: coefficients of depth child `k = ±1` (`k = -1` the near half).
-/// Formed element by element (no copy of the parent), so the result can stay in registers.
 #[inline(always)]
 pub fn depth_child<R: Real>(a: &Coefs<R>, k: i8) -> Coefs<R> {
-    let c33 = a[A33].shr(2);
-    let c13 = a[A13].shr(1);
-    let c23 = a[A23].shr(1);
-    let c34 = a[A34].shr(1) + signed(a[A33].shr(1), k);
-    let c14 = a[A14] + signed(a[A13].shr(1), k);
-    let c24 = a[A24] + signed(a[A23].shr(1), k);
-    let c44 = a[A44] + signed(a[A34].shr(1), k) + a[A33].shr(2);
-    let mut c = [c33; 10];
-    c[A11] = a[A11];
-    c[A22] = a[A22];
-    c[A12] = a[A12];
-    c[A13] = c13;
-    c[A23] = c23;
-    c[A34] = c34;
-    c[A14] = c14;
-    c[A24] = c24;
-    c[A44] = c44;
-    c
+    with_cell(a, &depth_step(&depth_cell(a), k))
 }
 
 /// Block floating point (docs/algorithm.md §5): when every live quadric of a shell has fallen

@@ -1,7 +1,7 @@
 //! Envelope tester: bounds of a quadric over the normalised box and the cull decision of
 //! eqs. (10)–(11).
 
-use super::coefficient_transformer::Coefs;
+use super::coefficient_transformer::{Coefs, DepthCell, depth_cell};
 use crate::arith::Real;
 use crate::pipeline::EnvelopeTest;
 use crate::shell::quadric::idx::*;
@@ -26,18 +26,26 @@ pub fn upper_bound_of<R: Real>(a: Coefs<R>, test: EnvelopeTest) -> R {
 /// operations, but a loop over depth cells sees those three terms as its invariants.
 #[inline(always)]
 pub fn upper_bound_in_depth<R: Real>(a: &Coefs<R>, column: &Coefs<R>, test: EnvelopeTest) -> R {
-    let zero = a[A44].zero_like();
+    upper_bound_cell(column, &depth_cell(a), test)
+}
+
+/// [`upper_bound`] of the depth cell `c` in the column whose root is `column` (which gives
+/// `A11`, `A22` and `A12`): the same operations.
+#[inline(always)]
+pub fn upper_bound_cell<R: Real>(column: &Coefs<R>, c: &DepthCell<R>, test: EnvelopeTest) -> R {
+    use super::coefficient_transformer::cell::*;
+    let zero = c[C44].zero_like();
     let lin = column[A12].abs()
-        + a[A13].abs()
-        + a[A23].abs()
-        + a[A14].abs()
-        + a[A24].abs()
-        + a[A34].abs();
+        + c[C13].abs()
+        + c[C23].abs()
+        + c[C14].abs()
+        + c[C24].abs()
+        + c[C34].abs();
     let sq = match test {
-        EnvelopeTest::Paper => column[A11].abs() + column[A22].abs() + a[A33].abs(),
-        EnvelopeTest::Tight => column[A11].max(zero) + column[A22].max(zero) + a[A33].max(zero),
+        EnvelopeTest::Paper => column[A11].abs() + column[A22].abs() + c[C33].abs(),
+        EnvelopeTest::Tight => column[A11].max(zero) + column[A22].max(zero) + c[C33].max(zero),
     };
-    a[A44] + (sq + lin)
+    c[C44] + (sq + lin)
 }
 
 /// Eq. (11): is the box outside the shell, given the bound `r >= 0` of its perturbations
@@ -53,7 +61,10 @@ pub fn outside<R: Real>(base_upper: R, r: R) -> bool {
 /// `-upper` with the perturbation datapath's `r`): the same operations.
 #[inline]
 pub fn outside_by<R: Real>(base_upper: R, below: impl FnOnce(R) -> bool) -> bool {
-    base_upper < base_upper.zero_like() && below(-base_upper)
+    // Both decisions are formed and combined (one branch on the outcome, not two), and
+    // `-upper` is a negation only where `upper` is negative.
+    let negative = base_upper < base_upper.zero_like();
+    negative & below(base_upper.neg_if(negative))
 }
 
 #[cfg(test)]

@@ -16,7 +16,7 @@ use crate::pipeline::{CHILDREN, Datapaths, child_position, coherence_level, tile
 use crate::pipeline::{EnvelopeTest, Options};
 use crate::scene::Scene;
 use crate::traversal::{LiveShells, Searched, Setup, shell_depth, tile_depth};
-use crate::units::binary_depth::DepthWork;
+use crate::units::binary_depth::{DepthStack, DepthWork};
 use crate::units::field_bound::Bound;
 use crate::units::root_solver::{RayR, RootSolver, RootWork, Scratch, Span};
 use crate::units::{Coefs, coefficient_transformer as ct, envelope_tester as et, perturbation_max};
@@ -161,7 +161,7 @@ pub struct Walk<'a> {
 struct State {
     tx: Transactions,
     bounds: Vec<Bound>,
-    depth: Vec<Coefs<Fx>>,
+    depth: DepthStack<Fx>,
     root: Scratch<Fx>,
     spans: Vec<Span<Fx>>,
     /// Depth coherence, as the traversal's walker: per shell, the current coherence
@@ -190,7 +190,7 @@ impl Walk<'_> {
         let mut st = State {
             tx: Transactions::default(),
             bounds: self.scene.primitives.iter().map(Bound::new).collect(),
-            depth: Vec::new(),
+            depth: DepthStack::new(),
             root: Scratch::new(),
             spans: Vec::new(),
             tile_depth: vec![None; self.setup.shells.len()],
