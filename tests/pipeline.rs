@@ -26,9 +26,9 @@ fn work(scene: &Scene) -> (WorkTree, bool) {
         field: 0.0,
     };
     let t = Traversal::new(scene, &setup, &opts, dp);
-    let (_, _, tree) = t.render_recorded(true);
+    let (_, _, tree) = t.render_recorded();
     let pmu = shells.iter().any(|s| s.form.perturbation_count() > 0);
-    (tree.unwrap(), pmu)
+    (tree, pmu)
 }
 
 fn run(tree: &WorkTree, pmu: bool, cfg: &TimingConfig) -> TimingReport {

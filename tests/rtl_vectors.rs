@@ -576,7 +576,10 @@ fn binary_depth_vectors_replay_on_the_hw_model_with_and_without_depth_coherence(
         };
         let (mut tiles, mut within, mut found) = (0, 0, 0);
         let mut searched = std::collections::HashSet::new();
-        let (mut scratch, mut work) = (binary_depth::DepthStack::new(), binary_depth::DepthWork::default());
+        let (mut scratch, mut work) = (
+            binary_depth::DepthStack::new(),
+            binary_depth::DepthWork::default(),
+        );
         for (k, (s, r)) in v.stim_hex.lines().zip(v.resp_hex.lines()).enumerate() {
             let g = |n: &str| get(&v.stim, s, n);
             let nodes = g("nodes") as usize;

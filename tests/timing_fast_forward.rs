@@ -22,9 +22,9 @@ fn work(name: &str, w: u32, h: u32) -> (WorkTree, bool) {
         pert: 0.0,
         field: 0.0,
     };
-    let (_, _, tree) = Traversal::new(&scene, &setup, &opts, dp).render_recorded(true);
+    let (_, _, tree) = Traversal::new(&scene, &setup, &opts, dp).render_recorded();
     let pmu = shells.iter().any(|s| s.form.perturbation_count() > 0);
-    (tree.unwrap(), pmu)
+    (tree, pmu)
 }
 
 fn configs() -> Vec<TimingConfig> {

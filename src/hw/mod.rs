@@ -92,7 +92,13 @@ pub fn render(
     // this render's work and nothing of renders sharing the rayon pool.
     let outer = stats::take_tally();
     let t = Traversal::new(scene, &setup, &opts, dp);
-    let (frame, counters, work) = t.render_recorded(record);
+    let (frame, counters, work) = if record {
+        let (frame, counters, work) = t.render_recorded();
+        (frame, counters, Some(work))
+    } else {
+        let (frame, counters) = t.render();
+        (frame, counters, None)
+    };
     let datapaths = stats::take();
     stats::absorb(&outer);
     let ms = start.elapsed().as_secs_f64() * 1e3;

@@ -6,17 +6,19 @@
 //! depth first from the root on its own, so blocks run in parallel and every pixel's
 //! result depends only on its own path: the same bits whatever the thread count.
 
+pub mod probe;
 pub mod setup;
 
+pub use probe::{ChildAt, NoProbe, Probe, SearchKind, WorkRecorder};
 pub use setup::{BoxShell, Setup};
 
-use crate::arith::batch::Batch;
+use crate::arith::batch::{Batch, Word};
 use crate::arith::stats;
 use crate::arith::{Real, V3};
 use crate::frame::{Frame, Pixel, PixelCost, RenderStats};
 use crate::pipeline::{
-    CHILDREN, Datapaths, EnvelopeTest, Options, PixelWork, TileWork, WorkTree, child_position,
-    coherence_level, quadtree::BLOCK_LEVEL, tile_rect,
+    CHILDREN, Datapaths, Options, PixelWork, TileWork, WorkTree, child_position, coherence_level,
+    quadtree::BLOCK_LEVEL, tile_rect,
 };
 use crate::scene::Scene;
 use crate::units::binary_depth::{self, DepthStack, DepthWork};
@@ -107,6 +109,18 @@ struct Tile<R> {
 }
 
 impl<R> Tile<R> {
+    const fn empty() -> Self {
+        Tile {
+            live: Vec::new(),
+            coefs: Vec::new(),
+        }
+    }
+
+    fn clear(&mut self) {
+        self.live.clear();
+        self.coefs.clear();
+    }
+
     fn live_shells(&self) -> LiveShells<'_, R> {
         LiveShells {
             live: &self.live,
@@ -116,8 +130,7 @@ impl<R> Tile<R> {
 }
 
 /// The shells live at a tile, as the traversal keeps them: `(shell, live-perturbation
-/// mask, offset of its node coefficients in coefs)`. Shared with the test-vector walk, so
-/// both go over a tile's shells alike.
+/// mask, offset of its node coefficients in coefs)`.
 #[derive(Clone, Copy, Debug)]
 pub struct LiveShells<'a, R> {
     pub live: &'a [(u32, u64, u32)],
@@ -140,31 +153,84 @@ impl<'a, R> LiveShells<'a, R> {
 
 /// The pipeline over one scene in one arithmetic.
 pub struct Traversal<'s, R> {
+    /// The scene.
     pub scene: &'s Scene,
+    /// Its shells over the root box and the camera.
     pub setup: &'s Setup,
+    /// The algorithm's parameters.
     pub opts: &'s Options,
+    /// Prototype values of the datapaths (their formats).
     pub dp: Datapaths<R>,
     root: Tile<R>,
     bounds: Vec<crate::units::field_bound::Bound>,
     /// Every shell is one quadric and nothing renormalises: a child tile's units may run
-    /// on one batch ([`Traversal::child_batched`]).
+    /// on one batch of the coefficient datapath ([`Traversal::child`]).
     batch_children: bool,
 }
 
-/// One block's output.
-struct Block {
+/// One part of the frame the walk writes: the whole frame for the top levels, or one
+/// block.
+struct Part {
     x0: u32,
     y0: u32,
-    /// The block's part inside the image (its padding holds no pixels, so memory follows
+    /// The part inside the image (a block's padding holds no pixels, so memory follows
     /// the image, not the padded quadtree).
     w: u32,
     h: u32,
     pixels: Vec<Pixel>,
     counters: Counters,
-    /// Work records of the block's tiles, `(level, tx, ty, work)`, when recording.
-    tiles: Option<Vec<(u32, u32, u32, TileWork)>>,
-    /// Work records of the block's pixels, row-major within the block, when recording.
-    pixel_work: Option<Vec<PixelWork>>,
+}
+
+impl Part {
+    /// The part of `w × h` pixels at `(x0, y0)`, all missed.
+    fn new(x0: u32, y0: u32, w: u32, h: u32, background: [f64; 3]) -> Self {
+        Part {
+            x0,
+            y0,
+            w,
+            h,
+            pixels: vec![Pixel::miss(background); (w * h) as usize],
+            counters: Counters::default(),
+        }
+    }
+
+    /// Record the level at which a region was culled, for the cost map.
+    fn mark_culled(&mut self, x0: u32, y0: u32, side: u32, level: u32) {
+        for y in y0..(y0 + side).min(self.y0 + self.h) {
+            for x in x0..(x0 + side).min(self.x0 + self.w) {
+                let (dx, dy) = (x - self.x0, y - self.y0);
+                self.pixels[(dy * self.w + dx) as usize].cost.tiles = level;
+            }
+        }
+    }
+}
+
+/// Who observes a stretch of the walk: a block's probe, or the walk of the top levels,
+/// whose probe changes at every block it leaves for later.
+enum Observer<'a, R, P> {
+    Block(&'a mut P),
+    Top(&'a mut Frontier<R, P>),
+}
+
+impl<R, P> Observer<'_, R, P> {
+    /// The probe of the stretch under way.
+    fn probe(&mut self) -> &mut P {
+        match self {
+            Observer::Block(p) => p,
+            Observer::Top(f) => &mut f.current,
+        }
+    }
+}
+
+/// The walk of the top levels down to the blocks: the tiles at the block level that
+/// survive, in walk order, and the probes of the stretches of the walk before each.
+struct Frontier<R, P> {
+    level: u32,
+    blocks: Vec<(u32, u32, Tile<R>)>,
+    /// The probe of the stretch before block `k` is `before[k]`; `current` observes the
+    /// stretch under way.
+    before: Vec<P>,
+    current: P,
 }
 
 impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
@@ -202,292 +268,164 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
 
     /// Render the frame.
     pub fn render(&self) -> (Frame, Counters) {
-        let (f, c, _) = self.render_recorded(false);
-        (f, c)
+        self.walk(&mut NoProbe)
     }
 
-    /// Render the frame, and when `record`, the work tree the timing model replays. The
-    /// levels above the block level are walked once; the blocks below run in parallel and
-    /// are assembled in a fixed order.
-    pub fn render_recorded(&self, record: bool) -> (Frame, Counters, Option<WorkTree>) {
-        let levels = self.setup.levels;
-        let block_level = levels.min(BLOCK_LEVEL);
+    /// Render the frame and record the work tree the timing model replays.
+    pub fn render_recorded(&self) -> (Frame, Counters, WorkTree) {
         let (w, h) = (self.scene.image.width, self.scene.image.height);
-        let mut total = Counters::default();
-        let mut tree = record.then(|| WorkTree::new(levels, w, h));
-        let mut frame = Frame::new(w, h, self.scene.image.background);
-        // Top levels, once: the live tiles at the block level.
-        let mut frontier = vec![(0u32, 0u32, self.root.clone())];
-        for l in 0..block_level {
-            let cside = 1u32 << (levels - l - 1);
-            let mut next = Vec::new();
-            for (tx, ty, tile) in &frontier {
-                let mut work = TileWork::default();
-                for (k, &(i, j)) in CHILDREN.iter().enumerate() {
-                    let (cx, cy) = child_position(*tx, *ty, (i, j));
-                    if cx * cside >= w || cy * cside >= h {
-                        continue;
-                    }
-                    let mut child = Tile {
-                        live: Vec::new(),
-                        coefs: Vec::new(),
-                    };
-                    let rect = tile_rect(cx, cy, cside);
-                    self.child(tile, &mut child, (i, j), rect, &mut total, &mut work, k);
-                    if child.live.is_empty() {
-                        mark_culled(&mut frame, cx * cside, cy * cside, cside, l + 1);
-                    } else {
-                        next.push((cx, cy, child));
-                    }
-                }
-                if let Some(t) = tree.as_mut() {
-                    let i = t.tile_index(l, *tx, *ty);
-                    t.tiles[l as usize][i] = work;
-                }
-            }
-            frontier = next;
-        }
+        let mut rec = WorkRecorder::new(self.setup.levels, w, h);
+        let (frame, counters) = self.walk(&mut rec);
+        (frame, counters, rec.into_tree())
+    }
+
+    /// The walk: depth first over the quadtree from the root, children in the units'
+    /// order, each pixel leaf's depth searches and root solve; `probe` sees it all in
+    /// that order. The levels above [`BLOCK_LEVEL`] are walked once; the blocks below run
+    /// in parallel, a batch at a time, and are joined in walk order, so the frame, the
+    /// counters and what the probe sees are the same whatever the thread count.
+    pub fn walk<P: Probe<R>>(&self, probe: &mut P) -> (Frame, Counters) {
+        let levels = self.setup.levels;
+        let (w, h) = (self.scene.image.width, self.scene.image.height);
+        let background = self.scene.image.background;
+        let mut top = Part::new(0, 0, w, h, background);
+        let mut frontier = Frontier {
+            level: levels.min(BLOCK_LEVEL),
+            blocks: Vec::new(),
+            before: Vec::new(),
+            current: probe.fork(),
+        };
+        let mut tiles = self.tile_stack();
+        tiles[0] = self.root.clone();
+        let mut walker = self.walker();
+        self.visit(
+            (0, 0, 0),
+            &mut tiles,
+            &mut top,
+            &mut walker,
+            &mut Observer::Top(&mut frontier),
+        );
+        let Frontier {
+            level,
+            blocks,
+            before,
+            current: tail,
+        } = frontier;
+        let mut total = top.counters;
+        let mut frame = Frame {
+            width: w,
+            height: h,
+            pixels: top.pixels,
+        };
         // Each block's datapath counters travel with its result to this thread, so the
         // render counts its own work only, whichever worker ran the block. Blocks run a
-        // batch at a time and each batch is copied into the frame in block order before
-        // the next starts, so at most one batch of block buffers lives beside the frame
-        // (memory follows the image once, not twice) and the result is the same whatever
-        // the thread count.
+        // batch at a time and each batch is joined in block order before the next starts,
+        // so at most one batch of block buffers lives beside the frame (memory follows
+        // the image once, not twice).
         let batch = 16 * rayon::current_num_threads().max(1);
-        for blocks in frontier.chunks(batch) {
-            let results: Vec<(Block, stats::Tally)> = blocks
+        let mut before = before.into_iter();
+        for chunk in blocks.chunks(batch) {
+            let results: Vec<(Part, P, stats::Tally)> = chunk
                 .par_iter()
                 .map(|(bx, by, tile)| {
                     let outer = stats::take_tally();
-                    let b = self.block(block_level, *bx, *by, tile, record);
+                    let mut part_probe = probe.fork();
+                    let part = self.block(level, (*bx, *by), tile, &mut part_probe);
                     let mine = stats::take_tally();
                     stats::absorb(&outer);
-                    (b, mine)
+                    (part, part_probe, mine)
                 })
                 .collect();
-            for (b, tally) in results {
+            for (part, part_probe, tally) in results {
                 stats::absorb(&tally);
-                total.add(&b.counters);
-                for dy in 0..b.h {
-                    let row = (dy * b.w) as usize;
-                    let at = (b.y0 + dy) as usize * w as usize + b.x0 as usize;
-                    frame.pixels[at..at + b.w as usize]
-                        .copy_from_slice(&b.pixels[row..row + b.w as usize]);
+                total.add(&part.counters);
+                for dy in 0..part.h {
+                    let row = (dy * part.w) as usize;
+                    let at = (part.y0 + dy) as usize * w as usize + part.x0 as usize;
+                    frame.pixels[at..at + part.w as usize]
+                        .copy_from_slice(&part.pixels[row..row + part.w as usize]);
                 }
-                if let Some(t) = tree.as_mut() {
-                    for (l, tx, ty, work) in b.tiles.unwrap_or_default() {
-                        let i = t.tile_index(l, tx, ty);
-                        t.tiles[l as usize][i] = work;
-                    }
-                    if let Some(pw) = b.pixel_work {
-                        for (dy, row) in pw.chunks(b.w as usize).enumerate() {
-                            for (dx, &p) in row.iter().enumerate() {
-                                let i = t.pixel_index(b.x0 + dx as u32, b.y0 + dy as u32);
-                                t.pixels[i] = p;
-                            }
-                        }
-                    }
+                if let Some(stretch) = before.next() {
+                    probe.join(stretch);
                 }
+                probe.join(part_probe);
             }
         }
-        (frame, total, tree)
+        probe.join(tail);
+        (frame, total)
     }
 
-    /// Everything below block `(bx, by)` at `level`, whose live shells are `tile`.
-    fn block(&self, level: u32, bx: u32, by: u32, tile: &Tile<R>, record: bool) -> Block {
-        let levels = self.setup.levels;
-        let side = 1u32 << (levels - level);
-        let (x0, y0) = (bx * side, by * side);
-        let w = side.min(self.scene.image.width - x0);
-        let h = side.min(self.scene.image.height - y0);
-        let mut out = Block {
-            x0,
-            y0,
-            w,
-            h,
-            pixels: vec![Pixel::miss(self.scene.image.background); (w * h) as usize],
-            counters: Counters::default(),
-            tiles: record.then(Vec::new),
-            pixel_work: record.then(|| vec![PixelWork::default(); (w * h) as usize]),
-        };
-        let mut tiles: Vec<Tile<R>> = (0..=levels)
+    /// The live shells of every level of a walk, empty.
+    fn tile_stack(&self) -> Vec<Tile<R>> {
+        (0..=self.setup.levels)
             .map(|_| Tile {
                 live: Vec::new(),
                 coefs: Vec::new(),
             })
-            .collect();
-        tiles[level as usize] = tile.clone();
-        let mut scratch = Walker {
+            .collect()
+    }
+
+    /// A walker's buffers.
+    fn walker(&self) -> Walker<R> {
+        Walker {
             depth: DepthStack::new(),
             spans: Vec::new(),
             weights: Vec::new(),
             root: Scratch::new(),
             tile_depth: vec![None; self.setup.shells.len()],
             tile_searched: false,
-        };
-        self.visit(level, bx, by, &mut tiles, &mut out, &mut scratch);
-        out
-    }
-
-    /// The coefficient transformer, perturbation max unit and envelope tester on one
-    /// child `(i, j)` (number `k`) of `parent`.
-    #[allow(clippy::too_many_arguments)]
-    fn child(
-        &self,
-        parent: &Tile<R>,
-        child: &mut Tile<R>,
-        (i, j): (i8, i8),
-        rect: [u32; 4],
-        c: &mut Counters,
-        work: &mut TileWork,
-        k: usize,
-    ) {
-        c.tiles_visited += 1;
-        work.computed |= 1 << k;
-        work.live = parent.live.len() as u32;
-        child.live.clear();
-        child.coefs.clear();
-        let batched =
-            self.batch_children && self.child_batched(parent, child, (i, j), rect, c, work);
-        if !batched {
-            // A batch that fell back may have kept some survivors: the units start over.
-            child.live.clear();
-            child.coefs.clear();
-            self.child_units(parent, child, (i, j), rect, c, work);
-        }
-        if child.live.is_empty() {
-            c.tiles_culled += 1;
-        } else {
-            work.survivors |= 1 << k;
+            words: (Tile::empty(), Tile::empty()),
         }
     }
 
-    /// [`Traversal::child`]'s units one operation at a time: the coefficient transformer,
-    /// perturbation max unit and envelope tester on every live shell of `parent`, into an
-    /// empty `child`.
-    fn child_units(
-        &self,
-        parent: &Tile<R>,
-        child: &mut Tile<R>,
-        (i, j): (i8, i8),
-        rect: [u32; 4],
-        c: &mut Counters,
-        work: &mut TileWork,
-    ) {
-        let test = self.opts.envelope;
-        for &(s, mask, off) in &parent.live {
-            let shell = &self.setup.shells[s as usize];
-            if extent_culls(shell, rect) {
-                c.extent_culls += 1;
-                work.et_ops += 1;
-                continue;
-            }
-            let n = shell.tree.len();
-            let base = child.coefs.len();
-            for q in 0..n {
-                let src = &parent.coefs[off as usize + q];
-                child.coefs.push(if mask & (1 << q) != 0 {
-                    work.ct_ops += 1;
-                    ct::quad_child(src, i, j)
-                } else {
-                    *src
-                });
-            }
-            if self.opts.renormalize
-                && ct::renormalize(&mut child.coefs[base..base + n], &shell.tree, mask)
-            {
-                c.renormalizations += 1;
-            }
-            let nodes = &child.coefs[base..base + n];
-            let (r, m) = if n > 1 {
-                c.pmu_runs += 1;
-                work.pmu_ops += 1;
-                perturbation_max::bound(nodes, &shell.tree, mask, test, self.dp.pert)
-            } else {
-                (self.dp.pert, mask)
-            };
-            c.envelope_tests += 1;
-            work.et_ops += 1;
-            if et::outside(et::upper_bound(&nodes[0], test), r) {
-                child.coefs.truncate(base);
-            } else {
-                child.live.push((s, m, base as u32));
-            }
-        }
-    }
-
-    /// [`Traversal::child`] for shells of one quadric each (no perturbation max unit) on
-    /// one [`Batch`] of the coefficient datapath: the coefficient transformer and the
-    /// envelope tester on raw words, their counts recorded once per child. `false`, with
-    /// nothing counted, when `R` is not fixed point or the batch left its fast path: the
-    /// caller then runs the units one by one.
-    fn child_batched(
-        &self,
-        parent: &Tile<R>,
-        child: &mut Tile<R>,
-        (i, j): (i8, i8),
-        rect: [u32; 4],
-        c: &mut Counters,
-        work: &mut TileWork,
-    ) -> bool {
-        let Some(b) = parent.coefs.first().and_then(|q| Batch::of(q[0])) else {
-            return false;
-        };
-        let back = |w| b.value::<R>(w);
-        let test = self.opts.envelope;
-        let (mut culls, mut transforms, mut tests) = (0u64, 0u64, 0u64);
-        for &(s, mask, off) in &parent.live {
-            let shell = &self.setup.shells[s as usize];
-            if extent_culls(shell, rect) {
-                culls += 1;
-                continue;
-            }
-            let src = parent.coefs[off as usize].map(|x| b.word(x));
-            let node = if mask & 1 != 0 {
-                transforms += 1;
-                ct::quad_child(&src, i, j)
-            } else {
-                src
-            };
-            tests += 1;
-            let upper = et::upper_bound(&node, test);
-            let pert = self.dp.pert;
-            if !et::outside_by(upper, |minus| back(minus).is_some_and(|m| pert < m)) {
-                let mut q = [pert; 10];
-                for (d, w) in q.iter_mut().zip(node) {
-                    let Some(x) = back(w) else {
-                        return false;
-                    };
-                    *d = x;
-                }
-                child.live.push((s, mask, child.coefs.len() as u32));
-                child.coefs.push(q);
-            }
-        }
-        if !b.commit() {
-            return false;
-        }
-        c.extent_culls += culls;
-        c.envelope_tests += tests;
-        work.ct_ops += transforms as u32;
-        work.et_ops += (culls + tests) as u32;
-        true
-    }
-
-    /// Depth-first over the quadtree below tile `(tx, ty)` at `level`, whose live shells
-    /// are in `tiles[level]`.
-    fn visit(
+    /// Everything below block `(bx, by)` at `level`, whose live shells are `tile`.
+    fn block<P: Probe<R>>(
         &self,
         level: u32,
-        tx: u32,
-        ty: u32,
+        (bx, by): (u32, u32),
+        tile: &Tile<R>,
+        probe: &mut P,
+    ) -> Part {
+        let side = 1u32 << (self.setup.levels - level);
+        let (x0, y0) = (bx * side, by * side);
+        let w = side.min(self.scene.image.width - x0);
+        let h = side.min(self.scene.image.height - y0);
+        let mut part = Part::new(x0, y0, w, h, self.scene.image.background);
+        let mut tiles = self.tile_stack();
+        tiles[level as usize] = tile.clone();
+        let mut walker = self.walker();
+        self.visit(
+            (level, bx, by),
+            &mut tiles,
+            &mut part,
+            &mut walker,
+            &mut Observer::Block(probe),
+        );
+        part
+    }
+
+    /// Depth first over the quadtree below tile `(tx, ty)` at `level`, whose live shells
+    /// are in `tiles[level]`; for the walk of the top levels, only down to the block
+    /// level, where the surviving tiles are kept for the blocks.
+    fn visit<P: Probe<R>>(
+        &self,
+        (level, tx, ty): (u32, u32, u32),
         tiles: &mut [Tile<R>],
-        out: &mut Block,
+        out: &mut Part,
         w: &mut Walker<R>,
+        obs: &mut Observer<'_, R, P>,
     ) {
+        if let Observer::Top(f) = obs
+            && level == f.level
+        {
+            f.blocks.push((tx, ty, tiles[level as usize].clone()));
+            let fresh = f.current.fork();
+            f.before.push(std::mem::replace(&mut f.current, fresh));
+            return;
+        }
         let levels = self.setup.levels;
         if level == levels {
-            self.pixel(tx, ty, tiles, out, w);
+            self.pixel(tx, ty, tiles, out, w, obs.probe());
             return;
         }
         if Some(level) == self.coherence_level() {
@@ -502,25 +440,170 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
             if cx * cside >= iw || cy * cside >= ih {
                 continue;
             }
+            let at = ChildAt {
+                level,
+                tx,
+                ty,
+                i,
+                j,
+                rect: tile_rect(cx, cy, cside),
+            };
             let (head, tail) = tiles.split_at_mut(level as usize + 1);
-            let rect = tile_rect(cx, cy, cside);
-            self.child(
-                &head[level as usize],
-                &mut tail[0],
-                (i, j),
-                rect,
-                &mut out.counters,
-                &mut work,
-                k,
-            );
-            if tail[0].live.is_empty() {
+            let (parent, child) = (&head[level as usize], &mut tail[0]);
+            let c = &mut out.counters;
+            self.child(parent, child, &at, k, c, &mut work, w, obs.probe());
+            if child.live.is_empty() {
                 out.mark_culled(cx * cside, cy * cside, cside, level + 1);
                 continue;
             }
-            self.visit(level + 1, cx, cy, tiles, out, w);
+            self.visit((level + 1, cx, cy), tiles, out, w, obs);
         }
-        if let Some(t) = out.tiles.as_mut() {
-            t.push((level, tx, ty, work));
+        obs.probe().tile_work(level, tx, ty, &work);
+    }
+
+    /// The coefficient transformer, perturbation max unit and envelope tester on child
+    /// number `k` of `parent` (at `at`), into `child`: on one batch of the coefficient
+    /// datapath when every shell is one quadric and no probe needs the units' values,
+    /// else one operation at a time; the same bits and counts either way.
+    #[allow(clippy::too_many_arguments)]
+    fn child<P: Probe<R>>(
+        &self,
+        parent: &Tile<R>,
+        child: &mut Tile<R>,
+        at: &ChildAt,
+        k: usize,
+        c: &mut Counters,
+        work: &mut TileWork,
+        w: &mut Walker<R>,
+        probe: &mut P,
+    ) {
+        c.tiles_visited += 1;
+        work.computed |= 1 << k;
+        work.live = parent.live.len() as u32;
+        child.clear();
+        let batched = self.batch_children
+            && !P::UNITS
+            && self.child_batched(parent, child, at, c, work, &mut w.words);
+        if !batched {
+            self.child_units(parent, child, at, self.dp.pert, c, work, probe);
+        }
+        if child.live.is_empty() {
+            c.tiles_culled += 1;
+        } else {
+            work.survivors |= 1 << k;
+        }
+    }
+
+    /// [`Traversal::child_units`] on one [`Batch`] of the coefficient datapath: the
+    /// parent's live shells as raw words, the units on them, the survivors back as `R`;
+    /// `false`, with nothing counted, when `R` is not fixed point or the batch left its
+    /// fast path (the caller then runs the units on `R`).
+    fn child_batched(
+        &self,
+        parent: &Tile<R>,
+        child: &mut Tile<R>,
+        at: &ChildAt,
+        c: &mut Counters,
+        work: &mut TileWork,
+        (from, into): &mut (Tile<Word>, Tile<Word>),
+    ) -> bool {
+        let Some(b) = parent.coefs.first().and_then(|q| Batch::of(q[0])) else {
+            return false;
+        };
+        let (c0, w0) = (*c, *work);
+        from.clear();
+        from.live.extend_from_slice(&parent.live);
+        from.coefs
+            .extend(parent.coefs.iter().map(|q| q.map(|x| b.word(x))));
+        into.clear();
+        let pert = b.word_exact(self.dp.pert);
+        self.child_units(from, into, at, pert, c, work, &mut NoProbe);
+        let mut ok = true;
+        child.live.extend_from_slice(&into.live);
+        for q in &into.coefs {
+            let mut v = [self.dp.pert; 10];
+            for (d, &x) in v.iter_mut().zip(q) {
+                match b.value(x) {
+                    Some(x) => *d = x,
+                    None => ok = false,
+                }
+            }
+            child.coefs.push(v);
+        }
+        if ok && b.commit() {
+            return true;
+        }
+        (*c, *work) = (c0, w0);
+        child.clear();
+        false
+    }
+
+    /// The coefficient transformer, perturbation max unit and envelope tester on every
+    /// live shell of `parent`, one operation at a time in the arithmetic `A` (`pert` the
+    /// perturbation datapath's zero), into an empty `child`.
+    #[allow(clippy::too_many_arguments)]
+    fn child_units<A: Real, Q: Probe<A>>(
+        &self,
+        parent: &Tile<A>,
+        child: &mut Tile<A>,
+        at: &ChildAt,
+        pert: A,
+        c: &mut Counters,
+        work: &mut TileWork,
+        probe: &mut Q,
+    ) {
+        let test = self.opts.envelope;
+        for &(s, mask, off) in &parent.live {
+            let shell = &self.setup.shells[s as usize];
+            if extent_culls(shell, at.rect) {
+                c.extent_culls += 1;
+                work.et_ops += 1;
+                continue;
+            }
+            let n = shell.tree.len();
+            let base = child.coefs.len();
+            for q in 0..n {
+                let src = &parent.coefs[off as usize + q];
+                child.coefs.push(if mask & (1 << q) != 0 {
+                    work.ct_ops += 1;
+                    let out = ct::quad_child(src, at.i, at.j);
+                    if Q::UNITS {
+                        probe.coefficient_transformer(at, src, &out);
+                    }
+                    out
+                } else {
+                    *src
+                });
+            }
+            if self.opts.renormalize
+                && ct::renormalize(&mut child.coefs[base..base + n], &shell.tree, mask)
+            {
+                c.renormalizations += 1;
+            }
+            let nodes = &child.coefs[base..base + n];
+            let (r, m) = if n > 1 {
+                c.pmu_runs += 1;
+                work.pmu_ops += 1;
+                let (r, m) = perturbation_max::bound(nodes, &shell.tree, mask, test, pert);
+                if Q::UNITS {
+                    probe.perturbation_max(at, test, nodes, &shell.tree, mask, r, m);
+                }
+                (r, m)
+            } else {
+                (pert, mask)
+            };
+            c.envelope_tests += 1;
+            work.et_ops += 1;
+            let upper = et::upper_bound(&nodes[0], test);
+            let outside = et::outside(upper, r);
+            if Q::UNITS {
+                probe.envelope_tester(at, test, &nodes[0], r, upper, outside);
+            }
+            if outside {
+                child.coefs.truncate(base);
+            } else {
+                child.live.push((s, m, base as u32));
+            }
         }
     }
 
@@ -530,27 +613,22 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
         coherence_level(self.setup.levels, self.opts.depth_tile_levels)
     }
 
-    /// Depth coherence: the depth search of every shell live at the coherence tile, over
-    /// the tile's box (which holds each of its pixels' boxes, so a cell culled here is
-    /// outside the shell for all of them).
-    fn tile_depth(&self, tile: &Tile<R>, c: &mut Counters, w: &mut Walker<R>) {
-        tile_depth(
-            tile.live_shells(),
-            self.setup,
-            self.opts,
-            self.dp.pert,
-            (&mut w.depth, &mut c.depth),
-            &mut w.tile_depth,
-            |_| {},
-        );
-        w.tile_searched = true;
-    }
-
     /// A pixel's binary-depth searches and root solve; its live shells are in
-    /// `tiles[levels]`.
-    fn pixel(&self, i: u32, j: u32, tiles: &[Tile<R>], out: &mut Block, w: &mut Walker<R>) {
+    /// `tiles[levels]`. With depth coherence, the first pixel reached of a coherence tile
+    /// first searches depth for the whole tile (its box holds each of its pixels' boxes,
+    /// so a cell culled there is outside the shell for all of them).
+    fn pixel<P: Probe<R>>(
+        &self,
+        i: u32,
+        j: u32,
+        tiles: &[Tile<R>],
+        out: &mut Part,
+        w: &mut Walker<R>,
+        probe: &mut P,
+    ) {
         let c = &mut out.counters;
         c.pixels_reached += 1;
+        probe.pixel_reached(i, j);
         let ray = self.setup.ray(i, j);
         let depth_levels = self.opts.depth_levels;
         let fp = self.dp.field;
@@ -560,7 +638,30 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
         if let Some(l) = coherence
             && !w.tile_searched
         {
-            self.tile_depth(&tiles[l as usize], c, w);
+            let side = 1u32 << (self.setup.levels - l);
+            let origin = ((i / side) * side, (j / side) * side);
+            let tile = tiles[l as usize].live_shells();
+            for (s, shell, mask, coefs) in tile.iter(self.setup) {
+                let (leaves, result) = shell_depth(
+                    coefs,
+                    shell,
+                    mask,
+                    self.opts,
+                    None,
+                    self.dp.pert,
+                    &mut w.depth,
+                    &mut c.depth,
+                );
+                w.tile_depth[s as usize] = result;
+                let search = Searched {
+                    coefs,
+                    mask,
+                    leaves,
+                    result,
+                };
+                probe.binary_depth(origin, SearchKind::Tile, shell, &search);
+            }
+            w.tile_searched = true;
         }
         let tile = &tiles[self.setup.levels as usize];
         for (s, shell, mask, coefs) in tile.live_shells().iter(self.setup) {
@@ -573,7 +674,7 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
             } else {
                 None
             };
-            let (_, found) = shell_depth(
+            let (leaves, found) = shell_depth(
                 coefs,
                 shell,
                 mask,
@@ -583,6 +684,18 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
                 &mut w.depth,
                 &mut c.depth,
             );
+            let kind = if within.is_some() {
+                SearchKind::Within
+            } else {
+                SearchKind::Pixel
+            };
+            let search = Searched {
+                coefs,
+                mask,
+                leaves,
+                result: found,
+            };
+            probe.binary_depth((i, j), kind, shell, &search);
             let Some((ta, tb)) = found.and_then(|f| self.setup.depth_span(&ray, f, depth_levels))
             else {
                 continue;
@@ -608,6 +721,9 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
         };
         let evals_before = c.root.field_evals;
         let hit = solver.solve(&rr, &w.spans, &mut w.root, &mut c.root);
+        if P::UNITS && !w.spans.is_empty() {
+            probe.root_solver((i, j), &rr, &w.spans, hit);
+        }
         let dx = i - out.x0;
         let dy = j - out.y0;
         let px = &mut out.pixels[(dy * out.w + dx) as usize];
@@ -616,13 +732,15 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
             tests: (c.depth.tests - before.tests) as u32,
             field_evals: (c.root.field_evals - evals_before) as u32,
         };
-        if let Some(pw) = out.pixel_work.as_mut() {
-            pw[(dy * out.w + dx) as usize] = PixelWork {
+        probe.pixel_work(
+            i,
+            j,
+            &PixelWork {
                 reached: true,
                 bdu_ops: (c.depth.steps - before.steps) as u32,
                 rs_ops: (c.root.field_evals - evals_before) as u32,
-            };
-        }
+            },
+        );
         let Some(t) = hit else {
             return;
         };
@@ -667,41 +785,17 @@ pub fn depth_leaves(shell: &BoxShell, depth_levels: u32) -> (u64, u64) {
     }
 }
 
-/// One shell's depth search as [`shell_depth`] ran it, for a caller that records it.
+/// One shell's depth search as [`shell_depth`] ran it, for a probe.
 #[derive(Clone, Copy, Debug)]
 pub struct Searched<'a, R> {
-    pub shell: &'a BoxShell,
+    /// The shell's node coefficients at the column's root.
     pub coefs: &'a [Coefs<R>],
+    /// Its live nodes there.
     pub mask: u64,
     /// The leaf cells searched.
     pub leaves: (u64, u64),
+    /// The depth interval found, as leaf cells.
     pub result: Option<(u64, u64)>,
-}
-
-/// Depth coherence: a coherence tile's search of each shell live there, over the tile's
-/// box, into `intervals[shell]` (`None`: culled for the whole tile); `record` sees each
-/// search. Shared with the test-vector walk, which records them.
-#[allow(clippy::too_many_arguments)]
-pub fn tile_depth<R: Real>(
-    tile: LiveShells<'_, R>,
-    setup: &Setup,
-    opts: &Options,
-    pert: R,
-    (scratch, work): (&mut DepthStack<R>, &mut DepthWork),
-    intervals: &mut [Option<(u64, u64)>],
-    mut record: impl FnMut(&Searched<'_, R>),
-) {
-    for (s, shell, mask, coefs) in tile.iter(setup) {
-        let (leaves, result) = shell_depth(coefs, shell, mask, opts, None, pert, scratch, work);
-        intervals[s as usize] = result;
-        record(&Searched {
-            shell,
-            coefs,
-            mask,
-            leaves,
-            result,
-        });
-    }
 }
 
 /// One shell's binary-depth search over a column (a pixel's, or a coherence tile's box):
@@ -754,28 +848,6 @@ struct Walker<R> {
     /// Whether the current coherence tile has searched depth yet (it does so for its
     /// first reached pixel, which carries that work in its record).
     tile_searched: bool,
-}
-
-/// Which envelope test; re-exported for callers that build options.
-pub type Test = EnvelopeTest;
-
-impl Block {
-    /// Record the level at which a region was culled, for the cost map.
-    fn mark_culled(&mut self, x0: u32, y0: u32, side: u32, level: u32) {
-        for y in y0..(y0 + side).min(self.y0 + self.h) {
-            for x in x0..(x0 + side).min(self.x0 + self.w) {
-                let (dx, dy) = (x - self.x0, y - self.y0);
-                self.pixels[(dy * self.w + dx) as usize].cost.tiles = level;
-            }
-        }
-    }
-}
-
-/// Record the level at which a region of the frame was culled, for the cost map.
-fn mark_culled(frame: &mut Frame, x0: u32, y0: u32, side: u32, level: u32) {
-    for y in y0..(y0 + side).min(frame.height) {
-        for x in x0..(x0 + side).min(frame.width) {
-            frame.at_mut(x, y).cost.tiles = level;
-        }
-    }
+    /// A batched child step's parent and child tiles, as raw words.
+    words: (Tile<Word>, Tile<Word>),
 }

@@ -18,8 +18,8 @@
 
 pub mod layout;
 pub mod pack;
+pub mod record;
 pub mod sha256;
-pub mod walk;
 
 use crate::Error;
 use crate::hw::{self, HwConfig};
@@ -178,16 +178,10 @@ pub fn generate(
     }
     let limit = opts.limit.unwrap_or(u64::MAX);
     let options = cfg.options();
-    let walk = walk::Walk {
-        scene,
-        setup: &setup,
-        opts: &options,
-        dp,
-        rect: region,
-        want: want.clone(),
-        limit,
-    };
-    let tx = walk.run();
+    let filter = record::Filter::new(want.clone(), region, limit, &options, setup.levels);
+    let mut recorder = record::Recorder::new(filter);
+    crate::traversal::Traversal::new(scene, &setup, &options, dp).walk(&mut recorder);
+    let tx = recorder.tx;
     let coherent =
         crate::pipeline::coherence_level(setup.levels, options.depth_tile_levels).is_some();
     let coef = dp.coef.format();

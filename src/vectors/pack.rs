@@ -2,7 +2,7 @@
 //! hex lines of the stimulus and response files.
 
 use super::layout::{Layout, bits_for};
-use super::walk::Transactions;
+use super::record::Transactions;
 use crate::arith::fixed::{Format, Fx};
 use crate::pipeline::EnvelopeTest;
 use crate::pipeline::UnitId;
