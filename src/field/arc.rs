@@ -24,9 +24,22 @@ use glam::DVec3;
 use std::f64::consts::PI;
 
 /// The far-side form is used when the point's direction is off the arc by more than this
-/// angle (radians); nearer, the peak of the kernel is on the arc and the `G(ψ)` form is
-/// well conditioned.
+/// angle (radians), or by more than [`PEAK_WIDTHS`] kernel widths where those are narrower;
+/// nearer, the peak of the kernel is on the arc and the `G(ψ)` form is well conditioned.
 const PEAK_MARGIN: f64 = 1e-6;
+/// The far-side margin in the kernel's angular width `1/(s r)`: on a thin kernel
+/// (`s·r > PEAK_WIDTHS / PEAK_MARGIN`) a fixed angle spans many widths, and the `G(ψ)` form
+/// a few widths beyond an end is a difference of two ends' terms that cancel.
+const PEAK_WIDTHS: f64 = 1.0;
+/// Largest `c·r·max(1, 2s)` folded into the closed form's constants: the folded form's
+/// intermediates stay below a few `c r` and their derivatives below a few `c r s`, so up
+/// to here none overflows. Beyond it (a huge threshold on a thin or large arc) the unit
+/// field is evaluated and multiplied by `c` last, its intermediates those of `F`.
+const FOLD_MAX: f64 = f64::MAX / 4096.0;
+/// In the `G(ψ)` form, `ρ cos ψ - cρ/b` at an end is rewritten without cancellation
+/// when it and `(K/b) ρ sin ψ` are both below this fraction of `ρ cos ψ`: the direct
+/// difference then lost more than 8 bits of the end's angle.
+const END_LOSS: f64 = 1.0 / 256.0;
 
 /// A circular arc's frame.
 #[derive(Clone, Debug)]
@@ -82,9 +95,17 @@ impl Arc {
         self.center + self.r * (phi.cos() * self.e1 + phi.sin() * self.e2)
     }
 
-    /// The constants of `c · F` beyond `s`: `2π c r` (the full circle's), `c r`.
-    pub(crate) fn scale(&self, c: f64) -> [f64; 2] {
+    /// The constants of `c · F` beyond `s`: `2π c r` (the full circle's), `c r`; `2π r`,
+    /// `r` where `c` is not folded (see [`FOLD_MAX`]).
+    pub(crate) fn scale(&self, s: f64, c: f64) -> [f64; 2] {
+        let c = if self.folds(s, c) { c } else { 1.0 };
         [2.0 * PI * c * self.r, c * self.r]
+    }
+
+    /// Is `c` folded into the constants (`c r max(1, 2s) <= FOLD_MAX`)? Decided per
+    /// primitive and weight, never per point.
+    fn folds(&self, s: f64, c: f64) -> bool {
+        c * self.r * (2.0 * s).max(1.0) <= FOLD_MAX
     }
 
     /// Arc length `r θ`.
@@ -95,8 +116,17 @@ impl Arc {
     /// `c` times the unit-density field at `p` for kernel width `s`. `c r` multiplies each
     /// term before its divisions by `b`: a stiff arc's `2 / (b² k3n)` is ~4e-7, a few
     /// thousand LSBs of a fixed-point field datapath, and the weight `c = w ~ 3e5` then
-    /// turned that into 5e-4 of its field.
+    /// turned that into 5e-4 of its field. A `c` too large to fold multiplies last.
     pub(crate) fn field<R: Real>(&self, p: V3<R>, s: R, sc: &Scale) -> R {
+        if self.folds(sc.k.get(0), sc.c) {
+            self.folded_field(p, s, sc)
+        } else {
+            s.lit(sc.c) * self.folded_field(p, s, sc)
+        }
+    }
+
+    /// `c r` (or `r`, see [`Arc::scale`]) times the arc-length integral.
+    fn folded_field<R: Real>(&self, p: V3<R>, s: R, sc: &Scale) -> R {
         let one = s.lit(1.0);
         let two = s.lit(2.0);
         let r = s.lit_of(&self.k, RADIUS);
@@ -151,14 +181,14 @@ impl Arc {
                 q * y2 - two * gamma * x2 * y2,
             );
             s.lit_of(&self.k, ANGLE) + w1 + w2
-        } else if self.peak_outside(x, y) {
+        } else if self.peak_outside(x, y, s) {
             let ends = [[x, -y], [x2, y2]];
             let cr = s.lit_of(&sc.k, 2);
             return self.far_side(s, cr, b, [b + k * rho, bmc], rho, k3n, ends);
         } else {
             let qr2 = q * rho * rho;
-            let a1 = (kkn * y).atan2(x - qr2);
-            let a2 = (kkn * y2).atan2(x2 - qr2);
+            let a1 = end_arg(kkn * y, [x, y], rho, qr2, [bmc, b]);
+            let a2 = end_arg(kkn * y2, [x2, y2], rho, qr2, [bmc, b]);
             let sum = a1 + a2;
             // The unwrapped angle lies in (0, 2π], so the odd-multiple-of-π correction is
             // +2π exactly when the principal sum is ≤ 0; a sum within 1e-6 of 0 means the
@@ -183,11 +213,12 @@ impl Arc {
 
 impl Arc {
     /// Is the point's own direction (where the kernel peaks on the circle, `ψ ≡ 0`) off
-    /// the arc by more than `PEAK_MARGIN`? Decided on values; both forms are exact, this
-    /// only picks the better conditioned one.
-    fn peak_outside<R: Real>(&self, x: R, y: R) -> bool {
+    /// the arc by more than the margin (`PEAK_MARGIN`, or `PEAK_WIDTHS` kernel widths)?
+    /// Decided on values; both forms are exact, this only picks the better conditioned one.
+    fn peak_outside<R: Real>(&self, x: R, y: R, s: R) -> bool {
+        let margin = PEAK_MARGIN.min(PEAK_WIDTHS / (s.to_f64() * self.r));
         let phi0 = y.to_f64().atan2(x.to_f64()).rem_euclid(2.0 * PI);
-        phi0 > self.angle + PEAK_MARGIN && phi0 < 2.0 * PI - PEAK_MARGIN
+        phi0 > self.angle + margin && phi0 < 2.0 * PI - margin
     }
 
     /// `cr · ∫ dψ / (b - c cos ψ)²` over the arc when the arc lies on the far side of the peak.
@@ -300,6 +331,23 @@ impl<R: Real> End<R> {
                 (j, u / (one + u * u))
             }
         }
+    }
+}
+
+/// The angle of an end in the `G(ψ)` form, `arg((ρ cos ψ - cρ/b) + i·im)`, from the
+/// point seen from the end's direction, `(x, y) = ρ (cos ψ, sin ψ)`, and `qr2 = cρ/b`.
+/// Next to the circle on a thin kernel `c/b → 1` and, for an end near the peak (`ψ → 0`),
+/// `ρ cos ψ - cρ/b` cancels; it is then `ρ (b - c)/b - y²/(ρ + x)`, both parts exact
+/// (`ρ - x = y²/(ρ + x)`). Chosen on values, only where the direct difference lost more
+/// than 8 bits ([`END_LOSS`]), so every other evaluation keeps its operations.
+#[inline]
+fn end_arg<R: Real>(im: R, [x, y]: [R; 2], rho: R, qr2: R, [bmc, b]: [R; 2]) -> R {
+    let re = x - qr2;
+    let small = x.to_f64() * END_LOSS;
+    if re.to_f64().abs() < small && im.to_f64().abs() < small {
+        im.atan2(rho * (bmc / b) - y * y / (rho + x))
+    } else {
+        im.atan2(re)
     }
 }
 

@@ -163,7 +163,7 @@ impl Eval {
         let [k1, k2] = match self {
             Eval::Point(_) => point::Point::scale(c),
             Eval::Segment(_) => [c, 0.0],
-            Eval::Arc(e) => e.scale(c),
+            Eval::Arc(e) => e.scale(s, c),
             Eval::Triangle(_) => triangle::Triangle::scale(s, c),
             Eval::Plane(_) => plane::Plane::scale(s, c),
         };
