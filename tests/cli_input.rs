@@ -208,6 +208,30 @@ fn malformed_scenes_exit_2_with_one_line_naming_the_field() {
             "zero",
         ),
         (
+            "kernel_too_narrow",
+            variant("radius = 0.5\n", "radius = 1e-61\n"),
+            "primitive[0].radius",
+            "outside [1e-60, 1e60]",
+        ),
+        (
+            "kernel_too_wide",
+            variant("roundness = 1.0", "roundness = 1e61"),
+            "primitive[0].radius",
+            "outside [1e-60, 1e60]",
+        ),
+        (
+            "kernel_too_narrow_for_the_coordinates",
+            variant("a = [-1.0, 0.0, 0.0]", "a = [-1e12, 0.0, 0.0]"),
+            "primitive[1].radius",
+            "at most 1e10",
+        ),
+        (
+            "field_too_large",
+            variant("threshold = 0.5", "threshold = 1e300"),
+            "threshold",
+            "at most 1e300",
+        ),
+        (
             "arc_not_perpendicular",
             variant("start = [1.0, 0.0, 0.0]", "start = [1.0, 0.0, 0.5]"),
             "primitive[2].start",

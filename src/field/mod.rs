@@ -280,6 +280,14 @@ impl Primitive {
         weight::reference(&self.skeleton, self.material.radius)
     }
 
+    /// `f_i` on the skeleton, at the reference point's foot (the centre, midpoint,
+    /// centroid): the primitive's peak field to a small factor, which the scene loader
+    /// holds to the range the pipeline computes in.
+    pub fn skeleton_field(&self) -> f64 {
+        let (base, _) = weight::reference(&self.skeleton, 0.0);
+        self.field(V3::from(base))
+    }
+
     /// The reduced skeleton's measure — length of a segment or arc (`L` of the arc bound in
     /// §2), area of a triangle; 0 for a point, ∞ for a plane.
     pub fn measure(&self) -> f64 {

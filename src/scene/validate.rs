@@ -37,6 +37,19 @@ pub const MIN_UP_SINE: f64 = 1e-6;
 /// Largest magnitude of a coordinate or a radius: the closed forms square and multiply
 /// distances, and 1e15 keeps their fourth powers far from overflow.
 pub const MAX_COORDINATE: f64 = 1e15;
+/// Narrowest and widest kernel, `radius × roundness = 1/s`: the closed forms raise
+/// `s·distance` to the fourth power, which for distances up to `2·MAX_COORDINATE` stays
+/// below 1e302, and `1/s` to the fourth power, which stays a normal float.
+pub const KERNEL_WIDTH_RANGE: [f64; 2] = [1e-60, 1e60];
+/// Most kernel widths across a primitive's size plus its largest coordinate (for a
+/// plane, its distance from the origin): a closed form's rounding, and that of the points
+/// it is evaluated at, moves the field by about `ε·s·(size + |coordinate|)` of itself:
+/// at most 2e-6 here, 500 times below the root solver's default tolerance (1e-3 of `T`).
+pub const MAX_KERNEL_SPAN: f64 = 1e10;
+/// Largest a primitive's field may reach (on its skeleton), and its rate of change
+/// (`2 s` times that): sums over a million primitives and the root solver's cubics stay
+/// finite.
+pub const MAX_FIELD: f64 = 1e300;
 
 /// A number as a message shows it: plain when short, in exponent form when very large or
 /// very small (so `1e300` is not printed with 300 digits).
@@ -481,7 +494,65 @@ fn primitive(cx: &Ctx, i: usize, p: &PrimitiveFile, threshold: f64) -> R<Primiti
             ),
         ));
     }
+    computable(cx, i, &prim, threshold)?;
     Ok(prim)
+}
+
+/// The limits on a primitive's kernel and field that keep its closed form finite and
+/// accurate: [`KERNEL_WIDTH_RANGE`], [`MAX_KERNEL_SPAN`], [`MAX_FIELD`].
+fn computable(cx: &Ctx, i: usize, prim: &Primitive, threshold: f64) -> R<()> {
+    let at = |f: &str| format!("primitive[{i}].{f}");
+    let width = prim.material.radius * prim.material.roundness;
+    let [lo, hi] = KERNEL_WIDTH_RANGE;
+    if !(lo..=hi).contains(&width) {
+        return Err(cx.err(
+            at("radius"),
+            format!(
+                "radius × roundness = {} is a kernel width outside [{lo:e}, {hi:e}]",
+                Num(width)
+            ),
+        ));
+    }
+    let span = skeleton_span(&prim.skeleton);
+    if prim.s * span > MAX_KERNEL_SPAN {
+        return Err(cx.err(
+            at("radius"),
+            format!(
+                "the kernel width radius × roundness = {} is {:.3e} times below the primitive's size plus its largest coordinate ({}); at most {MAX_KERNEL_SPAN:e} keeps the field above rounding",
+                Num(width),
+                prim.s * span,
+                Num(span)
+            ),
+        ));
+    }
+    let peak = prim.skeleton_field();
+    let slope = 2.0 * prim.s * peak;
+    if !peak.is_finite() || peak.max(slope) > MAX_FIELD {
+        return Err(cx.err(
+            "threshold",
+            format!(
+                "{} makes primitive[{i}]'s field reach {peak:.3e} (changing by {slope:.3e} per unit length); at most {MAX_FIELD:e}",
+                Num(threshold),
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// A primitive's size plus its largest coordinate: for a plane, its distance from the
+/// origin.
+fn skeleton_span(sk: &Skeleton) -> f64 {
+    let big = |v: &[DVec3]| v.iter().map(|p| p.abs().max_element()).fold(0.0, f64::max);
+    match sk {
+        Skeleton::Point { center } => big(&[*center]),
+        Skeleton::Segment { a, b } => big(&[*a, *b]) + a.distance(*b),
+        Skeleton::Arc { center, start, .. } => big(&[*center]) + 3.0 * start.length(),
+        Skeleton::Triangle { vertices } => {
+            let [a, b, c] = *vertices;
+            big(vertices) + a.distance(b).max(b.distance(c)).max(c.distance(a))
+        }
+        Skeleton::Plane { point, normal } => point.dot(*normal).abs(),
+    }
 }
 
 fn shells(cx: &Ctx, raw: &[ShellFile], n_primitives: usize) -> R<Vec<ExplicitShell>> {
