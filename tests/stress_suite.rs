@@ -7,6 +7,8 @@ use convpipe::scene::Scene;
 use convpipe::stability::{self, Measured, Options, Outcome, Row};
 use std::path::{Path, PathBuf};
 
+mod common;
+
 fn suite_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/stress")
 }
@@ -28,6 +30,10 @@ const CASES: &[&str] = &[
     "image_1000x3.toml",
     "overlap_shells.toml",
     "empty_view.toml",
+    "arc_thin_1e6.toml",
+    "arc_thin_1e8.toml",
+    "segment_thin_1e8.toml",
+    "far_1e15.toml",
 ];
 
 fn options(size: Option<(u32, u32)>) -> Options {
@@ -275,4 +281,47 @@ fn the_command_writes_the_table_and_reports_broken_scenes() {
         .filter(|n| n.contains("convpipe-tmp"))
         .collect();
     assert!(left.is_empty(), "{left:?}");
+}
+
+/// The extremes of the closed forms at their own sizes (issue 27): where the field cannot
+/// reach `T` (thin arcs at `s·r` = 1e6 and 1e8 under `T` = 1e290, their rays 1.5 kernel
+/// widths from the tube along it and past its end) no model hits anything, although
+/// golden evaluates the field there; where it can (a segment of `s·l` = 1e8 seen end-on,
+/// primitives at 9e14 with the smallest radii the format admits there) golden agrees with
+/// the reference within the suite's tolerances. In every frame each hit is where the field
+/// says the surface is.
+#[test]
+fn the_extremes_hit_only_where_the_field_reaches_the_threshold() {
+    let cfg = HwConfig::default_config();
+    for file in [
+        "arc_thin_1e6.toml",
+        "arc_thin_1e8.toml",
+        "segment_thin_1e8.toml",
+        "far_1e15.toml",
+    ] {
+        let scene = Scene::load(&suite_dir().join(file)).unwrap();
+        let (g, stats) = convpipe::golden::render(&scene, &cfg.options()).unwrap();
+        let (r, _) = convpipe::reference::render_with(&scene, &Default::default());
+        let hw = convpipe::hw::render(&scene, &cfg, Path::new("default.toml"), false).unwrap();
+        for (model, frame) in [("golden", &g), ("reference", &r)] {
+            let bad = common::spurious_hits(&scene, frame, 0.0);
+            assert!(bad.is_empty(), "{file}: {model}: {bad:#?}");
+        }
+        let hits = |f: &convpipe::frame::Frame| f.pixels.iter().filter(|p| p.hit()).count();
+        let c = convpipe::report::compare(&g, &r, scene.camera.far - scene.camera.near);
+        if file.starts_with("arc_thin") {
+            assert!(stats.field_evals > 100_000, "{file}: {}", stats.field_evals);
+            assert_eq!((hits(&g), hits(&r), hits(&hw.frame)), (0, 0, 0), "{file}");
+        } else {
+            assert!(c.pixels_both_hit > 500, "{file}: {c:?}");
+            assert!(
+                c.coverage_mismatch_frac <= stability::COVERAGE_TOL,
+                "{file}: {c:?}"
+            );
+            assert!(
+                c.depth_p99_lsb16 <= stability::DEPTH_P99_LSB16_TOL,
+                "{file}: {c:?}"
+            );
+        }
+    }
 }
