@@ -6,6 +6,11 @@
 //!
 //! Quadrature: adaptive Gauss–Kronrod G7K15 written here, split at the point's projection
 //! so the peaked integrand is never missed; the triangle by nested adaptive G7K15.
+//!
+//! The extremes (arc and segment, `s·size` up to 1e10, sizes from 1e-40 to 1e14,
+//! coordinates to 1e15, the largest weights the loader admits) are held to the point's
+//! own conditioning `κ = ε·s·(|p − frame origin| + size)`, against a quadrature that takes
+//! the point's offsets in double-double.
 
 use convpipe::field::{Kind, Material, Primitive, Skeleton};
 use glam::DVec3;
@@ -900,4 +905,315 @@ fn segment_forms_in_single_precision() {
         e_first > 100.0 * e_ours,
         "the first form should be visibly worse: {e_first}"
     );
+}
+
+// ---------------------------------------------------------------- the extremes
+
+/// `a + b` as a double-double `(sum, error)`, exact (Knuth's two-sum).
+fn two_sum(a: f64, b: f64) -> (f64, f64) {
+    let s = a + b;
+    let bb = s - a;
+    (s, (a - (s - bb)) + (b - bb))
+}
+
+/// `a · b` as `(product, error)`, exact (by the fused multiply-add).
+fn two_prod(a: f64, b: f64) -> (f64, f64) {
+    let p = a * b;
+    (p, a.mul_add(b, -p))
+}
+
+/// `Σ ± x_i²` of double-double numbers `(hi, lo)`, to about 2⁻¹⁰⁰ relative of the largest
+/// term: what the arc's reference needs for `ρ² - r²` next to the circle.
+fn dd_sum_squares(terms: &[((f64, f64), f64)]) -> f64 {
+    let (mut hi, mut lo) = (0.0f64, 0.0f64);
+    for &((h, l), sign) in terms {
+        let (p, e) = two_prod(h, h);
+        let (s1, e1) = two_sum(hi, sign * p);
+        hi = s1;
+        lo += e1 + sign * (e + 2.0 * h * l + l * l);
+    }
+    hi + lo
+}
+
+/// The exact difference `p - c` of two floats as a double-double.
+fn dd_diff(p: f64, c: f64) -> (f64, f64) {
+    two_sum(p, -c)
+}
+
+/// `(F, ∇F)` by quadrature along an arc whose frame is the coordinate axes (normal `ẑ`,
+/// first end along `x̂` from `center`), at the exact point `p`: in the angle `ψ` from the
+/// point's own direction, `|p - q(ψ)|² = (ρ - r)² + z² + 4 ρ r sin²(ψ/2)` with `ρ - r` from
+/// `ρ² - r²` in double-double, so nothing cancels next to the circle however thin the
+/// kernel (`s·r` to 1e8 and beyond).
+fn quad_arc_axes(center: DVec3, r: f64, theta: f64, p: DVec3, s: f64) -> (f64, DVec3) {
+    let (x, y, z) = (
+        dd_diff(p.x, center.x),
+        dd_diff(p.y, center.y),
+        dd_diff(p.z, center.z),
+    );
+    let (xf, yf, zf) = (x.0 + x.1, y.0 + y.1, z.0 + z.1);
+    let rho = xf.hypot(yf);
+    let d2 = dd_sum_squares(&[(x, 1.0), (y, 1.0), ((r, 0.0), -1.0)]);
+    let dr = d2 / (rho + r);
+    let phi0 = yf.atan2(xf).rem_euclid(2.0 * PI);
+    let (sn0, cs0) = phi0.sin_cos();
+    let mut f = |psi: f64| {
+        let sh = (0.5 * psi).sin();
+        let rad = dr + 2.0 * r * sh * sh;
+        let tan = -r * psi.sin();
+        let e = 1.0 + s * s * (dr * dr + zf * zf + 4.0 * rho * r * sh * sh);
+        let g = -4.0 * s / (e * e * e);
+        let (gx, gy) = (rad * cs0 - tan * sn0, rad * sn0 + tan * cs0);
+        [r / (e * e), r * g * gx, r * g * gy, r * g * zf]
+    };
+    let (lo, hi) = (-phi0, theta - phi0);
+    let w = 1.0 / (s * r);
+    let mut breaks = vec![0.0, -2.0 * PI, 2.0 * PI];
+    for k in [1.0, 10.0, 1e2, 1e3, 1e4, 1e5, 1e6] {
+        for c in [0.0, -2.0 * PI, 2.0 * PI] {
+            breaks.extend([c - k * w, c + k * w]);
+        }
+    }
+    unpack(integrate(&mut f, lo, hi, &breaks), s)
+}
+
+/// `(F, ∇F)` by quadrature along a segment from `a` along `x̂` of length `l`, at the exact
+/// point `p` (its offset from `a` in double-double).
+fn quad_segment_x(a: DVec3, l: f64, p: DVec3, s: f64) -> (f64, DVec3) {
+    let x = dd_diff(p.x, a.x);
+    let (dy, dz) = (dd_diff(p.y, a.y), dd_diff(p.z, a.z));
+    let (dy, dz) = (dy.0 + dy.1, dz.0 + dz.1);
+    let rho2 = dy * dy + dz * dz;
+    let mut f = |t: f64| {
+        let dx = (x.0 - t) + x.1;
+        let e = 1.0 + s * s * (rho2 + dx * dx);
+        let g = -4.0 * s / (e * e * e);
+        [1.0 / (e * e), g * dx, g * dy, g * dz]
+    };
+    let xf = x.0 + x.1;
+    let w = (1.0 + s * s * rho2).sqrt() / s;
+    let mut breaks = vec![xf];
+    for k in [1.0, 10.0, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7] {
+        breaks.extend([xf - k * w, xf + k * w]);
+    }
+    unpack(integrate(&mut f, 0.0, l, &breaks), s)
+}
+
+/// Relative errors of value and gradient at `p` (see [`Worst::check`]), both the unit field
+/// and the weighted one (`w · F`, as the renderers evaluate it), as `(value, gradient)`;
+/// `None` where anything is not finite.
+fn errors(prim: &Primitive, p: DVec3, (f_ref, g_ref): (f64, DVec3)) -> Option<(f64, f64)> {
+    let f = prim.unit_field(convpipe::arith::V3::from(p));
+    let (fw, gw) = prim.field_grad(p);
+    if !(f.is_finite() && fw.is_finite() && gw.is_finite()) {
+        return None;
+    }
+    let g = gw / prim.w;
+    let ev = ((f - f_ref).abs()).max((fw / prim.w - f_ref).abs()) / f_ref.abs();
+    let eg = (g - g_ref).length() / (g_ref.length() + f_ref * prim.s);
+    Some((ev, eg))
+}
+
+/// The unit field's relative error and the gradient's (see [`Worst::check`]) may be this
+/// many times `κ = ε·s·(|p − frame origin| + size)`, the change of `F` when the point's
+/// coordinates in the closed form's frame move by one rounding — what any closed form
+/// computed from those coordinates loses — plus 64 ε.
+const KAPPA_TIMES: f64 = 4.0;
+
+/// Largest error seen, in units of the bound `64 ε + KAPPA_TIMES κ`, and where.
+#[derive(Default)]
+struct WorstKappa {
+    value: f64,
+    grad: f64,
+    n: usize,
+    at: String,
+}
+
+impl WorstKappa {
+    /// Check the unit field and the weighted one at `p` against the reference.
+    fn check(
+        &mut self,
+        prim: &Primitive,
+        p: DVec3,
+        reference: (f64, DVec3),
+        kappa: f64,
+        what: &str,
+    ) {
+        let Some((ev, eg)) = errors(prim, p, reference) else {
+            panic!("{what}: not finite at {p} (w = {:e})", prim.w);
+        };
+        let bound = 64.0 * f64::EPSILON + KAPPA_TIMES * kappa;
+        assert!(
+            ev <= bound && eg <= bound,
+            "{what}: at {p}, s = {:e}, w = {:e}: value {ev:e}, gradient {eg:e}, κ = {kappa:e}",
+            prim.s,
+            prim.w
+        );
+        let (v, g) = (ev / bound, eg / bound);
+        if v > self.value {
+            self.at = format!("{what} at {p}, s = {:e}, w = {:e}", prim.s, prim.w);
+        }
+        self.value = self.value.max(v);
+        self.grad = self.grad.max(g);
+        self.n += 1;
+    }
+    fn report(&self, kind: &str) {
+        eprintln!(
+            "{kind}: {} points, largest error / bound: value {:.2}, gradient {:.2} (worst value: {})",
+            self.n, self.value, self.grad, self.at
+        );
+    }
+}
+
+/// The primitive twice: at `T = 0.5` and at the largest threshold the scene loader admits
+/// for it (its field and slope at most 1e300), where the arc's weight no longer folds
+/// into its closed form's constants.
+fn at_both_thresholds(kind: Kind, sk: Skeleton, m: Material) -> [Primitive; 2] {
+    let small = build(kind, sk.clone(), m);
+    let peak = small.skeleton_field();
+    let t = 0.5 * 0.5 * 1e300 / (peak * (2.0 * small.s).max(1.0));
+    let big = Primitive::new(kind, sk, m, t).expect("within the loader's limits");
+    [small, big]
+}
+
+/// Arcs from wide to very thin kernels (`s·r` from 1 to 1e10, the span the scene loader
+/// admits), radii from 1e-40 to 1e14, centres up to 5e14, stiff and plain, at both ends of
+/// the thresholds: at points on, next to and around the arc, at and beyond its ends, on
+/// its axis and far away. Before, at `s·r` = 1e8 a few widths beyond an end the field
+/// came out negative, 3 widths inside an end 8e-3 wrong, and at `T` = 1e300 infinite.
+#[test]
+fn arc_at_the_extremes_matches_quadrature() {
+    let mut worst = WorstKappa::default();
+    for sr in [1.0, 1e2, 1e4, 1e6, 1e8, 1e10] {
+        for (k, (r, c)) in [
+            (1.0, 0.0),
+            (1e-40, 0.0),
+            (1e12, 0.0),
+            (1e14, 5e14),
+            (1.0, 1e6),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            for (j, theta) in [0.3, PI, 5.5, 2.0 * PI].into_iter().enumerate() {
+                let center = DVec3::new(c, -c, 0.5 * c);
+                let b = if (j + k) % 3 == 0 { 0.05 } else { 1.0 };
+                let m = Material {
+                    radius: r / (sr * b),
+                    roundness: b,
+                    color: [0.5; 3],
+                };
+                let sk = Skeleton::Arc {
+                    center,
+                    normal: DVec3::Z,
+                    start: DVec3::X * r,
+                    angle: theta,
+                };
+                for prim in at_both_thresholds(Kind::Arc, sk, m) {
+                    let Skeleton::Arc { start, angle, .. } = prim.skeleton else {
+                        unreachable!()
+                    };
+                    let r = start.length();
+                    let s = prim.s;
+                    let w = 1.0 / s;
+                    let at = |phi: f64, dr: f64, dz: f64| {
+                        center + DVec3::new((r + dr) * phi.cos(), (r + dr) * phi.sin(), dz)
+                    };
+                    let mut pts = vec![
+                        center,
+                        center + DVec3::Z * r,
+                        center + DVec3::Z * (3.0 * w),
+                        center + DVec3::new(1e-9 * r, 0.0, 0.1 * r),
+                        center + DVec3::new(100.0 * r, 50.0 * r, 30.0 * r),
+                    ];
+                    let da = 3.0 * w / r;
+                    for phi in [
+                        0.5 * angle,
+                        0.0,
+                        angle,
+                        -da,
+                        angle + da,
+                        da,
+                        angle - da,
+                        -0.1,
+                    ]
+                    .into_iter()
+                    .chain([angle + 0.5 * (2.0 * PI - angle)])
+                    {
+                        for (dr, dz) in [
+                            (0.0, 0.0),
+                            (w, 0.0),
+                            (-0.3 * w, 2.0 * w),
+                            (30.0 * w, 0.0),
+                            (0.0, 1e3 * w),
+                            (-0.5 * r, 0.0),
+                        ] {
+                            pts.push(at(phi, dr, dz));
+                        }
+                    }
+                    for p in pts {
+                        let kappa = f64::EPSILON * s * ((p - center).length() + r);
+                        let reference = quad_arc_axes(center, r, angle, p, s);
+                        worst.check(&prim, p, reference, kappa, "arc");
+                    }
+                }
+            }
+        }
+    }
+    worst.report("extreme arc");
+}
+
+/// Segments from wide to very thin kernels (`s·l` from 1 to 1e10), lengths from 1e-40 to
+/// 1e14, starts up to 5e14 and 1e15, stiff and plain, at both ends of the thresholds: on,
+/// next to and along the segment, at and beyond its ends, far out on its axis (the series)
+/// and far away.
+#[test]
+fn segment_at_the_extremes_matches_quadrature() {
+    let mut worst = WorstKappa::default();
+    for sl in [1.0, 1e2, 1e4, 1e6, 1e8, 1e10] {
+        for (k, (l, c)) in [
+            (1.0, 0.0),
+            (1e-40, 0.0),
+            (1e12, 0.0),
+            (1e14, 5e14),
+            (1.0, 1e6),
+            (2048.0, 1e15),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let a = DVec3::new(c, -c, 0.5 * c);
+            let b = a + DVec3::X * l;
+            let l = b.x - a.x;
+            let round = if k % 2 == 0 { 0.05 } else { 1.0 };
+            let m = Material {
+                radius: l / (sl * round),
+                roundness: round,
+                color: [0.5; 3],
+            };
+            for prim in at_both_thresholds(Kind::Segment, Skeleton::Segment { a, b }, m) {
+                assert_eq!(prim.kind(), Kind::Segment);
+                let s = prim.s;
+                let w = 1.0 / s;
+                for x in [0.5 * l, 0.0, l, -3.0 * w, l + 3.0 * w, 3.0 * w, -10.0 * l]
+                    .into_iter()
+                    .chain([l + 1e3 * w, -1e6 * w])
+                {
+                    for (dy, dz) in [
+                        (0.0, 0.0),
+                        (w, 0.0),
+                        (-0.3 * w, 2.0 * w),
+                        (30.0 * w, 0.0),
+                        (0.0, 1e3 * w),
+                        (0.0, 10.0 * l),
+                    ] {
+                        let p = a + DVec3::new(x, dy, dz);
+                        let kappa = f64::EPSILON * s * ((p - a).length() + l);
+                        worst.check(&prim, p, quad_segment_x(a, l, p, s), kappa, "segment");
+                    }
+                }
+            }
+        }
+    }
+    worst.report("extreme segment");
 }
