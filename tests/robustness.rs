@@ -21,6 +21,8 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
+mod common;
+
 const BIN: &str = env!("CARGO_BIN_EXE_convpipe");
 
 // ---------------------------------------------------------------------------------------
@@ -84,17 +86,28 @@ fn roundness() -> impl Strategy<Value = f64> {
     ]
 }
 
-/// One `[[primitive]]` table of any kind.
+/// The largest coordinate magnitude of some points.
+fn largest(points: &[[f64; 3]]) -> f64 {
+    points.iter().flatten().fold(0.0, |m, x| m.max(x.abs()))
+}
+
+/// One `[[primitive]]` table of any kind. A third of the radii are a fraction (1e-7 to
+/// 0.1) of the primitive's largest coordinate, so that huge coordinates also come with
+/// radii the format admits there (a kernel of at least 1e-10 of them).
 fn primitive() -> impl Strategy<Value = String> {
+    let radius = prop_oneof![
+        2 => radius().prop_map(|r| (r, false)),
+        1 => (-7.0..-1.0f64).prop_map(|e| (10f64.powf(e), true)),
+    ];
     let common = (
-        radius(),
+        radius,
         roundness(),
         [0.0..=1.0f64, 0.0..=1.0f64, 0.0..=1.0f64],
     );
     let kind = prop_oneof![
-        3 => v3().prop_map(|c| format!("kind = \"point\"\ncenter = {}", toml_v3(c))),
+        3 => v3().prop_map(|c| (format!("kind = \"point\"\ncenter = {}", toml_v3(c)), largest(&[c]))),
         2 => (v3(), v3()).prop_map(|(a, b)| {
-            format!("kind = \"segment\"\na = {}\nb = {}", toml_v3(a), toml_v3(b))
+            (format!("kind = \"segment\"\na = {}\nb = {}", toml_v3(a), toml_v3(b)), largest(&[a, b]))
         }),
         2 => (v3(), 0usize..3, -3.0..3.0f64, 0.0..=360.0f64).prop_map(|(c, axis, r, angle)| {
             // An axis normal and a start perpendicular to it (r = 0: a point).
@@ -102,27 +115,30 @@ fn primitive() -> impl Strategy<Value = String> {
             n[axis] = 1.0;
             let mut s = [0.0; 3];
             s[(axis + 1) % 3] = r;
-            format!(
+            let text = format!(
                 "kind = \"arc\"\ncenter = {}\nnormal = {}\nstart = {}\nangle_deg = {}",
                 toml_v3(c),
                 toml_v3(n),
                 toml_v3(s),
                 toml_f64(angle)
-            )
+            );
+            (text, largest(&[c]) + r.abs())
         }),
         2 => (v3(), v3(), v3()).prop_map(|(a, b, c)| {
-            format!(
+            let text = format!(
                 "kind = \"triangle\"\nvertices = [{}, {}, {}]",
                 toml_v3(a),
                 toml_v3(b),
                 toml_v3(c)
-            )
+            );
+            (text, largest(&[a, b, c]))
         }),
         1 => (v3(), direction()).prop_map(|(p, n)| {
-            format!("kind = \"plane\"\npoint = {}\nnormal = {}", toml_v3(p), toml_v3(n))
+            (format!("kind = \"plane\"\npoint = {}\nnormal = {}", toml_v3(p), toml_v3(n)), largest(&[p]))
         }),
     ];
-    (kind, common).prop_map(|(k, (r, b, c))| {
+    (kind, common).prop_map(|((k, big), ((r, relative), b, c))| {
+        let r = if relative { r * big.max(1.0) } else { r };
         format!(
             "[[primitive]]\n{k}\nradius = {}\nroundness = {}\ncolor = {}\n",
             toml_f64(r),
@@ -391,6 +407,98 @@ proptest! {
     #[test]
     fn random_scenes_never_panic(text in scene_text()) {
         pipeline(&text, &HwConfig::default_config(), true);
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// The fuzzer's saved cases.
+
+/// The inputs of `robustness.proptest-regressions` (`cc HASH # shrinks to text = "…"`),
+/// unescaped.
+fn saved_cases() -> Vec<String> {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/robustness.proptest-regressions");
+    let text = std::fs::read_to_string(&path).unwrap();
+    text.lines()
+        .filter_map(|l| l.split_once("# shrinks to text = \""))
+        .map(|(_, rest)| {
+            let quoted = rest.strip_suffix('"').expect("a quoted string");
+            let mut out = String::new();
+            let mut it = quoted.chars();
+            while let Some(c) = it.next() {
+                if c != '\\' {
+                    out.push(c);
+                    continue;
+                }
+                match it.next() {
+                    Some('n') => out.push('\n'),
+                    Some('t') => out.push('\t'),
+                    Some('r') => out.push('\r'),
+                    Some(c @ ('"' | '\\' | '\'')) => out.push(c),
+                    other => panic!("unexpected escape {other:?} in {path:?}"),
+                }
+            }
+            out
+        })
+        .collect()
+}
+
+/// Every saved case runs clean, and where it renders no model hits a pixel where the
+/// field says the surface is not (the arc case once read an infinite field everywhere and
+/// hit every pixel): a saved scene loads and renders golden, hw and reference, or is
+/// refused at load with one line; a saved configuration renders the every-kind scene.
+#[test]
+fn saved_cases_render_no_spurious_hit() {
+    let cases = saved_cases();
+    assert!(cases.len() >= 3, "{} saved cases", cases.len());
+    for text in &cases {
+        pipeline_checked(text);
+    }
+    // What the arc case rendered (every pixel hit, at any depth) is caught: its threshold
+    // is refused at load now; within the limit, the same arc's field is nowhere near T.
+    let arc = cases.iter().find(|c| c.contains("kind = \"arc\"")).unwrap();
+    let e = Scene::parse(arc, Path::new("fuzz.toml")).unwrap_err();
+    assert!(e.to_string().contains("threshold: 1e300"), "{e}");
+    let scene = Scene::parse(
+        &arc.replace("threshold = 1e300", "threshold = 1e280"),
+        Path::new("fuzz.toml"),
+    )
+    .unwrap();
+    let (mut frame, _) = golden::render(&scene, &HwConfig::default_config().options()).unwrap();
+    assert_eq!(frame.pixels.iter().filter(|p| p.hit()).count(), 0);
+    for (k, p) in frame.pixels.iter_mut().enumerate() {
+        p.t = 1.0 + k as f64;
+    }
+    let bad = common::spurious_hits(&scene, &frame, 0.0);
+    assert_eq!(bad.len(), frame.pixels.len(), "{bad:#?}");
+}
+
+/// [`pipeline`], and then the hits of the golden and reference frames (and the hardware's
+/// on scenes under the default configuration) against the field.
+fn pipeline_checked(text: &str) {
+    let is_config = text.contains("[formats]");
+    let (scene_text, cfg) = if is_config {
+        match HwConfig::parse(text, Path::new("fuzz-hw.toml")) {
+            Ok(c) => (ALL_KINDS, c),
+            Err(e) => return assert_clean_error(&e, "fuzz-hw.toml"),
+        }
+    } else {
+        (text, HwConfig::default_config())
+    };
+    pipeline(scene_text, &cfg, !is_config);
+    let scene = match Scene::parse(scene_text, Path::new("fuzz.toml")) {
+        Ok(s) => s,
+        Err(e) => return assert_clean_error(&e, "fuzz.toml"),
+    };
+    let (golden, _) = golden::render(&scene, &cfg.options()).unwrap();
+    let (reference, _) = convpipe::reference::render_with(&scene, &Default::default());
+    let mut frames = vec![("golden", golden, 0.0), ("reference", reference, 0.0)];
+    if !is_config {
+        let hw = hw::render(&scene, &cfg, Path::new("fuzz-hw.toml"), false).unwrap();
+        frames.push(("hw", hw.frame, 1e-3));
+    }
+    for (model, frame, rel) in frames {
+        let bad = common::spurious_hits(&scene, &frame, rel);
+        assert!(bad.is_empty(), "{model}: {bad:#?}\n{text}");
     }
 }
 
