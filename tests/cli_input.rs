@@ -232,6 +232,16 @@ fn malformed_scenes_exit_2_with_one_line_naming_the_field() {
             "at most 1e300",
         ),
         (
+            "closed_form_overflows",
+            variant(
+                "[0.0, 0.2, 0.8]]\nradius = 0.1",
+                "[0.0, 0.2, 0.8]]\nradius = 1e14\nroundness = 10.0",
+            )
+            .replacen("threshold = 0.5", "threshold = 1e250", 1),
+            "threshold",
+            "overflows primitive[3]'s closed form",
+        ),
+        (
             "arc_not_perpendicular",
             variant("start = [1.0, 0.0, 0.0]", "start = [1.0, 0.0, 0.5]"),
             "primitive[2].start",

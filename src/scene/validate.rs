@@ -527,7 +527,16 @@ fn computable(cx: &Ctx, i: usize, prim: &Primitive, threshold: f64) -> R<()> {
     }
     let peak = prim.skeleton_field();
     let slope = 2.0 * prim.s * peak;
-    if !peak.is_finite() || peak.max(slope) > MAX_FIELD {
+    if !peak.is_finite() {
+        return Err(cx.err(
+            "threshold",
+            format!(
+                "{} overflows primitive[{i}]'s closed form on its skeleton; fields are limited to {MAX_FIELD:e}",
+                Num(threshold),
+            ),
+        ));
+    }
+    if peak.max(slope) > MAX_FIELD {
         return Err(cx.err(
             "threshold",
             format!(
