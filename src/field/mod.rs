@@ -162,7 +162,7 @@ impl Eval {
         let [k1, k2] = match self {
             Eval::Point(_) => point::Point::scale(c),
             Eval::Segment(_) => [c, 0.0],
-            Eval::Arc(e) => e.scale(c),
+            Eval::Arc(e) => e.scale(s, c),
             Eval::Triangle(_) => triangle::Triangle::scale(s, c),
             Eval::Plane(_) => plane::Plane::scale(s, c),
         };
@@ -277,6 +277,14 @@ impl Primitive {
     /// shells use it to find where the primitive's own surface lies.
     pub fn reference_point(&self) -> (DVec3, DVec3) {
         weight::reference(&self.skeleton, self.material.radius)
+    }
+
+    /// `f_i` on the skeleton, at the reference point's foot (the centre, midpoint,
+    /// centroid): the primitive's peak field to a small factor, which the scene loader
+    /// holds to the range the pipeline computes in.
+    pub fn skeleton_field(&self) -> f64 {
+        let (base, _) = weight::reference(&self.skeleton, 0.0);
+        self.field(V3::from(base))
     }
 
     /// The reduced skeleton's measure — length of a segment or arc (`L` of the arc bound in
