@@ -16,6 +16,7 @@
 //! `docs/test-vectors.md` shows how a test bench reads them; `hw_model/rtl/` holds the
 //! reference RTL and benches that prove the files usable.
 
+pub mod funits;
 pub mod layout;
 pub mod pack;
 pub mod sha256;

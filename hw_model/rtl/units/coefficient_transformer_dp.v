@@ -1,4 +1,4 @@
-// Coefficient transformer: the quadtree step of eq. (9), shifts and adds only.
+// Coefficient transformer's datapath: the quadtree step of eq. (9), shifts and adds only.
 //
 // The coefficients of one quadric over a tile go in; those over its child (i, j) come
 // out, each over its own normalised box [-1, 1]^3. Buses hold the ten coefficients in
@@ -10,32 +10,35 @@
 //
 // Parameters: the coefficient format. FRAC does not change the logic (every operand and
 // result has the same format) and is there to document the instance.
-// Synthesizable Verilog-2005, combinational.
+// Combinational; coefficient_transformer.v puts it behind the handshake.
 `timescale 1ns / 1ps
-module coefficient_transformer #(
+module coefficient_transformer_dp #(
     parameter W        = 48,  // word bits
     parameter FRAC     = 40,  // fractional bits
     parameter SIGNED   = 1,   // 1: two's complement
     parameter ROUND    = 0,   // 0 trn, 1 rnd, 2 rnd_conv
     parameter OVERFLOW = 1    // 0 wrap, 1 sat
 ) (
-    input  wire [10*W-1:0] a,      // parent tile's coefficients
+    input  wire [10*W-1:0] pa,     // parent tile's coefficients
     input  wire            i_pos,  // i = +1 (right half) when 1, -1 when 0
     input  wire            j_pos,  // j = +1 (upper half) when 1, -1 when 0
-    output wire [10*W-1:0] c       // child's coefficients
+    output wire [10*W-1:0] ch      // child's coefficients
 );
 `include "fx_ops.vh"
+    /* verilator lint_off UNUSEDPARAM */
+    localparam DOC_FRAC = FRAC;
+    /* verilator lint_on UNUSEDPARAM */
 
-    wire [W-1:0] a11 = a[9*W +: W];
-    wire [W-1:0] a22 = a[8*W +: W];
-    wire [W-1:0] a33 = a[7*W +: W];
-    wire [W-1:0] a12 = a[6*W +: W];
-    wire [W-1:0] a13 = a[5*W +: W];
-    wire [W-1:0] a23 = a[4*W +: W];
-    wire [W-1:0] a14 = a[3*W +: W];
-    wire [W-1:0] a24 = a[2*W +: W];
-    wire [W-1:0] a34 = a[1*W +: W];
-    wire [W-1:0] a44 = a[0*W +: W];
+    wire [W-1:0] a11 = pa[9*W +: W];
+    wire [W-1:0] a22 = pa[8*W +: W];
+    wire [W-1:0] a33 = pa[7*W +: W];
+    wire [W-1:0] a12 = pa[6*W +: W];
+    wire [W-1:0] a13 = pa[5*W +: W];
+    wire [W-1:0] a23 = pa[4*W +: W];
+    wire [W-1:0] a14 = pa[3*W +: W];
+    wire [W-1:0] a24 = pa[2*W +: W];
+    wire [W-1:0] a34 = pa[1*W +: W];
+    wire [W-1:0] a44 = pa[0*W +: W];
 
     wire [W-1:0] c11 = fx_shr(a11, 2);
     wire [W-1:0] c22 = fx_shr(a22, 2);
@@ -57,5 +60,5 @@ module coefficient_transformer #(
     wire [W-1:0] c44 = fx_add(fx_add(a44s, fx_sgn(fx_shr(c14, 1), i_pos)),
                               fx_sgn(fx_shr(c24, 1), j_pos));
 
-    assign c = {c11, c22, c33, c12, c13, c23, c14, c24, c34, c44};
+    assign ch = {c11, c22, c33, c12, c13, c23, c14, c24, c34, c44};
 endmodule
