@@ -15,7 +15,8 @@ import time
 
 import cocotb
 from cocotb.clock import Clock
-from cocotb.triggers import ReadOnly, RisingEdge
+from cocotb.triggers import First, ReadOnly, RisingEdge, Timer
+from cocotb.utils import get_sim_time
 
 from vectors import VectorSet
 
@@ -53,7 +54,8 @@ async def run(dut, stimulus, observe, label=None, timing=None):
     p_ready = float(os.environ.get("BENCH_READY", "0.7"))
     p_valid = float(os.environ.get("BENCH_VALID", "0.8"))
 
-    cocotb.start_soon(Clock(dut.clk, 10, unit="ns").start())
+    period = 10
+    cocotb.start_soon(Clock(dut.clk, period, unit="ns").start())
     dut.rst.value = 1
     dut.in_valid.value = 0
     dut.out_ready.value = 0
@@ -86,11 +88,20 @@ async def run(dut, stimulus, observe, label=None, timing=None):
     limit = 200000 + 20000 * n  # cycles: a hung unit fails instead of running forever
     while got < n and cycle < limit:
         await ReadOnly()
-        take_in = offering and int(dut.in_ready.value) == 1
-        take_out = int(dut.out_valid.value) == 1 and int(dut.out_ready.value) == 1
+        in_ready = int(dut.in_ready.value) == 1
+        out_valid = int(dut.out_valid.value) == 1
+        if offering and not in_ready and not out_valid:
+            # Busy on its own (a sequential unit's search): nothing moves until it is
+            # ready or has a result, so wait for that instead of every clock.
+            await First(RisingEdge(dut.in_ready), RisingEdge(dut.out_valid),
+                        Timer(period * 100000, unit="ns"))
+            cycle = int(get_sim_time(unit="ns")) // period
+            continue
+        take_in = offering and in_ready
+        take_out = out_valid and int(dut.out_ready.value) == 1
         result = observe(dut, rsp_w) if take_out else None
         await RisingEdge(dut.clk)
-        cycle += 1
+        cycle = int(get_sim_time(unit="ns")) // period
         if take_in:
             if timing and last_in is not None and cycle - last_in < timing[1]:
                 problems.append(f"transaction {sent}: taken {cycle - last_in} cycles after "

@@ -19,7 +19,7 @@
 // 2 + (start level, with `within`) + for each search (front, then back if the front one
 // found a leaf): 1 per child tried (a range cull ends there) + 1 per envelope test
 // (+ 2*nodes + 1 for the perturbation max unit when nodes > 1) + 1 per return to a
-// parent; bench/bench_binary_depth.py prints the mean.
+// parent (54 to 195 cycles a search on the bundled scenes at 24x16, docs/test-vectors.md).
 `timescale 1ns / 1ps
 module binary_depth #(
     parameter W         = 48,  // coefficient format
