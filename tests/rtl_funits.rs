@@ -185,7 +185,9 @@ fn function_units_match_the_default_field_datapath() {
 fn function_units_match_other_formats_and_settings() {
     let Some(sim) = simulator() else { return };
     // Each setting is a new build: Icarus builds in a second, Verilator in a minute.
-    let icarus = Command::new("iverilog").arg("-V").output().is_ok();
+    // (CONVPIPE_RTL_SIM, when set, decides instead.)
+    let icarus = Command::new("iverilog").arg("-V").output().is_ok()
+        && std::env::var_os("CONVPIPE_RTL_SIM").is_none();
     let env: &[(&str, &str)] = if icarus && sim != "icarus" {
         &[("CONVPIPE_RTL_SIM", "icarus")]
     } else {

@@ -778,7 +778,9 @@ fn reference_rtl_passes_other_formats_and_timings() {
     let Some(sim) = simulator() else { return };
     // Every configuration is a new parameter set, so a new build: Icarus builds in a
     // second where Verilator takes a minute, and runs these few vectors as well.
-    let icarus = Command::new("iverilog").arg("-V").output().is_ok();
+    // (CONVPIPE_RTL_SIM, when set, decides instead.)
+    let icarus = Command::new("iverilog").arg("-V").output().is_ok()
+        && std::env::var_os("CONVPIPE_RTL_SIM").is_none();
     let env: &[(&str, &str)] = if icarus && sim != "icarus" {
         &[("CONVPIPE_RTL_SIM", "icarus")]
     } else {

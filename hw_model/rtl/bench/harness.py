@@ -156,3 +156,42 @@ async def run(dut, stimulus, observe, label=None, timing=None):
                        "failed": failed,
                        "cycles": cycle, "seconds": wall, "line": line}, fh)
     assert failed == 0, line
+
+
+async def run_comb(dut, stimulus, observe, label=None):
+    """The same comparison for a combinational module of lib/ or units/ (no clock, no
+    handshake): apply each stimulus, let it settle, compare every response field."""
+    unit, vs, _ = env()
+    stim_w, rsp_w = vs.stimulus(unit), vs.response(unit)
+    stim, resp = vs.lines(unit, "stimulus"), vs.lines(unit, "response")
+    n = vs.entry(unit)["count"]
+    passed = failed = 0
+    t0 = time.perf_counter()
+    for k in range(n):
+        for port, v in stimulus(vs, unit, stim_w, stim[k]).items():
+            getattr(dut, port).value = v
+        await Timer(1, unit="ns")
+        result = observe(dut, rsp_w)
+        ok = True
+        for name in rsp_w.names():
+            e = rsp_w.get(resp[k], name)
+            if result.get(name) != e:
+                if failed < SHOW:
+                    what = label(vs, unit, stim_w, stim[k]) if label else ""
+                    print(f"transaction {k}{what}: {name} = {result.get(name, 0):x}, "
+                          f"expected {e:x}")
+                ok = False
+                break
+        if ok:
+            passed += 1
+        else:
+            failed += 1
+    wall = time.perf_counter() - t0
+    line = f"{passed} passed, {failed} failed"
+    print(line)
+    summary = os.environ.get("BENCH_SUMMARY")
+    if summary:
+        with open(summary, "w") as fh:
+            json.dump({"unit": unit, "passed": passed, "failed": failed, "cycles": n,
+                       "seconds": wall, "line": line}, fh)
+    assert failed == 0, line

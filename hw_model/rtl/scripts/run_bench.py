@@ -132,6 +132,28 @@ def funit_spec(vs, unit):
     return srcs, p, top, f"bench_{kind}", plusargs
 
 
+def lib_spec(vs, unit):
+    """A combinational building block (tests/rtl_lib.rs): the module the entry names."""
+    e = vs.entry(unit)
+    s, r = vs.stimulus(unit), vs.response(unit)
+    kind = e["function"]
+    if kind == "depth_step":
+        f = format_params(s.format("a11"))
+        p = {k: f[k] for k in ("W", "SIGNED", "ROUND", "OVERFLOW")}
+        return FX + units("depth_step.v"), p, "depth_step", "bench_lib", []
+    f = format_params(s.format("x"))
+    if kind == "fx_add":
+        p = {k: f[k] for k in ("W", "SIGNED", "OVERFLOW")}
+    elif kind == "fx_mul":
+        p = f
+    else:  # fx_cast
+        p = {"SW": f["W"], "SFRAC": f["FRAC"], "SSIGNED": f["SIGNED"]}
+        p.update(format_params(r.format("q")))
+    return FX, p, kind, "bench_lib", []
+
+
+LIB = ("fx_add", "fx_mul", "fx_cast", "depth_step")
+
 # unit name -> (spec, top module, bench module)
 BENCHES = {
     "coefficient_transformer": (ct_spec, "coefficient_transformer"),
@@ -153,6 +175,8 @@ def plan(vs, unit):
         return srcs, p, top, f"bench_{unit}", []
     if e.get("function") in ("recip", "sqrt", "atan2"):
         return funit_spec(vs, unit)
+    if e.get("function") in LIB:
+        return lib_spec(vs, unit)
     return None
 
 
