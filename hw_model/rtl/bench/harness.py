@@ -30,18 +30,6 @@ def env():
     return unit, vs, seed
 
 
-def bus(values, width):
-    """Values packed LSB first (values[0] in the lowest `width` bits)."""
-    out = 0
-    for k, v in enumerate(values):
-        out |= (v & ((1 << width) - 1)) << (k * width)
-    return out
-
-
-def part(value, k, width):
-    return (value >> (k * width)) & ((1 << width) - 1)
-
-
 async def run(dut, stimulus, observe, label=None, timing=None):
     """Drive every transaction of the unit through the handshake and compare every
     response field. `timing` (latency, interval) adds the handshake's promise as a
