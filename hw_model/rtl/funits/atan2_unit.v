@@ -42,8 +42,9 @@ module atan2_unit #(
     /* verilator lint_on UNUSEDPARAM */
     reg [63:0] angles [0:ANGLES_WORDS-1];
     reg [63:0] consts [0:CONSTS_WORDS-1];
-    // The image named by +ANGLES_FILE=path when the simulation is given one, else
-    // ANGLES_FILE.
+    // The image named by +ANGLES_FILE=path when a simulation is given one, else
+    // ANGLES_FILE (always, in synthesis).
+`ifndef SYNTHESIS
     reg [8*1024-1:0] angles_path;
     initial begin
         if ($value$plusargs("ANGLES_FILE=%s", angles_path))
@@ -51,8 +52,12 @@ module atan2_unit #(
         else
             $readmemh(ANGLES_FILE, angles);
     end
-    // The image named by +CONSTS_FILE=path when the simulation is given one, else
-    // CONSTS_FILE.
+`else
+    initial $readmemh(ANGLES_FILE, angles);
+`endif
+    // The image named by +CONSTS_FILE=path when a simulation is given one, else
+    // CONSTS_FILE (always, in synthesis).
+`ifndef SYNTHESIS
     reg [8*1024-1:0] consts_path;
     initial begin
         if ($value$plusargs("CONSTS_FILE=%s", consts_path))
@@ -60,6 +65,9 @@ module atan2_unit #(
         else
             $readmemh(CONSTS_FILE, consts);
     end
+`else
+    initial $readmemh(CONSTS_FILE, consts);
+`endif
     wire signed [63:0] pi      = consts[0];
     wire signed [63:0] half_pi = consts[1];
 

@@ -39,8 +39,9 @@ module sqrt_unit #(
     localparam DOC_ROUND = ROUND + OVERFLOW;   // the operand is only read
     /* verilator lint_on UNUSEDPARAM */
     reg [63:0] table_rom [0:TABLE_WORDS-1];
-    // The image named by +TABLE_FILE=path when the simulation is given one, else
-    // TABLE_FILE.
+    // The image named by +TABLE_FILE=path when a simulation is given one, else
+    // TABLE_FILE (always, in synthesis).
+`ifndef SYNTHESIS
     reg [8*1024-1:0] table_path;
     initial begin
         if ($value$plusargs("TABLE_FILE=%s", table_path))
@@ -48,6 +49,9 @@ module sqrt_unit #(
         else
             $readmemh(TABLE_FILE, table_rom);
     end
+`else
+    initial $readmemh(TABLE_FILE, table_rom);
+`endif
 
     wire         neg  = (SIGNED != 0) && in_x[W-1];
     wire         zero = (in_x == {W{1'b0}});
