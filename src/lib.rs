@@ -15,7 +15,7 @@
 //!   [`arith::Real`], so the float golden model and the fixed-point hardware model are the
 //!   same code.
 //! - [`golden`] drives the units over the quadtree and depth trees into a [`frame::Frame`];
-//!   [`reference`] is the independent brute-force judge.
+//!   [`reference`](mod@reference) is the independent brute-force judge.
 //! - [`report`] compares frames and writes the numbers users read.
 
 pub mod arith;

@@ -3,13 +3,16 @@
 //! image_expect` rewrites them; review the diff of the text files before committing.
 //!
 //! To add a model's expectations, render a frame and call [`expect`] (or
-//! `convpipe::frame::expect::check` with own tolerances) with a new name.
+//! `expect::check` with own tolerances) with a new name.
 
 use convpipe::field::{Material, Primitive, Skeleton};
-use convpipe::frame::expect::{self, Tolerance};
+#[path = "common/expect.rs"]
+mod expect;
+
 use convpipe::frame::{Frame, Pixel};
 use convpipe::reference;
 use convpipe::scene::{CameraSpec, ImageSpec, Light, Projection, Scene};
+use expect::Tolerance;
 use glam::DVec3;
 use std::path::{Path, PathBuf};
 

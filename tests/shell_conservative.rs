@@ -4,109 +4,15 @@
 
 use convpipe::check;
 use convpipe::field::{Kind, Material, Primitive, Skeleton};
-use convpipe::scene::{CameraSpec, ExplicitShell, ImageSpec, Light, Projection, Scene};
+use convpipe::scene::{ExplicitShell, Scene};
 use convpipe::shell::{auto, rng::SplitMix64};
 use glam::DVec3;
 use std::path::PathBuf;
 
-fn scene(
-    primitives: Vec<Primitive>,
-    shells: Vec<ExplicitShell>,
-    threshold: f64,
-    cutoff: f64,
-) -> Scene {
-    Scene {
-        name: "test".into(),
-        source: PathBuf::from("test.toml"),
-        threshold,
-        shell_cutoff: cutoff,
-        blend_loss: convpipe::shell::overlap::BLEND_LOSS,
-        camera: CameraSpec {
-            projection: Projection::Perspective,
-            eye: DVec3::new(0.0, 0.0, -12.0),
-            target: DVec3::ZERO,
-            up: DVec3::Y,
-            fov_y_deg: 40.0,
-            half_height: 2.0,
-            near: 1.0,
-            far: 30.0,
-        },
-        image: ImageSpec {
-            width: 64,
-            height: 64,
-            background: [0.0; 3],
-        },
-        light: Light {
-            direction: DVec3::Y,
-            ambient: 0.1,
-        },
-        primitives,
-        shells,
-    }
-}
+#[path = "common/shell_cases.rs"]
+mod shell_cases;
 
-fn prim(sk: Skeleton, r: f64, b: f64, t: f64) -> Primitive {
-    let m = Material {
-        radius: r,
-        roundness: b,
-        color: [0.5; 3],
-    };
-    Primitive::new(sk.kind(), sk, m, t).unwrap()
-}
-
-fn arc(deg: f64, r: f64) -> Skeleton {
-    Skeleton::Arc {
-        center: DVec3::new(0.1, -0.2, 0.3),
-        normal: DVec3::new(0.0, 0.6, 0.8),
-        start: DVec3::new(r, 0.0, 0.0),
-        angle: deg.to_radians(),
-    }
-}
-
-/// Every kind, with stiff (B = 0.05), medium and soft (B = 8) fields, long segments, big and
-/// small triangles, arcs of 30°, 180°, 270° and 360°.
-fn cases(materials: &[(f64, f64)]) -> Vec<(String, Skeleton, f64, f64)> {
-    let seg = |l: f64| Skeleton::Segment {
-        a: DVec3::new(-0.5 * l, 0.1, 0.0),
-        b: DVec3::new(0.5 * l, -0.2, 0.3),
-    };
-    let tri = |k: f64| Skeleton::Triangle {
-        vertices: [
-            DVec3::new(0.1, 0.0, 0.2),
-            DVec3::new(0.1 + k, 0.1 * k, 0.0),
-            DVec3::new(0.3 * k, 0.8 * k, 0.2 * k),
-        ],
-    };
-    let mut v = Vec::new();
-    for &(r, b) in materials {
-        v.push((
-            "point".to_string(),
-            Skeleton::Point {
-                center: DVec3::new(0.3, 0.1, -0.2),
-            },
-            r,
-            b,
-        ));
-        v.push(("segment".to_string(), seg(2.0), r, b));
-        v.push(("long segment".to_string(), seg(12.0), r, b));
-        v.push(("triangle".to_string(), tri(1.0), r, b));
-        v.push(("big triangle".to_string(), tri(6.0), r, b));
-        v.push(("small triangle".to_string(), tri(0.1), r, b));
-        for deg in [30.0, 180.0, 270.0, 360.0] {
-            v.push((format!("arc {deg}°"), arc(deg, 2.0), r, b));
-        }
-        v.push((
-            "plane".to_string(),
-            Skeleton::Plane {
-                point: DVec3::new(0.0, -1.0, 0.0),
-                normal: DVec3::new(0.0, 1.0, 0.2).normalize(),
-            },
-            r,
-            b,
-        ));
-    }
-    v
-}
+use shell_cases::*;
 
 #[test]
 fn automatic_shells_have_no_violations() {
@@ -423,28 +329,4 @@ fn checks_are_deterministic() {
         0.7,
     );
     assert_eq!(f1, f2);
-}
-
-/// The tightness table of `docs/shells.md`: `cargo test --release --test shell_conservative
-/// -- --ignored --nocapture`.
-#[test]
-#[ignore]
-fn measure_tightness() {
-    let t = 0.5;
-    for (name, sk, r, b) in cases(&[(0.4, 1.0), (0.3, 0.05), (0.2, 8.0), (1.0, 0.5)]) {
-        let p = prim(sk, r, b, t);
-        let t0 = std::time::Instant::now();
-        let sc = scene(vec![p], vec![], t, 0.01);
-        let shells = sc.shells();
-        let built = t0.elapsed();
-        let c = check::check_shell(&sc, &shells[0], 400_000, 17);
-        println!(
-            "| {name} | {r} | {b} | {:.3} | {} | {:.4} | {} | {:.0?} |",
-            c.tightness.unwrap_or(f64::NAN),
-            c.violations,
-            c.max_field_outside / 0.01,
-            shells[0].form.perturbation_count(),
-            built
-        );
-    }
 }

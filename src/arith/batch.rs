@@ -7,7 +7,7 @@
 //! against [`Real`]) on raw `i64` words of one datapath. While a [`Batch`] is open, this
 //! thread's batch state holds that datapath's format, read once, and sums the op counts
 //! by class and the extremes; [`Batch::commit`] records them into the datapath's counter
-//! in one step ([`counters::record_fits`]). A word is 8 bytes and names no datapath, so the
+//! in one step (the datapath counters). A word is 8 bytes and names no datapath, so the
 //! units' registers and buffers are plain integers.
 //!
 //! Every operation gives the raw word [`Fx`] gives and counts it in the same class, as

@@ -83,12 +83,6 @@ impl Lits<3> {
     pub const fn vec(v: glam::DVec3) -> Self {
         Self::new([v.x, v.y, v.z])
     }
-
-    /// The vector.
-    #[inline(always)]
-    pub fn dvec3(&self) -> glam::DVec3 {
-        glam::DVec3::from_array(self.xs)
-    }
 }
 
 #[cfg(test)]

@@ -1,6 +1,6 @@
 //! Per-datapath statistics, named: operations, wraps, saturations, invalid inputs, and the
 //! range of the values each datapath had to hold, read from this thread's raw
-//! [`super::counters`].
+//! counters (`arith::counters`).
 //!
 //! A render reads the counters with [`take_all`] (this thread and every rayon worker) or,
 //! per task, with [`take`] and [`DatapathStats::merge`]. Merging is sums and min/max, so
@@ -127,11 +127,6 @@ fn collect(table: &[Counter]) -> DatapathStats {
 /// This thread's counters, which are then reset.
 pub fn take() -> DatapathStats {
     collect(&this_thread(true))
-}
-
-/// This thread's counters, left as they are.
-pub fn snapshot() -> DatapathStats {
-    collect(&this_thread(false))
 }
 
 /// Resets this thread's counters.

@@ -52,11 +52,6 @@ impl<R: Real> V3<R> {
     pub fn scale(self, k: R) -> Self {
         Self::new(self.x * k, self.y * k, self.z * k)
     }
-    /// Components as floats.
-    #[inline(always)]
-    pub fn to_dvec3(self) -> DVec3 {
-        DVec3::new(self.x.to_f64(), self.y.to_f64(), self.z.to_f64())
-    }
 }
 
 impl From<DVec3> for V3<f64> {

@@ -16,6 +16,22 @@ pub enum Envelope {
     Tight,
 }
 
+/// A `--model`-like argument: one of the models by name (the help lists them).
+pub fn model_parser() -> impl clap::builder::TypedValueParser<Value = Model> {
+    use clap::builder::TypedValueParser;
+    clap::builder::PossibleValuesParser::new(Model::ALL.map(Model::name))
+        .map(|s: String| Model::from_name(&s).expect("a possible value"))
+}
+
+/// `--cost-metric`: one of the cost map's counters by name.
+pub fn cost_metric_parser()
+-> impl clap::builder::TypedValueParser<Value = convpipe::frame::heat::CostMetric> {
+    use clap::builder::TypedValueParser;
+    use convpipe::frame::heat::CostMetric;
+    clap::builder::PossibleValuesParser::new(CostMetric::ALL.map(CostMetric::name))
+        .map(|s: String| CostMetric::from_name(&s).expect("a possible value"))
+}
+
 /// Options of the models, shared by `render` and `compare`.
 #[derive(clap::Args, Debug)]
 pub struct ModelArgs {

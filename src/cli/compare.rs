@@ -12,10 +12,10 @@ pub struct Args {
     /// The scene file.
     pub scene: PathBuf,
     /// The first model (the one judged).
-    #[arg(long, value_enum)]
+    #[arg(long, value_parser = super::args::model_parser())]
     pub a: Model,
     /// The second model (the judge).
-    #[arg(long, value_enum)]
+    #[arg(long, value_parser = super::args::model_parser())]
     pub b: Model,
     /// Write the metrics, with both renders' stats, as JSON.
     #[arg(long)]

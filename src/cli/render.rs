@@ -13,7 +13,7 @@ pub struct Args {
     /// The scene file.
     pub scene: PathBuf,
     /// Which renderer.
-    #[arg(long, value_enum, default_value_t = Model::Golden)]
+    #[arg(long, value_parser = super::args::model_parser(), default_value = "golden")]
     pub model: Model,
     /// Shaded image (PNG); default `<scene stem>.png` in the current directory.
     #[arg(short = 'o', long = "output")]
@@ -28,7 +28,7 @@ pub struct Args {
     #[arg(long)]
     pub cost: Option<PathBuf>,
     /// Which counter the cost map shows.
-    #[arg(long, value_enum, default_value_t = CostMetric::Total)]
+    #[arg(long, value_parser = super::args::cost_metric_parser(), default_value = "total")]
     pub cost_metric: CostMetric,
     #[command(flatten)]
     pub size: SizeArgs,

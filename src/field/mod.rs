@@ -217,7 +217,7 @@ impl Primitive {
     }
 
     /// The primitive's field `f_i = w · F`. Point, arc, plane and triangle fold `w` into their
-    /// closed forms' constants (see [`point::Point::field`]): their unit fields and
+    /// closed forms' constants (see `point::Point::field`): their unit fields and
     /// derivatives underflow a fixed-point field datapath on stiff primitives.
     #[inline]
     pub fn field<R: Real>(&self, p: V3<R>) -> R {

@@ -33,7 +33,7 @@ pub fn ramp(x: f64) -> [u8; 3] {
 }
 
 /// Which per-pixel counter a cost map shows.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum CostMetric {
     /// Quadtree tiles visited over the pixel.
@@ -48,6 +48,29 @@ pub enum CostMetric {
 }
 
 impl CostMetric {
+    /// Every metric, in the order help texts list them.
+    pub const ALL: [CostMetric; 4] = [
+        CostMetric::Tiles,
+        CostMetric::Tests,
+        CostMetric::FieldEvals,
+        CostMetric::Total,
+    ];
+
+    /// The name on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            CostMetric::Tiles => "tiles",
+            CostMetric::Tests => "tests",
+            CostMetric::FieldEvals => "field-evals",
+            CostMetric::Total => "total",
+        }
+    }
+
+    /// The metric of a name.
+    pub fn from_name(s: &str) -> Option<CostMetric> {
+        CostMetric::ALL.into_iter().find(|m| m.name() == s)
+    }
+
     /// The metric's value at a pixel.
     pub fn of(self, p: &Pixel) -> u64 {
         let c = p.cost;

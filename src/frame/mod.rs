@@ -1,7 +1,6 @@
 //! The framebuffer every renderer fills, and its writers (PNG, PFM, heat maps).
 
 pub mod ascii;
-pub mod expect;
 pub mod heat;
 pub mod pfm;
 pub mod png;
@@ -82,21 +81,6 @@ pub fn preflight(width: u32, height: u32, frames: u64) -> Result<(), String> {
 }
 
 impl Frame {
-    /// A frame of misses, or an error when the memory cannot be allocated.
-    pub fn try_new(width: u32, height: u32, background: [f64; 3]) -> Result<Self, String> {
-        let n = width as usize * height as usize;
-        let mut pixels = Vec::new();
-        pixels
-            .try_reserve_exact(n)
-            .map_err(|_| format!("{width} x {height}: cannot allocate the frame ({n} pixels)"))?;
-        pixels.resize(n, Pixel::miss(background));
-        Ok(Self {
-            width,
-            height,
-            pixels,
-        })
-    }
-
     /// A frame of misses.
     pub fn new(width: u32, height: u32, background: [f64; 3]) -> Self {
         Self {

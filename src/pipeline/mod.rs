@@ -1,6 +1,6 @@
 //! The pipeline's vocabulary, shared by every model (golden, bit-accurate, timing) and
 //! every application: the algorithm's parameters ([`params`]), the units and links by
-//! their contract names ([`unit`]), the quadtree's geometry ([`quadtree`]) and the work
+//! their contract names ([`unit`](mod@unit)), the quadtree's geometry ([`quadtree`]) and the work
 //! record the timing model replays ([`work`]).
 //!
 //! It sits between the scene and the units: the units, the traversal and the models all

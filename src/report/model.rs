@@ -7,7 +7,7 @@ use crate::scene::Scene;
 use crate::{golden, pipeline, reference};
 
 /// A renderer of convolution surfaces.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, clap::ValueEnum, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Model {
     /// The five units in `f64` over the quadtree and depth trees.
@@ -29,6 +29,11 @@ impl Model {
             Model::Reference => "reference",
             Model::Hw => "hw",
         }
+    }
+
+    /// The model of a name.
+    pub fn from_name(s: &str) -> Option<Model> {
+        Model::ALL.into_iter().find(|m| m.name() == s)
     }
 
     /// Render `scene` at its image size; a model may refuse a scene it cannot set up.

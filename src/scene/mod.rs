@@ -1,4 +1,4 @@
-//! Scenes: the TOML file format ([`file`]), its validation with field paths in errors, and
+//! Scenes: the TOML file format ([`file`](mod@file)), its validation with field paths in errors, and
 //! the validated model every other module reads.
 
 pub mod file;

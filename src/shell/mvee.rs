@@ -57,16 +57,6 @@ impl Ellipsoid {
             .sum()
     }
 
-    /// Half-extent of the axis-aligned bounding box along each world axis.
-    pub fn half_extent(&self) -> DVec3 {
-        let mut e = DVec3::ZERO;
-        for k in 0..3 {
-            let a = self.axes[k] * self.radii[k];
-            e += a * a;
-        }
-        DVec3::new(e.x.sqrt(), e.y.sqrt(), e.z.sqrt())
-    }
-
     /// `sup_λ φ(λ)` of the S-lemma (module doc): `>= 0` iff `B(v, d) ⊆ self`.
     pub fn ball_certificate(&self, v: DVec3, d: f64) -> f64 {
         let q = v - self.center;

@@ -378,11 +378,6 @@ impl<'w> Machine<'w> {
         self.vcd = Some(VcdRecorder::new(window, self.probe_names()));
     }
 
-    /// The waveform recorder, after a run.
-    pub fn take_vcd(&mut self) -> Option<VcdRecorder> {
-        self.vcd.take()
-    }
-
     fn probe_names(&self) -> Vec<(String, Probe)> {
         let mut v = Vec::new();
         for &k in &self.units {

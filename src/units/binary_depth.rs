@@ -503,6 +503,9 @@ mod tests {
         (levels - differ, lo >> differ)
     }
 
+    /// A random case: nodes, tree, levels, leaf range, envelope test, block floating point.
+    type Case = (Vec<Coefs<f64>>, Tree, u32, (u64, u64), EnvelopeTest, bool);
+
     /// A random free form: a base mostly negative at the centre (so many columns miss
     /// the shell) and up to `max_perts` perturbations, nested at random; its query over a
     /// random leaf range (reversed, i.e. empty, when `empty`), alternating the envelope
@@ -511,7 +514,7 @@ mod tests {
         r: &mut impl FnMut() -> u64,
         i: usize,
         (max_levels, max_perts, empty): (u64, usize, bool),
-    ) -> (Vec<Coefs<f64>>, Tree, u32, (u64, u64), EnvelopeTest, bool) {
+    ) -> Case {
         let perts = if max_perts == 0 {
             0
         } else {

@@ -1,9 +1,8 @@
 //! Image-level expectations in the manner of fidget: a small render is compared with a
 //! committed text file, and a failure prints both coverage maps and where they differ.
 //!
-//! It lives in the library, not under `tests/`, so that every test crate (reference,
-//! golden, hardware models) checks frames with the same harness:
-//! `check(dir, name, &frame, &Tolerance::default())`. With `CONVPIPE_BLESS=1` in the
+//! A test crate includes it (`#[path = "common/expect.rs"] mod expect;`) and checks frames
+//! with `check(dir, name, &frame, &Tolerance::default())`. With `CONVPIPE_BLESS=1` in the
 //! environment `check` rewrites the file instead of comparing.
 //!
 //! The file (`NAME.txt`, text, reviewable in a diff):
@@ -17,7 +16,7 @@
 //! i j t nx ny nz rrggbb   (one line per hit pixel: depth, normal, 8-bit sRGB colour)
 //! ```
 
-use super::{Frame, ascii, srgb};
+use convpipe::frame::{Frame, ascii, srgb};
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -286,7 +285,8 @@ pub fn check(dir: &Path, name: &str, frame: &Frame, tol: &Tolerance) -> Result<(
     }
     let path = dir.join(format!("{name}.txt"));
     if blessing() {
-        return crate::io::write_bytes(&path, to_text(frame).as_bytes()).map_err(|e| e.to_string());
+        return convpipe::io::write_bytes(&path, to_text(frame).as_bytes())
+            .map_err(|e| e.to_string());
     }
     match std::fs::read_to_string(&path) {
         Ok(text) => compare_text(name, &text, frame, tol),
