@@ -74,6 +74,7 @@ impl Counters {
         extra.insert("refinements".into(), self.root.refinements);
         extra.insert("bisections".into(), self.root.bisections);
         extra.insert("bound_skips".into(), self.root.bound_skips);
+        extra.insert("run_skips".into(), self.root.run_skips);
         extra.insert("pixels_reached".into(), self.pixels_reached);
         extra.insert("spans".into(), self.spans);
         extra.insert("extent_culls".into(), self.extent_culls);

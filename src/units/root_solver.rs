@@ -64,6 +64,9 @@ pub struct RootWork {
     pub bisections: u64,
     /// Pieces skipped because the primitives' field bounds sum below `T`.
     pub bound_skips: u64,
+    /// Runs of pieces skipped at once because the primitives' field bounds over the
+    /// run's stretch of the ray sum below `T` (their pieces are not examined).
+    pub run_skips: u64,
     /// Rays whose refinement budget ran out.
     pub refine_budget_hits: u64,
     /// Near-tangent pieces decided by the exact field (a hit kept or refused).
@@ -84,6 +87,7 @@ impl RootWork {
         self.refinements += o.refinements;
         self.bisections += o.bisections;
         self.bound_skips += o.bound_skips;
+        self.run_skips += o.run_skips;
         self.refine_budget_hits += o.refine_budget_hits;
         self.tangent_roots += o.tangent_roots;
         self.root_checks_failed += o.root_checks_failed;
@@ -136,6 +140,8 @@ pub struct Scratch<R> {
     last: Vec<Option<(R, R, R)>>,
     /// The sweep over the pieces ([`Sweep`]).
     sweep: Sweep,
+    /// Runs of pieces still to visit, by breakpoint index, the front one last.
+    runs: Vec<(u32, u32)>,
 }
 
 impl<R> Scratch<R> {
@@ -148,6 +154,7 @@ impl<R> Scratch<R> {
             formed: Vec::new(),
             last: Vec::new(),
             sweep: Sweep::default(),
+            runs: Vec::new(),
         }
     }
 }
@@ -162,6 +169,10 @@ thread_local! {
 /// Below this many spans the pieces' active spans are found by testing every span on
 /// every piece; from it on by [`Sweep`] (the same spans in the same order).
 const SWEEP_MIN: usize = 8;
+
+/// The fewest pieces a run the root solver tries to skip at once has (shorter runs go
+/// piece by piece).
+const RUN_MIN: u32 = 4;
 
 /// The spans active on each piece of a ray with many spans, without testing every span
 /// on every piece: a span is active on the pieces from the breakpoint of its entry to
@@ -543,31 +554,52 @@ impl<'a> RootSolver<'a> {
         };
         let mut hit = None;
         let sweep = spans.len() >= SWEEP_MIN && scratch.sweep.start(spans, &breaks);
-        for (j, w) in breaks.windows(2).enumerate() {
-            let (a, b) = (w[0], w[1]);
-            if sweep {
-                // Spans entering before `b` and leaving after `a`: the test below.
-                scratch.sweep.piece(j as u32, &mut ctx.active);
-            }
-            if !(b > a) {
+        // The pieces front to back, a run of them at a time: with the adaptive check, a run
+        // of at least RUN_MIN pieces whose primitives' field bounds on the run's whole
+        // stretch of the ray stay below `T` is skipped at once (each of its pieces would
+        // be skipped by its own, tighter, bound), and a run that cannot be skipped is
+        // halved, front half first.
+        let runs = &mut scratch.runs;
+        runs.clear();
+        runs.push((0, breaks.len().saturating_sub(1) as u32));
+        'runs: while let Some((j0, j1)) = runs.pop() {
+            if self.opts.adaptive && j1 - j0 >= RUN_MIN {
+                let (a, b) = (breaks[j0 as usize], breaks[j1 as usize]);
+                if ctx.run_bound(a, b) < tt {
+                    ctx.work.run_skips += 1;
+                    continue;
+                }
+                let m = j0 + (j1 - j0) / 2;
+                runs.push((m, j1));
+                runs.push((j0, m));
                 continue;
             }
-            if !sweep {
-                ctx.active.clear();
-                for (k, s) in spans.iter().enumerate() {
-                    if !(s.ta > a) && !(s.tb < b) {
-                        ctx.active.push(k as u32);
+            for j in j0..j1 {
+                let (a, b) = (breaks[j as usize], breaks[j as usize + 1]);
+                if sweep {
+                    // Spans entering before `b` and leaving after `a`: the test below.
+                    scratch.sweep.piece(j, &mut ctx.active);
+                }
+                if !(b > a) {
+                    continue;
+                }
+                if !sweep {
+                    ctx.active.clear();
+                    for (k, s) in spans.iter().enumerate() {
+                        if !(s.ta > a) && !(s.tb < b) {
+                            ctx.active.push(k as u32);
+                        }
                     }
                 }
-            }
-            if ctx.active.is_empty() {
-                continue;
-            }
-            ctx.work.pieces += 1;
-            let found = ctx.piece(a, b, End::Cubic(b), End::Cubic(b), 0);
-            if found.is_some() {
-                hit = found;
-                break;
+                if ctx.active.is_empty() {
+                    continue;
+                }
+                ctx.work.pieces += 1;
+                let found = ctx.piece(a, b, End::Cubic(b), End::Cubic(b), 0);
+                if found.is_some() {
+                    hit = found;
+                    break 'runs;
+                }
             }
         }
         scratch.active = ctx.active;
@@ -604,6 +636,27 @@ struct RayCtx<'s, 'r, R> {
 }
 
 impl<R: Real> RayCtx<'_, '_, R> {
+    /// An upper bound of the field on the stretch `[a, b]` of the ray: the sum of the
+    /// field bounds on that stretch of the primitives whose spans overlap it, formed until
+    /// it reaches `T`.
+    fn run_bound(&mut self, a: R, b: R) -> R {
+        let half = (b - a).shr(1);
+        let ray = self.ray;
+        let mid = ray.origin + ray.dir * (a + half);
+        let (xa, xb) = (ray.origin + ray.dir * a, ray.origin + ray.dir * b);
+        let mut upper = a.zero_like();
+        for s in self.spans {
+            if upper >= self.tt {
+                break;
+            }
+            if s.ta < b && s.tb > a {
+                let bound = &self.solver.bounds[s.prim as usize];
+                upper += bound.upper_on(xa, xb, mid, half);
+            }
+        }
+        upper
+    }
+
     /// Exact (clamped) sum of the active primitives' field and `df/dt` at `t`.
     fn exact(&mut self, t: R) -> (R, R) {
         let zero = t.zero_like();
