@@ -10,9 +10,18 @@ pub fn render(scene: &Scene, opts: &Options) -> Result<(Frame, RenderStats), cra
     let start = std::time::Instant::now();
     let shells = scene.shells();
     let setup = Setup::new(scene, &shells)?;
+    let (frame, mut stats) = render_prepared(scene, &setup, opts);
+    stats.wall_ms = start.elapsed().as_secs_f64() * 1e3;
+    Ok((frame, stats))
+}
+
+/// [`render`] with the scene's shells already projected into the root box (`setup`), so
+/// that models rendering one scene build its shells once.
+pub fn render_prepared(scene: &Scene, setup: &Setup, opts: &Options) -> (Frame, RenderStats) {
+    let start = std::time::Instant::now();
     let t = Traversal::new(
         scene,
-        &setup,
+        setup,
         opts,
         Datapaths {
             coef: 0.0f64,
@@ -22,7 +31,7 @@ pub fn render(scene: &Scene, opts: &Options) -> Result<(Frame, RenderStats), cra
     );
     let (frame, counters) = t.render();
     let ms = start.elapsed().as_secs_f64() * 1e3;
-    Ok((frame, counters.to_stats("golden", ms)))
+    (frame, counters.to_stats("golden", ms))
 }
 
 #[cfg(test)]

@@ -83,15 +83,30 @@ pub fn render(
     record: bool,
 ) -> Result<HwRender, crate::Error> {
     let start = std::time::Instant::now();
-    let dp = datapaths(cfg, cfg_source)?;
     let shells = scene.shells();
     let setup = Setup::new(scene, &shells)?;
+    let mut r = render_prepared(scene, (&shells, &setup), cfg, cfg_source, record)?;
+    r.stats.wall_ms = start.elapsed().as_secs_f64() * 1e3;
+    Ok(r)
+}
+
+/// [`render`] with the scene's shells built and projected into the root box already, so
+/// that models rendering one scene build its shells once.
+pub fn render_prepared(
+    scene: &Scene,
+    (shells, setup): (&[Shell], &Setup),
+    cfg: &HwConfig,
+    cfg_source: &Path,
+    record: bool,
+) -> Result<HwRender, crate::Error> {
+    let start = std::time::Instant::now();
+    let dp = datapaths(cfg, cfg_source)?;
     let opts = cfg.options();
     // This thread's counters before the render are put back afterwards: the render's
     // blocks bring their counts here (see `Traversal::render_recorded`), so `take` holds
     // this render's work and nothing of renders sharing the rayon pool.
     let outer = stats::take_tally();
-    let t = Traversal::new(scene, &setup, &opts, dp);
+    let t = Traversal::new(scene, setup, &opts, dp);
     let (frame, counters, work) = if record {
         let (frame, counters, work) = t.render_recorded();
         (frame, counters, Some(work))
@@ -107,6 +122,6 @@ pub fn render(
         stats: counters.to_stats("hw", ms),
         datapaths,
         work,
-        units: instantiated_units(scene, &shells),
+        units: instantiated_units(scene, shells),
     })
 }

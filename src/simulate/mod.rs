@@ -46,24 +46,23 @@ pub struct Simulation {
     pub wall_ms: f64,
 }
 
-/// Run the three models.
-pub fn simulate(
-    scene: &Scene,
+/// What the timing model's replay of the bit-accurate model's work gives: the run, its
+/// configuration, the waveform if asked, and its host and CPU times in ms.
+type Timed = (
+    crate::timing::Run,
+    crate::timing::TimingConfig,
+    Option<crate::timing::vcd::VcdRecorder>,
+    f64,
+    f64,
+);
+
+/// Replays the recorded work of `hwr` on the timing model, timing its host and CPU time.
+fn run_timing(
+    hwr: &hw::HwRender,
     cfg: &HwConfig,
     cfg_source: &Path,
     opts: &SimulateOptions,
-) -> Result<Simulation, crate::Error> {
-    let start = std::time::Instant::now();
-    let phase = |p: &str| {
-        if let Some(f) = opts.progress {
-            f(p)
-        }
-    };
-    phase("golden model");
-    let (golden, golden_stats) = crate::golden::render(scene, &cfg.options())?;
-    phase("bit-accurate model");
-    let hwr = hw::render(scene, cfg, cfg_source, true)?;
-    phase("timing model");
+) -> Result<Timed, crate::Error> {
     let t0 = std::time::Instant::now();
     let cpu0 = crate::timing::thread_cpu();
     let work = hwr.work.as_ref().expect("recorded");
@@ -83,6 +82,38 @@ pub fn simulate(
         (Some(a), Some(b)) => (b - a).as_secs_f64() * 1e3,
         _ => 0.0,
     };
+    Ok((run, tcfg, vcd, timing_ms, timing_cpu_ms))
+}
+
+/// Run the three models.
+pub fn simulate(
+    scene: &Scene,
+    cfg: &HwConfig,
+    cfg_source: &Path,
+    opts: &SimulateOptions,
+) -> Result<Simulation, crate::Error> {
+    let start = std::time::Instant::now();
+    let phase = |p: &str| {
+        if let Some(f) = opts.progress {
+            f(p)
+        }
+    };
+    // One set of shells for both models. The golden model needs nothing of the other
+    // two, so it runs beside the bit-accurate model and the timing model that replays
+    // the latter's work; each render brings its own counters home (see
+    // `hw::render_prepared`), so the bits do not depend on which core ran what.
+    let shells = scene.shells();
+    let setup = crate::traversal::Setup::new(scene, &shells)?;
+    phase("golden, bit-accurate and timing models");
+    let ((golden, golden_stats), hw_and_timing) = rayon::join(
+        || crate::golden::render_prepared(scene, &setup, &cfg.options()),
+        || -> Result<_, crate::Error> {
+            let hwr = hw::render_prepared(scene, (&shells, &setup), cfg, cfg_source, true)?;
+            let timed = run_timing(&hwr, cfg, cfg_source, opts)?;
+            Ok((hwr, timed))
+        },
+    );
+    let (hwr, (run, tcfg, vcd, timing_ms, timing_cpu_ms)) = hw_and_timing?;
     let pixels = scene.image.width as u64 * scene.image.height as u64;
     let mut timing = TimingReport::new(&run, &tcfg, pixels);
     timing.sim_cycles_per_s = run.cycles as f64 / (timing_ms / 1e3).max(1e-9);
