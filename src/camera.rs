@@ -13,6 +13,8 @@ use glam::{DMat4, DVec3, DVec4};
 /// A ray with a unit direction and the `t` range between the near and far planes.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Ray {
+    /// Where the ray starts: the eye (perspective) or the pixel's point on the eye plane
+    /// (orthographic).
     pub origin: DVec3,
     /// Unit length.
     pub dir: DVec3,
@@ -33,18 +35,28 @@ impl Ray {
 /// A camera for one image size.
 #[derive(Clone, Debug)]
 pub struct Camera {
+    /// Perspective or orthographic (the scene file's `camera.projection`).
     pub projection: Projection,
+    /// The eye position, scene units (`camera.eye`).
     pub eye: DVec3,
+    /// Unit view direction, `normalize(target − eye)`; depth is measured along it.
     pub forward: DVec3,
+    /// Unit screen-right direction, `normalize(forward × up)`.
     pub right: DVec3,
+    /// Unit screen-up direction, `right × forward` (the file's `up` made perpendicular).
     pub up: DVec3,
     /// Half-extent of the view at unit depth (perspective) or in scene units
     /// (orthographic), horizontally and vertically: `tx = ty · W/H`.
     pub tx: f64,
+    /// Vertical half-extent: `tan(fov_y/2)` (perspective) or `half_height` (orthographic).
     pub ty: f64,
+    /// Depth of the near plane along `forward`, scene units (`camera.near`).
     pub near: f64,
+    /// Depth of the far plane along `forward`, scene units (`camera.far`).
     pub far: f64,
+    /// Image width, pixels.
     pub width: u32,
+    /// Image height, pixels.
     pub height: u32,
 }
 

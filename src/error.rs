@@ -18,7 +18,9 @@ pub enum Error {
     /// Reading or writing a file failed.
     #[error("{}: {source}", file.display())]
     Io {
+        /// The file that could not be read or written.
         file: PathBuf,
+        /// The operating system's error.
         #[source]
         source: std::io::Error,
     },

@@ -49,11 +49,15 @@ pub const HW_DEPTH_P99_LSB16_TOL: f64 = 1.0;
 pub struct Options {
     /// The directory whose `*.toml` files are the suite (in name order).
     pub scenes_dir: PathBuf,
-    /// The hardware configuration, and the file it came from (for messages).
+    /// The hardware configuration the bit-accurate model runs (its algorithm parameters
+    /// also drive the golden model).
     pub hw: HwConfig,
+    /// The file `hw` came from (`--hw`), named in messages and in the report.
     pub hw_source: PathBuf,
-    /// Override every scene's image width and height.
+    /// Override every scene's image width (`--width`, `1 ..= 65536`).
     pub width: Option<u32>,
+    /// Override every scene's image height (`--height`, `1 ..= 65536`); with the width at
+    /// most 2^28 pixels, like `[image]`.
     pub height: Option<u32>,
     /// The judge's sampling.
     pub reference: reference::Options,
@@ -64,16 +68,22 @@ pub struct Options {
 /// Host time of each model on one scene, milliseconds.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
 pub struct WallMs {
+    /// The reference (the judge).
     pub reference: f64,
+    /// The golden (f64) model.
     pub golden: f64,
+    /// The bit-accurate model.
     pub hw: f64,
 }
 
 /// The measurements of one scene that ran to the end.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct Measured {
+    /// Image width rendered, pixels (after any override).
     pub width: u32,
+    /// Image height rendered, pixels (after any override).
     pub height: u32,
+    /// Primitives in the scene.
     pub primitives: usize,
     /// Golden judged by the reference.
     pub golden_vs_reference: Comparison,
@@ -86,6 +96,7 @@ pub struct Measured {
     /// Fix counters (`extra` minus [`WORK_COUNTERS`]) of golden and hw, `(golden, hw)`,
     /// only those nonzero in either.
     pub fixes: BTreeMap<String, (u64, u64)>,
+    /// Host time of each model (not judged; speed belongs to benchmarks).
     pub wall_ms: WallMs,
 }
 
@@ -147,14 +158,18 @@ pub struct Row {
     pub file: String,
     /// The scene's `name` (the file stem when it did not load).
     pub name: String,
+    /// Measurements, or why there are none.
     pub outcome: Outcome,
 }
 
 /// The whole suite's results.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct Suite {
+    /// The directory the scenes came from ([`Options::scenes_dir`]).
     pub scenes_dir: PathBuf,
+    /// The hardware configuration's file ([`Options::hw_source`]).
     pub hw_source: PathBuf,
+    /// One row per scene file, in name order.
     pub rows: Vec<Row>,
 }
 

@@ -7,8 +7,11 @@ use std::ops::{Add, Mul, Neg, Sub};
 /// A 3-vector whose components are datapath numbers.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct V3<R> {
+    /// The x component.
     pub x: R,
+    /// The y component.
     pub y: R,
+    /// The z component.
     pub z: R,
 }
 

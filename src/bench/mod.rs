@@ -67,10 +67,14 @@ impl std::str::FromStr for Method {
 /// Work one method did on one frame; sums over rows in any order (deterministic).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Work {
+    /// Shell tests: one per shell per ray (`rays-bv`), or per tile or depth cell
+    /// (`subdivision`: envelope tests plus screen-extent rejections); see the module doc.
     pub shell_tests: u64,
     /// Of `shell_tests`, those of the per-pixel depth search (`subdivision` only).
     pub depth_tests: u64,
+    /// One primitive's field at one point, spent finding the hit (normals not counted).
     pub field_evals: u64,
+    /// Pixels whose ray found the surface.
     pub pixels_hit: u64,
 }
 
@@ -119,41 +123,56 @@ pub(crate) fn shade_hit(
 /// Parameters of the three methods and of the judge.
 #[derive(Clone, Debug, Default)]
 pub struct Options {
+    /// The fixed-step march's step size and step budget.
     pub march: march::Options,
     /// Subdivision's options; `rays-bv` shares its root solver options.
     pub golden: pipeline::Options,
+    /// The judge's sampling density and budget.
     pub reference: reference::Options,
 }
 
 /// One row of the table (and of the JSON `methods` list).
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct MethodResult {
+    /// Which method this row measures.
     pub method: Method,
+    /// [`Work::shell_tests`] of the method's frame.
     pub shell_tests: u64,
     /// Of `shell_tests`, those of the per-pixel depth search (`subdivision` only): the
     /// rest are tests of whole tiles.
     pub depth_tests: u64,
+    /// [`Work::field_evals`] of the method's frame.
     pub field_evals: u64,
+    /// Host wall time of the render, milliseconds (shells built beforehand, not included).
     pub wall_ms: f64,
-    /// Against the reference.
+    /// Against the reference: the fraction of all pixels exactly one of the two hit.
     pub coverage_mismatch_frac: f64,
-    /// Against the reference, over the pixels both hit; scene units.
+    /// Against the reference, over the pixels both hit: the 99th percentile of
+    /// `|t − t_ref|`, scene units.
     pub depth_p99_abs: f64,
+    /// Pixels whose ray found the surface.
     pub pixels_hit: u64,
 }
 
 /// The whole comparison on one scene.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct Report {
+    /// The scene's name.
     pub scene: String,
+    /// Image width, pixels.
     pub width: u32,
+    /// Image height, pixels.
     pub height: u32,
+    /// Primitives in the scene.
     pub primitives: usize,
+    /// Shells of the scene ([`Scene::shells`]): the explicit ones, then one automatic shell
+    /// per other primitive with a non-empty support.
     pub shells: usize,
     /// Building the automatic shells (once, before the methods run).
     pub shells_ms: f64,
     /// The reference render (the judge).
     pub reference_ms: f64,
+    /// One row per method, in the order asked for.
     pub methods: Vec<MethodResult>,
 }
 

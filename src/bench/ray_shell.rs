@@ -10,8 +10,11 @@ use glam::DVec3;
 /// `a t² + b t + c`: a quadric along a ray.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Quadratic {
+    /// Coefficient of `t²`.
     pub a: f64,
+    /// Coefficient of `t`.
     pub b: f64,
+    /// Constant term: the quadric's value at the ray's origin.
     pub c: f64,
 }
 

@@ -20,7 +20,10 @@ use std::cmp::Ordering;
 /// The error a frontier ranks by.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ErrorKey {
+    /// 99th-percentile depth error against golden over the pixels both hit, scene units;
+    /// infinite when it cannot be measured (see the module text). Ranked first.
     pub depth_p99_abs: f64,
+    /// Fraction of the pixels exactly one of the point and golden hit; breaks ties.
     pub coverage_mismatch_frac: f64,
 }
 

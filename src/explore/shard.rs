@@ -11,7 +11,10 @@ use std::path::Path;
 /// One part of a sweep; `index` counts from 0.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Shard {
+    /// Which part, from 0 (`K − 1` of `--shard K/N`): this part runs the points `i` with
+    /// `i mod count == index`.
     pub index: usize,
+    /// How many parts the sweep is split into (`N`), at least 1.
     pub count: usize,
 }
 

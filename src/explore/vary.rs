@@ -19,6 +19,8 @@ pub const MAX_VALUES: usize = 100_000;
 pub struct Vary {
     /// TOML path, e.g. `formats.coefficient.frac`.
     pub key: String,
+    /// The values the key takes, in sweep order: `LO..HI[:STEP]` expanded (at most
+    /// [`MAX_VALUES`]), or the list as given.
     pub values: Vec<Value>,
 }
 
@@ -244,6 +246,7 @@ fn without_position(e: Error) -> Error {
 /// The cross product of several `--vary`: the last key changes fastest.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Grid {
+    /// The varied keys in command-line order; the last changes fastest.
     pub varies: Vec<Vary>,
 }
 

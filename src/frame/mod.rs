@@ -53,7 +53,9 @@ impl Pixel {
 /// A rendered image with depth, normals and cost, row 0 at the top.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Frame {
+    /// Image width, pixels.
     pub width: u32,
+    /// Image height, pixels.
     pub height: u32,
     /// Row-major, `width * height`.
     pub pixels: Vec<Pixel>,

@@ -10,7 +10,9 @@ use std::path::Path;
 /// A decoded one-channel float map, rows top to bottom like [`Frame`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct FloatMap {
+    /// Columns, pixels.
     pub width: u32,
+    /// Rows, pixels.
     pub height: u32,
     /// Row-major, top row first.
     pub data: Vec<f32>,

@@ -65,10 +65,13 @@ impl std::fmt::Display for Model {
 /// Each model's own options; a model reads only its field.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ModelOptions {
+    /// The golden (f64) model's algorithm parameters.
     pub golden: pipeline::Options,
+    /// The reference's sampling density and budget.
     pub reference: reference::Options,
-    /// The hardware model's configuration and the file it came from.
+    /// The hardware model's configuration (formats, algorithm parameters).
     pub hw: crate::hw::HwConfig,
+    /// The file `hw` came from, named in messages; `hw_model/default.toml` by default.
     pub hw_source: std::path::PathBuf,
 }
 

@@ -71,8 +71,11 @@ pub struct SceneFile {
     /// Fraction of `T` a blend of a few automatic shells may lose together.
     #[serde(default = "default_blend_loss")]
     pub blend_loss: f64,
+    /// `[camera]` (required): the view the image is rendered from.
     pub camera: CameraFile,
+    /// `[image]` (required): image size and background.
     pub image: ImageFile,
+    /// `[light]` (optional): the directional light and ambient term of the shading.
     #[serde(default)]
     pub light: LightFile,
     /// `[[primitive]]` tables, in file order (their index is the one shells name).
@@ -87,8 +90,10 @@ pub struct SceneFile {
 #[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
 #[serde(rename_all = "lowercase")]
 pub enum ProjectionFile {
+    /// Rays leave the eye through the pixel centres (`fov_y_deg` sets the view).
     #[default]
     Perspective,
+    /// Parallel rays along the view direction (`half_height` sets the view).
     Orthographic,
 }
 
@@ -100,17 +105,24 @@ fn default_up() -> [f64; 3] {
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CameraFile {
+    /// `projection`; defaults to perspective.
     #[serde(default)]
     pub projection: ProjectionFile,
+    /// `eye`: where the view looks from, scene units.
     pub eye: [f64; 3],
+    /// `target`: the point the view looks at; must differ from `eye`.
     pub target: [f64; 3],
+    /// `up`: which way is up on screen; defaults to `[0, 1, 0]`, must be non-zero and not
+    /// parallel to `target − eye`.
     #[serde(default = "default_up")]
     pub up: [f64; 3],
     /// Required for perspective; derived from `half_height` otherwise.
     pub fov_y_deg: Option<f64>,
     /// Required for orthographic; derived from `fov_y_deg` otherwise.
     pub half_height: Option<f64>,
+    /// `near`: start of the depth range along the view direction, `0 < near < far`.
     pub near: f64,
+    /// `far`: end of the depth range along the view direction.
     pub far: f64,
 }
 
@@ -125,8 +137,12 @@ fn default_background() -> [f64; 3] {
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ImageFile {
+    /// `width` in pixels, `1 ..= 65536` (any size, not only powers of two).
     pub width: i64,
+    /// `height` in pixels, `1 ..= 65536`; `width · height ≤ 2^28`.
     pub height: i64,
+    /// `background`: linear RGB, each in `[0, 1]`, of pixels whose ray misses the surface;
+    /// defaults to [`DEFAULT_BACKGROUND`].
     #[serde(default = "default_background")]
     pub background: [f64; 3],
 }
@@ -148,8 +164,12 @@ fn default_ambient() -> f64 {
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct LightFile {
+    /// `direction`: towards the light, non-zero (normalised on load); defaults to
+    /// [`DEFAULT_LIGHT_DIRECTION`].
     #[serde(default = "default_light_direction")]
     pub direction: [f64; 3],
+    /// `ambient`: the ambient term of the shading, in `[0, 1]`; defaults to
+    /// [`DEFAULT_AMBIENT`].
     #[serde(default = "default_ambient")]
     pub ambient: f64,
 }
@@ -189,12 +209,14 @@ pub struct PrimitiveFile {
     /// `B`.
     #[serde(default = "default_roundness")]
     pub roundness: f64,
+    /// `color`: linear RGB, each in `[0, 1]`; defaults to [`DEFAULT_COLOR`].
     #[serde(default = "default_color")]
     pub color: [f64; 3],
     /// Point, arc.
     pub center: Option<[f64; 3]>,
-    /// Segment ends.
+    /// Segment: the first end.
     pub a: Option<[f64; 3]>,
+    /// Segment: the second end (`a = b` makes a point).
     pub b: Option<[f64; 3]>,
     /// Arc, plane.
     pub normal: Option<[f64; 3]>,
@@ -213,8 +235,13 @@ pub struct PrimitiveFile {
 #[serde(deny_unknown_fields)]
 pub struct ShellFile {
     /// Signed so that `-1` gets a range message.
+    /// Indices of the primitives this shell bounds (their position in the file, from 0):
+    /// non-empty, in range, each primitive in at most one shell.
     pub primitives: Vec<i64>,
+    /// `base`: the base quadric of the free form (docs/algorithm.md §2).
     pub base: QuadricFile,
+    /// `perturbations`: quadrics `Q_k` added as `Q_k²` where `Q_k > 0`; at most 64 (the
+    /// perturbation max unit's live mask is one machine word).
     #[serde(default)]
     pub perturbations: Vec<QuadricFile>,
 }
@@ -224,9 +251,13 @@ pub struct ShellFile {
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct QuadricFile {
+    /// `"ellipsoid"` or `"quadric"`.
     pub kind: String,
+    /// Ellipsoid: its centre.
     pub center: Option<[f64; 3]>,
+    /// Ellipsoid: the semi-axis lengths `r_k` along its axes, each `> 0`.
     pub radii: Option<[f64; 3]>,
+    /// Ellipsoid: three perpendicular axis directions (normalised on load); default x, y, z.
     pub axes: Option<[[f64; 3]; 3]>,
     /// `[A11, A22, A33, A12, A13, A23, A14, A24, A34, A44]`, the paper's eq. (7).
     pub coefficients: Option<[f64; 10]>,

@@ -16,8 +16,11 @@ const CELLS_PER_CORE: f64 = 4.0;
 /// A core as filed: its index, centre and radius.
 #[derive(Clone, Copy, Debug)]
 pub struct Core {
+    /// Its position in the `cores` slice given to [`CoreGrid::new`].
     pub index: u32,
+    /// Centre of the core's ball, scene units.
     pub center: DVec3,
+    /// Radius of the core's ball, scene units.
     pub radius: f64,
 }
 

@@ -14,6 +14,7 @@ use glam::{DMat4, DVec3, DVec4};
 /// An ellipsoid `center + Σ_k y_k radii_k axes_k`, `|y| <= 1`, with orthonormal axes.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Ellipsoid {
+    /// The centre, scene units.
     pub center: DVec3,
     /// Orthonormal.
     pub axes: [DVec3; 3],

@@ -5,15 +5,25 @@ use glam::{DMat4, DVec3, DVec4};
 
 /// Index of each coefficient in [`Quadric::a`], in the paper's order.
 pub mod idx {
+    /// Coefficient of `x²`.
     pub const A11: usize = 0;
+    /// Coefficient of `y²`.
     pub const A22: usize = 1;
+    /// Coefficient of `z²`.
     pub const A33: usize = 2;
+    /// Coefficient of `xy`.
     pub const A12: usize = 3;
+    /// Coefficient of `xz`.
     pub const A13: usize = 4;
+    /// Coefficient of `yz`.
     pub const A23: usize = 5;
+    /// Coefficient of `x`.
     pub const A14: usize = 6;
+    /// Coefficient of `y`.
     pub const A24: usize = 7;
+    /// Coefficient of `z`.
     pub const A34: usize = 8;
+    /// The constant term.
     pub const A44: usize = 9;
 }
 

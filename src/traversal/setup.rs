@@ -42,9 +42,11 @@ pub struct ShellExtent {
 /// Everything the traversal needs that does not depend on the arithmetic.
 #[derive(Clone, Debug)]
 pub struct Setup {
+    /// The scene's camera for its image size.
     pub camera: Camera,
     /// Quadtree levels from the root to the pixel: the root covers `2^levels` pixels square.
     pub levels: u32,
+    /// The shells given to [`Setup::new`] over the root box, in their order.
     pub shells: Vec<BoxShell>,
 }
 
