@@ -20,10 +20,13 @@ pub enum Kind {
 /// One field of a word.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Field {
+    /// The field's name in the manifest and the benches (`depth_lo`, `coef3`, ...).
     pub name: String,
     /// Bit offset of the field's LSB from the word's LSB.
     pub offset: u32,
+    /// Width in bits.
     pub width: u32,
+    /// How the bits are read: fixed point, unsigned integer or flag.
     pub kind: Kind,
     /// The fixed-point format of a `Fixed` field.
     #[serde(skip_serializing_if = "Option::is_none")]
