@@ -115,6 +115,47 @@ fn hw_image_is_the_same_bits_whatever_the_thread_count() {
 }
 
 #[test]
+fn simulate_is_the_same_bits_whatever_the_thread_count() {
+    // simulate runs the golden model beside the bit-accurate and timing models: which core
+    // ran which model (and which render's blocks) must not show in any of its outputs.
+    let cfg = config("default.toml");
+    let s = scene("fig5.toml", 48);
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let opts = convpipe::simulate::SimulateOptions::default();
+        let mut sim = pool
+            .install(|| convpipe::simulate::simulate(&s, &cfg, Path::new("d"), &opts))
+            .unwrap();
+        // Host times aside.
+        sim.golden_stats.wall_ms = 0.0;
+        sim.hw.stats.wall_ms = 0.0;
+        sim.timing.sim_cycles_per_s = 0.0;
+        sim.timing.sim_cycles_per_cpu_s = 0.0;
+        sim
+    };
+    let a = run(1);
+    for threads in [2, 3] {
+        let b = run(threads);
+        let bits = |f: &convpipe::frame::Frame| {
+            f.pixels
+                .iter()
+                .map(|p| (p.t.to_bits(), p.rgb))
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(bits(&a.golden), bits(&b.golden), "{threads} threads");
+        assert_eq!(bits(&a.hw.frame), bits(&b.hw.frame), "{threads} threads");
+        assert_eq!(a.golden_stats, b.golden_stats);
+        assert_eq!(a.hw.stats, b.hw.stats);
+        assert_eq!(a.hw.datapaths, b.hw.datapaths);
+        assert_eq!(a.timing, b.timing);
+        assert_eq!(a.history, b.history);
+    }
+}
+
+#[test]
 fn coefficient_transformer_is_exact_where_the_format_is_wide_enough() {
     // Coefficients with 4 spare fraction bits: every shift of eq. (9) is exact, so the
     // fixed-point result equals the rational one, computed here in scaled integers.
