@@ -15,11 +15,11 @@ the benches derive from CONFIG (hw_model/default.toml by default: scripts/run_be
 `convpipe vectors --hw CONFIG --width 32 --height 32`; the function units at the field
 format and [function_units] of CONFIG), then run it for S CPU seconds (default 1.5; the
 fastest of N runs with --repeat N) in two modes: `full` (in_valid and out_ready always
-high) and `gaps` (in_valid with chance 0.8, out_ready 0.7 a cycle, seeded). Prints one table: per unit and mode the latency (cycles
-from input handshake to output handshake, min/mean/max), the interval (cycles between
-accepted inputs, mean and min-max), the latency and interval of CONFIG's [units.*] where
-it has the unit, simulated cycles and transactions per second of CPU time. Writes all of
-it as JSON to FILE (default: none).
+high) and `gaps` (in_valid with chance 0.8, out_ready 0.7 a cycle, seeded). Prints one
+table: per unit and mode the latency (cycles from input handshake to output handshake,
+min/mean/max), the interval (cycles between accepted inputs, mean and min-max), the
+latency and interval of CONFIG's [units.*] where it has the unit, simulated cycles and
+transactions per second of CPU time. Writes all of it as JSON to FILE (default: none).
 
 Stimulus (`random`, the default): uniform random coefficient words and bits for the
 coefficient transformer and envelope tester; random legal trees for the perturbation max
