@@ -22,10 +22,17 @@ use std::path::Path;
 /// A configurable format: `formats.<name>` or a function unit's `out`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Slot {
+    /// `formats.coefficient`: the shells' coefficients and bounds.
     Coefficient,
+    /// `formats.perturbation`: the perturbation max unit's bounds.
+    Perturbation,
+    /// `formats.field`: the root solver.
     Field,
+    /// `function_units.recip.out`, when set.
     RecipOut,
+    /// `function_units.sqrt.out`, when set.
     SqrtOut,
+    /// `function_units.atan2.out`, when set.
     Atan2Out,
 }
 
@@ -34,6 +41,7 @@ impl Slot {
     pub fn key(self) -> &'static str {
         match self {
             Slot::Coefficient => "formats.coefficient",
+            Slot::Perturbation => "formats.perturbation",
             Slot::Field => "formats.field",
             Slot::RecipOut => "function_units.recip.out",
             Slot::SqrtOut => "function_units.sqrt.out",
@@ -41,10 +49,23 @@ impl Slot {
         }
     }
 
+    /// The slot's short name in reports (`coefficient`, `recip.out`, …).
+    pub fn name(self) -> &'static str {
+        match self {
+            Slot::Coefficient => "coefficient",
+            Slot::Perturbation => "perturbation",
+            Slot::Field => "field",
+            Slot::RecipOut => "recip.out",
+            Slot::SqrtOut => "sqrt.out",
+            Slot::Atan2Out => "atan2.out",
+        }
+    }
+
     /// The slot whose format datapath `name` has (`coefficient`, `field.recip`, …).
     pub fn of_datapath(name: &str) -> Option<Slot> {
         match name.rsplit('.').next()? {
             "coefficient" if name == "coefficient" => Some(Slot::Coefficient),
+            "perturbation" if name == "perturbation" => Some(Slot::Perturbation),
             "field" if name == "field" => Some(Slot::Field),
             "recip" => Some(Slot::RecipOut),
             "sqrt" => Some(Slot::SqrtOut),
@@ -58,6 +79,7 @@ impl Slot {
         let fu = &cfg.function_units;
         match self {
             Slot::Coefficient => Some(cfg.formats.coefficient),
+            Slot::Perturbation => Some(cfg.formats.perturbation),
             Slot::Field => Some(cfg.formats.field),
             Slot::RecipOut => fu.recip.out,
             Slot::SqrtOut => fu.sqrt.out,
@@ -70,6 +92,7 @@ impl Slot {
         let fu = &mut cfg.function_units;
         match self {
             Slot::Coefficient => cfg.formats.coefficient = f,
+            Slot::Perturbation => cfg.formats.perturbation = f,
             Slot::Field => cfg.formats.field = f,
             Slot::RecipOut => fu.recip.out = Some(f),
             Slot::SqrtOut => fu.sqrt.out = Some(f),
@@ -81,6 +104,7 @@ impl Slot {
     pub fn all(cfg: &HwConfig) -> Vec<Slot> {
         [
             Slot::Coefficient,
+            Slot::Perturbation,
             Slot::Field,
             Slot::RecipOut,
             Slot::SqrtOut,
@@ -148,9 +172,22 @@ fn needed(c: &Counts) -> i32 {
     c.proposed_int_bits(true).unwrap_or(63)
 }
 
-/// Integer bits per slot that hold what `stats` saw (the largest over the datapaths that
-/// share the slot).
-fn slot_bits(slots: &[Slot], stats: &DatapathStats, prev: &[(Slot, i32)]) -> Vec<(Slot, i32)> {
+/// Integer bits of every slot in the probe's first pass, which finds the magnitudes.
+pub const PROBE_START_INT_BITS: i32 = 40;
+
+/// The first pass's integer bits: [`PROBE_START_INT_BITS`] for every slot.
+pub fn probe_start(slots: &[Slot]) -> Vec<(Slot, i32)> {
+    slots.iter().map(|&s| (s, PROBE_START_INT_BITS)).collect()
+}
+
+/// The next pass's integer bits per slot: what `stats` saw (the largest over the
+/// datapaths that share the slot) plus two, at most [`PROBE_MAX_INT_BITS`]; a slot that
+/// formed no result keeps its bits from `prev`.
+pub fn next_probe_bits(
+    slots: &[Slot],
+    stats: &DatapathStats,
+    prev: &[(Slot, i32)],
+) -> Vec<(Slot, i32)> {
     slots
         .iter()
         .map(|&s| {
@@ -160,11 +197,30 @@ fn slot_bits(slots: &[Slot], stats: &DatapathStats, prev: &[(Slot, i32)]) -> Vec
                 .filter(|(n, _)| Slot::of_datapath(n) == Some(s))
                 .map(|(_, c)| needed(c))
                 .max();
-            let old = prev.iter().find(|p| p.0 == s).map_or(40, |p| p.1);
-            (s, seen.unwrap_or(old))
+            let old = prev
+                .iter()
+                .find(|p| p.0 == s)
+                .map_or(PROBE_START_INT_BITS, |p| p.1);
+            let b = seen.map_or(old, |b| (b + 2).min(PROBE_MAX_INT_BITS));
+            (s, b)
         })
         .collect()
 }
+
+/// Whether the probe is done after pass `pass` (0 the first) ran with `bits`, formed
+/// `overflows` and asks for `next`: a later pass that overflowed nothing, or one that
+/// asks for what it had.
+pub fn probe_settled(
+    pass: u32,
+    overflows: u64,
+    bits: &[(Slot, i32)],
+    next: &[(Slot, i32)],
+) -> bool {
+    (pass > 0 && overflows == 0) || next == bits
+}
+
+/// Most passes of the probe.
+pub const PROBE_PASSES: u32 = 4;
 
 /// The range probe's configuration: `cfg` with every slot a 64-bit saturating word of
 /// `bits[slot]` integer bits.
@@ -188,9 +244,9 @@ pub fn analyze(
     let (golden, _) = crate::golden::render(scene, &cfg.options())?;
     let cost = CostModel::bundled();
     let slots = Slot::all(cfg);
-    let mut bits: Vec<(Slot, i32)> = slots.iter().map(|&s| (s, 40)).collect();
+    let mut bits = probe_start(&slots);
     let mut probe = None;
-    for pass in 0..4 {
+    for pass in 0..PROBE_PASSES {
         let r = evaluate(
             scene,
             &probe_config(cfg, &bits),
@@ -199,11 +255,8 @@ pub fn analyze(
             &cost,
             false,
         )?;
-        let next: Vec<(Slot, i32)> = slot_bits(&slots, &r.datapaths, &bits)
-            .into_iter()
-            .map(|(s, b)| (s, (b + 2).min(PROBE_MAX_INT_BITS)))
-            .collect();
-        let settled = (pass > 0 && r.datapaths.overflows() == 0) || next == bits;
+        let next = next_probe_bits(&slots, &r.datapaths, &bits);
+        let settled = probe_settled(pass, r.datapaths.overflows(), &bits, &next);
         probe = Some(r);
         if settled {
             break;
@@ -237,6 +290,10 @@ pub fn analyze(
         datapaths,
         probe_int_bits: bits
             .iter()
+            .filter(|(s, _)| {
+                let seen = |n: &String| Slot::of_datapath(n) == Some(*s);
+                probe.datapaths.datapaths.keys().any(seen)
+            })
             .map(|(s, b)| (s.key().to_string(), *b))
             .collect(),
         probe_error: probe.error,
@@ -312,7 +369,10 @@ mod tests {
         assert_eq!(Slot::of_datapath("coefficient.atan2"), Some(Slot::Atan2Out));
         assert_eq!(Slot::of_datapath("other"), None);
         let cfg = HwConfig::default_config();
-        assert_eq!(Slot::all(&cfg), [Slot::Coefficient, Slot::Field]);
+        assert_eq!(
+            Slot::all(&cfg),
+            [Slot::Coefficient, Slot::Perturbation, Slot::Field]
+        );
         let p = probe_config(&cfg, &[(Slot::Coefficient, 5)]);
         assert_eq!(p.formats.coefficient.bits, 64);
         assert_eq!(p.formats.coefficient.frac, 59);

@@ -40,8 +40,13 @@ pub struct Comparison {
     pub psnr_db: f64,
 }
 
+/// One 16-bit depth LSB of a depth range `far − near`: `(far − near) / 65535`.
+pub fn lsb16(depth_range: f64) -> f64 {
+    depth_range / 65535.0
+}
+
 /// The `q`-quantile of sorted values by nearest rank (`⌈q n⌉`-th smallest); 0 when empty.
-fn nearest_rank(sorted: &[f64], q: f64) -> f64 {
+pub(crate) fn nearest_rank(sorted: &[f64], q: f64) -> f64 {
     if sorted.is_empty() {
         return 0.0;
     }
@@ -113,7 +118,7 @@ pub fn compare(a: &Frame, b: &Frame, depth_range: f64) -> Comparison {
         depth_p99_abs: p99,
         depth_max_abs: errs.last().copied().unwrap_or(0.0),
         depth_range,
-        depth_p99_lsb16: p99 / (depth_range / 65535.0),
+        depth_p99_lsb16: p99 / lsb16(depth_range),
         normal_mean_deg: if both > 0 { ang_sum / both as f64 } else { 0.0 },
         normal_max_deg: ang_max,
         psnr_db: psnr,

@@ -130,6 +130,36 @@ fn occupancy_svg(s: &Simulation) -> String {
     o + "</svg>"
 }
 
+/// The error budget against the reference, one row per source (empty without it).
+fn budget_section(s: &Simulation) -> String {
+    let Some(b) = &s.error_budget else {
+        return String::new();
+    };
+    let mut o = String::from(
+        "<h2>Error budget against the reference</h2><table><tr><th>source</th><th>models</th><th>coverage</th><th>depth p99</th><th>p99 LSB16</th><th>depth max</th><th>max LSB16</th></tr>",
+    );
+    for e in b.rows() {
+        let models = match (&e.format, e.source) {
+            (Some(f), _) => format!("wide → {f}"),
+            (None, "interaction") => "total − sum of parts".to_string(),
+            (None, _) => format!("{} → {}", e.from, e.to),
+        };
+        let m = &e.metrics;
+        let _ = write!(
+            o,
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{:.3e}</td><td>{:.4}</td><td>{:.3e}</td><td>{:.4}</td></tr>",
+            esc(&e.name()),
+            esc(&models),
+            m.coverage_mismatch,
+            m.depth_p99_abs,
+            m.depth_p99_lsb16,
+            m.depth_max_abs,
+            m.depth_max_lsb16
+        );
+    }
+    o + "</table>"
+}
+
 pub(super) fn render(s: &Simulation) -> String {
     let depth_range = s.error.depth_range;
     let g = &s.golden;
@@ -221,7 +251,9 @@ pub(super) fn render(s: &Simulation) -> String {
     ] {
         let _ = write!(o, "<tr><td>{k}</td><td>{v}</td></tr>");
     }
-    o += "</table><h2>Datapaths</h2><table><tr><th>datapath</th><th>format</th><th>ops</th><th>wraps</th><th>saturations</th><th>min</th><th>max</th></tr>";
+    o += "</table>";
+    o += &budget_section(s);
+    o += "<h2>Datapaths</h2><table><tr><th>datapath</th><th>format</th><th>ops</th><th>wraps</th><th>saturations</th><th>min</th><th>max</th></tr>";
     for (name, c) in &s.hw.datapaths.datapaths {
         let _ = write!(
             o,

@@ -6,7 +6,7 @@ mod stats_txt;
 
 use crate::frame::{Frame, RenderStats};
 use crate::hw::{self, HwConfig, HwRender};
-use crate::report::{Comparison, compare};
+use crate::report::{Comparison, ErrorBudget, compare};
 use crate::scene::Scene;
 use crate::timing::{Machine, TimingReport};
 use std::path::{Path, PathBuf};
@@ -18,6 +18,9 @@ pub struct SimulateOptions {
     pub vcd: Option<(PathBuf, std::ops::Range<u64>)>,
     /// Called with a phase name as each phase starts (for a progress display).
     pub progress: Option<fn(&str)>,
+    /// Also measure the error budget against the reference ([`crate::explore::budget`]):
+    /// a few more models, so it is a choice (the command line's default).
+    pub budget: bool,
 }
 
 /// Everything one simulation produced.
@@ -36,6 +39,10 @@ pub struct Simulation {
     pub history_stride: u64,
     /// hw against golden.
     pub error: Comparison,
+    /// hw against the reference, split into its sources (when asked for).
+    pub error_budget: Option<ErrorBudget>,
+    /// Host time of the error budget's models, ms (0 without it).
+    pub budget_ms: f64,
     /// Area proxy of the units this scene instantiates ([`crate::cost`]).
     pub cost: crate::cost::CostReport,
     /// Host time of the timing model alone, ms.
@@ -100,6 +107,25 @@ pub fn simulate(
     let depth_range = scene.camera.far - scene.camera.near;
     let error = compare(&golden, &hwr.frame, depth_range);
     let cost = crate::cost::estimate(cfg, &hwr.units);
+    let b0 = std::time::Instant::now();
+    let error_budget = if opts.budget {
+        phase("error budget");
+        let known = crate::explore::budget::Known {
+            golden: Some(&golden),
+            hw: Some(&hwr.frame),
+        };
+        let bopts = crate::explore::BudgetOptions::default();
+        Some(crate::explore::budget::measure(
+            scene, cfg, cfg_source, known, &bopts,
+        )?)
+    } else {
+        None
+    };
+    let budget_ms = if opts.budget {
+        b0.elapsed().as_secs_f64() * 1e3
+    } else {
+        0.0
+    };
     Ok(Simulation {
         scene_name: scene.name.clone(),
         scene_source: scene.source.clone(),
@@ -113,6 +139,8 @@ pub fn simulate(
         hw: hwr,
         timing,
         error,
+        error_budget,
+        budget_ms,
         cost,
         timing_ms,
         timing_cpu_ms,
@@ -121,8 +149,9 @@ pub fn simulate(
 }
 
 impl Simulation {
-    /// `report.json`: the timing figures, the error against golden, the units, the
-    /// datapaths' counters and the configuration.
+    /// `report.json`: the timing figures, the error against golden (and its budget
+    /// against the reference, when measured), the units, the datapaths' counters and the
+    /// configuration.
     pub fn report_json(&self) -> serde_json::Value {
         let t = &self.timing;
         let units: serde_json::Map<String, serde_json::Value> = t
@@ -130,7 +159,7 @@ impl Simulation {
             .iter()
             .map(|(k, v)| (k.clone(), serde_json::to_value(v).unwrap_or_default()))
             .collect();
-        serde_json::json!({
+        let mut v = serde_json::json!({
             "scene": self.scene_name,
             "scene_file": self.scene_source.display().to_string(),
             "config_file": self.config_source.display().to_string(),
@@ -157,7 +186,14 @@ impl Simulation {
             "timing_ms": self.timing_ms,
             "timing_cpu_ms": self.timing_cpu_ms,
             "config": self.config,
-        })
+        });
+        if let (Some(b), Some(obj)) = (&self.error_budget, v.as_object_mut()) {
+            obj.insert(
+                "error_budget".into(),
+                serde_json::to_value(b).unwrap_or_default(),
+            );
+        }
+        v
     }
 
     /// `stats.txt`: one `name value # description` line per figure, as gem5 writes.
@@ -212,6 +248,15 @@ impl Simulation {
             e.normal_mean_deg,
             e.psnr_db
         );
+        if let Some(b) = &self.error_budget {
+            s += &format!(
+                "error budget of hw against the reference ({:.0} ms; --no-budget skips it):\n",
+                self.budget_ms
+            );
+            for l in b.table().lines() {
+                s += &format!("  {l}\n");
+            }
+        }
         s += &format!(
             "cost: {:.0} adder-bit equivalents (hw_model/cost.toml)\n",
             self.cost.total
@@ -221,11 +266,16 @@ impl Simulation {
         // Where the host time went: the functional models dominate; the timing model's own
         // rate is what a longer trace of the same work would run at.
         s += &format!(
-            "simulator {:.0} ms: golden {:.0} ms, bit-accurate {:.0} ms, timing model {:.1} ms ({:.1} M simulated cycles/s; {:.2} M/s over the whole run)\n",
+            "simulator {:.0} ms: golden {:.0} ms, bit-accurate {:.0} ms, timing model {:.1} ms{} ({:.1} M simulated cycles/s; {:.2} M/s over the whole run)\n",
             self.wall_ms,
             self.golden_stats.wall_ms,
             self.hw.stats.wall_ms,
             self.timing_ms,
+            if self.error_budget.is_some() {
+                format!(", error budget {:.0} ms", self.budget_ms)
+            } else {
+                String::new()
+            },
             t.sim_cycles_per_s / 1e6,
             t.cycles as f64 / (self.wall_ms / 1e3).max(1e-9) / 1e6
         );

@@ -181,6 +181,47 @@ pub(super) fn render(s: &Simulation) -> String {
         format!("{:.3}", e.psnr_db),
         "PSNR of the shaded image (dB)",
     );
+    if let Some(b) = &s.error_budget {
+        line(
+            "host.budget_ms",
+            format!("{:.1}", s.budget_ms),
+            "Host time of the error budget's models (ms)",
+        );
+        for e in b.rows() {
+            let p = format!("budget.{}", e.name());
+            let m = &e.metrics;
+            let models = if e.source == "interaction" {
+                "Pixels whose hit change is not the parts' sum".to_string()
+            } else {
+                format!("Pixels hit by only one of {} and {}", e.from, e.to)
+            };
+            line(
+                &format!("{p}.coverage_mismatch"),
+                m.coverage_mismatch.to_string(),
+                &models,
+            );
+            line(
+                &format!("{p}.depth_p99_abs"),
+                format!("{:.6e}", m.depth_p99_abs),
+                "99th percentile depth error (scene units)",
+            );
+            line(
+                &format!("{p}.depth_p99_lsb16"),
+                format!("{:.4}", m.depth_p99_lsb16),
+                "99th percentile depth error (16-bit LSBs)",
+            );
+            line(
+                &format!("{p}.depth_max_abs"),
+                format!("{:.6e}", m.depth_max_abs),
+                "Largest depth error (scene units)",
+            );
+            line(
+                &format!("{p}.depth_max_lsb16"),
+                format!("{:.4}", m.depth_max_lsb16),
+                "Largest depth error (16-bit LSBs)",
+            );
+        }
+    }
     for (name, c) in &s.hw.datapaths.datapaths {
         let p = format!("datapath.{name}");
         line(&format!("{p}.ops"), c.ops.to_string(), "Results formed");
