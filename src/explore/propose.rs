@@ -49,6 +49,7 @@ pub struct Trial {
     pub frac: i32,
     /// Its error against the wide model.
     pub depth_p99_lsb16: f64,
+    /// Its coverage mismatch against the wide model, a fraction of the pixels.
     pub coverage_mismatch_frac: f64,
     /// Within the datapath's allowance.
     pub met: bool,
@@ -78,6 +79,7 @@ pub struct Choice {
     pub error_alone: Share,
     /// In the proposed configuration.
     pub proposed: Format,
+    /// Every evaluation of the search, in the order made.
     pub trials: Vec<Trial>,
 }
 
@@ -91,23 +93,27 @@ pub struct Share {
 }
 
 impl Share {
-    fn of(c: &Comparison) -> Self {
+    /// The two figures of a comparison.
+    pub fn of(c: &Comparison) -> Self {
         Share {
             depth_lsb16: c.depth_p99_lsb16,
             coverage: c.coverage_mismatch_frac,
         }
     }
 
-    fn within(&self, limit: &Share) -> bool {
+    /// Whether both figures are at most `limit`'s.
+    pub fn within(&self, limit: &Share) -> bool {
         self.depth_lsb16 <= limit.depth_lsb16 && self.coverage <= limit.coverage
     }
 }
 
 /// The proposal.
 pub struct Proposal {
+    /// The proposed configuration.
     pub config: HwConfig,
     /// Per datapath, in the order they were narrowed (smallest share first).
     pub choices: Vec<Choice>,
+    /// The range analysis the integer bits came from.
     pub ranges: RangeReport,
     /// The wide model against golden: the part of the target no format can take back.
     pub floor: Comparison,
@@ -115,7 +121,9 @@ pub struct Proposal {
     pub check: PointResult,
     /// Rounds of "one more fractional bit everywhere" the combination needed.
     pub bumps: u32,
+    /// Whether the checked combination meets the target.
     pub met: bool,
+    /// The target searched for.
     pub target: Target,
 }
 

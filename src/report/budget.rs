@@ -75,7 +75,9 @@ pub struct Entry {
     pub format: Option<String>,
     /// The two models compared (empty for `interaction`).
     pub from: &'static str,
+    /// The model judged against `from`.
     pub to: &'static str,
+    /// Its figures.
     #[serde(flatten)]
     pub metrics: Metrics,
 }
@@ -112,15 +114,18 @@ pub struct ErrorBudget {
 
 /// The frames a budget is split from, all of one scene at one size.
 pub struct Frames<'a> {
+    /// The reference model (`reference::render_with`).
     pub reference: &'a Frame,
     /// The golden model with exact roots (`golden::exact_roots`).
     pub exact: &'a Frame,
+    /// The golden model under the configuration's algorithm settings.
     pub golden: &'a Frame,
     /// The hardware model with every datapath wide.
     pub wide: &'a Frame,
     /// Per datapath: its name, its given format, and the wide model with that datapath
     /// in the given format.
     pub datapaths: Vec<(String, String, &'a Frame)>,
+    /// The hardware model of the configuration.
     pub hw: &'a Frame,
 }
 
