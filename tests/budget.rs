@@ -102,7 +102,11 @@ fn the_wide_configuration_leaves_no_datapath_entry_and_no_interaction() {
     let base = budget(&s, &cfg);
     let zero = |e: &Entry| {
         let m = &e.metrics;
-        m.coverage_mismatch == 0 && m.depth_max_abs == 0.0 && m.depth_p99_abs == 0.0
+        m.coverage_mismatch == 0
+            && m.depth_max_abs == 0.0
+            && m.depth_p99_abs == 0.0
+            // The residual of the normals' chords is left with f64's rounding.
+            && m.normal_max_deg < 1e-12
     };
     for e in &b.quantization[1..] {
         assert!(zero(e), "{}: {:?}", e.name(), e.metrics);
@@ -135,6 +139,14 @@ fn the_parts_and_the_interaction_bound_the_total() {
         let total = b.total.metrics.depth_max_abs;
         assert!(total <= sum * (1.0 + 1e-12), "{name} {cfg}: {total} > {sum}");
         assert!(total > 0.0);
+        // Normals: the chords add, and a small angle is its chord to 1 part in 10^3.
+        let sum: f64 = b
+            .parts()
+            .chain([&b.interaction])
+            .map(|e| e.metrics.normal_max_deg)
+            .sum();
+        let total = b.total.metrics.normal_max_deg;
+        assert!(total <= sum * (1.0 + 1e-3), "{name} {cfg}: {total}° > {sum}°");
     }
 }
 

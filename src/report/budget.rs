@@ -45,6 +45,11 @@ pub struct Metrics {
     pub depth_max_abs: f64,
     /// `depth_max_abs` in 16-bit depth LSBs.
     pub depth_max_lsb16: f64,
+    /// Mean angle between the normals, degrees (for `interaction`: of the residual
+    /// chord, see [`Residual::normal_deg`]).
+    pub normal_mean_deg: f64,
+    /// Largest angle between the normals, degrees.
+    pub normal_max_deg: f64,
 }
 
 impl Metrics {
@@ -58,6 +63,8 @@ impl Metrics {
             depth_p99_lsb16: c.depth_p99_lsb16,
             depth_max_abs: c.depth_max_abs,
             depth_max_lsb16: c.depth_max_abs / lsb16(c.depth_range),
+            normal_mean_deg: c.normal_mean_deg,
+            normal_max_deg: c.normal_max_deg,
         }
     }
 }
@@ -159,6 +166,10 @@ pub struct Residual {
     /// `total − Σ parts` of the signed depth errors `t_to − t_from`; `None` unless every
     /// model hits.
     pub depth: Option<f64>,
+    /// The same of the normals' chords `n_to − n_from`, as the angle whose chord is that
+    /// long (`2 asin(|r| / 2)`, degrees): a chord is its angle to first order, so small
+    /// angles add as the chords do. `None` unless every model hits.
+    pub normal_deg: Option<f64>,
 }
 
 /// The per-pixel remainder of the split: the total's signed error minus the sum of the
@@ -172,17 +183,24 @@ pub fn residuals(frames: &Frames) -> Vec<Residual> {
         .map(|i| {
             let (a, b) = chain.total;
             let mut coverage = hit(b, i) - hit(a, i);
-            let mut depth = (a.pixels[i].hit() && b.pixels[i].hit()).then(|| t(b, i) - t(a, i));
+            let both = |a: &Frame, b: &Frame| a.pixels[i].hit() && b.pixels[i].hit();
+            let chord = |a: &Frame, b: &Frame| b.pixels[i].normal - a.pixels[i].normal;
+            let mut depth = both(a, b).then(|| (t(b, i) - t(a, i), chord(a, b)));
             for &(pa, pb) in &chain.parts {
                 coverage -= hit(pb, i) - hit(pa, i);
                 depth = match depth {
-                    Some(d) if pa.pixels[i].hit() && pb.pixels[i].hit() => {
-                        Some(d - (t(pb, i) - t(pa, i)))
+                    Some((d, n)) if both(pa, pb) => {
+                        Some((d - (t(pb, i) - t(pa, i)), n - chord(pa, pb)))
                     }
                     _ => None,
                 };
             }
-            Residual { coverage, depth }
+            Residual {
+                coverage,
+                depth: depth.map(|d| d.0),
+                normal_deg: depth
+                    .map(|d| (2.0 * (d.1.length() / 2.0).min(1.0).asin()).to_degrees()),
+            }
         })
         .collect()
 }
@@ -225,6 +243,9 @@ pub fn split(
     let p99 = nearest_rank(&depth, 0.99);
     let max = depth.last().copied().unwrap_or(0.0);
     let lsb = lsb16(depth_range);
+    let normals: Vec<f64> = res.iter().filter_map(|r| r.normal_deg).collect();
+    let normal_max = normals.iter().copied().fold(0.0, f64::max);
+    let normal_mean = normals.iter().sum::<f64>() / normals.len().max(1) as f64;
     ErrorBudget {
         total: entry("total", "reference", "hw", frames.reference, frames.hw),
         truncation: entry(
@@ -256,6 +277,8 @@ pub fn split(
                 depth_p99_lsb16: p99 / lsb,
                 depth_max_abs: max,
                 depth_max_lsb16: max / lsb,
+                normal_mean_deg: normal_mean,
+                normal_max_deg: normal_max,
             },
         },
         wide_formats,
@@ -287,18 +310,26 @@ impl ErrorBudget {
     /// interaction's figures (the worst-case stack-up) under the total.
     pub fn table(&self) -> String {
         let mut s = format!(
-            "{:<26} {:<24} {:>9} {:>11} {:>10} {:>11} {:>10}\n",
-            "source", "models", "coverage", "depth p99", "p99 LSB16", "depth max", "max LSB16"
+            "{:<26} {:<24} {:>9} {:>11} {:>10} {:>11} {:>10} {:>9}\n",
+            "source",
+            "models",
+            "coverage",
+            "depth p99",
+            "p99 LSB16",
+            "depth max",
+            "max LSB16",
+            "normal°"
         );
         let row = |s: &mut String, name: &str, models: &str, m: &Metrics| {
             let _ = writeln!(
                 s,
-                "{name:<26} {models:<24} {:>9} {:>11.3e} {:>10.4} {:>11.3e} {:>10.4}",
+                "{name:<26} {models:<24} {:>9} {:>11.3e} {:>10.4} {:>11.3e} {:>10.4} {:>9.4}",
                 m.coverage_mismatch,
                 m.depth_p99_abs,
                 m.depth_p99_lsb16,
                 m.depth_max_abs,
-                m.depth_max_lsb16
+                m.depth_max_lsb16,
+                m.normal_max_deg
             );
         };
         let mut sum = Metrics {
@@ -309,6 +340,8 @@ impl ErrorBudget {
             depth_p99_lsb16: 0.0,
             depth_max_abs: 0.0,
             depth_max_lsb16: 0.0,
+            normal_mean_deg: 0.0,
+            normal_max_deg: 0.0,
         };
         for e in self.parts().chain([&self.interaction]) {
             let models = match (&e.format, e.source) {
@@ -323,6 +356,8 @@ impl ErrorBudget {
             sum.depth_p99_lsb16 += m.depth_p99_lsb16;
             sum.depth_max_abs += m.depth_max_abs;
             sum.depth_max_lsb16 += m.depth_max_lsb16;
+            sum.normal_mean_deg += m.normal_mean_deg;
+            sum.normal_max_deg += m.normal_max_deg;
         }
         row(&mut s, "sum of the rows above", "", &sum);
         row(&mut s, "total", "reference -> hw", &self.total.metrics);

@@ -136,7 +136,7 @@ fn budget_section(s: &Simulation) -> String {
         return String::new();
     };
     let mut o = String::from(
-        "<h2>Error budget against the reference</h2><table><tr><th>source</th><th>models</th><th>coverage</th><th>depth p99</th><th>p99 LSB16</th><th>depth max</th><th>max LSB16</th></tr>",
+        "<h2>Error budget against the reference</h2><table><tr><th>source</th><th>models</th><th>coverage</th><th>depth p99</th><th>p99 LSB16</th><th>depth max</th><th>max LSB16</th><th>normal max °</th></tr>",
     );
     for e in b.rows() {
         let models = match (&e.format, e.source) {
@@ -147,14 +147,15 @@ fn budget_section(s: &Simulation) -> String {
         let m = &e.metrics;
         let _ = write!(
             o,
-            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{:.3e}</td><td>{:.4}</td><td>{:.3e}</td><td>{:.4}</td></tr>",
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{:.3e}</td><td>{:.4}</td><td>{:.3e}</td><td>{:.4}</td><td>{:.4}</td></tr>",
             esc(&e.name()),
             esc(&models),
             m.coverage_mismatch,
             m.depth_p99_abs,
             m.depth_p99_lsb16,
             m.depth_max_abs,
-            m.depth_max_lsb16
+            m.depth_max_lsb16,
+            m.normal_max_deg
         );
     }
     o + "</table>"

@@ -220,6 +220,16 @@ pub(super) fn render(s: &Simulation) -> String {
                 format!("{:.4}", m.depth_max_lsb16),
                 "Largest depth error (16-bit LSBs)",
             );
+            line(
+                &format!("{p}.normal_mean_deg"),
+                format!("{:.6}", m.normal_mean_deg),
+                "Mean normal angle error (degrees)",
+            );
+            line(
+                &format!("{p}.normal_max_deg"),
+                format!("{:.6}", m.normal_max_deg),
+                "Largest normal angle error (degrees)",
+            );
         }
     }
     for (name, c) in &s.hw.datapaths.datapaths {
