@@ -115,8 +115,21 @@ pub struct ErrorBudget {
     pub interaction: Entry,
     /// The wide model's format per datapath.
     pub wide_formats: BTreeMap<String, String>,
+    /// The parts' depth p99 added as independent errors: `√(Σ p99²)` over truncation,
+    /// interpolation and the quantization entries, what the total's p99 is when the
+    /// sources' errors are independent noise (the plain sum is the stack-up bound).
+    pub parts_rss: Rss,
     /// Rays of the exact-root model whose split budget ran out (0: its roots are exact).
     pub exact_refine_budget_hits: u64,
+}
+
+/// The parts' depth p99 in root-sum-square.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct Rss {
+    /// Scene units.
+    pub depth_p99_abs: f64,
+    /// 16-bit depth LSBs.
+    pub depth_p99_lsb16: f64,
 }
 
 /// The frames a budget is split from, all of one scene at one size.
@@ -246,22 +259,30 @@ pub fn split(
     let normals: Vec<f64> = res.iter().filter_map(|r| r.normal_deg).collect();
     let normal_max = normals.iter().copied().fold(0.0, f64::max);
     let normal_mean = normals.iter().sum::<f64>() / normals.len().max(1) as f64;
+    let truncation = entry(
+        "truncation",
+        "reference",
+        "exact",
+        frames.reference,
+        frames.exact,
+    );
+    let interpolation = entry(
+        "interpolation",
+        "exact",
+        "golden",
+        frames.exact,
+        frames.golden,
+    );
+    let rss = quantization
+        .iter()
+        .chain([&truncation, &interpolation])
+        .map(|e| e.metrics.depth_p99_abs.powi(2))
+        .sum::<f64>()
+        .sqrt();
     ErrorBudget {
         total: entry("total", "reference", "hw", frames.reference, frames.hw),
-        truncation: entry(
-            "truncation",
-            "reference",
-            "exact",
-            frames.reference,
-            frames.exact,
-        ),
-        interpolation: entry(
-            "interpolation",
-            "exact",
-            "golden",
-            frames.exact,
-            frames.golden,
-        ),
+        truncation,
+        interpolation,
         quantization,
         interaction: Entry {
             source: "interaction",
@@ -282,6 +303,10 @@ pub fn split(
             },
         },
         wide_formats,
+        parts_rss: Rss {
+            depth_p99_abs: rss,
+            depth_p99_lsb16: rss / lsb,
+        },
         exact_refine_budget_hits,
     }
 }
@@ -360,6 +385,15 @@ impl ErrorBudget {
             sum.normal_max_deg += m.normal_max_deg;
         }
         row(&mut s, "sum of the rows above", "", &sum);
+        let _ = writeln!(
+            s,
+            "{:<26} {:<24} {:>9} {:>11.3e} {:>10.4}",
+            "root-sum-square of parts",
+            "",
+            "",
+            self.parts_rss.depth_p99_abs,
+            self.parts_rss.depth_p99_lsb16
+        );
         row(&mut s, "total", "reference -> hw", &self.total.metrics);
         let wide: Vec<String> = self
             .wide_formats
