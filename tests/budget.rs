@@ -285,9 +285,10 @@ fn propose_narrows_the_smallest_share_first_within_what_the_target_leaves() {
         if let Some(t) = c.trials.iter().find(|t| t.frac == f - 1) {
             assert!(!t.met, "{}", c.key);
         }
-        used += c.error_alone.depth_lsb16;
+        used += c.error_alone.depth_lsb16.powi(2);
     }
-    assert!(used <= target.depth_lsb16 - p.floor.depth_p99_lsb16 + 1e-12);
+    // Shared in quadrature: the datapaths' own errors fit in what the floor leaves.
+    assert!(used <= target.depth_lsb16.powi(2) - p.floor.depth_p99_lsb16.powi(2) + 1e-12);
     assert!(p.met, "{}", p.summary());
     assert!(p.summary().contains("the target leaves it"));
 }

@@ -8,10 +8,11 @@
 //! shared out one datapath at a time, the smallest share first: each gets an equal part
 //! of what is left, and a binary search over its fractional bits (the others wide) finds
 //! the fewest whose own error stays within that part; what it leaves unused goes to the
-//! datapaths after it, so the ones that take the most now get the most room. The budget's
-//! parts add up (docs/rendering.md §The error budget), so the combination is then checked
-//! on its own; while it misses the target, every searched datapath gets one more
-//! fractional bit.
+//! datapaths after it, so the ones that take the most now get the most room. Depth p99s
+//! are shared in quadrature, as the budget's independent parts add (docs/rendering.md
+//! §The error budget), coverage mismatches as a plain sum. The budget's parts add only
+//! approximately, so the combination is then checked on its own; while it misses the
+//! target, every searched datapath gets one more fractional bit.
 
 use super::budget::{WideModels, wide_models, with_given};
 use super::ranges::{RangeReport, Slot, analyze};
@@ -176,16 +177,17 @@ pub fn propose(
             .unwrap_or(std::cmp::Ordering::Equal)
     });
     let total: f64 = slots.iter().map(|s| s.3.depth_lsb16).sum();
-    let mut left = Share {
-        depth_lsb16: target.depth_lsb16 - floor.depth_p99_lsb16,
-        coverage: target.coverage - floor.coverage_mismatch_frac,
-    };
+    // Depth p99s of separate datapaths add as independent errors, in quadrature
+    // (docs/rendering.md §The error budget): what is left is kept as a square.
+    // Coverage mismatches are counts and add as they are.
+    let mut left_sq = target.depth_lsb16.powi(2) - floor.depth_p99_lsb16.powi(2);
+    let mut left_coverage = target.coverage - floor.coverage_mismatch_frac;
     let mut choices = Vec::new();
     for (k, &(slot, given, int, now)) in slots.iter().enumerate() {
         let n = (slots.len() - k) as f64;
         let allowance = Share {
-            depth_lsb16: left.depth_lsb16 / n,
-            coverage: left.coverage / n,
+            depth_lsb16: (left_sq.max(0.0) / n).sqrt(),
+            coverage: left_coverage / n,
         };
         let mut c = search(scene, source, &wide, cfg, allowance, slot, given, int)?;
         c.given_error = now;
@@ -194,8 +196,8 @@ pub fn propose(
         } else {
             0.0
         };
-        left.depth_lsb16 -= c.error_alone.depth_lsb16;
-        left.coverage -= c.error_alone.coverage;
+        left_sq -= c.error_alone.depth_lsb16.powi(2);
+        left_coverage -= c.error_alone.coverage;
         choices.push(c);
     }
     let mut fracs: Vec<i32> = choices
