@@ -137,7 +137,10 @@ fn the_parts_and_the_interaction_bound_the_total() {
             .map(|e| e.metrics.depth_max_abs)
             .sum();
         let total = b.total.metrics.depth_max_abs;
-        assert!(total <= sum * (1.0 + 1e-12), "{name} {cfg}: {total} > {sum}");
+        assert!(
+            total <= sum * (1.0 + 1e-12),
+            "{name} {cfg}: {total} > {sum}"
+        );
         assert!(total > 0.0);
         // Normals: the chords add, and a small angle is its chord to 1 part in 10^3.
         let sum: f64 = b
@@ -146,7 +149,10 @@ fn the_parts_and_the_interaction_bound_the_total() {
             .map(|e| e.metrics.normal_max_deg)
             .sum();
         let total = b.total.metrics.normal_max_deg;
-        assert!(total <= sum * (1.0 + 1e-3), "{name} {cfg}: {total}° > {sum}°");
+        assert!(
+            total <= sum * (1.0 + 1e-3),
+            "{name} {cfg}: {total}° > {sum}°"
+        );
     }
 }
 
@@ -158,8 +164,16 @@ fn the_shells_cut_nothing_on_fig5_and_the_exact_roots_are_converged() {
     let cfg = HwConfig::default_config();
     let b = budget(&s, &cfg);
     assert_eq!(b.exact_refine_budget_hits, 0);
-    assert!(b.truncation.metrics.depth_max_abs < 1e-8, "{:?}", b.truncation);
-    assert!(b.interpolation.metrics.depth_p99_abs > 1e-5, "{:?}", b.interpolation);
+    assert!(
+        b.truncation.metrics.depth_max_abs < 1e-8,
+        "{:?}",
+        b.truncation
+    );
+    assert!(
+        b.interpolation.metrics.depth_p99_abs > 1e-5,
+        "{:?}",
+        b.interpolation
+    );
     // Tightening the exact-root model's tolerance a thousandfold moves no depth by more
     // than a ten-thousandth of the default's interpolation error.
     let exact = convpipe::golden::exact_roots(&cfg.options());
@@ -202,7 +216,14 @@ fn simulate_and_compare_report_the_same_budget_and_no_budget_skips_it() {
     let size = SIZE.to_string();
     let sim = tmp("sim");
     let sim_s = sim.to_str().unwrap();
-    let common = ["--width", &size, "--height", &size, "--hw", "hw_model/narrow.toml"];
+    let common = [
+        "--width",
+        &size,
+        "--height",
+        &size,
+        "--hw",
+        "hw_model/narrow.toml",
+    ];
     let mut args = vec!["simulate", "scenes/fig5.toml", "-o", sim_s];
     args.extend(common);
     run(&args);
@@ -217,12 +238,20 @@ fn simulate_and_compare_report_the_same_budget_and_no_budget_skips_it() {
         .collect();
     assert_eq!(names, ["floor", "coefficient", "perturbation", "field"]);
     for k in ["truncation", "interpolation", "interaction", "total"] {
-        for f in ["coverage_mismatch", "depth_p99_abs", "depth_p99_lsb16", "depth_max_abs"] {
+        for f in [
+            "coverage_mismatch",
+            "depth_p99_abs",
+            "depth_p99_lsb16",
+            "depth_max_abs",
+        ] {
             assert!(eb[k][f].is_number(), "{k}.{f}: {eb}");
         }
     }
     let stats = std::fs::read_to_string(sim.join("stats.txt")).unwrap();
-    assert!(stats.contains("budget.quantization.field.depth_p99_lsb16 "), "{stats}");
+    assert!(
+        stats.contains("budget.quantization.field.depth_p99_lsb16 "),
+        "{stats}"
+    );
     assert!(stats.contains("budget.interaction.depth_max_abs "));
     let html = std::fs::read_to_string(sim.join("report.html")).unwrap();
     assert!(html.contains("Error budget against the reference"));
@@ -242,12 +271,13 @@ fn simulate_and_compare_report_the_same_budget_and_no_budget_skips_it() {
     args.extend(common);
     run(&args);
     let json: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(quiet.join("report.json")).unwrap())
-            .unwrap();
+        serde_json::from_str(&std::fs::read_to_string(quiet.join("report.json")).unwrap()).unwrap();
     assert!(json.get("error_budget").is_none());
-    assert!(!std::fs::read_to_string(quiet.join("stats.txt"))
-        .unwrap()
-        .contains("budget."));
+    assert!(
+        !std::fs::read_to_string(quiet.join("stats.txt"))
+            .unwrap()
+            .contains("budget.")
+    );
     // The images do not depend on the budget.
     for f in ["golden.png", "hw.png"] {
         assert_eq!(
@@ -279,7 +309,9 @@ fn propose_narrows_the_smallest_share_first_within_what_the_target_leaves() {
     assert!((shares - 1.0).abs() < 1e-9, "{shares}");
     let mut used = 0.0;
     for c in &p.choices {
-        let f = c.frac_alone.unwrap_or_else(|| panic!("{}: not met alone", c.key));
+        let f = c
+            .frac_alone
+            .unwrap_or_else(|| panic!("{}: not met alone", c.key));
         assert!(c.error_alone.within(&c.allowance), "{}", c.key);
         // The fewest: one bit fewer misses the allowance (when it was tried).
         if let Some(t) = c.trials.iter().find(|t| t.frac == f - 1) {
