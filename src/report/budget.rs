@@ -13,7 +13,7 @@
 //! | `interaction` | | | what the parts leave of the total, pixel by pixel |
 //! | `total` | reference | hw | everything |
 //!
-//! Every part is [`compare`](super::compare) of its two models. Per pixel where every model
+//! Every part is [`compare`](super::compare()) of its two models. Per pixel where every model
 //! hits, the signed depth errors of the parts add up to the total's but for what the
 //! datapaths do to each other (the first four rows telescope from the reference to the
 //! wide model; the datapaths do not), and `interaction` is that remainder: its metrics are
