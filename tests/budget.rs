@@ -212,7 +212,7 @@ fn run(args: &[&str]) {
 }
 
 #[test]
-fn simulate_and_compare_report_the_same_budget_and_no_budget_skips_it() {
+fn simulate_and_compare_report_the_same_budget_and_simulate_skips_it_unasked() {
     let size = SIZE.to_string();
     let sim = tmp("sim");
     let sim_s = sim.to_str().unwrap();
@@ -224,7 +224,7 @@ fn simulate_and_compare_report_the_same_budget_and_no_budget_skips_it() {
         "--hw",
         "hw_model/narrow.toml",
     ];
-    let mut args = vec!["simulate", "scenes/fig5.toml", "-o", sim_s];
+    let mut args = vec!["simulate", "scenes/fig5.toml", "--budget", "-o", sim_s];
     args.extend(common);
     run(&args);
     let json: serde_json::Value =
@@ -266,7 +266,7 @@ fn simulate_and_compare_report_the_same_budget_and_no_budget_skips_it() {
     assert_eq!(c["error_budget"], *eb);
 
     let quiet = tmp("quiet");
-    let mut args = vec!["simulate", "scenes/fig5.toml", "--no-budget", "-o"];
+    let mut args = vec!["simulate", "scenes/fig5.toml", "-o"];
     args.push(quiet.to_str().unwrap());
     args.extend(common);
     run(&args);

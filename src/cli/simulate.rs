@@ -25,10 +25,11 @@ pub struct Args {
     /// Cycles to record in the VCD, `START..END` (default the first 10000).
     #[arg(long, value_name = "START..END")]
     pub vcd_window: Option<String>,
-    /// Skip the error budget against the reference (its extra models: the reference, the
-    /// exact-root golden model and one bit-accurate model per datapath and two more).
+    /// Also measure the error budget against the reference. It renders several more
+    /// models (the reference, the exact-root golden model, one bit-accurate model per
+    /// datapath and two more), so it is asked for, not paid by every run.
     #[arg(long)]
-    pub no_budget: bool,
+    pub budget: bool,
 }
 
 /// Parse `START..END`.
@@ -74,7 +75,7 @@ pub fn run(args: Args) -> Result<i32, convpipe::Error> {
     let opts = SimulateOptions {
         vcd,
         progress: if bar.is_some() { Some(phase) } else { None },
-        budget: !args.no_budget,
+        budget: args.budget,
     };
     let sim = simulate(&scene, &cfg, &args.hw, &opts)?;
     if let Some(b) = bar {

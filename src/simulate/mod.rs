@@ -281,7 +281,7 @@ impl Simulation {
         );
         if let Some(b) = &self.error_budget {
             s += &format!(
-                "error budget of hw against the reference ({:.0} ms; --no-budget skips it):\n",
+                "error budget of hw against the reference ({:.0} ms):\n",
                 self.budget_ms
             );
             for l in b.table().lines() {
