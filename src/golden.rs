@@ -2,11 +2,21 @@
 
 use crate::frame::{Frame, RenderStats};
 use crate::pipeline::{Datapaths, Options};
+use crate::progress::Progress;
 use crate::scene::Scene;
 use crate::traversal::{Setup, Traversal};
 
 /// Render `scene` at its image size with the golden model.
 pub fn render(scene: &Scene, opts: &Options) -> Result<(Frame, RenderStats), crate::Error> {
+    render_with(scene, opts, Progress::NONE)
+}
+
+/// [`render`], telling `progress` how many of the frame's blocks are done.
+pub fn render_with(
+    scene: &Scene,
+    opts: &Options,
+    progress: Progress<'_>,
+) -> Result<(Frame, RenderStats), crate::Error> {
     let start = std::time::Instant::now();
     let shells = scene.shells();
     let setup = Setup::new(scene, &shells)?;
@@ -19,7 +29,8 @@ pub fn render(scene: &Scene, opts: &Options) -> Result<(Frame, RenderStats), cra
             pert: 0.0f64,
             field: 0.0f64,
         },
-    );
+    )
+    .with_progress(progress);
     let (frame, counters) = t.render();
     let ms = start.elapsed().as_secs_f64() * 1e3;
     Ok((frame, counters.to_stats("golden", ms)))

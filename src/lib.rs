@@ -31,6 +31,7 @@ pub mod golden;
 pub mod hw;
 pub mod io;
 pub mod pipeline;
+pub mod progress;
 pub mod reference;
 pub mod report;
 pub mod scene;

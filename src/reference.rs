@@ -388,6 +388,15 @@ pub fn render(scene: &Scene) -> (Frame, RenderStats) {
 /// Render `scene` at its image size; rows in parallel, the result independent of the
 /// thread count.
 pub fn render_with(scene: &Scene, opts: &Options) -> (Frame, RenderStats) {
+    render_progress(scene, opts, crate::progress::Progress::NONE)
+}
+
+/// [`render_with`], telling `progress` how many rows are done.
+pub fn render_progress(
+    scene: &Scene,
+    opts: &Options,
+    progress: crate::progress::Progress<'_>,
+) -> (Frame, RenderStats) {
     let start = std::time::Instant::now();
     let (w, h) = (scene.image.width, scene.image.height);
     let mut frame = Frame::new(w, h, scene.image.background);
@@ -396,6 +405,7 @@ pub fn render_with(scene: &Scene, opts: &Options) -> (Frame, RenderStats) {
     if w > 0 && h > 0 {
         let cam = Camera::new(&scene.camera, w, h);
         let tracer = Tracer::new(scene, opts);
+        let rows = crate::progress::Counter::new(progress, h as u64);
         (total, hits) = frame
             .pixels
             .par_chunks_mut(w as usize)
@@ -424,6 +434,7 @@ pub fn render_with(scene: &Scene, opts: &Options) -> (Frame, RenderStats) {
                         px.cost = cost;
                     }
                 }
+                rows.tick();
                 (sum, hits)
             })
             .reduce(

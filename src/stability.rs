@@ -46,7 +46,7 @@ pub const HW_DEPTH_P99_LSB16_TOL: f64 = 1.0;
 
 /// What to run.
 #[derive(Clone, Debug)]
-pub struct Options {
+pub struct Options<'a> {
     /// The directory whose `*.toml` files are the suite (in name order).
     pub scenes_dir: PathBuf,
     /// The hardware configuration, and the file it came from (for messages).
@@ -57,8 +57,8 @@ pub struct Options {
     pub height: Option<u32>,
     /// The judge's sampling.
     pub reference: reference::Options,
-    /// Called with each scene's file name as it starts (for a progress display).
-    pub progress: Option<fn(&str)>,
+    /// Told each scene (its file name, as stage `k` of the suite's scenes) as it starts.
+    pub progress: crate::progress::Progress<'a>,
 }
 
 /// Host time of each model on one scene, milliseconds.
@@ -316,10 +316,10 @@ pub fn run(opts: &Options) -> Result<Suite, crate::Error> {
     let files = scene_files(&opts.scenes_dir)?;
     let rows = files
         .iter()
-        .map(|p| {
-            if let Some(f) = opts.progress {
-                f(&p.file_name().unwrap_or_default().to_string_lossy());
-            }
+        .enumerate()
+        .map(|(k, p)| {
+            let name = p.file_name().unwrap_or_default().to_string_lossy();
+            opts.progress.stage(&name, k + 1, files.len());
             run_scene(p, opts)
         })
         .collect();

@@ -92,9 +92,13 @@ fn every_method_draws_what_the_reference_draws() {
             .with_size(size, size);
         let range = scene.camera.far - scene.camera.near;
         let mut stages = Vec::new();
-        let report = bench::run_with(&scene, &Method::ALL, &bench::Options::default(), |s| {
-            stages.push(s)
-        })
+        let report = bench::run_with(
+            &scene,
+            &Method::ALL,
+            &bench::Options::default(),
+            |s| stages.push(s),
+            convpipe::progress::Progress::NONE,
+        )
         .unwrap();
         assert_eq!(report.methods.len(), 3);
         // Every step is announced once, in order; the march's bound holds.

@@ -145,7 +145,7 @@ fn malformed_scenes_exit_2_with_one_line_naming_the_field() {
             "wrong_type",
             variant("radius = 0.3", "radius = \"thick\""),
             "primitive[1].radius",
-            "expected f64",
+            "expected a number",
         ),
         (
             "missing_key",

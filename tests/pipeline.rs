@@ -202,9 +202,15 @@ fn vcd_parses_and_matches_the_counters() {
     m.record_vcd(0..u64::MAX);
     let (run, vcd) = m.run().unwrap();
     let mut text = Vec::new();
-    vcd.unwrap().write(&mut text, "test").unwrap();
+    vcd.unwrap()
+        .write(&mut text, "test", cfg.clock_mhz)
+        .unwrap();
     let mut parser = vcd::Parser::new(&text[..]);
     let header = parser.parse_header().unwrap();
+    // The default clock is 500 MHz: a 2 ns period, two 1 ns time units per cycle.
+    assert_eq!(cfg.clock_mhz, 500.0);
+    assert_eq!(header.timescale, Some((1, vcd::TimescaleUnit::NS)));
+    let per_cycle = 2;
     let busy = header
         .find_var(&["convpipe", "root_solver", "busy"])
         .expect("root_solver.busy declared")
@@ -213,7 +219,13 @@ fn vcd_parses_and_matches_the_counters() {
     let (mut t, mut last_t, mut level, mut high) = (0u64, 0u64, false, 0u64);
     for cmd in parser {
         match cmd.unwrap() {
-            vcd::Command::Timestamp(ts) => t = ts,
+            vcd::Command::Timestamp(ts) => {
+                // The closing time of an unbounded window saturates.
+                if ts != u64::MAX {
+                    assert_eq!(ts % per_cycle, 0, "a time between cycles");
+                }
+                t = ts / per_cycle
+            }
             vcd::Command::ChangeScalar(code, v) if code == busy => {
                 if level {
                     high += t - last_t;

@@ -36,7 +36,7 @@ const CASES: &[&str] = &[
     "far_1e15.toml",
 ];
 
-fn options(size: Option<(u32, u32)>) -> Options {
+fn options(size: Option<(u32, u32)>) -> Options<'static> {
     Options {
         scenes_dir: suite_dir(),
         hw: HwConfig::default_config(),
@@ -44,7 +44,7 @@ fn options(size: Option<(u32, u32)>) -> Options {
         width: size.map(|s| s.0),
         height: size.map(|s| s.1),
         reference: convpipe::reference::Options::default(),
-        progress: None,
+        progress: convpipe::progress::Progress::NONE,
     }
 }
 

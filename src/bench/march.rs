@@ -112,13 +112,18 @@ pub fn trace(scene: &Scene, ray: &Ray, opts: &Options, evals: &mut u64) -> Optio
     None
 }
 
-/// Render `scene` at its image size; rows in parallel, the same result for any thread
-/// count. `shell_tests` stays 0: the march has no shells.
-pub fn render(scene: &Scene, opts: &Options) -> (Frame, Work) {
+/// Render `scene` at its image size, telling `progress` how many rows are done; rows in
+/// parallel, the same result for any thread count. `shell_tests` stays 0: the march has no shells.
+pub fn render(
+    scene: &Scene,
+    opts: &Options,
+    progress: crate::progress::Progress<'_>,
+) -> (Frame, Work) {
     let (w, h) = (scene.image.width, scene.image.height);
     let mut frame = Frame::new(w, h, scene.image.background);
     let cam = Camera::new(&scene.camera, w, h);
     let all: Vec<usize> = (0..scene.primitives.len()).collect();
+    let rows = crate::progress::Counter::new(progress, h as u64);
     let work = frame
         .pixels
         .par_chunks_mut(w.max(1) as usize)
@@ -138,6 +143,7 @@ pub fn render(scene: &Scene, opts: &Options) -> (Frame, Work) {
                 }
                 px.cost.field_evals = u32::try_from(evals).unwrap_or(u32::MAX);
             }
+            rows.tick();
             work
         })
         .reduce(Work::default, Work::sum);

@@ -16,6 +16,7 @@ pub mod rays_bv;
 
 use crate::camera::Ray;
 use crate::frame::{Frame, Pixel, shade};
+use crate::progress::Progress;
 use crate::scene::Scene;
 use crate::{golden, pipeline, reference};
 use glam::DVec3;
@@ -163,14 +164,24 @@ pub fn render(
     method: Method,
     opts: &Options,
 ) -> Result<(Frame, Work), crate::Error> {
+    render_with(scene, method, opts, Progress::NONE)
+}
+
+/// [`render`], telling `progress` how many rows (or blocks) are done.
+pub fn render_with(
+    scene: &Scene,
+    method: Method,
+    opts: &Options,
+    progress: Progress<'_>,
+) -> Result<(Frame, Work), crate::Error> {
     match method {
-        Method::March => Ok(march::render(scene, &opts.march)),
+        Method::March => Ok(march::render(scene, &opts.march, progress)),
         Method::RaysBv => {
             let shells = scene.shells();
-            Ok(rays_bv::render(scene, &shells, &opts.golden.root))
+            Ok(rays_bv::render(scene, &shells, &opts.golden.root, progress))
         }
         Method::Subdivision => {
-            let (frame, stats) = golden::render(scene, &opts.golden)?;
+            let (frame, stats) = golden::render_with(scene, &opts.golden, progress)?;
             let extent = stats.extra.get("extent_culls").copied().unwrap_or(0);
             Ok((
                 frame,
@@ -213,31 +224,41 @@ impl std::fmt::Display for Stage {
 
 /// Render `scene` with the reference and with each of `methods`, and compare.
 pub fn run(scene: &Scene, methods: &[Method], opts: &Options) -> Result<Report, crate::Error> {
-    run_with(scene, methods, opts, |_| {})
+    run_with(scene, methods, opts, |_| {}, Progress::NONE)
 }
 
-/// [`run`], calling `stage` as each step starts.
+/// [`run`], calling `stage` as each step starts and telling `progress` each step (as
+/// stage `k` of `2 + methods.len()`, named as [`Stage`] displays) and how many of its rows
+/// are done.
 pub fn run_with(
     scene: &Scene,
     methods: &[Method],
     opts: &Options,
     mut stage: impl FnMut(Stage),
+    progress: Progress<'_>,
 ) -> Result<Report, crate::Error> {
-    stage(Stage::Shells);
+    let count = 2 + methods.len();
+    let mut step = 0;
+    let mut announce = |s: Stage| {
+        step += 1;
+        progress.stage(&s.to_string(), step, count);
+        stage(s);
+    };
+    announce(Stage::Shells);
     let start = Instant::now();
     let shells = scene.shells();
     let shells_ms = ms(start);
-    stage(Stage::Reference);
+    announce(Stage::Reference);
     let start = Instant::now();
-    let (judge, _) = reference::render_with(scene, &opts.reference);
+    let (judge, _) = reference::render_progress(scene, &opts.reference, progress);
     let reference_ms = ms(start);
     let range = scene.camera.far - scene.camera.near;
     let mut rows = Vec::new();
     for &m in methods {
         let bound = (m == Method::March).then(|| march::max_evals(scene, &opts.march));
-        stage(Stage::Method(m, bound));
+        announce(Stage::Method(m, bound));
         let start = Instant::now();
-        let (frame, work) = render(scene, m, opts)?;
+        let (frame, work) = render_with(scene, m, opts, progress)?;
         let wall_ms = ms(start);
         let cmp = crate::report::compare(&frame, &judge, range);
         rows.push(MethodResult {

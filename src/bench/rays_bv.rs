@@ -16,8 +16,14 @@ use crate::units::root_solver::{RayR, RootSolver, RootWork, Scratch, Span};
 use rayon::prelude::*;
 
 /// Render `scene` at its image size with its `shells` (from
-/// [`crate::scene::shells`]); rows in parallel, the same result for any thread count.
-pub fn render(scene: &Scene, shells: &[Shell], opts: &pipeline::RootOptions) -> (Frame, Work) {
+/// [`crate::scene::shells`]); rows in parallel, the same result for any thread count;
+/// `progress` is told how many rows are done.
+pub fn render(
+    scene: &Scene,
+    shells: &[Shell],
+    opts: &pipeline::RootOptions,
+    progress: crate::progress::Progress<'_>,
+) -> (Frame, Work) {
     let (w, h) = (scene.image.width, scene.image.height);
     let mut frame = Frame::new(w, h, scene.image.background);
     let cam = Camera::new(&scene.camera, w, h);
@@ -28,6 +34,7 @@ pub fn render(scene: &Scene, shells: &[Shell], opts: &pipeline::RootOptions) -> 
         threshold: scene.threshold,
         opts,
     };
+    let rows = crate::progress::Counter::new(progress, h as u64);
     let work = frame
         .pixels
         .par_chunks_mut(w.max(1) as usize)
@@ -69,6 +76,7 @@ pub fn render(scene: &Scene, shells: &[Shell], opts: &pipeline::RootOptions) -> 
                 };
                 px.cost.field_evals = u32::try_from(rw.field_evals).unwrap_or(u32::MAX);
             }
+            rows.tick();
             work
         })
         .reduce(Work::default, Work::sum);

@@ -61,8 +61,9 @@ impl ModelArgs {
     pub fn options_for(&self, models: &[Model]) -> Result<ModelOptions, Error> {
         let mut opts = self.options();
         if models.contains(&Model::Hw) {
-            opts.hw = load_config(&self.hw)?;
-            opts.hw_source = self.hw.clone();
+            let loaded = load_config(&self.hw)?;
+            opts.hw = loaded.config;
+            opts.hw_source = loaded.source;
             opts.golden = opts.hw.options();
         }
         Ok(opts)
@@ -115,13 +116,44 @@ impl SizeArgs {
     }
 }
 
-/// Load a configuration; the bundled default when the default path is absent (so the
-/// command works from any directory).
-pub fn load_config(path: &Path) -> Result<HwConfig, convpipe::Error> {
-    if !path.exists() && path == Path::new("hw_model/default.toml") {
-        return Ok(HwConfig::default_config());
+/// The `--hw` every command defaults to.
+pub const DEFAULT_CONFIG: &str = "hw_model/default.toml";
+
+/// How messages and reports name the compiled-in copy of the default configuration,
+/// read when [`DEFAULT_CONFIG`] is absent (a command run outside the repository).
+pub const BUILT_IN_CONFIG: &str = "<built-in hw_model/default.toml>";
+
+/// A hardware configuration as loaded.
+pub struct LoadedConfig {
+    /// The configuration.
+    pub config: HwConfig,
+    /// The file it was read from, as messages and reports name it ([`BUILT_IN_CONFIG`]
+    /// for the compiled-in copy).
+    pub source: PathBuf,
+    /// Its text (what its SHA-256 in a report is of).
+    pub text: String,
+}
+
+/// Load a configuration; the compiled-in default when the default path is absent (so
+/// the command works from any directory), named [`BUILT_IN_CONFIG`] in every message.
+pub fn load_config(path: &Path) -> Result<LoadedConfig, convpipe::Error> {
+    if !path.exists() && path == Path::new(DEFAULT_CONFIG) {
+        let source = PathBuf::from(BUILT_IN_CONFIG);
+        let text = convpipe::hw::config::DEFAULT_TOML.to_string();
+        let config = HwConfig::parse(&text, &source)?;
+        return Ok(LoadedConfig {
+            config,
+            source,
+            text,
+        });
     }
-    HwConfig::load(path)
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let config = HwConfig::parse(&text, path)?;
+    Ok(LoadedConfig {
+        config,
+        source: path.to_path_buf(),
+        text,
+    })
 }
 
 /// Write a value as pretty JSON, atomically.

@@ -4,7 +4,6 @@
 use super::args::{SizeArgs, write_json};
 use convpipe::Error;
 use convpipe::bench::{self, Method, MethodResult};
-use std::io::IsTerminal;
 use std::path::PathBuf;
 
 /// Arguments of `convpipe bench-methods`.
@@ -24,6 +23,8 @@ pub struct Args {
     pub march_steps: u32,
     #[command(flatten)]
     pub size: SizeArgs,
+    #[command(flatten)]
+    pub progress: super::progress::ProgressArgs,
 }
 
 /// The JSON `--json` writes: the rows under `methods`, then the context.
@@ -41,6 +42,9 @@ struct Json<'a> {
 
 /// Run it; returns the exit code.
 pub fn run(args: Args) -> Result<i32, Error> {
+    if let Some(p) = &args.json {
+        convpipe::io::check_output_file(p, "--json")?;
+    }
     let scene = args.size.load(&args.scene)?;
     let methods = if args.methods.is_empty() {
         Method::ALL.to_vec()
@@ -49,26 +53,9 @@ pub fn run(args: Args) -> Result<i32, Error> {
     };
     let mut opts = bench::Options::default();
     opts.march.steps_per_feature = args.march_steps;
-    // On a terminal, a spinner names the step running and its elapsed time; stdout keeps
-    // the table alone.
-    let bar = std::io::stderr().is_terminal().then(|| {
-        let b = indicatif::ProgressBar::new_spinner();
-        b.set_style(
-            indicatif::ProgressStyle::with_template("{spinner} {msg} {elapsed}")
-                .unwrap_or_else(|_| indicatif::ProgressStyle::default_spinner()),
-        );
-        b.enable_steady_tick(std::time::Duration::from_millis(120));
-        b
-    });
-    let report = bench::run_with(&scene, &methods, &opts, |stage| {
-        if let Some(b) = &bar {
-            b.set_message(stage.to_string());
-            b.reset_elapsed();
-        }
-    })?;
-    if let Some(b) = bar {
-        b.finish_and_clear();
-    }
+    let display = super::progress::Display::new(&args.progress, "bench-methods");
+    let report = bench::run_with(&scene, &methods, &opts, |_| {}, display.progress())?;
+    display.finish();
     print!("{}", report.table());
     if let Some(p) = &args.json {
         write_json(

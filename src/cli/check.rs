@@ -144,6 +144,9 @@ pub fn run(args: Args) -> Result<i32, Error> {
             format!("must be in 1..={MAX_SAMPLES}, got {}", args.samples),
         ));
     }
+    if let Some(p) = &args.json {
+        convpipe::io::check_output_file(p, "--json")?;
+    }
     let scene = Scene::load(&args.scene)?;
     let shells = scene.shells();
     let rows: Vec<Row> = shells

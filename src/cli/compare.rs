@@ -45,6 +45,11 @@ struct Report<'a> {
 
 /// Run it; returns the exit code.
 pub fn run(args: Args) -> Result<i32, Error> {
+    for (p, flag) in [(&args.json, "--json"), (&args.diff, "--diff")] {
+        if let Some(p) = p {
+            convpipe::io::check_output_file(p, flag)?;
+        }
+    }
     let scene = args.size.load(&args.scene)?;
     let opts = args.models.options_for(&[args.a, args.b])?;
     let (fa, sa) = args.a.render(&scene, &opts)?;

@@ -20,6 +20,10 @@ pub struct Args {
 
 /// Run it; returns the exit code: 1 when point numbers are missing (a part failed).
 pub fn run(args: Args) -> Result<i32, Error> {
+    convpipe::io::check_output_file(&args.output, "-o")?;
+    if let Some(p) = &args.plot {
+        plot::check_path(p)?;
+    }
     let parts = args
         .parts
         .iter()

@@ -6,6 +6,7 @@ mod check;
 mod compare;
 mod field;
 mod merge;
+mod progress;
 mod propose;
 mod ranges;
 mod render;

@@ -48,8 +48,10 @@ pub fn run(args: Args) -> Result<i32, Error> {
     if !(args.target_coverage.is_finite() && args.target_coverage >= 0.0) {
         return Err(bad("--target-coverage", args.target_coverage));
     }
+    convpipe::io::check_output_file(&args.output, "-o")?;
     let scene = args.size.load(&args.scene)?;
-    let cfg = super::args::load_config(&args.hw)?;
+    let loaded = super::args::load_config(&args.hw)?;
+    let (cfg, hw) = (loaded.config, loaded.source);
     let target = Target {
         depth_lsb16: args.target_depth_lsb,
         coverage: args.target_coverage,
@@ -57,11 +59,8 @@ pub fn run(args: Args) -> Result<i32, Error> {
     let jobs = args
         .jobs
         .map_or_else(convpipe::explore::run::default_jobs, |j| j as usize);
-    let p = propose(&scene, &cfg, &args.hw, target, args.margin, jobs)?;
-    convpipe::io::write_bytes(
-        &args.output,
-        p.config_text(&args.scene, &args.hw).as_bytes(),
-    )?;
+    let p = propose(&scene, &cfg, &hw, target, args.margin, jobs)?;
+    convpipe::io::write_bytes(&args.output, p.config_text(&args.scene, &hw).as_bytes())?;
     print!("{}", p.summary());
     println!("proposed configuration in {}", args.output.display());
     Ok(if p.met { 0 } else { 1 })

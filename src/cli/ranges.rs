@@ -25,9 +25,12 @@ pub struct Args {
 
 /// Run it; returns the exit code.
 pub fn run(args: Args) -> Result<i32, Error> {
+    if let Some(p) = &args.json {
+        convpipe::io::check_output_file(p, "--json")?;
+    }
     let scene = args.size.load(&args.scene)?;
-    let cfg = super::args::load_config(&args.hw)?;
-    let report = analyze(&scene, &cfg, &args.hw, args.margin)?;
+    let loaded = super::args::load_config(&args.hw)?;
+    let report = analyze(&scene, &loaded.config, &loaded.source, args.margin)?;
     print!("{}", report.table());
     if let Some(p) = &args.json {
         super::args::write_json(p, &report)?;

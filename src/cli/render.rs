@@ -4,6 +4,7 @@ use super::args::{ModelArgs, SizeArgs, write_json};
 use convpipe::Error;
 use convpipe::frame::heat::{self, CostMetric};
 use convpipe::frame::{pfm, png};
+use convpipe::io::check_output_file;
 use convpipe::report::Model;
 use std::path::{Path, PathBuf};
 
@@ -38,7 +39,6 @@ pub struct Args {
 
 /// Run it; returns the exit code.
 pub fn run(args: Args) -> Result<i32, Error> {
-    let scene = args.size.load(&args.scene)?;
     let output = match &args.output {
         Some(p) => p.clone(),
         None => {
@@ -48,6 +48,17 @@ pub fn run(args: Args) -> Result<i32, Error> {
             PathBuf::from(format!("{}.png", stem.to_string_lossy()))
         }
     };
+    check_output_file(&output, "-o")?;
+    for (p, flag) in [
+        (&args.depth, "--depth"),
+        (&args.stats, "--stats"),
+        (&args.cost, "--cost"),
+    ] {
+        if let Some(p) = p {
+            check_output_file(p, flag)?;
+        }
+    }
+    let scene = args.size.load(&args.scene)?;
     let (frame, stats) = args
         .model
         .render(&scene, &args.models.options_for(&[args.model])?)?;

@@ -3,7 +3,6 @@
 
 use super::args::load_config;
 use convpipe::simulate::{SimulateOptions, simulate};
-use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 
 /// Arguments of `convpipe simulate`.
@@ -25,6 +24,8 @@ pub struct Args {
     /// Cycles to record in the VCD, `START..END` (default the first 10000).
     #[arg(long, value_name = "START..END")]
     pub vcd_window: Option<String>,
+    #[command(flatten)]
+    pub progress: super::progress::ProgressArgs,
 }
 
 /// Parse `START..END`.
@@ -45,16 +46,14 @@ fn window(s: &str) -> Result<std::ops::Range<u64>, convpipe::Error> {
     Ok(a..b)
 }
 
-fn phase(p: &str) {
-    if std::io::stderr().is_terminal() {
-        eprint!("\r\x1b[2K{p}…");
-    }
-}
-
 /// Run it; returns the exit code.
 pub fn run(args: Args) -> Result<i32, convpipe::Error> {
+    convpipe::io::check_output_dir(&args.out, "--out")?;
+    if let Some(p) = &args.vcd {
+        convpipe::io::check_output_file(p, "--vcd")?;
+    }
     let scene = args.size.load(&args.scene)?;
-    let cfg = load_config(&args.hw)?;
+    let loaded = load_config(&args.hw)?;
     let vcd = match &args.vcd {
         Some(p) => Some((
             p.clone(),
@@ -62,21 +61,14 @@ pub fn run(args: Args) -> Result<i32, convpipe::Error> {
         )),
         None => None,
     };
-    let bar = std::io::stderr().is_terminal().then(|| {
-        let b = indicatif::ProgressBar::new_spinner();
-        b.enable_steady_tick(std::time::Duration::from_millis(120));
-        b
-    });
+    let display = super::progress::Display::new(&args.progress, "simulate");
     let opts = SimulateOptions {
         vcd,
-        progress: if bar.is_some() { Some(phase) } else { None },
+        progress: display.progress(),
     };
-    let sim = simulate(&scene, &cfg, &args.hw, &opts)?;
-    if let Some(b) = bar {
-        b.finish_and_clear();
-        eprint!("\r\x1b[2K");
-    }
+    let sim = simulate(&scene, &loaded.config, &loaded.source, &opts)?;
     sim.write(&args.out)?;
+    display.finish();
     print!("{}", sim.summary());
     println!("reports in {}", args.out.display());
     Ok(0)

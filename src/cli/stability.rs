@@ -4,7 +4,6 @@
 //! panicked, 2 for bad input (the options or the configuration).
 
 use convpipe::stability::{self, Options};
-use std::io::IsTerminal;
 use std::path::PathBuf;
 
 /// Arguments of `convpipe stability`.
@@ -22,30 +21,28 @@ pub struct Args {
     pub scenes: PathBuf,
     #[command(flatten)]
     pub size: super::args::SizeArgs,
-}
-
-fn progress(file: &str) {
-    if std::io::stderr().is_terminal() {
-        eprint!("\r\x1b[2K{file}…");
-    }
+    #[command(flatten)]
+    pub progress: super::progress::ProgressArgs,
 }
 
 /// Run it; returns the exit code.
 pub fn run(args: Args) -> Result<i32, convpipe::Error> {
-    let hw = super::args::load_config(&args.hw)?;
+    if let Some(p) = &args.out {
+        convpipe::io::check_output_file(p, "--out")?;
+    }
+    let loaded = super::args::load_config(&args.hw)?;
+    let display = super::progress::Display::new(&args.progress, "stability");
     let opts = Options {
         scenes_dir: args.scenes.clone(),
-        hw,
-        hw_source: args.hw.clone(),
+        hw: loaded.config,
+        hw_source: loaded.source,
         width: args.size.width,
         height: args.size.height,
         reference: convpipe::reference::Options::default(),
-        progress: Some(progress),
+        progress: display.progress(),
     };
     let suite = stability::run(&opts)?;
-    if std::io::stderr().is_terminal() {
-        eprint!("\r\x1b[2K");
-    }
+    display.finish();
     match &args.out {
         Some(p) => {
             suite.write_markdown(p)?;

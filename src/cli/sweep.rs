@@ -42,6 +42,12 @@ pub struct Args {
 
 /// Run it; returns the exit code.
 pub fn run(args: Args) -> Result<i32, Error> {
+    if let Some(p) = &args.csv {
+        convpipe::io::check_output_file(p, "--csv")?;
+    }
+    if let Some(p) = &args.plot {
+        plot::check_path(p)?;
+    }
     let varies = args
         .vary
         .iter()
@@ -52,7 +58,8 @@ pub fn run(args: Args) -> Result<i32, Error> {
         None => Shard::ALL,
     };
     let scene = args.size.load(&args.scene)?;
-    let cfg = super::args::load_config(&args.hw)?;
+    let loaded = super::args::load_config(&args.hw)?;
+    let cfg = loaded.config;
     let cost_model = match &args.cost_model {
         Some(p) => CostModel::load(p)?,
         None => CostModel::bundled(),
@@ -60,7 +67,7 @@ pub fn run(args: Args) -> Result<i32, Error> {
     let sweep = Sweep {
         scene: &scene,
         config: &cfg,
-        config_source: &args.hw,
+        config_source: &loaded.source,
         grid: Grid { varies },
         shard,
         jobs: args

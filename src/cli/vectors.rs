@@ -1,7 +1,6 @@
 //! `convpipe vectors`: golden test vectors for RTL, per unit, with a manifest.
 
 use convpipe::Error;
-use convpipe::hw::config::DEFAULT_TOML;
 use convpipe::pipeline::UnitId;
 use convpipe::vectors::{self, Options};
 use std::path::{Path, PathBuf};
@@ -29,6 +28,8 @@ pub struct Args {
     pub tiles: Option<String>,
     #[command(flatten)]
     pub size: super::args::SizeArgs,
+    #[command(flatten)]
+    pub progress: super::progress::ProgressArgs,
 }
 
 fn bad(flag: &str, msg: String) -> Error {
@@ -67,19 +68,24 @@ fn parse_tiles(s: &str) -> Result<[u32; 4], Error> {
 
 /// Run it; returns the exit code.
 pub fn run(args: Args) -> Result<i32, Error> {
+    vectors::check_out_dir(&args.out)?;
     let scene = args.size.load(&args.scene)?;
-    let text = if !args.hw.exists() && args.hw == Path::new("hw_model/default.toml") {
-        DEFAULT_TOML.to_string()
-    } else {
-        std::fs::read_to_string(&args.hw).map_err(|e| Error::io(&args.hw, e))?
-    };
+    let loaded = super::args::load_config(&args.hw)?;
     let opts = Options {
         units: args.units.as_deref().map(parse_units).transpose()?,
         limit: args.limit,
         tiles: args.tiles.as_deref().map(parse_tiles).transpose()?,
     };
-    let set = vectors::generate(&scene, &text, &args.hw, &opts)?;
+    let display = super::progress::Display::new(&args.progress, "vectors");
+    let set = vectors::generate_with(
+        &scene,
+        &loaded.text,
+        &loaded.source,
+        &opts,
+        display.progress(),
+    )?;
     vectors::write(&set, &args.out)?;
+    display.finish();
     for v in &set.units {
         println!(
             "{:<24} {:>9} transactions, stimulus {} bits, response {} bits",

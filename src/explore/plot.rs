@@ -395,25 +395,35 @@ fn render_png(d: &Data, size: (u32, u32), text: bool) -> Result<Vec<u8>, String>
     Ok(out.into_inner())
 }
 
-/// Plot `table` (read from `source`) to `path` (`.svg` or `.png`), atomically.
-pub fn write(table: &Table, source: &Path, path: &Path) -> Result<Written, Error> {
-    let d = Data::of(table, source)?;
-    let size = (PANEL.0 * 2, PANEL.1 * (2 + d.keys.len() as u32));
+/// The renderer for `path`'s extension, or the one-line error for any other.
+fn renderer(path: &Path) -> Result<Renderer, Error> {
     let ext = path
         .extension()
         .map(|e| e.to_string_lossy().to_ascii_lowercase())
         .unwrap_or_default();
-    let render: Renderer = match ext.as_str() {
-        "svg" => render_svg,
-        "png" => render_png,
-        _ => {
-            return Err(Error::input(
-                Path::new("<command line>"),
-                "--plot",
-                format!("{}: the file must end in .svg or .png", path.display()),
-            ));
-        }
-    };
+    match ext.as_str() {
+        "svg" => Ok(render_svg),
+        "png" => Ok(render_png),
+        _ => Err(Error::input(
+            Path::new("<command line>"),
+            "--plot",
+            format!("{}: the file must end in .svg or .png", path.display()),
+        )),
+    }
+}
+
+/// Check, before a sweep runs, that a plot can be written to `path`: a known extension
+/// and a place to write it.
+pub fn check_path(path: &Path) -> Result<(), Error> {
+    renderer(path)?;
+    crate::io::check_output_file(path, "--plot")
+}
+
+/// Plot `table` (read from `source`) to `path` (`.svg` or `.png`), atomically.
+pub fn write(table: &Table, source: &Path, path: &Path) -> Result<Written, Error> {
+    let d = Data::of(table, source)?;
+    let size = (PANEL.0 * 2, PANEL.1 * (2 + d.keys.len() as u32));
+    let render = renderer(path)?;
     let (bytes, without_text) = match render(&d, size, true) {
         Ok(b) => (b, false),
         Err(_) => (

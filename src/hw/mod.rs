@@ -82,6 +82,23 @@ pub fn render(
     cfg_source: &Path,
     record: bool,
 ) -> Result<HwRender, crate::Error> {
+    render_with(
+        scene,
+        cfg,
+        cfg_source,
+        record,
+        crate::progress::Progress::NONE,
+    )
+}
+
+/// [`render`], telling `progress` how many of the frame's blocks are done.
+pub fn render_with(
+    scene: &Scene,
+    cfg: &HwConfig,
+    cfg_source: &Path,
+    record: bool,
+    progress: crate::progress::Progress<'_>,
+) -> Result<HwRender, crate::Error> {
     let start = std::time::Instant::now();
     let dp = datapaths(cfg, cfg_source)?;
     let shells = scene.shells();
@@ -91,7 +108,7 @@ pub fn render(
     // blocks bring their counts here (see `Traversal::render_recorded`), so `take` holds
     // this render's work and nothing of renders sharing the rayon pool.
     let outer = stats::take_tally();
-    let t = Traversal::new(scene, &setup, &opts, dp);
+    let t = Traversal::new(scene, &setup, &opts, dp).with_progress(progress);
     let (frame, counters, work) = if record {
         let (frame, counters, work) = t.render_recorded();
         (frame, counters, Some(work))

@@ -109,9 +109,76 @@ fn join(prefix: Option<String>, key: &str) -> String {
     }
 }
 
+/// What serde calls a Rust type, as a user reads it (`f64` is `a number`).
+const TYPE_WORDS: [(&str, &str); 17] = [
+    ("f64", "a number"),
+    ("f32", "a number"),
+    ("i8", "a whole number from -128 to 127"),
+    ("i16", "a whole number from -32768 to 32767"),
+    ("i32", "a whole number from -2147483648 to 2147483647"),
+    ("i64", "a whole number"),
+    ("u8", "a whole number from 0 to 255"),
+    ("u16", "a whole number from 0 to 65535"),
+    ("u32", "a whole number from 0 to 4294967295"),
+    ("u64", "a whole number >= 0"),
+    ("usize", "a whole number >= 0"),
+    ("a sequence", "an array"),
+    ("a map", "a table"),
+    ("a boolean", "true or false"),
+    ("a borrowed string", "a string"),
+    ("option", "a value"),
+    ("unit", "nothing"),
+];
+
+/// What serde calls the value it found, as a user reads it (`floating point` is a
+/// `number`).
+const VALUE_WORDS: [(&str, &str); 4] = [
+    ("floating point `", "number `"),
+    ("integer `", "whole number `"),
+    ("invalid type: sequence,", "invalid type: array,"),
+    ("invalid type: map,", "invalid type: table,"),
+];
+
+/// `message` with serde's Rust words replaced by a user's: `expected f64` becomes
+/// `expected a number`, `expected struct FormatSpec` `expected a table`.
+pub(crate) fn plain_types(message: &str) -> String {
+    let mut m = message.to_string();
+    for (from, to) in VALUE_WORDS {
+        m = m.replace(from, to);
+    }
+    let mut out = String::new();
+    let mut rest = m.as_str();
+    while let Some(i) = rest.find("expected ") {
+        out.push_str(&rest[..i + "expected ".len()]);
+        rest = &rest[i + "expected ".len()..];
+        if let Some(after) = rest.strip_prefix("struct ") {
+            let end = after
+                .find(|c: char| !(c.is_alphanumeric() || c == '_'))
+                .unwrap_or(after.len());
+            out.push_str("a table");
+            rest = &after[end..];
+            continue;
+        }
+        for (from, to) in TYPE_WORDS {
+            let ends_word = rest[from.len().min(rest.len())..]
+                .chars()
+                .next()
+                .is_none_or(|c| !(c.is_alphanumeric() || c == '_'));
+            if rest.starts_with(from) && ends_word {
+                out.push_str(to);
+                rest = &rest[from.len()..];
+                break;
+            }
+        }
+    }
+    out.push_str(rest);
+    out
+}
+
 /// One-line [`crate::Error::input`] for a `toml` error on `text`.
 pub(crate) fn toml_error(text: &str, source: &Path, e: &toml::de::Error) -> crate::Error {
     let message: String = e.message().split_whitespace().collect::<Vec<_>>().join(" ");
+    let message = plain_types(&message);
     let span = e.span().map(|s| {
         let start = floor_char_boundary(text, s.start.min(text.len()));
         start..floor_char_boundary(text, s.end.min(text.len())).max(start)
@@ -161,4 +228,50 @@ pub(crate) fn toml_error(text: &str, source: &Path, e: &toml::de::Error) -> crat
         None => (container.unwrap_or_default(), format!("{message} ({at})")),
     };
     crate::Error::input(source, field, msg)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rust_type_names_become_words() {
+        for (serde, user) in [
+            (
+                "invalid type: string \"x\", expected f64",
+                "invalid type: string \"x\", expected a number",
+            ),
+            (
+                "invalid value: integer `400`, expected i8",
+                "invalid value: whole number `400`, expected a whole number from -128 to 127",
+            ),
+            (
+                "invalid type: floating point `1.5`, expected i64",
+                "invalid type: number `1.5`, expected a whole number",
+            ),
+            (
+                "invalid type: integer `3`, expected struct FormatSpec",
+                "invalid type: whole number `3`, expected a table",
+            ),
+            (
+                "invalid type: map, expected a sequence",
+                "invalid type: table, expected an array",
+            ),
+            (
+                "invalid type: boolean `true`, expected u32",
+                "invalid type: boolean `true`, expected a whole number from 0 to 4294967295",
+            ),
+            // Not a type: left alone.
+            (
+                "unknown variant `x`, expected one of `trn`, `rnd`",
+                "unknown variant `x`, expected one of `trn`, `rnd`",
+            ),
+            (
+                "invalid length 2, expected an array of length 3",
+                "invalid length 2, expected an array of length 3",
+            ),
+        ] {
+            assert_eq!(plain_types(serde), user);
+        }
+    }
 }

@@ -6,6 +6,7 @@ mod stats_txt;
 
 use crate::frame::{Frame, RenderStats};
 use crate::hw::{self, HwConfig, HwRender};
+use crate::progress::Progress;
 use crate::report::{Comparison, compare};
 use crate::scene::Scene;
 use crate::timing::{Machine, TimingReport};
@@ -13,12 +14,15 @@ use std::path::{Path, PathBuf};
 
 /// What to record besides the reports.
 #[derive(Clone, Debug, Default)]
-pub struct SimulateOptions {
+pub struct SimulateOptions<'a> {
     /// Write a VCD of this window of cycles to this file.
     pub vcd: Option<(PathBuf, std::ops::Range<u64>)>,
-    /// Called with a phase name as each phase starts (for a progress display).
-    pub progress: Option<fn(&str)>,
+    /// Told each stage ([`STAGES`] of them) as it starts, and the blocks of the frame done.
+    pub progress: Progress<'a>,
 }
+
+/// The stages of [`simulate`], in order, as its progress names them.
+pub const STAGES: [&str; 3] = ["golden model", "bit-accurate model", "timing model"];
 
 /// Everything one simulation produced.
 pub struct Simulation {
@@ -54,16 +58,13 @@ pub fn simulate(
     opts: &SimulateOptions,
 ) -> Result<Simulation, crate::Error> {
     let start = std::time::Instant::now();
-    let phase = |p: &str| {
-        if let Some(f) = opts.progress {
-            f(p)
-        }
-    };
-    phase("golden model");
-    let (golden, golden_stats) = crate::golden::render(scene, &cfg.options())?;
-    phase("bit-accurate model");
-    let hwr = hw::render(scene, cfg, cfg_source, true)?;
-    phase("timing model");
+    let progress = opts.progress;
+    let phase = |k: usize| progress.stage(STAGES[k], k + 1, STAGES.len());
+    phase(0);
+    let (golden, golden_stats) = crate::golden::render_with(scene, &cfg.options(), progress)?;
+    phase(1);
+    let hwr = hw::render_with(scene, cfg, cfg_source, true, progress)?;
+    phase(2);
     let t0 = std::time::Instant::now();
     let cpu0 = crate::timing::thread_cpu();
     let work = hwr.work.as_ref().expect("recorded");
@@ -95,7 +96,7 @@ pub fn simulate(
             scene.source.display(),
             cfg_source.display()
         );
-        crate::io::write_atomic(path, |w| v.write(w, &comment))?;
+        crate::io::write_atomic(path, |w| v.write(w, &comment, tcfg.clock_mhz))?;
     }
     let depth_range = scene.camera.far - scene.camera.near;
     let error = compare(&golden, &hwr.frame, depth_range);

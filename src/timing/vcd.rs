@@ -1,5 +1,5 @@
 //! Waveforms: per-unit valid/busy/stall and FIFO occupancies as a Value Change Dump
-//! (IEEE 1364 §18), one time unit per clock cycle, readable in GTKWave.
+//! (IEEE 1364 §18), in the configured clock's time, readable in GTKWave.
 
 use std::io::Write;
 
@@ -63,12 +63,20 @@ impl VcdRecorder {
         s
     }
 
-    /// Write the dump.
-    pub fn write(&self, w: &mut dyn Write, comment: &str) -> std::io::Result<()> {
+    /// Write the dump for a clock of `clock_mhz`: the `$timescale` is the clock's
+    /// period where that is a legal timescale (1, 10 or 100 of s, ms, us, ns, ps, fs:
+    /// `10ns` at 100 MHz, one time unit a cycle) and otherwise the largest legal one that
+    /// divides it (`1ns` at 500 MHz, two time units a cycle); see [`timescale`].
+    pub fn write(&self, w: &mut dyn Write, comment: &str, clock_mhz: f64) -> std::io::Result<()> {
+        let ts = timescale(clock_mhz);
         writeln!(w, "$date convpipe $end")?;
         writeln!(w, "$version convpipe {} $end", env!("CARGO_PKG_VERSION"))?;
-        writeln!(w, "$comment {comment} $end")?;
-        writeln!(w, "$timescale 1ns $end")?;
+        writeln!(
+            w,
+            "$comment {comment}; clock {clock_mhz} MHz, one cycle = {} x {} $end",
+            ts.per_cycle, ts.unit
+        )?;
+        writeln!(w, "$timescale {} $end", ts.unit)?;
         writeln!(w, "$scope module convpipe $end")?;
         let mut scope: Option<String> = None;
         for (k, (name, p)) in self.probes.iter().enumerate() {
@@ -94,7 +102,7 @@ impl VcdRecorder {
         let mut t = None;
         for &(cycle, k, v) in &self.changes {
             if t != Some(cycle) {
-                writeln!(w, "#{cycle}")?;
+                writeln!(w, "#{}", cycle * ts.per_cycle)?;
                 t = Some(cycle);
             }
             match self.probes[k as usize].1 {
@@ -102,7 +110,80 @@ impl VcdRecorder {
                 Probe::Count(_) => writeln!(w, "b{v:b} {}", Self::code(k as usize))?,
             }
         }
-        writeln!(w, "#{}", self.window.end.max(t.map_or(0, |c| c + 1)))?;
+        let end = self.window.end.max(t.map_or(0, |c| c + 1));
+        writeln!(w, "#{}", end.saturating_mul(ts.per_cycle))?;
         Ok(())
+    }
+}
+
+/// A VCD's time unit for one clock: the `$timescale` text and how many of its units one
+/// cycle lasts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Timescale {
+    /// `1ns`, `10ns`, `100ps`, …
+    pub unit: &'static str,
+    /// Time units per clock cycle (1 when the timescale is the period itself).
+    pub per_cycle: u64,
+}
+
+/// The largest legal timescale that divides the period of a `clock_mhz` clock (the
+/// period rounded to a femtosecond); `1ns` per cycle for a clock that is not a positive
+/// finite frequency.
+pub fn timescale(clock_mhz: f64) -> Timescale {
+    const SCALES: [(&str, u64); 18] = [
+        ("100s", 100_000_000_000_000_000),
+        ("10s", 10_000_000_000_000_000),
+        ("1s", 1_000_000_000_000_000),
+        ("100ms", 100_000_000_000_000),
+        ("10ms", 10_000_000_000_000),
+        ("1ms", 1_000_000_000_000),
+        ("100us", 100_000_000_000),
+        ("10us", 10_000_000_000),
+        ("1us", 1_000_000_000),
+        ("100ns", 100_000_000),
+        ("10ns", 10_000_000),
+        ("1ns", 1_000_000),
+        ("100ps", 100_000),
+        ("10ps", 10_000),
+        ("1ps", 1_000),
+        ("100fs", 100),
+        ("10fs", 10),
+        ("1fs", 1),
+    ];
+    let fs = 1e9 / clock_mhz;
+    if !(1.0..1e18).contains(&fs) {
+        return Timescale {
+            unit: "1ns",
+            per_cycle: 1,
+        };
+    }
+    let fs = fs.round() as u64;
+    let (unit, q) = SCALES
+        .into_iter()
+        .find(|&(_, q)| fs.is_multiple_of(q))
+        .unwrap_or(("1fs", 1));
+    Timescale {
+        unit,
+        per_cycle: fs / q,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_timescale_is_the_period_or_divides_it() {
+        let t = |mhz: f64| {
+            let t = timescale(mhz);
+            (t.unit, t.per_cycle)
+        };
+        assert_eq!(t(100.0), ("10ns", 1));
+        assert_eq!(t(1000.0), ("1ns", 1));
+        assert_eq!(t(500.0), ("1ns", 2));
+        assert_eq!(t(250.0), ("1ns", 4));
+        assert_eq!(t(400.0), ("100ps", 25));
+        assert_eq!(t(333.0), ("1fs", 3_003_003));
+        assert_eq!(t(0.0), ("1ns", 1));
     }
 }

@@ -166,6 +166,8 @@ pub struct Traversal<'s, R> {
     /// Every shell is one quadric and nothing renormalises: a child tile's units may run
     /// on one batch of the coefficient datapath ([`Traversal::child`]).
     batch_children: bool,
+    /// Told how many of the frame's blocks are done as the walk goes.
+    progress: crate::progress::Progress<'s>,
 }
 
 /// One part of the frame the walk writes: the whole frame for the top levels, or one
@@ -263,7 +265,15 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
                 .map(crate::units::field_bound::Bound::new)
                 .collect(),
             batch_children: !opts.renormalize && setup.shells.iter().all(|s| s.tree.len() == 1),
+            progress: crate::progress::Progress::NONE,
         }
+    }
+
+    /// The same traversal, reporting the blocks of the frame it has finished to
+    /// `progress` (from the worker threads, as each block ends).
+    pub fn with_progress(mut self, progress: crate::progress::Progress<'s>) -> Self {
+        self.progress = progress;
+        self
     }
 
     /// Render the frame.
@@ -324,6 +334,7 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
         // the image once, not twice).
         let batch = 16 * rayon::current_num_threads().max(1);
         let mut before = before.into_iter();
+        let finished = crate::progress::Counter::new(self.progress, blocks.len() as u64);
         for chunk in blocks.chunks(batch) {
             let results: Vec<(Part, P, stats::Tally)> = chunk
                 .par_iter()
@@ -333,6 +344,7 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
                     let part = self.block(level, (*bx, *by), tile, &mut part_probe);
                     let mine = stats::take_tally();
                     stats::absorb(&outer);
+                    finished.tick();
                     (part, part_probe, mine)
                 })
                 .collect();

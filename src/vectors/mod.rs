@@ -123,6 +123,27 @@ pub fn generate(
     cfg_path: &Path,
     opts: &Options,
 ) -> Result<VectorSet, Error> {
+    generate_with(
+        scene,
+        cfg_text,
+        cfg_path,
+        opts,
+        crate::progress::Progress::NONE,
+    )
+}
+
+/// The stages of [`generate_with`], in order, as its progress names them.
+pub const STAGES: [&str; 2] = ["recording transactions", "packing vectors"];
+
+/// [`generate`], telling `progress` each of [`STAGES`] as it starts and the blocks of
+/// the frame the walk has done.
+pub fn generate_with(
+    scene: &Scene,
+    cfg_text: &str,
+    cfg_path: &Path,
+    opts: &Options,
+    progress: crate::progress::Progress<'_>,
+) -> Result<VectorSet, Error> {
     let cfg = HwConfig::parse(cfg_text, cfg_path)?;
     let dp = hw::datapaths(&cfg, cfg_path)?;
     let shells = scene.shells();
@@ -181,7 +202,11 @@ pub fn generate(
     let options = cfg.options();
     let filter = record::Filter::new(want.clone(), region, limit, &options, setup.levels);
     let mut recorder = record::Recorder::new(filter);
-    crate::traversal::Traversal::new(scene, &setup, &options, dp).walk(&mut recorder);
+    progress.stage(STAGES[0], 1, STAGES.len());
+    crate::traversal::Traversal::new(scene, &setup, &options, dp)
+        .with_progress(progress)
+        .walk(&mut recorder);
+    progress.stage(STAGES[1], 2, STAGES.len());
     let tx = recorder.tx;
     let coherent =
         crate::pipeline::coherence_level(setup.levels, options.depth_tile_levels).is_some();
@@ -295,6 +320,21 @@ pub fn write(set: &VectorSet, dir: &Path) -> Result<(), Error> {
         let _ = std::fs::remove_dir_all(&tmp);
     }
     result
+}
+
+/// Check, before any work, that [`write`] can put a vector set at `dir`: it is absent,
+/// empty or an earlier vector set, and its parent accepts a new directory.
+pub fn check_out_dir(dir: &Path) -> Result<(), Error> {
+    if dir.is_dir() && !replaceable(dir) {
+        return Err(cli_error(
+            "--out",
+            format!(
+                "`{}` exists and is not a vector set; remove it or choose another directory",
+                dir.display()
+            ),
+        ));
+    }
+    crate::io::check_output_dir(dir, "--out")
 }
 
 /// An empty directory, or one holding a manifest of ours.
