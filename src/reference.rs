@@ -602,6 +602,7 @@ mod tests {
             },
             primitives,
             shells: Vec::new(),
+            imports: Vec::new(),
         }
     }
 

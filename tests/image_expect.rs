@@ -72,6 +72,7 @@ fn scene(projection: Projection, eye: DVec3, primitives: Vec<Primitive>) -> Scen
         },
         primitives,
         shells: Vec::new(),
+        imports: Vec::new(),
     }
 }
 

@@ -59,6 +59,7 @@ fn scene(projection: Projection, eye: DVec3, primitives: Vec<Primitive>, size: u
         },
         primitives,
         shells: Vec::new(),
+        imports: Vec::new(),
     }
 }
 

@@ -75,7 +75,9 @@ fn fast_forward_keeps_the_waveform() {
             m.record_vcd(window.clone());
             let (run, vcd) = m.run().unwrap();
             let mut text = Vec::new();
-            vcd.unwrap().write(&mut text, "test", cfg.clock_mhz).unwrap();
+            vcd.unwrap()
+                .write(&mut text, "test", cfg.clock_mhz)
+                .unwrap();
             (run, text)
         };
         let fast = dump(Machine::new(&tree, &cfg, pmu));

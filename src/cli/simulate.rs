@@ -2,7 +2,7 @@
 //! reports an architect reads.
 
 use super::args::load_config;
-use convpipe::simulate::{SimulateOptions, simulate};
+use convpipe::simulate::{Provenance, SimulateOptions, simulate};
 use std::path::{Path, PathBuf};
 
 /// Arguments of `convpipe simulate`.
@@ -65,6 +65,7 @@ pub fn run(args: Args) -> Result<i32, convpipe::Error> {
     let opts = SimulateOptions {
         vcd,
         progress: display.progress(),
+        provenance: Provenance::new(&std::env::args().collect::<Vec<_>>(), &loaded.text),
     };
     let sim = simulate(&scene, &loaded.config, &loaded.source, &opts)?;
     sim.write(&args.out)?;

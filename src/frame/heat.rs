@@ -101,8 +101,8 @@ pub fn write_cost(path: &Path, frame: &Frame, metric: CostMetric) -> Result<(), 
 }
 
 /// Decades of relative depth error the diff ramp spans, from `1e-10` to `1e-2` of the
-/// depth range.
-const DIFF_DECADES: (f64, f64) = (-10.0, -2.0);
+/// depth range (the report's colour scale labels them).
+pub const DIFF_DECADES: (f64, f64) = (-10.0, -2.0);
 
 /// The diff heat map of two frames of one size as row-major RGB: black where both miss,
 /// [`ONLY_A`] / [`ONLY_B`] where one hits, and where both hit

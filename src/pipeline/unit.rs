@@ -50,6 +50,32 @@ impl UnitId {
     pub const fn index(self) -> usize {
         self as usize
     }
+
+    /// The link it takes its items from: an empty one starves it. In a pipeline without
+    /// the perturbation max unit (`has_pmu` false) the envelope tester reads the
+    /// coefficient transformer's link.
+    pub const fn input_link(self, has_pmu: bool) -> LinkId {
+        match self {
+            UnitId::CoefficientTransformer => LinkId::CtxToCt,
+            UnitId::PerturbationMax => LinkId::CtToPmu,
+            UnitId::EnvelopeTester if has_pmu => LinkId::PmuToEt,
+            UnitId::EnvelopeTester => LinkId::CtToPmu,
+            UnitId::BinaryDepth => LinkId::EtToBdu,
+            UnitId::RootSolver => LinkId::BduToRs,
+        }
+    }
+
+    /// The link it delivers into: a full one stalls it (the envelope tester's surviving
+    /// tiles go back to the contexts' stacks, which never fill).
+    pub const fn output_link(self) -> LinkId {
+        match self {
+            UnitId::CoefficientTransformer => LinkId::CtToPmu,
+            UnitId::PerturbationMax => LinkId::PmuToEt,
+            UnitId::EnvelopeTester => LinkId::EtToBdu,
+            UnitId::BinaryDepth => LinkId::BduToRs,
+            UnitId::RootSolver => LinkId::RsToFb,
+        }
+    }
 }
 
 impl fmt::Display for UnitId {
@@ -233,6 +259,32 @@ impl LinkId {
     /// Its place in pipeline order.
     pub const fn index(self) -> usize {
         self as usize
+    }
+
+    /// What drains it: the unit at its far end, or `None` for `rs_to_fb` (the
+    /// framebuffer).
+    pub const fn consumer(self, has_pmu: bool) -> Option<UnitId> {
+        match self {
+            LinkId::CtxToCt => Some(UnitId::CoefficientTransformer),
+            LinkId::CtToPmu if has_pmu => Some(UnitId::PerturbationMax),
+            LinkId::CtToPmu | LinkId::PmuToEt => Some(UnitId::EnvelopeTester),
+            LinkId::EtToBdu => Some(UnitId::BinaryDepth),
+            LinkId::BduToRs => Some(UnitId::RootSolver),
+            LinkId::RsToFb => None,
+        }
+    }
+
+    /// What fills it: the unit at its near end, or `None` for `ctx_to_ct` (the
+    /// traversal contexts).
+    pub const fn producer(self) -> Option<UnitId> {
+        match self {
+            LinkId::CtxToCt => None,
+            LinkId::CtToPmu => Some(UnitId::CoefficientTransformer),
+            LinkId::PmuToEt => Some(UnitId::PerturbationMax),
+            LinkId::EtToBdu => Some(UnitId::EnvelopeTester),
+            LinkId::BduToRs => Some(UnitId::BinaryDepth),
+            LinkId::RsToFb => Some(UnitId::RootSolver),
+        }
     }
 }
 

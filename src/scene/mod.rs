@@ -84,6 +84,8 @@ pub struct Scene {
     pub light: Light,
     pub primitives: Vec<Primitive>,
     pub shells: Vec<ExplicitShell>,
+    /// Files whose primitives the scene imported (`[[import]]`), as resolved, in order.
+    pub imports: Vec<PathBuf>,
 }
 
 impl Scene {

@@ -210,6 +210,7 @@ pub fn validate(raw: SceneFile, source: &Path) -> R<Scene> {
         light,
         primitives,
         shells,
+        imports: Vec::new(),
     })
 }
 

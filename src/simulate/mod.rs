@@ -2,7 +2,10 @@
 //! timing model on one scene and configuration, and the reports an architect reads.
 
 mod html;
+mod page;
 mod stats_txt;
+
+pub use html::notation;
 
 use crate::frame::{Frame, RenderStats};
 use crate::hw::{self, HwConfig, HwRender};
@@ -19,6 +22,72 @@ pub struct SimulateOptions<'a> {
     pub vcd: Option<(PathBuf, std::ops::Range<u64>)>,
     /// Told each stage ([`STAGES`] of them) as it starts, and the blocks of the frame done.
     pub progress: Progress<'a>,
+    /// What the caller knows of how the run was made (the reports carry it).
+    pub provenance: Provenance,
+}
+
+/// What made a report, so that one found in a directory months later says so: the
+/// command line, the configuration's digest and the scene's (`report.json`'s
+/// `provenance`, the page's first table).
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+pub struct Provenance {
+    /// The command line that ran the simulation, shell-quoted where needed; empty when
+    /// the library was called directly.
+    pub command_line: String,
+    /// SHA-256 (hex) of the configuration text read; `None` when the caller did not say.
+    pub config_sha256: Option<String>,
+    /// SHA-256 (hex) of the scene file as read when the run ended; `None` when it could
+    /// not be read.
+    pub scene_sha256: Option<String>,
+    /// SHA-256 of each file the scene imported, in the scene's order.
+    pub imports: Vec<ImportDigest>,
+}
+
+/// A file a scene imported and its digest.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct ImportDigest {
+    /// The file, as the scene resolved it.
+    pub file: PathBuf,
+    /// SHA-256 (hex) of its bytes; `None` when it could not be read.
+    pub sha256: Option<String>,
+}
+
+impl Provenance {
+    /// The provenance of a run with this command line and configuration text.
+    pub fn new(command_line: &[String], config_text: &str) -> Self {
+        Provenance {
+            command_line: shell_words(command_line),
+            config_sha256: Some(sha256_hex(config_text.as_bytes())),
+            scene_sha256: None,
+            imports: Vec::new(),
+        }
+    }
+}
+
+/// SHA-256 of `bytes` as lowercase hex, as `sha256sum` prints it.
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    crate::vectors::sha256::hex_digest(bytes)
+}
+
+/// Words joined as a POSIX shell would read them back: words with characters the shell
+/// treats specially are single-quoted.
+pub fn shell_words(words: &[String]) -> String {
+    let plain = |w: &str| {
+        !w.is_empty()
+            && w.chars()
+                .all(|c| c.is_ascii_alphanumeric() || "-_./=:,+@%".contains(c))
+    };
+    words
+        .iter()
+        .map(|w| {
+            if plain(w) {
+                w.clone()
+            } else {
+                format!("'{}'", w.replace('\'', "'\\''"))
+            }
+        })
+        .collect::<Vec<_>>()
+        .join(" ")
 }
 
 /// The stages of [`simulate`], in order, as its progress names them.
@@ -48,6 +117,8 @@ pub struct Simulation {
     pub timing_cpu_ms: f64,
     /// Host time of the whole simulation, ms.
     pub wall_ms: f64,
+    /// What made it (the caller's part, and the scene's digest).
+    pub provenance: Provenance,
 }
 
 /// Run the three models.
@@ -101,6 +172,17 @@ pub fn simulate(
     let depth_range = scene.camera.far - scene.camera.near;
     let error = compare(&golden, &hwr.frame, depth_range);
     let cost = crate::cost::estimate(cfg, &hwr.units);
+    let digest = |p: &Path| std::fs::read(p).ok().map(|b| sha256_hex(&b));
+    let mut provenance = opts.provenance.clone();
+    provenance.scene_sha256 = digest(&scene.source);
+    provenance.imports = scene
+        .imports
+        .iter()
+        .map(|f| ImportDigest {
+            file: f.clone(),
+            sha256: digest(f),
+        })
+        .collect();
     Ok(Simulation {
         scene_name: scene.name.clone(),
         scene_source: scene.source.clone(),
@@ -118,6 +200,7 @@ pub fn simulate(
         timing_ms,
         timing_cpu_ms,
         wall_ms: start.elapsed().as_secs_f64() * 1e3,
+        provenance,
     })
 }
 
@@ -158,6 +241,15 @@ impl Simulation {
             "timing_ms": self.timing_ms,
             "timing_cpu_ms": self.timing_cpu_ms,
             "config": self.config,
+            "provenance": {
+                "scene_file": self.scene_source.display().to_string(),
+                "scene_sha256": self.provenance.scene_sha256,
+                "imports": self.provenance.imports,
+                "config_file": self.config_source.display().to_string(),
+                "config_sha256": self.provenance.config_sha256,
+                "command_line": self.provenance.command_line,
+                "convpipe_version": env!("CARGO_PKG_VERSION"),
+            },
         })
     }
 

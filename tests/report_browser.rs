@@ -1,0 +1,250 @@
+//! The pages an architect reads (`report.html` of `simulate`, the page of `diff`), opened
+//! in a real headless browser (Chromium from the distribution's packages): the page's
+//! own script must report that it ran without an error and that every image decoded,
+//! and a screenshot must show a drawn page. Without Chromium the test says so and
+//! passes, unless `CONVPIPE_REQUIRE_BROWSER=1` (CI), where that is a failure.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+const BIN: &str = env!("CARGO_BIN_EXE_convpipe");
+
+fn repo(p: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join(p)
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("convpipe-br-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// The distribution's Chromium, or `None` (a failure when the browser is required).
+fn chromium() -> Option<PathBuf> {
+    let found = ["chromium", "chromium-browser", "google-chrome"]
+        .iter()
+        .find_map(|n| {
+            std::env::var_os("PATH").and_then(|p| {
+                std::env::split_paths(&p)
+                    .map(|d| d.join(n))
+                    .find(|f| f.is_file())
+            })
+        });
+    if found.is_none() {
+        assert!(
+            std::env::var("CONVPIPE_REQUIRE_BROWSER").as_deref() != Ok("1"),
+            "CONVPIPE_REQUIRE_BROWSER=1 and no chromium on PATH (apt-get install chromium)"
+        );
+        eprintln!("report_browser: no chromium on PATH; the browser checks are skipped");
+    }
+    found
+}
+
+/// Run headless Chromium on `page` with `args` (a private profile in `dir`), killed
+/// after two minutes; returns stdout.
+fn browse(browser: &Path, dir: &Path, page: &Path, args: &[&str]) -> String {
+    let profile = dir.join(format!("profile-{}", args.len()));
+    let url = format!("file://{}", page.canonicalize().unwrap().display());
+    let out = Command::new("timeout")
+        .arg("120")
+        .arg(browser)
+        .args([
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--hide-scrollbars",
+            "--no-first-run",
+        ])
+        .arg(format!("--user-data-dir={}", profile.display()))
+        .args(args)
+        .arg(&url)
+        .output()
+        .expect("run chromium");
+    assert!(
+        out.status.success(),
+        "chromium on {url}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+/// The value of attribute `name` on the `#page-status` element of a dumped DOM.
+fn status_attr(dom: &str, name: &str) -> Option<String> {
+    let at = dom.find("id=\"page-status\"")?;
+    let start = dom[..at].rfind('<')?;
+    let end = start + dom[start..].find('>')?;
+    let tag = &dom[start..end];
+    let key = format!("{name}=\"");
+    let v = tag.find(&key)? + key.len();
+    Some(tag[v..v + tag[v..].find('"')?].to_string())
+}
+
+/// Open `page` in the browser: its script must have run, reported `ok`, and decoded
+/// `images` images and at least `charts` charts; the screenshot (kept as `shot`) must be
+/// a drawn page, not a blank one.
+fn check_in_browser(browser: &Path, dir: &Path, page: &Path, images: usize, charts: usize) {
+    let dom = browse(
+        browser,
+        dir,
+        page,
+        &["--virtual-time-budget=10000", "--dump-dom"],
+    );
+    let status = status_attr(&dom, "data-status");
+    assert_eq!(
+        status.as_deref(),
+        Some("ok"),
+        "page status of {}: {:?}",
+        page.display(),
+        dom.find("page-status")
+            .map(|i| &dom[i..(i + 300).min(dom.len())])
+    );
+    let n = |k: &str| -> usize { status_attr(&dom, k).unwrap().parse().unwrap() };
+    assert_eq!(n("data-images"), images, "images decoded");
+    assert!(
+        n("data-charts") >= charts,
+        "charts drawn: {}",
+        n("data-charts")
+    );
+
+    let shot = dir.join(format!(
+        "{}.png",
+        page.file_stem().unwrap().to_string_lossy()
+    ));
+    browse(
+        browser,
+        dir,
+        page,
+        &[
+            "--window-size=1280,2000",
+            &format!("--screenshot={}", shot.display()),
+        ],
+    );
+    let img = image::open(&shot).expect("screenshot").to_rgb8();
+    assert_eq!((img.width(), img.height()), (1280, 2000));
+    let px = img.pixels().count() as f64;
+    let white = img.pixels().filter(|p| p.0 == [255, 255, 255]).count() as f64;
+    let dark = img.pixels().filter(|p| p.0.iter().all(|&c| c < 96)).count() as f64;
+    // A drawn page on white: mostly background, some text and charts in ink.
+    assert!(white / px > 0.3, "background share {}", white / px);
+    assert!(dark / px > 0.005, "ink share {}", dark / px);
+    let coloured = img
+        .pixels()
+        .filter(|p| {
+            let (mx, mn) = (*p.0.iter().max().unwrap(), *p.0.iter().min().unwrap());
+            mx - mn > 60
+        })
+        .count() as f64;
+    assert!(coloured / px > 0.002, "colour share {}", coloured / px);
+}
+
+fn simulate(dir: &Path, name: &str, config: &str) -> PathBuf {
+    let out = dir.join(name);
+    let o = Command::new(BIN)
+        .args(["simulate"])
+        .arg(repo("scenes/fig8.toml"))
+        .args(["--width", "64", "--height", "64", "--progress", "none"])
+        .arg("--hw")
+        .arg(repo(config))
+        .arg("-o")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    out
+}
+
+#[test]
+fn report_page_runs_clean_in_a_browser() {
+    let dir = temp_dir("report");
+    let out = simulate(&dir, "sim", "hw_model/default.toml");
+    let page = out.join("report.html");
+    let html = std::fs::read_to_string(&page).unwrap();
+    // Self-contained: nothing fetched.
+    for far in ["src=\"http", "href=\"http", "src=\"//", "@import"] {
+        assert!(!html.contains(far), "the page fetches {far}");
+    }
+    // The parts an architect reads, in the order the page gives them.
+    let order = [
+        "id=\"summary\"",
+        "id=\"provenance\"",
+        "id=\"images\"",
+        "id=\"utilisation\"",
+        "id=\"fifos\"",
+        "id=\"area\"",
+        "id=\"error\"",
+        "id=\"datapaths\"",
+        "id=\"configuration\"",
+    ];
+    let at: Vec<usize> = order
+        .iter()
+        .map(|k| html.find(k).unwrap_or_else(|| panic!("no {k}")))
+        .collect();
+    assert!(at.windows(2).all(|w| w[0] < w[1]), "sections out of order");
+    // FIFO charts in pipeline order, each on its own depth.
+    let fifos = [
+        "ctx_to_ct",
+        "ct_to_et",
+        "et_to_bdu",
+        "bdu_to_rs",
+        "rs_to_fb",
+    ];
+    let charts: Vec<usize> = fifos
+        .iter()
+        .map(|f| html.find(&format!("data-fifo=\"{f}\"")).expect(f))
+        .collect();
+    assert!(
+        charts.windows(2).all(|w| w[0] < w[1]),
+        "FIFO charts out of order"
+    );
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    for f in fifos {
+        let depth = json["fifos"][f]["depth"].as_u64().unwrap();
+        let at = html.find(&format!("data-fifo=\"{f}\"")).unwrap();
+        let chart = &html[at..at + html[at..].find("</svg>").unwrap()];
+        assert!(
+            chart.contains(&format!(">{depth} full<")),
+            "{f}: no depth mark {depth}"
+        );
+    }
+    // Provenance: the configuration's digest is that of the file read.
+    let cfg = std::fs::read(repo("hw_model/default.toml")).unwrap();
+    let sha = json["provenance"]["config_sha256"].as_str().unwrap();
+    assert_eq!(sha.len(), 64);
+    assert!(html.contains(sha));
+    assert_eq!(sha, sha256_of(&cfg));
+    assert!(html.contains("simulate"), "no command line");
+    assert!(html.contains(env!("CARGO_PKG_VERSION")));
+    // Formats in hardware notation; no Rust debug output.
+    assert!(
+        html.contains("trn/") || html.contains("rnd/"),
+        "no format notation"
+    );
+    assert!(
+        !html.contains("Format {"),
+        "a Rust debug format in the page"
+    );
+    if json["error"]["psnr_db"].as_f64().unwrap() >= 200.0 {
+        assert!(
+            html.contains("identical"),
+            "identical images not said as such"
+        );
+    }
+    if let Some(browser) = chromium() {
+        check_in_browser(&browser, &dir, &page, 3, 3 + fifos.len());
+    }
+}
+
+/// SHA-256 through `sha256sum`, an implementation independent of the crate's.
+fn sha256_of(bytes: &[u8]) -> String {
+    use std::io::Write;
+    let mut child = Command::new("sha256sum")
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    child.stdin.take().unwrap().write_all(bytes).unwrap();
+    let out = child.wait_with_output().unwrap();
+    String::from_utf8(out.stdout).unwrap()[..64].to_string()
+}
