@@ -248,3 +248,128 @@ fn sha256_of(bytes: &[u8]) -> String {
     let out = child.wait_with_output().unwrap();
     String::from_utf8(out.stdout).unwrap()[..64].to_string()
 }
+
+/// The row of `text` (diff's terminal table) whose figure is `name`: its A, B and B − A.
+fn diff_row(text: &str, name: &str) -> (String, String, String) {
+    let line = text
+        .lines()
+        .find(|l| {
+            l.trim_start().starts_with(name)
+                && l[l.find(name).unwrap() + name.len()..].starts_with("  ")
+        })
+        .unwrap_or_else(|| panic!("no row {name} in\n{text}"));
+    let rest = line.trim_start()[name.len()..]
+        .replace(" %", "%")
+        .replace(" pp", "pp");
+    let rest: Vec<&str> = rest.split_whitespace().collect();
+    (rest[0].into(), rest[1].into(), rest[2].into())
+}
+
+fn signed(d: i128) -> String {
+    if d > 0 {
+        format!("+{d}")
+    } else {
+        d.to_string()
+    }
+}
+
+#[test]
+fn diff_of_two_configurations_in_the_terminal_and_a_browser() {
+    let dir = temp_dir("diff");
+    let out = dir.join("sim");
+    let o = Command::new(BIN)
+        .args(["simulate"])
+        .arg(repo("scenes/fig8.toml"))
+        .args(["--width", "48", "--height", "48", "--progress", "none"])
+        .arg("--hw")
+        .arg(repo("hw_model/narrow.toml"))
+        .arg("--baseline")
+        .arg(repo("hw_model/default.toml"))
+        .arg("-o")
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (ja, jb) = (out.join("baseline/report.json"), out.join("report.json"));
+    let page = dir.join("diff.html");
+    let d = Command::new(BIN)
+        .arg("diff")
+        .args([&ja, &jb])
+        .arg("--html")
+        .arg(&page)
+        .output()
+        .unwrap();
+    assert!(d.status.success(), "{}", String::from_utf8_lossy(&d.stderr));
+    let text = String::from_utf8(d.stdout).unwrap();
+    let read = |p: &Path| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+    };
+    let (a, b) = (read(&ja), read(&jb));
+    let int = |v: &serde_json::Value| v.as_u64().unwrap() as i128;
+    // Counts as plain integers, deltas signed B − A.
+    let counts = [
+        ("cycles per frame", int(&a["cycles"]), int(&b["cycles"])),
+        (
+            "total (adder-bit equivalents)",
+            a["cost"]["total"].as_f64().unwrap().round() as i128,
+            b["cost"]["total"].as_f64().unwrap().round() as i128,
+        ),
+        (
+            "coverage mismatch (pixels)",
+            int(&a["error"]["coverage_mismatch"]),
+            int(&b["error"]["coverage_mismatch"]),
+        ),
+    ];
+    for (name, va, vb) in counts {
+        assert_eq!(
+            diff_row(&text, name),
+            (va.to_string(), vb.to_string(), signed(vb - va)),
+            "{name}"
+        );
+    }
+    assert_ne!(counts[1].1, counts[1].2, "narrow.toml changes the area");
+    for (name, f) in b["fifos"].as_object().unwrap() {
+        let (fa, fb) = (
+            int(&a["fifos"][name]["max_occupancy"]),
+            int(&f["max_occupancy"]),
+        );
+        assert_eq!(
+            diff_row(&text, &format!("{name} largest occupancy")),
+            (fa.to_string(), fb.to_string(), signed(fb - fa))
+        );
+    }
+    for (name, u) in b["units"].as_object().unwrap() {
+        let pa = 100.0 * a["units"][name]["busy"].as_f64().unwrap() / a["cycles"].as_f64().unwrap();
+        let pb = 100.0 * u["busy"].as_f64().unwrap() / b["cycles"].as_f64().unwrap();
+        let row = diff_row(&text, &format!("{name} busy"));
+        assert_eq!(row.0, format!("{pa:.1}%"), "{name} busy in A");
+        assert_eq!(row.1, format!("{pb:.1}%"), "{name} busy in B");
+    }
+    let bn = diff_row(&text, "bottleneck");
+    assert_eq!(bn.0, a["bottleneck"].as_str().unwrap());
+    // `simulate --baseline` wrote the same page `diff` does for the same two reports.
+    let html = std::fs::read_to_string(&page).unwrap();
+    assert_eq!(
+        html,
+        std::fs::read_to_string(out.join("diff.html")).unwrap()
+    );
+    assert!(html.contains(&signed(counts[0].2 - counts[0].1)));
+    // Not a report: one line naming the file and the key, exit 2.
+    let bad = dir.join("bad.json");
+    std::fs::write(&bad, "{\"cycles\": 3}").unwrap();
+    let e = Command::new(BIN)
+        .arg("diff")
+        .args([&bad, &jb])
+        .output()
+        .unwrap();
+    assert_eq!(e.status.code(), Some(2));
+    let msg = String::from_utf8(e.stderr).unwrap();
+    assert_eq!(msg.lines().count(), 1, "{msg}");
+    assert!(
+        msg.starts_with("convpipe: ") && msg.contains("bad.json: "),
+        "{msg}"
+    );
+    if let Some(browser) = chromium() {
+        check_in_browser(&browser, &dir, &page, 0, 1);
+    }
+}

@@ -4,6 +4,7 @@ mod args;
 mod bench_methods;
 mod check;
 mod compare;
+mod diff;
 mod field;
 mod merge;
 mod progress;
@@ -38,6 +39,9 @@ enum Command {
     /// The main job: golden, bit-accurate and timing models, with reports (throughput,
     /// bottleneck, FIFO occupancy, error against golden).
     Simulate(simulate::Args),
+    /// Two simulate reports side by side: cycles, fps, bottleneck, utilisation, FIFO
+    /// maxima, area and error, with the deltas B - A (and a page with --html).
+    Diff(diff::Args),
     /// Sweep configuration keys; one CSV row of error, cycles and cost per point.
     Sweep(sweep::Args),
     /// Per datapath: the range the float model needs and the given configuration's overflows.
@@ -72,6 +76,7 @@ pub fn main() -> i32 {
         Command::Render(a) => render::run(a),
         Command::Compare(a) => compare::run(a),
         Command::Simulate(a) => simulate::run(a),
+        Command::Diff(a) => diff::run(a),
         Command::Sweep(a) => sweep::run(a),
         Command::Ranges(a) => ranges::run(a),
         Command::Propose(a) => propose::run(a),

@@ -2,6 +2,7 @@
 //! reports an architect reads.
 
 use super::args::load_config;
+use convpipe::simulate::diff::{self, Figures};
 use convpipe::simulate::{Provenance, SimulateOptions, simulate};
 use std::path::{Path, PathBuf};
 
@@ -24,6 +25,10 @@ pub struct Args {
     /// Cycles to record in the VCD, `START..END` (default the first 10000).
     #[arg(long, value_name = "START..END")]
     pub vcd_window: Option<String>,
+    /// Also simulate with this configuration as the baseline (A): its reports go to
+    /// OUT/baseline/, the diff of it and this run (B) to the terminal and OUT/diff.html.
+    #[arg(long, value_name = "CONFIG")]
+    pub baseline: Option<PathBuf>,
     #[command(flatten)]
     pub progress: super::progress::ProgressArgs,
 }
@@ -54,6 +59,7 @@ pub fn run(args: Args) -> Result<i32, convpipe::Error> {
     }
     let scene = args.size.load(&args.scene)?;
     let loaded = load_config(&args.hw)?;
+    let baseline = args.baseline.as_deref().map(load_config).transpose()?;
     let vcd = match &args.vcd {
         Some(p) => Some((
             p.clone(),
@@ -61,16 +67,40 @@ pub fn run(args: Args) -> Result<i32, convpipe::Error> {
         )),
         None => None,
     };
+    let command_line: Vec<String> = std::env::args().collect();
     let display = super::progress::Display::new(&args.progress, "simulate");
     let opts = SimulateOptions {
         vcd,
         progress: display.progress(),
-        provenance: Provenance::new(&std::env::args().collect::<Vec<_>>(), &loaded.text),
+        provenance: Provenance::new(&command_line, &loaded.text),
     };
     let sim = simulate(&scene, &loaded.config, &loaded.source, &opts)?;
     sim.write(&args.out)?;
     display.finish();
     print!("{}", sim.summary());
     println!("reports in {}", args.out.display());
+    if let Some(base) = baseline {
+        let display = super::progress::Display::new(&args.progress, "simulate baseline");
+        let opts = SimulateOptions {
+            vcd: None,
+            progress: display.progress(),
+            provenance: Provenance::new(&command_line, &base.text),
+        };
+        let a = simulate(&scene, &base.config, &base.source, &opts)?;
+        let dir = args.out.join("baseline");
+        a.write(&dir)?;
+        display.finish();
+        let fa = Figures::from_json(&a.report_json(), &dir.join("report.json"))?;
+        let fb = Figures::from_json(&sim.report_json(), &args.out.join("report.json"))?;
+        let page = args.out.join("diff.html");
+        convpipe::io::write_bytes(&page, diff::html(&fa, &fb).as_bytes())?;
+        println!();
+        print!("{}", diff::text(&fa, &fb));
+        println!(
+            "\nbaseline reports in {}; diff page {}",
+            dir.display(),
+            page.display()
+        );
+    }
     Ok(0)
 }

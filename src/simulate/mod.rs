@@ -1,6 +1,7 @@
 //! `simulate`, the tool's main job: the golden model, the bit-accurate model and the
 //! timing model on one scene and configuration, and the reports an architect reads.
 
+pub mod diff;
 mod html;
 mod page;
 mod stats_txt;
