@@ -81,6 +81,40 @@ pub struct SceneFile {
     /// `[[shell]]` tables.
     #[serde(default)]
     pub shell: Vec<ShellFile>,
+    /// `[[import]]` tables: primitives from OBJ files, after the `[[primitive]]`s.
+    #[serde(default)]
+    pub import: Vec<ImportFile>,
+}
+
+/// One `[[import]]`: the skeletons of a Wavefront OBJ file, each with one material,
+/// placed by a transform (`p' = translate + R(rotate_deg) · scale · p`, rotations about
+/// x, then y, then z).
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ImportFile {
+    /// The OBJ file, relative to the scene file.
+    pub file: String,
+    /// `R` of every primitive.
+    pub radius: f64,
+    /// `B` of every primitive.
+    #[serde(default = "default_roundness")]
+    pub roundness: f64,
+    /// Colour of every primitive (linear RGB).
+    #[serde(default = "default_color")]
+    pub color: [f64; 3],
+    /// Uniform scale, applied first.
+    #[serde(default = "default_scale")]
+    pub scale: f64,
+    /// Rotation in degrees about x, then y, then z, applied after the scale.
+    #[serde(default)]
+    pub rotate_deg: [f64; 3],
+    /// Translation, applied last.
+    #[serde(default)]
+    pub translate: [f64; 3],
+}
+
+fn default_scale() -> f64 {
+    1.0
 }
 
 /// `projection = "perspective" | "orthographic"`.

@@ -2,7 +2,9 @@
 //! the validated model every other module reads.
 
 pub mod file;
+mod import;
 pub(crate) mod locate;
+pub mod obj;
 pub mod shells;
 pub mod validate;
 

@@ -185,12 +185,33 @@ pub fn validate(raw: SceneFile, source: &Path) -> R<Scene> {
             ),
         ));
     }
-    let primitives = raw
+    let mut primitives = raw
         .primitive
         .iter()
         .enumerate()
         .map(|(i, p)| primitive(&cx, i, p, threshold))
         .collect::<R<Vec<_>>>()?;
+    let mut imports = Vec::with_capacity(raw.import.len());
+    for (k, imp) in raw.import.iter().enumerate() {
+        let (file, elements) = super::import::read(source, k, imp)?;
+        if primitives.len() + elements.len() > MAX_PRIMITIVES {
+            return Err(cx.err(
+                format!("import[{k}]"),
+                format!(
+                    "{} brings the scene to {} primitives; a scene holds at most {MAX_PRIMITIVES}",
+                    file.display(),
+                    primitives.len() + elements.len()
+                ),
+            ));
+        }
+        for (line, pf) in elements {
+            let i = primitives.len();
+            let prim = primitive(&cx, i, &pf, threshold)
+                .map_err(|e| super::import::rename(e, source, k, i, &file, line))?;
+            primitives.push(prim);
+        }
+        imports.push(file);
+    }
     let shells = shells(&cx, &raw.shell, primitives.len())?;
     let name = match raw.name {
         Some(n) => n,
@@ -210,7 +231,7 @@ pub fn validate(raw: SceneFile, source: &Path) -> R<Scene> {
         light,
         primitives,
         shells,
-        imports: Vec::new(),
+        imports,
     })
 }
 
