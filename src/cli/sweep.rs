@@ -107,19 +107,36 @@ pub fn run(args: Args) -> Result<i32, Error> {
         sweep.grid.len(),
         outcome.golden_renders
     );
+    // Each Pareto point by its number and the configuration it stands for.
+    let keys = outcome.table.keys();
+    let key_cols: Vec<usize> = keys
+        .iter()
+        .filter_map(|k| outcome.table.column(k))
+        .collect();
     let on = |col: &str| {
         let c = outcome.table.column(col).expect("pareto columns");
-        outcome
+        let names: Vec<String> = outcome
             .table
             .rows
             .iter()
             .filter(|r| r[c] == "true")
-            .map(|r| r[0].clone())
-            .collect::<Vec<_>>()
-            .join(" ")
+            .map(|r| {
+                let cfg: Vec<String> = keys
+                    .iter()
+                    .zip(&key_cols)
+                    .map(|(k, &i)| format!("{k} = {}", r[i]))
+                    .collect();
+                format!("#{} ({})", r[0], cfg.join(", "))
+            })
+            .collect();
+        if names.is_empty() {
+            "none".to_string()
+        } else {
+            names.join(", ")
+        }
     };
     note += &format!(
-        "; Pareto against cycles: points {}; against cost: points {}",
+        "; Pareto front against cycles: {}; against cost: {}",
         on("pareto"),
         on("pareto_cost")
     );
