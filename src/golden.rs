@@ -20,9 +20,24 @@ pub fn render_with(
     let start = std::time::Instant::now();
     let shells = scene.shells();
     let setup = Setup::new(scene, &shells)?;
+    let (frame, mut stats) = render_prepared(scene, &setup, opts, progress);
+    stats.wall_ms = start.elapsed().as_secs_f64() * 1e3;
+    Ok((frame, stats))
+}
+
+/// [`render`] with the scene's shells already projected into the root box (`setup`), so
+/// that models rendering one scene build its shells once; `progress` is told the blocks
+/// done.
+pub fn render_prepared(
+    scene: &Scene,
+    setup: &Setup,
+    opts: &Options,
+    progress: Progress<'_>,
+) -> (Frame, RenderStats) {
+    let start = std::time::Instant::now();
     let t = Traversal::new(
         scene,
-        &setup,
+        setup,
         opts,
         Datapaths {
             coef: 0.0f64,
@@ -33,7 +48,7 @@ pub fn render_with(
     .with_progress(progress);
     let (frame, counters) = t.render();
     let ms = start.elapsed().as_secs_f64() * 1e3;
-    Ok((frame, counters.to_stats("golden", ms)))
+    (frame, counters.to_stats("golden", ms))
 }
 
 #[cfg(test)]

@@ -77,7 +77,7 @@ fn progress_to_a_file_is_one_plain_line_per_stage() {
     assert_stage_lines(
         &text,
         "simulate",
-        &["golden model", "bit-accurate model", "timing model"],
+        &["golden and bit-accurate models", "timing model"],
     );
     assert!(String::from_utf8_lossy(&out.stdout).contains("cycles"));
 
