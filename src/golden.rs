@@ -6,22 +6,38 @@
 
 use crate::frame::{Frame, RenderStats};
 use crate::pipeline::{Datapaths, Options, RootOptions};
+use crate::progress::Progress;
 use crate::scene::Scene;
 use crate::traversal::{Setup, Traversal};
 
 /// Render `scene` at its image size with the golden model.
 pub fn render(scene: &Scene, opts: &Options) -> Result<(Frame, RenderStats), crate::Error> {
+    render_with(scene, opts, Progress::NONE)
+}
+
+/// [`render`], telling `progress` how many of the frame's blocks are done.
+pub fn render_with(
+    scene: &Scene,
+    opts: &Options,
+    progress: Progress<'_>,
+) -> Result<(Frame, RenderStats), crate::Error> {
     let start = std::time::Instant::now();
     let shells = scene.shells();
     let setup = Setup::new(scene, &shells)?;
-    let (frame, mut stats) = render_prepared(scene, &setup, opts);
+    let (frame, mut stats) = render_prepared(scene, &setup, opts, progress);
     stats.wall_ms = start.elapsed().as_secs_f64() * 1e3;
     Ok((frame, stats))
 }
 
 /// [`render`] with the scene's shells already projected into the root box (`setup`), so
-/// that models rendering one scene build its shells once.
-pub fn render_prepared(scene: &Scene, setup: &Setup, opts: &Options) -> (Frame, RenderStats) {
+/// that models rendering one scene build its shells once; `progress` is told the blocks
+/// done.
+pub fn render_prepared(
+    scene: &Scene,
+    setup: &Setup,
+    opts: &Options,
+    progress: Progress<'_>,
+) -> (Frame, RenderStats) {
     let start = std::time::Instant::now();
     let t = Traversal::new(
         scene,
@@ -32,7 +48,8 @@ pub fn render_prepared(scene: &Scene, setup: &Setup, opts: &Options) -> (Frame, 
             pert: 0.0f64,
             field: 0.0f64,
         },
-    );
+    )
+    .with_progress(progress);
     let (frame, counters) = t.render();
     let ms = start.elapsed().as_secs_f64() * 1e3;
     (frame, counters.to_stats("golden", ms))

@@ -66,6 +66,11 @@ struct BudgetReport<'a> {
 
 /// Run it; returns the exit code.
 pub fn run(args: Args) -> Result<i32, Error> {
+    for (p, flag) in [(&args.json, "--json"), (&args.diff, "--diff")] {
+        if let Some(p) = p {
+            convpipe::io::check_output_file(p, flag)?;
+        }
+    }
     let scene = args.size.load(&args.scene)?;
     let pair = args.a.zip(args.b);
     let mut models: Vec<Model> = pair.map(|(a, b)| vec![a, b]).unwrap_or_default();

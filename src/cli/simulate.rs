@@ -2,8 +2,8 @@
 //! reports an architect reads.
 
 use super::args::load_config;
-use convpipe::simulate::{SimulateOptions, simulate};
-use std::io::IsTerminal;
+use convpipe::simulate::diff::{self, Figures};
+use convpipe::simulate::{Provenance, SimulateOptions, simulate};
 use std::path::{Path, PathBuf};
 
 /// Arguments of `convpipe simulate`.
@@ -30,6 +30,12 @@ pub struct Args {
     /// datapath and two more), so it is asked for, not paid by every run.
     #[arg(long)]
     pub budget: bool,
+    /// Also simulate with this configuration as the baseline (A): its reports go to
+    /// OUT/baseline/, the diff of it and this run (B) to the terminal and OUT/diff.html.
+    #[arg(long, value_name = "CONFIG")]
+    pub baseline: Option<PathBuf>,
+    #[command(flatten)]
+    pub progress: super::progress::ProgressArgs,
 }
 
 /// Parse `START..END`.
@@ -50,16 +56,15 @@ fn window(s: &str) -> Result<std::ops::Range<u64>, convpipe::Error> {
     Ok(a..b)
 }
 
-fn phase(p: &str) {
-    if std::io::stderr().is_terminal() {
-        eprint!("\r\x1b[2K{p}…");
-    }
-}
-
 /// Run it; returns the exit code.
 pub fn run(args: Args) -> Result<i32, convpipe::Error> {
+    convpipe::io::check_output_dir(&args.out, "--out")?;
+    if let Some(p) = &args.vcd {
+        convpipe::io::check_output_file(p, "--vcd")?;
+    }
     let scene = args.size.load(&args.scene)?;
-    let cfg = load_config(&args.hw)?;
+    let loaded = load_config(&args.hw)?;
+    let baseline = args.baseline.as_deref().map(load_config).transpose()?;
     let vcd = match &args.vcd {
         Some(p) => Some((
             p.clone(),
@@ -67,23 +72,41 @@ pub fn run(args: Args) -> Result<i32, convpipe::Error> {
         )),
         None => None,
     };
-    let bar = std::io::stderr().is_terminal().then(|| {
-        let b = indicatif::ProgressBar::new_spinner();
-        b.enable_steady_tick(std::time::Duration::from_millis(120));
-        b
-    });
+    let command_line: Vec<String> = std::env::args().collect();
+    let display = super::progress::Display::new(&args.progress, "simulate");
     let opts = SimulateOptions {
         vcd,
-        progress: if bar.is_some() { Some(phase) } else { None },
+        progress: display.progress(),
+        provenance: Provenance::new(&command_line, &loaded.text),
         budget: args.budget,
     };
-    let sim = simulate(&scene, &cfg, &args.hw, &opts)?;
-    if let Some(b) = bar {
-        b.finish_and_clear();
-        eprint!("\r\x1b[2K");
-    }
+    let sim = simulate(&scene, &loaded.config, &loaded.source, &opts)?;
     sim.write(&args.out)?;
+    display.finish();
     print!("{}", sim.summary());
     println!("reports in {}", args.out.display());
+    if let Some(base) = baseline {
+        let display = super::progress::Display::new(&args.progress, "simulate baseline");
+        let opts = SimulateOptions {
+            vcd: None,
+            progress: display.progress(),
+            provenance: Provenance::new(&command_line, &base.text),
+        };
+        let a = simulate(&scene, &base.config, &base.source, &opts)?;
+        let dir = args.out.join("baseline");
+        a.write(&dir)?;
+        display.finish();
+        let fa = Figures::from_json(&a.report_json(), &dir.join("report.json"))?;
+        let fb = Figures::from_json(&sim.report_json(), &args.out.join("report.json"))?;
+        let page = args.out.join("diff.html");
+        convpipe::io::write_bytes(&page, diff::html(&fa, &fb).as_bytes())?;
+        println!();
+        print!("{}", diff::text(&fa, &fb));
+        println!(
+            "\nbaseline reports in {}; diff page {}",
+            dir.display(),
+            page.display()
+        );
+    }
     Ok(0)
 }

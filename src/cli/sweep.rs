@@ -42,6 +42,12 @@ pub struct Args {
 
 /// Run it; returns the exit code.
 pub fn run(args: Args) -> Result<i32, Error> {
+    if let Some(p) = &args.csv {
+        convpipe::io::check_output_file(p, "--csv")?;
+    }
+    if let Some(p) = &args.plot {
+        plot::check_path(p)?;
+    }
     let varies = args
         .vary
         .iter()
@@ -52,7 +58,8 @@ pub fn run(args: Args) -> Result<i32, Error> {
         None => Shard::ALL,
     };
     let scene = args.size.load(&args.scene)?;
-    let cfg = super::args::load_config(&args.hw)?;
+    let loaded = super::args::load_config(&args.hw)?;
+    let cfg = loaded.config;
     let cost_model = match &args.cost_model {
         Some(p) => CostModel::load(p)?,
         None => CostModel::bundled(),
@@ -60,7 +67,7 @@ pub fn run(args: Args) -> Result<i32, Error> {
     let sweep = Sweep {
         scene: &scene,
         config: &cfg,
-        config_source: &args.hw,
+        config_source: &loaded.source,
         grid: Grid { varies },
         shard,
         jobs: args
@@ -100,19 +107,36 @@ pub fn run(args: Args) -> Result<i32, Error> {
         sweep.grid.len(),
         outcome.golden_renders
     );
+    // Each Pareto point by its number and the configuration it stands for.
+    let keys = outcome.table.keys();
+    let key_cols: Vec<usize> = keys
+        .iter()
+        .filter_map(|k| outcome.table.column(k))
+        .collect();
     let on = |col: &str| {
         let c = outcome.table.column(col).expect("pareto columns");
-        outcome
+        let names: Vec<String> = outcome
             .table
             .rows
             .iter()
             .filter(|r| r[c] == "true")
-            .map(|r| r[0].clone())
-            .collect::<Vec<_>>()
-            .join(" ")
+            .map(|r| {
+                let cfg: Vec<String> = keys
+                    .iter()
+                    .zip(&key_cols)
+                    .map(|(k, &i)| format!("{k} = {}", r[i]))
+                    .collect();
+                format!("#{} ({})", r[0], cfg.join(", "))
+            })
+            .collect();
+        if names.is_empty() {
+            "none".to_string()
+        } else {
+            names.join(", ")
+        }
     };
     note += &format!(
-        "; Pareto against cycles: points {}; against cost: points {}",
+        "; Pareto front against cycles: {}; against cost: {}",
         on("pareto"),
         on("pareto_cost")
     );

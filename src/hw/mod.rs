@@ -82,22 +82,41 @@ pub fn render(
     cfg_source: &Path,
     record: bool,
 ) -> Result<HwRender, crate::Error> {
+    render_with(
+        scene,
+        cfg,
+        cfg_source,
+        record,
+        crate::progress::Progress::NONE,
+    )
+}
+
+/// [`render`], telling `progress` how many of the frame's blocks are done.
+pub fn render_with(
+    scene: &Scene,
+    cfg: &HwConfig,
+    cfg_source: &Path,
+    record: bool,
+    progress: crate::progress::Progress<'_>,
+) -> Result<HwRender, crate::Error> {
     let start = std::time::Instant::now();
     let shells = scene.shells();
     let setup = Setup::new(scene, &shells)?;
-    let mut r = render_prepared(scene, (&shells, &setup), cfg, cfg_source, record)?;
+    let mut r = render_prepared(scene, (&shells, &setup), cfg, cfg_source, record, progress)?;
     r.stats.wall_ms = start.elapsed().as_secs_f64() * 1e3;
     Ok(r)
 }
 
 /// [`render`] with the scene's shells built and projected into the root box already, so
-/// that models rendering one scene build its shells once.
+/// that models rendering one scene build its shells once; `progress` is told the blocks
+/// done.
 pub fn render_prepared(
     scene: &Scene,
     (shells, setup): (&[Shell], &Setup),
     cfg: &HwConfig,
     cfg_source: &Path,
     record: bool,
+    progress: crate::progress::Progress<'_>,
 ) -> Result<HwRender, crate::Error> {
     let start = std::time::Instant::now();
     let dp = datapaths(cfg, cfg_source)?;
@@ -106,7 +125,7 @@ pub fn render_prepared(
     // blocks bring their counts here (see `Traversal::render_recorded`), so `take` holds
     // this render's work and nothing of renders sharing the rayon pool.
     let outer = stats::take_tally();
-    let t = Traversal::new(scene, setup, &opts, dp);
+    let t = Traversal::new(scene, setup, &opts, dp).with_progress(progress);
     let (frame, counters, work) = if record {
         let (frame, counters, work) = t.render_recorded();
         (frame, counters, Some(work))

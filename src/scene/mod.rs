@@ -2,7 +2,9 @@
 //! the validated model every other module reads.
 
 pub mod file;
+mod import;
 pub(crate) mod locate;
+pub mod obj;
 pub mod shells;
 pub mod validate;
 
@@ -84,6 +86,8 @@ pub struct Scene {
     pub light: Light,
     pub primitives: Vec<Primitive>,
     pub shells: Vec<ExplicitShell>,
+    /// Files whose primitives the scene imported (`[[import]]`), as resolved, in order.
+    pub imports: Vec<PathBuf>,
 }
 
 impl Scene {

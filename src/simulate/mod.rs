@@ -1,11 +1,16 @@
 //! `simulate`, the tool's main job: the golden model, the bit-accurate model and the
 //! timing model on one scene and configuration, and the reports an architect reads.
 
+pub mod diff;
 mod html;
+mod page;
 mod stats_txt;
+
+pub use html::notation;
 
 use crate::frame::{Frame, RenderStats};
 use crate::hw::{self, HwConfig, HwRender};
+use crate::progress::Progress;
 use crate::report::{Comparison, ErrorBudget, compare};
 use crate::scene::Scene;
 use crate::timing::{Machine, TimingReport};
@@ -13,15 +18,86 @@ use std::path::{Path, PathBuf};
 
 /// What to record besides the reports.
 #[derive(Clone, Debug, Default)]
-pub struct SimulateOptions {
+pub struct SimulateOptions<'a> {
     /// Write a VCD of this window of cycles to this file.
     pub vcd: Option<(PathBuf, std::ops::Range<u64>)>,
-    /// Called with a phase name as each phase starts (for a progress display).
-    pub progress: Option<fn(&str)>,
+    /// Told each stage ([`STAGES`] of them) as it starts, and the blocks of the frame done.
+    pub progress: Progress<'a>,
+    /// What the caller knows of how the run was made (the reports carry it).
+    pub provenance: Provenance,
     /// Also measure the error budget against the reference ([`crate::explore::budget`]):
-    /// a few more models, so it is a choice (the command line's default).
+    /// several more models, so it is asked for (`--budget`), not paid by every run.
     pub budget: bool,
 }
+
+/// What made a report, so that one found in a directory months later says so: the
+/// command line, the configuration's digest and the scene's (`report.json`'s
+/// `provenance`, the page's first table).
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+pub struct Provenance {
+    /// The command line that ran the simulation, shell-quoted where needed; empty when
+    /// the library was called directly.
+    pub command_line: String,
+    /// SHA-256 (hex) of the configuration text read; `None` when the caller did not say.
+    pub config_sha256: Option<String>,
+    /// SHA-256 (hex) of the scene file as read when the run ended; `None` when it could
+    /// not be read.
+    pub scene_sha256: Option<String>,
+    /// SHA-256 of each file the scene imported, in the scene's order.
+    pub imports: Vec<ImportDigest>,
+}
+
+/// A file a scene imported and its digest.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct ImportDigest {
+    /// The file, as the scene resolved it.
+    pub file: PathBuf,
+    /// SHA-256 (hex) of its bytes; `None` when it could not be read.
+    pub sha256: Option<String>,
+}
+
+impl Provenance {
+    /// The provenance of a run with this command line and configuration text.
+    pub fn new(command_line: &[String], config_text: &str) -> Self {
+        Provenance {
+            command_line: shell_words(command_line),
+            config_sha256: Some(sha256_hex(config_text.as_bytes())),
+            scene_sha256: None,
+            imports: Vec::new(),
+        }
+    }
+}
+
+/// SHA-256 of `bytes` as lowercase hex, as `sha256sum` prints it.
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    crate::vectors::sha256::hex_digest(bytes)
+}
+
+/// Words joined as a POSIX shell would read them back: words with characters the shell
+/// treats specially are single-quoted.
+pub fn shell_words(words: &[String]) -> String {
+    let plain = |w: &str| {
+        !w.is_empty()
+            && w.chars()
+                .all(|c| c.is_ascii_alphanumeric() || "-_./=:,+@%".contains(c))
+    };
+    words
+        .iter()
+        .map(|w| {
+            if plain(w) {
+                w.clone()
+            } else {
+                format!("'{}'", w.replace('\'', "'\\''"))
+            }
+        })
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// The stages of [`simulate`], in order, as its progress names them.
+/// The golden model runs beside the bit-accurate one; the first stage's blocks are the
+/// bit-accurate model's (the longer of the two).
+pub const STAGES: [&str; 2] = ["golden and bit-accurate models", "timing model"];
 
 /// Everything one simulation produced.
 pub struct Simulation {
@@ -51,6 +127,8 @@ pub struct Simulation {
     pub timing_cpu_ms: f64,
     /// Host time of the whole simulation, ms.
     pub wall_ms: f64,
+    /// What made it (the caller's part, and the scene's digest).
+    pub provenance: Provenance,
 }
 
 /// What the timing model's replay of the bit-accurate model's work gives: the run, its
@@ -100,22 +178,22 @@ pub fn simulate(
     opts: &SimulateOptions,
 ) -> Result<Simulation, crate::Error> {
     let start = std::time::Instant::now();
-    let phase = |p: &str| {
-        if let Some(f) = opts.progress {
-            f(p)
-        }
-    };
+    let progress = opts.progress;
+    let stages = STAGES.len() + usize::from(opts.budget);
+    let phase = |k: usize| progress.stage(STAGES[k], k + 1, stages);
     // One set of shells for both models. The golden model needs nothing of the other
     // two, so it runs beside the bit-accurate model and the timing model that replays
     // the latter's work; each render brings its own counters home (see
     // `hw::render_prepared`), so the bits do not depend on which core ran what.
     let shells = scene.shells();
     let setup = crate::traversal::Setup::new(scene, &shells)?;
-    phase("golden, bit-accurate and timing models");
+    phase(0);
     let ((golden, golden_stats), hw_and_timing) = rayon::join(
-        || crate::golden::render_prepared(scene, &setup, &cfg.options()),
+        || crate::golden::render_prepared(scene, &setup, &cfg.options(), Progress::NONE),
         || -> Result<_, crate::Error> {
-            let hwr = hw::render_prepared(scene, (&shells, &setup), cfg, cfg_source, true)?;
+            let hwr =
+                hw::render_prepared(scene, (&shells, &setup), cfg, cfg_source, true, progress)?;
+            phase(1);
             let timed = run_timing(&hwr, cfg, cfg_source, opts)?;
             Ok((hwr, timed))
         },
@@ -133,14 +211,14 @@ pub fn simulate(
             scene.source.display(),
             cfg_source.display()
         );
-        crate::io::write_atomic(path, |w| v.write(w, &comment))?;
+        crate::io::write_atomic(path, |w| v.write(w, &comment, tcfg.clock_mhz))?;
     }
     let depth_range = scene.camera.far - scene.camera.near;
     let error = compare(&golden, &hwr.frame, depth_range);
     let cost = crate::cost::estimate(cfg, &hwr.units);
     let b0 = std::time::Instant::now();
     let error_budget = if opts.budget {
-        phase("error budget");
+        progress.stage("error budget", STAGES.len() + 1, STAGES.len() + 1);
         let known = crate::explore::budget::Known {
             golden: Some(&golden),
             hw: Some(&hwr.frame),
@@ -157,6 +235,17 @@ pub fn simulate(
     } else {
         0.0
     };
+    let digest = |p: &Path| std::fs::read(p).ok().map(|b| sha256_hex(&b));
+    let mut provenance = opts.provenance.clone();
+    provenance.scene_sha256 = digest(&scene.source);
+    provenance.imports = scene
+        .imports
+        .iter()
+        .map(|f| ImportDigest {
+            file: f.clone(),
+            sha256: digest(f),
+        })
+        .collect();
     Ok(Simulation {
         scene_name: scene.name.clone(),
         scene_source: scene.source.clone(),
@@ -176,6 +265,7 @@ pub fn simulate(
         timing_ms,
         timing_cpu_ms,
         wall_ms: start.elapsed().as_secs_f64() * 1e3,
+        provenance,
     })
 }
 
@@ -217,6 +307,15 @@ impl Simulation {
             "timing_ms": self.timing_ms,
             "timing_cpu_ms": self.timing_cpu_ms,
             "config": self.config,
+            "provenance": {
+                "scene_file": self.scene_source.display().to_string(),
+                "scene_sha256": self.provenance.scene_sha256,
+                "imports": self.provenance.imports,
+                "config_file": self.config_source.display().to_string(),
+                "config_sha256": self.provenance.config_sha256,
+                "command_line": self.provenance.command_line,
+                "convpipe_version": env!("CARGO_PKG_VERSION"),
+            },
         });
         if let (Some(b), Some(obj)) = (&self.error_budget, v.as_object_mut()) {
             obj.insert(

@@ -43,6 +43,7 @@ pub fn scene(
         },
         primitives,
         shells,
+        imports: Vec::new(),
     }
 }
 
