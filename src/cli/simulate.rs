@@ -91,6 +91,7 @@ pub fn run(args: Args) -> Result<i32, convpipe::Error> {
             vcd: None,
             progress: display.progress(),
             provenance: Provenance::new(&command_line, &base.text),
+            budget: false,
         };
         let a = simulate(&scene, &base.config, &base.source, &opts)?;
         let dir = args.out.join("baseline");
