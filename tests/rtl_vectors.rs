@@ -132,6 +132,43 @@ fn dump(scene: &Path, hw: &Path, out: &Path, extra: &[&str]) -> Value {
     serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap()
 }
 
+/// `convpipe::vectors::run` of `scene` (at 48 x 40) under `hw` for `units` into `out`:
+/// the manifest, and `unit`'s stimulus and response lines.
+fn library_run(
+    scene: &Path,
+    hw: &Path,
+    unit: &str,
+    out: &Path,
+) -> (Value, Vec<String>, Vec<String>) {
+    let text = std::fs::read_to_string(hw).unwrap();
+    let scene = convpipe::scene::Scene::load(scene)
+        .unwrap()
+        .with_size(48, 40);
+    let opts = convpipe::vectors::Options {
+        units: Some(vec![convpipe::vectors::Target::from_name(unit).unwrap()]),
+        ..convpipe::vectors::Options::default()
+    };
+    convpipe::vectors::run(&scene, &text, hw, &opts, out).unwrap();
+    let m: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap();
+    check_manifest(out, &m);
+    (
+        m,
+        lines(&out.join(format!("{unit}.stim.hex"))),
+        lines(&out.join(format!("{unit}.resp.hex"))),
+    )
+}
+
+/// Field `name` of `word` (a manifest word entry) in hex line `line`.
+fn value(word: &Value, line: &str, name: &str) -> u64 {
+    let f = get(word, name);
+    field(
+        line,
+        f["offset"].as_u64().unwrap(),
+        f["width"].as_u64().unwrap(),
+    )
+}
+
 /// Bits `offset .. offset + width` of a hex line.
 fn field(line: &str, offset: u64, width: u64) -> u64 {
     let digits: Vec<u64> = line
@@ -171,10 +208,10 @@ fn check_manifest(dir: &Path, m: &Value) {
     assert!(!units.is_empty());
     let mut expected = vec!["manifest.json".to_string()];
     for (name, u) in units {
+        let mut words: Vec<(&Value, usize)> = Vec::new();
         let count = u["count"].as_u64().unwrap() as usize;
         for side in ["stimulus", "response"] {
-            let w = &u[side];
-            let file = w["file"].as_str().unwrap();
+            let file = u[side]["file"].as_str().unwrap();
             assert_eq!(
                 file,
                 format!(
@@ -182,6 +219,21 @@ fn check_manifest(dir: &Path, m: &Value) {
                     if side == "stimulus" { "stim" } else { "resp" }
                 )
             );
+            words.push((&u[side], count));
+        }
+        if let Some(st) = u.get("stream") {
+            words.push((st, st["count"].as_u64().unwrap() as usize));
+        }
+        for mem in u["memories"].as_array().unwrap() {
+            let file = mem["file"].as_str().unwrap();
+            assert_eq!(
+                file,
+                format!("{name}.{}.mem.hex", mem["name"].as_str().unwrap())
+            );
+            words.push((mem, mem["depth"].as_u64().unwrap() as usize));
+        }
+        for (w, count) in words {
+            let file = w["file"].as_str().unwrap();
             expected.push(file.to_string());
             let bits = w["word_bits"].as_u64().unwrap();
             let digits = w["hex_digits"].as_u64().unwrap();
@@ -257,14 +309,32 @@ fn manifest_describes_the_files_and_only_instantiated_units_are_written() {
         .keys()
         .map(|k| k.as_str())
         .collect();
+    let top: Vec<&str> = units.iter().copied().filter(|u| !u.contains('.')).collect();
     assert_eq!(
-        units,
+        top,
         [
             "binary_depth",
             "coefficient_transformer",
             "envelope_tester",
             "root_solver"
         ]
+    );
+    // Every sub-unit the scene instantiates is written too: its primitive kinds' field
+    // evaluators, the polynomial stages and the function units.
+    for sub in [
+        "root_solver.field.point",
+        "root_solver.polynomial.bernstein",
+        "root_solver.polynomial.split",
+        "root_solver.polynomial.isolate",
+        "root_solver.recip",
+        "root_solver.sqrt",
+    ] {
+        assert!(units.contains(&sub), "no {sub} in {units:?}");
+    }
+    assert_eq!(
+        m["instantiated"].as_array().unwrap().len(),
+        units.len(),
+        "without --units every instantiated target is written"
     );
     assert!(!out8.join("perturbation_max.stim.hex").exists());
     assert!(
@@ -305,7 +375,15 @@ fn manifest_describes_the_files_and_only_instantiated_units_are_written() {
     let out = dir.join("mid");
     let m = dump(&scene, &hw, &out, &[]);
     check_manifest(&out, &m);
-    assert_eq!(m["units"].as_object().unwrap().len(), 5);
+    assert_eq!(
+        m["units"]
+            .as_object()
+            .unwrap()
+            .keys()
+            .filter(|u| !u.contains('.'))
+            .count(),
+        5
+    );
     let pmu = &m["units"]["perturbation_max"];
     assert!(pmu["count"].as_u64().unwrap() > 0);
     // The perturbation bound goes to the envelope tester in its own format.
@@ -435,8 +513,6 @@ fn tiles_restrict_the_walk_and_writing_is_atomic() {
 /// (`depth.tile_levels = 2`).
 #[test]
 fn root_solver_vectors_match_the_hardware_render() {
-    use convpipe::pipeline::UnitId;
-    use convpipe::vectors::{Options, generate};
     let dir = temp_dir("agree");
     let mid = dir.join("mid.toml");
     std::fs::write(&mid, MID_DEPTH).unwrap();
@@ -466,39 +542,38 @@ fn root_solver_vectors_match_the_hardware_render() {
             ("tile_levels", "2"),
         ],
     );
-    for (scene, hw) in [
+    for (k, (scene_path, hw)) in [
         (repo("scenes/fig8.toml"), repo("hw_model/default.toml")),
         (repo("scenes/fig8.toml"), fig8_per_pixel),
         (mid.clone(), narrow),
         (repo("scenes/fig8.toml"), fig8_tiles),
         (mid, narrow_tiles),
-    ] {
+    ]
+    .into_iter()
+    .enumerate()
+    {
         let text = std::fs::read_to_string(&hw).unwrap();
         let cfg = convpipe::hw::HwConfig::parse(&text, &hw).unwrap();
         // 48 x 40: six quadtree levels, so the coherence tiles (4 x 4 pixels, at the
         // 16 x 16 block level's child) lie below the blocks.
-        let scene = convpipe::scene::Scene::load(&scene)
+        let out = dir.join(format!("v{k}"));
+        let (m, stim, resp) = library_run(&scene_path, &hw, "root_solver", &out);
+        let scene = convpipe::scene::Scene::load(&scene_path)
             .unwrap()
             .with_size(48, 40);
-        let opts = Options {
-            units: Some(vec![UnitId::RootSolver]),
-            ..Options::default()
-        };
-        let set = generate(&scene, &text, &hw, &opts).unwrap();
         let render = convpipe::hw::render(&scene, &cfg, &hw, false).unwrap();
-        let v = &set.units[0];
+        let (ws, wr) = (
+            &m["units"]["root_solver"]["stimulus"],
+            &m["units"]["root_solver"]["response"],
+        );
         let field_dp = convpipe::hw::datapaths(&cfg, &hw).unwrap().field.datapath();
-        let get = |l: &convpipe::vectors::layout::Layout, line: &str, n: &str| {
-            let f = l.fields().iter().find(|f| f.name == n).unwrap();
-            field(line, f.offset as u64, f.width as u64)
-        };
         let mut hits = 0u64;
-        for (s, r) in v.stim_hex.lines().zip(v.resp_hex.lines()) {
-            let (px, py) = (get(&v.stim, s, "px") as u32, get(&v.stim, s, "py") as u32);
+        for (s, r) in stim.iter().zip(&resp) {
+            let (px, py) = (value(ws, s, "px") as u32, value(ws, s, "py") as u32);
             let px_frame = render.frame.at(px, py);
-            if get(&v.resp, r, "hit") == 1 {
+            if value(wr, r, "hit") == 1 {
                 hits += 1;
-                let t = Fx::from_bits(get(&v.resp, r, "t"), field_dp);
+                let t = Fx::from_bits(value(wr, r, "t"), field_dp);
                 assert_eq!(
                     px_frame.t,
                     convpipe::arith::Real::to_f64(t),
@@ -528,10 +603,8 @@ fn root_solver_vectors_match_the_hardware_render() {
 /// default), on fig8 and on a scene with perturbations.
 #[test]
 fn binary_depth_vectors_replay_on_the_hw_model_with_and_without_depth_coherence() {
-    use convpipe::pipeline::UnitId;
     use convpipe::units::binary_depth;
     use convpipe::units::perturbation_max::Tree;
-    use convpipe::vectors::{Options, generate};
     let dir = temp_dir("bdu");
     let mid = dir.join("mid.toml");
     std::fs::write(&mid, MID_DEPTH).unwrap();
@@ -545,7 +618,7 @@ fn binary_depth_vectors_replay_on_the_hw_model_with_and_without_depth_coherence(
     let names = [
         "a11", "a22", "a33", "a12", "a13", "a23", "a14", "a24", "a34", "a44",
     ];
-    for (scene, hw, coherent) in [
+    for (k, (scene_path, hw, coherent)) in [
         (repo("scenes/fig8.toml"), tiles0, false),
         (
             repo("scenes/fig8.toml"),
@@ -554,35 +627,37 @@ fn binary_depth_vectors_replay_on_the_hw_model_with_and_without_depth_coherence(
         ),
         (repo("scenes/fig8.toml"), tiles2, true),
         (mid, mid_tiles2, true),
-    ] {
+    ]
+    .into_iter()
+    .enumerate()
+    {
         let text = std::fs::read_to_string(&hw).unwrap();
         let cfg = convpipe::hw::HwConfig::parse(&text, &hw).unwrap();
         let options = cfg.options();
         let dp = convpipe::hw::datapaths(&cfg, &hw).unwrap();
         let cdp = dp.coef.datapath();
-        let scene = convpipe::scene::Scene::load(&scene)
-            .unwrap()
-            .with_size(48, 40);
-        let opts = Options {
-            units: Some(vec![UnitId::BinaryDepth]),
-            ..Options::default()
+        let out = dir.join(format!("v{k}"));
+        let (m, stim, resp) = library_run(&scene_path, &hw, "binary_depth", &out);
+        let (ws, wr) = (
+            &m["units"]["binary_depth"]["stimulus"],
+            &m["units"]["binary_depth"]["response"],
+        );
+        let has = |n: &str| {
+            ws["fields"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .any(|f| f["name"] == n)
         };
-        let set = generate(&scene, &text, &hw, &opts).unwrap();
-        let v = &set.units[0];
-        let has = |n: &str| v.stim.fields().iter().any(|f| f.name == n);
         assert_eq!(has("tile") && has("within"), coherent, "{}", hw.display());
-        let get = |l: &convpipe::vectors::layout::Layout, line: &str, n: &str| {
-            let f = l.fields().iter().find(|f| f.name == n).unwrap();
-            field(line, f.offset as u64, f.width as u64)
-        };
         let (mut tiles, mut within, mut found) = (0, 0, 0);
         let mut searched = std::collections::HashSet::new();
         let (mut scratch, mut work) = (
             binary_depth::DepthStack::new(),
             binary_depth::DepthWork::default(),
         );
-        for (k, (s, r)) in v.stim_hex.lines().zip(v.resp_hex.lines()).enumerate() {
-            let g = |n: &str| get(&v.stim, s, n);
+        for (k, (s, r)) in stim.iter().zip(&resp).enumerate() {
+            let g = |n: &str| value(ws, s, n);
             let nodes = g("nodes") as usize;
             let mut parent = vec![0u8];
             parent.extend((1..nodes).map(|q| g(&format!("parent{q}")) as u8));
@@ -628,8 +703,8 @@ fn binary_depth_vectors_replay_on_the_hw_model_with_and_without_depth_coherence(
             } else {
                 query.interval(&coefs, &mut scratch, &mut work)
             };
-            let want = (get(&v.resp, r, "found") == 1)
-                .then(|| (get(&v.resp, r, "first"), get(&v.resp, r, "last")));
+            let want =
+                (value(wr, r, "found") == 1).then(|| (value(wr, r, "first"), value(wr, r, "last")));
             assert_eq!(got, want, "{}: transaction {k}", hw.display());
             found += want.is_some() as usize;
         }

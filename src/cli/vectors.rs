@@ -2,8 +2,7 @@
 
 use convpipe::Error;
 use convpipe::hw::config::DEFAULT_TOML;
-use convpipe::pipeline::UnitId;
-use convpipe::vectors::{self, Options};
+use convpipe::vectors::{self, Options, Target};
 use std::path::{Path, PathBuf};
 
 /// Arguments of `convpipe vectors`.
@@ -18,12 +17,22 @@ pub struct Args {
     /// as a whole (only if empty or an earlier vector set).
     #[arg(long, short = 'o')]
     pub out: PathBuf,
-    /// Only these units, comma-separated (e.g. `coefficient_transformer,envelope_tester`).
+    /// Only these units and sub-units, comma-separated (e.g. `envelope_tester`,
+    /// `root_solver.recip`, `root_solver.field.arc`, `root_solver.polynomial.split`).
     #[arg(long, value_name = "LIST")]
     pub units: Option<String>,
-    /// At most N transactions per unit.
+    /// The first N transactions of each unit.
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
     pub limit: Option<u64>,
+    /// N transactions of each unit spread over the frame (a seeded uniform sample).
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..), conflicts_with = "limit")]
+    pub sample: Option<u64>,
+    /// The sample's seed.
+    #[arg(long, value_name = "S", default_value_t = 1, requires = "sample")]
+    pub seed: u64,
+    /// Add directed transactions that hit the corner cases the frame may miss.
+    #[arg(long)]
+    pub directed: bool,
     /// Only tiles overlapping the pixel rectangle X0,Y0,X1,Y1 (inclusive, row 0 at the top).
     #[arg(long, value_name = "X0,Y0,X1,Y1")]
     pub tiles: Option<String>,
@@ -35,16 +44,20 @@ fn bad(flag: &str, msg: String) -> Error {
     Error::input(Path::new("<command line>"), flag, msg)
 }
 
-fn parse_units(s: &str) -> Result<Vec<UnitId>, Error> {
+fn parse_units(s: &str) -> Result<Vec<Target>, Error> {
     s.split(',')
         .map(str::trim)
         .filter(|n| !n.is_empty())
         .map(|n| {
-            UnitId::from_name(n).ok_or_else(|| {
-                let all: Vec<&str> = UnitId::ALL.iter().map(|u| u.name()).collect();
+            Target::from_name(n).ok_or_else(|| {
                 bad(
                     "--units",
-                    format!("unknown unit `{n}`; the units are {}", all.join(", ")),
+                    format!(
+                        "unknown unit `{n}`; the units are coefficient_transformer, \
+                         perturbation_max, envelope_tester, binary_depth, root_solver and \
+                         the root solver's root_solver.{{recip,sqrt,atan2}}, \
+                         root_solver.field.<kind>, root_solver.polynomial.{{bernstein,split,isolate}}"
+                    ),
                 )
             })
         })
@@ -76,17 +89,15 @@ pub fn run(args: Args) -> Result<i32, Error> {
     let opts = Options {
         units: args.units.as_deref().map(parse_units).transpose()?,
         limit: args.limit,
+        sample: args.sample.map(|n| (n, args.seed)),
         tiles: args.tiles.as_deref().map(parse_tiles).transpose()?,
+        directed: args.directed,
     };
-    let set = vectors::generate(&scene, &text, &args.hw, &opts)?;
-    vectors::write(&set, &args.out)?;
-    for v in &set.units {
+    let m = vectors::run(&scene, &text, &args.hw, &opts, &args.out)?;
+    for (name, u) in &m.units {
         println!(
-            "{:<24} {:>9} transactions, stimulus {} bits, response {} bits",
-            v.unit.name(),
-            v.count,
-            v.stim.word_bits(),
-            v.resp.word_bits()
+            "{name:<36} {:>9} transactions, stimulus {} bits, response {} bits",
+            u.count, u.stimulus.word_bits, u.response.word_bits
         );
     }
     println!("wrote {}", args.out.display());

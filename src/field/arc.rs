@@ -103,8 +103,8 @@ impl Arc {
     }
 
     /// Is `c` folded into the constants (`c r max(1, 2s) <= FOLD_MAX`)? Decided per
-    /// primitive and weight, never per point.
-    fn folds(&self, s: f64, c: f64) -> bool {
+    /// primitive and weight, never per point (kept in the scale: `Scale::folded`).
+    pub(crate) fn folds(&self, s: f64, c: f64) -> bool {
         c * self.r * (2.0 * s).max(1.0) <= FOLD_MAX
     }
 
@@ -118,7 +118,7 @@ impl Arc {
     /// thousand LSBs of a fixed-point field datapath, and the weight `c = w ~ 3e5` then
     /// turned that into 5e-4 of its field. A `c` too large to fold multiplies last.
     pub(crate) fn field<R: Real>(&self, p: V3<R>, s: R, sc: &Scale) -> R {
-        if self.folds(sc.k.get(0), sc.c) {
+        if sc.folded {
             self.folded_field(p, s, sc)
         } else {
             s.lit(sc.c) * self.folded_field(p, s, sc)
@@ -212,6 +212,26 @@ impl Arc {
 }
 
 impl Arc {
+    /// Its constants by name, for the root solver's memory image ([`super::table`]); the
+    /// form choices read `r`, `θ` and `full` from them too.
+    pub(crate) fn visit(&mut self, v: &mut super::table::Visitor<'_>) {
+        use super::table::{flag, lits, vec3};
+        let [c, e1, e2, n] = &mut self.frame;
+        vec3(v, "center", c);
+        vec3(v, "e1", e1);
+        vec3(v, "e2", e2);
+        vec3(v, "normal", n);
+        lits(v, ["r", "cos", "sin", "angle", "half_sin"], &mut self.k);
+        flag(v, "full", &mut self.full);
+        let d = |l: &Lits<3>| {
+            let [x, y, z] = l.values();
+            DVec3::new(x, y, z)
+        };
+        let [c, e1, e2, n] = &self.frame;
+        (self.center, self.e1, self.e2, self.normal) = (d(c), d(e1), d(e2), d(n));
+        (self.r, self.angle) = (self.k.get(RADIUS), self.k.get(ANGLE));
+    }
+
     /// Is the point's own direction (where the kernel peaks on the circle, `ψ ≡ 0`) off
     /// the arc by more than the margin (`PEAK_MARGIN`, or `PEAK_WIDTHS` kernel widths)?
     /// Decided on values; both forms are exact, this only picks the better conditioned one.

@@ -9,6 +9,7 @@ pub mod plane;
 pub mod point;
 pub mod segment;
 mod series;
+pub mod table;
 pub mod triangle;
 pub mod weight;
 
@@ -136,11 +137,19 @@ pub struct Primitive {
 }
 
 /// `c` and the constants of `c · F` that depend on `s` and `c` (`[s, …]`, per kind: see
-/// each kind's `scale`), converted once per datapath ([`Lits`]).
+/// each kind's `scale`), converted once per datapath ([`Lits`]). Every constant the
+/// closed form and the root solver's clamp read is a single converted value here or in the
+/// kind's frame, so the root solver's memory image holds each as one word ([`table`]).
 #[derive(Clone, Debug)]
 pub(crate) struct Scale {
     pub c: f64,
     pub k: Lits<3>,
+    /// `2 s`: the root solver's clamp of `df/dt` to `2 s f`.
+    pub clamp: Lits<1>,
+    /// An arc's weight is folded into its constants (`Arc::folds`, decided once here).
+    pub folded: bool,
+    /// A triangle's far-field rule weights times `c`, one per rule point.
+    pub rule: Vec<Lits<1>>,
 }
 
 /// Per-kind constants of the closed form, in the frame it is evaluated in.
@@ -169,6 +178,12 @@ impl Eval {
         Scale {
             c,
             k: Lits::new([s, k1, k2]),
+            clamp: Lits::new([2.0 * s]),
+            folded: matches!(self, Eval::Arc(e) if e.folds(s, c)),
+            rule: match self {
+                Eval::Triangle(e) => e.rule_weights(c),
+                _ => Vec::new(),
+            },
         }
     }
 }
@@ -208,6 +223,11 @@ impl Primitive {
     /// The kind the closed form evaluates as.
     pub fn kind(&self) -> Kind {
         self.skeleton.kind()
+    }
+
+    /// `2 s` as the root solver converts it: the clamp `|df/dt| <= 2 s f`.
+    pub fn clamp_slope(&self) -> &Lits<1> {
+        &self.weighted.clamp
     }
 
     /// Unit-density integral `F(p; s)` of the kernel over the skeleton.

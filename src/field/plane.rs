@@ -34,4 +34,10 @@ impl Plane {
         let s2 = s * s;
         s.lit_of(&k.k, 1) * (s.lit(1.0) + s2 * delta * delta).recip()
     }
+
+    /// Its constants by name, for the root solver's memory image ([`super::table`]).
+    pub(crate) fn visit(&mut self, v: &mut super::table::Visitor<'_>) {
+        super::table::vec3(v, "point", &mut self.point);
+        super::table::vec3(v, "normal", &mut self.normal);
+    }
 }

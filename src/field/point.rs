@@ -35,4 +35,9 @@ impl Point {
         let u = (q * s.lit_of(&k.k, 1)).recip();
         u * u
     }
+
+    /// Its constants by name, for the root solver's memory image ([`super::table`]).
+    pub(crate) fn visit(&mut self, v: &mut super::table::Visitor<'_>) {
+        super::table::vec3(v, "center", &mut self.center);
+    }
 }

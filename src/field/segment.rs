@@ -84,6 +84,23 @@ impl Segment {
     }
 }
 
+impl Segment {
+    /// Its constants by name, for the root solver's memory image ([`super::table`]).
+    pub(crate) fn visit(&mut self, v: &mut super::table::Visitor<'_>) {
+        use super::table::{lits, vec3};
+        vec3(v, "a", &mut self.la);
+        vec3(v, "u", &mut self.lu);
+        lits(v, ["l"], &mut self.ll);
+        let [ax, ay, az] = self.la.values();
+        let [ux, uy, uz] = self.lu.values();
+        (self.a, self.u, self.l) = (
+            DVec3::new(ax, ay, az),
+            DVec3::new(ux, uy, uz),
+            self.ll.get(0),
+        );
+    }
+}
+
 /// `F = (J(yn) - J(yf)) / (s P³)` with `J(y) = (atan y - y/(1+y²))/2` and `y = P/(s τ)` at
 /// the near (`tn`) and far (`tn + l`) ends; `yn - yf = P l / (s tn tf)` is exact.
 fn far_axis<R: Real>(s: R, pp: R, tn: R, l: R) -> R {

@@ -140,7 +140,7 @@ impl Triangle {
         let [foot, fu, fv, fnormal, centroid] = &self.frame;
         let fm = &self.far2_margin;
         if (p - V3::lit_of(s, centroid)).length_squared() >= s.lit_of(fm, 0) {
-            return self.far_field(p, s, k.c);
+            return self.far_field(p, s, k);
         }
         let d = p - V3::lit_of(s, foot);
         let u = d.dot(V3::lit_of(s, fu));
@@ -194,13 +194,76 @@ impl Triangle {
     /// Far from the triangle the edge terms cancel (a loss of `(L/h)·(D/L)²` ulps); there the
     /// kernel is analytic over the triangle with a complex radius ≥ 0.41 D, so a fixed
     /// Gauss rule converges like `(0.67 L / 0.41 D)^(2m)` — below 1e-16 at `D ≥ 8 L`.
-    fn far_field<R: Real>(&self, p: V3<R>, s: R, c: f64) -> R {
+    fn far_field<R: Real>(&self, p: V3<R>, s: R, k: &Scale) -> R {
         let one = s.lit(1.0);
         let s2 = s * s;
-        self.rule.iter().fold(s.zero_like(), |acc, (x, w)| {
-            let e = one + s2 * (p - V3::lit_of(s, x)).length_squared();
-            acc + s.lit(c * w) / e / e
-        })
+        self.rule
+            .iter()
+            .zip(&k.rule)
+            .fold(s.zero_like(), |acc, ((x, _), cw)| {
+                let e = one + s2 * (p - V3::lit_of(s, x)).length_squared();
+                acc + s.lit_of(cw, 0) / e / e
+            })
+    }
+
+    /// Its constants by name, for the root solver's memory image ([`super::table`]); the
+    /// far-field rule's points are [`Triangle::visit_rule`]'s.
+    pub(crate) fn visit(&mut self, v: &mut super::table::Visitor<'_>) {
+        use super::table::{lits, vec3};
+        for (name, l) in ["foot", "u", "v", "normal", "centroid"]
+            .into_iter()
+            .zip(&mut self.frame)
+        {
+            vec3(v, name, l);
+        }
+        let names = [
+            [
+                "edge0.o0",
+                "edge0.o1",
+                "edge0.t0",
+                "edge0.t1",
+                "edge0.n0",
+                "edge0.n1",
+                "edge0.len",
+            ],
+            [
+                "edge1.o0",
+                "edge1.o1",
+                "edge1.t0",
+                "edge1.t1",
+                "edge1.n0",
+                "edge1.n1",
+                "edge1.len",
+            ],
+            [
+                "edge2.o0",
+                "edge2.o1",
+                "edge2.t0",
+                "edge2.t1",
+                "edge2.n0",
+                "edge2.n1",
+                "edge2.len",
+            ],
+        ];
+        for (n, e) in names.into_iter().zip(&mut self.edges) {
+            lits(v, n, &mut e.0);
+        }
+        lits(v, ["far2", "margin"], &mut self.far2_margin);
+    }
+
+    /// Point `k` of the far-field rule (`x`, `y`, `z`), by name.
+    pub(crate) fn visit_rule(&mut self, k: usize, v: &mut super::table::Visitor<'_>) {
+        super::table::lits(v, ["x", "y", "z"], &mut self.rule[k].0);
+    }
+
+    /// Points of the far-field rule.
+    pub(crate) fn rule_len(&self) -> usize {
+        self.rule.len()
+    }
+
+    /// The far-field rule's weights times `c`, each one constant.
+    pub(crate) fn rule_weights(&self, c: f64) -> Vec<Lits<1>> {
+        self.rule.iter().map(|(_, w)| Lits::new([c * w])).collect()
     }
 }
 

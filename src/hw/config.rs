@@ -62,6 +62,48 @@ pub struct TimingTop {
     pub contexts: u32,
 }
 
+/// `[limits]`: the hardware's fixed capacities, which fix the test vectors' word layouts
+/// (`docs/test-vectors.md`): the same configuration gives the same ports whatever the
+/// scene. The models do not enforce them; `convpipe vectors` refuses a scene that needs
+/// more, naming the limit and the value needed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Limits {
+    /// Most live shells of one quadtree tile (the traversal contexts' live lists).
+    pub shells_per_tile: u32,
+    /// Most spans one ray brings the root solver (its span buffer).
+    pub spans_per_ray: u32,
+    /// Most primitives of a scene (the root solver's primitive table).
+    pub primitives: u32,
+    /// Most perturbations of one shell's tree, nested ones included (the node slots of
+    /// the perturbation max and binary-depth units: `perturbations_per_shell + 1` nodes).
+    pub perturbations_per_shell: u32,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Self {
+            shells_per_tile: 16384,
+            spans_per_ray: 1024,
+            primitives: 16384,
+            perturbations_per_shell: 3,
+        }
+    }
+}
+
+impl Limits {
+    /// The defaults (left out of [`HwConfig::to_toml`], so reports of configurations
+    /// that do not set the table are unchanged).
+    pub fn is_default(&self) -> bool {
+        *self == Self::default()
+    }
+
+    /// Nodes of a shell's tree the units' words hold: the base and its perturbations.
+    pub fn nodes(&self) -> usize {
+        self.perturbations_per_shell as usize + 1
+    }
+}
+
 /// A whole hardware configuration.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -75,6 +117,9 @@ pub struct HwConfig {
     pub timing: TimingTop,
     pub units: UnitsTiming,
     pub fifos: FifoDepths,
+    /// Hardware capacities; the defaults when the table is absent.
+    #[serde(default, skip_serializing_if = "Limits::is_default")]
+    pub limits: Limits,
 }
 
 /// The recommended configuration, compiled in (the same text as `hw_model/default.toml`).
@@ -187,6 +232,23 @@ impl HwConfig {
                     &format!("units.{name}.latency"),
                     format!("must be at most 100000, got {}", t.latency),
                 );
+            }
+        }
+        let lim = &self.limits;
+        let most_nodes = crate::units::perturbation_max::MAX_NODES as u32 - 1;
+        for (key, v, hi) in [
+            ("limits.shells_per_tile", lim.shells_per_tile, 1 << 20),
+            ("limits.spans_per_ray", lim.spans_per_ray, 1 << 20),
+            ("limits.primitives", lim.primitives, 1 << 24),
+            (
+                "limits.perturbations_per_shell",
+                lim.perturbations_per_shell,
+                most_nodes,
+            ),
+        ] {
+            let lo = u32::from(key != "limits.perturbations_per_shell");
+            if !(lo..=hi).contains(&v) {
+                return err(key, format!("must be in {lo}..={hi}, got {v}"));
             }
         }
         for l in LinkId::ALL {

@@ -13,7 +13,7 @@ pub mod work;
 
 pub use params::{EnvelopeTest, Options, RootOptions};
 pub use quadtree::{CHILDREN, child_position, coherence_level, tile_rect};
-pub use unit::{FunctionUnit, Instance, LinkId, UnitId};
+pub use unit::{FunctionUnit, Instance, LinkId, Stage, UnitId};
 pub use work::{PixelWork, TileWork, WorkTree};
 
 /// One value per datapath of the pipeline, in one arithmetic: for the models, prototype

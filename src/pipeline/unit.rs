@@ -101,6 +101,44 @@ impl FunctionUnit {
     }
 }
 
+/// A stage of the root solver's polynomial datapath ([`Instance::Polynomial`]) that an
+/// RTL team builds and tests on its own: named `root_solver.polynomial.<stage>`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Stage {
+    /// A piece's end values (`p`, `dp/dt` at both ends) into Bernstein control points of
+    /// `p - T`.
+    Bernstein,
+    /// One de Casteljau halving of a cubic's control points.
+    Split,
+    /// The first root of a cubic on its piece: the root checks and halvings.
+    Isolate,
+}
+
+impl Stage {
+    /// All stages, in datapath order.
+    pub const ALL: [Stage; 3] = [Stage::Bernstein, Stage::Split, Stage::Isolate];
+
+    /// The name under `root_solver.polynomial.`.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Stage::Bernstein => "bernstein",
+            Stage::Split => "split",
+            Stage::Isolate => "isolate",
+        }
+    }
+}
+
+impl FunctionUnit {
+    /// The function unit of a name under `root_solver.`; `cordic` is the arctangent unit's
+    /// other name (CORDIC is how it computes).
+    pub fn from_name(s: &str) -> Option<FunctionUnit> {
+        if s == "cordic" {
+            return Some(FunctionUnit::Atan2);
+        }
+        FunctionUnit::ALL.into_iter().find(|f| f.name() == s)
+    }
+}
+
 /// A unit or a sub-unit a scene instantiates: the five units, and inside the root solver
 /// the field evaluator of each primitive kind, the polynomial datapath and the function
 /// units. Named `unit` or `unit.sub` (`root_solver.field.segment`).

@@ -642,6 +642,7 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
             let origin = ((i / side) * side, (j / side) * side);
             let tile = tiles[l as usize].live_shells();
             for (s, shell, mask, coefs) in tile.iter(self.setup) {
+                let mut work = DepthWork::default();
                 let (leaves, result) = shell_depth(
                     coefs,
                     shell,
@@ -650,14 +651,16 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
                     None,
                     self.dp.pert,
                     &mut w.depth,
-                    &mut c.depth,
+                    &mut work,
                 );
+                c.depth.add(&work);
                 w.tile_depth[s as usize] = result;
                 let search = Searched {
                     coefs,
                     mask,
                     leaves,
                     result,
+                    work,
                 };
                 probe.binary_depth(origin, SearchKind::Tile, shell, &search);
             }
@@ -674,6 +677,7 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
             } else {
                 None
             };
+            let mut work = DepthWork::default();
             let (leaves, found) = shell_depth(
                 coefs,
                 shell,
@@ -682,8 +686,9 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
                 within,
                 self.dp.pert,
                 &mut w.depth,
-                &mut c.depth,
+                &mut work,
             );
+            c.depth.add(&work);
             let kind = if within.is_some() {
                 SearchKind::Within
             } else {
@@ -694,6 +699,7 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
                 mask,
                 leaves,
                 result: found,
+                work,
             };
             probe.binary_depth((i, j), kind, shell, &search);
             let Some((ta, tb)) = found.and_then(|f| self.setup.depth_span(&ray, f, depth_levels))
@@ -719,10 +725,11 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
             threshold: self.scene.threshold,
             opts: &self.opts.root,
         };
-        let evals_before = c.root.field_evals;
-        let hit = solver.solve(&rr, &w.spans, &mut w.root, &mut c.root);
+        let mut ray_work = RootWork::default();
+        let hit = solver.solve(&rr, &w.spans, &mut w.root, &mut ray_work);
+        c.root.add(&ray_work);
         if P::UNITS && !w.spans.is_empty() {
-            probe.root_solver((i, j), &rr, &w.spans, hit);
+            probe.root_solver((i, j), &rr, &w.spans, hit, &ray_work);
         }
         let dx = i - out.x0;
         let dy = j - out.y0;
@@ -730,7 +737,7 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
         px.cost = PixelCost {
             tiles: self.setup.levels + 1,
             tests: (c.depth.tests - before.tests) as u32,
-            field_evals: (c.root.field_evals - evals_before) as u32,
+            field_evals: ray_work.field_evals as u32,
         };
         probe.pixel_work(
             i,
@@ -738,7 +745,7 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
             &PixelWork {
                 reached: true,
                 bdu_ops: (c.depth.steps - before.steps) as u32,
-                rs_ops: (c.root.field_evals - evals_before) as u32,
+                rs_ops: ray_work.field_evals as u32,
             },
         );
         let Some(t) = hit else {
@@ -796,6 +803,8 @@ pub struct Searched<'a, R> {
     pub leaves: (u64, u64),
     /// The depth interval found, as leaf cells.
     pub result: Option<(u64, u64)>,
+    /// What the search did (its steps, tests, range culls, shifts).
+    pub work: DepthWork,
 }
 
 /// One shell's binary-depth search over a column (a pixel's, or a coherence tile's box):

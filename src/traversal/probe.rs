@@ -13,7 +13,7 @@ use super::{BoxShell, Searched};
 use crate::pipeline::{EnvelopeTest, PixelWork, TileWork, WorkTree};
 use crate::units::Coefs;
 use crate::units::perturbation_max::Tree;
-use crate::units::root_solver::{RayR, Span};
+use crate::units::root_solver::{RayR, RootWork, Span};
 
 /// Where a child tile's units run: the parent tile (quadtree `level`, position `tx`,
 /// `ty`), the child `(i, j)` of eq. (9), and the child's pixel rectangle `[x0, y0, x1,
@@ -104,13 +104,15 @@ pub trait Probe<R>: Send + Sync + Sized {
     ) {
     }
 
-    /// One pixel's root solve with the spans it got (only pixels with spans).
+    /// One pixel's root solve with the spans it got (only pixels with spans), and what
+    /// the solve did (its pieces, refinements, tangent roots, budget).
     fn root_solver(
         &mut self,
         _at: (u32, u32),
         _ray: &RayR<R>,
         _spans: &[Span<R>],
         _hit: Option<R>,
+        _work: &RootWork,
     ) {
     }
 

@@ -7,6 +7,7 @@
 //! whatever a coarse cubic says, and no field sample is spent on it.
 
 use crate::arith::{Lits, Real, V3};
+use crate::field::table::{Visitor, lits, vec3};
 use crate::field::{Primitive, Skeleton};
 
 /// Constants of one primitive's bound, precomputed in `f64` (and converted once into the
@@ -88,6 +89,60 @@ impl Bound {
             kind,
             sw: Lits::new([p.s, p.w]),
         }
+    }
+
+    /// Walks its constants by name (`docs/units/field.md`): the skeleton's frame, then
+    /// `s` and `w`; export reads them, import writes them.
+    fn visit(&mut self, v: &mut Visitor<'_>) {
+        match &mut self.kind {
+            BoundKind::Point { c } => vec3(v, "c", c),
+            BoundKind::Segment { a, u, l } => {
+                vec3(v, "a", a);
+                vec3(v, "u", u);
+                lits(v, ["l"], l);
+            }
+            BoundKind::Triangle { o, n, c, r } => {
+                vec3(v, "o", o);
+                vec3(v, "n", n);
+                vec3(v, "c", c);
+                lits(v, ["r"], r);
+            }
+            BoundKind::Arc { c, n, r, len } => {
+                vec3(v, "c", c);
+                vec3(v, "n", n);
+                lits(v, ["r"], r);
+                lits(v, ["len"], len);
+            }
+            BoundKind::Plane { o, n } => {
+                vec3(v, "o", o);
+                vec3(v, "n", n);
+            }
+        }
+        lits(v, ["s", "w"], &mut self.sw);
+    }
+
+    /// Every constant the bound reads, by name, in the table's order.
+    pub fn constants(&self) -> Vec<(String, f64)> {
+        let mut out = Vec::new();
+        self.clone()
+            .visit(&mut |n: &str, x: &mut f64| out.push((n.to_string(), *x)));
+        out
+    }
+
+    /// The bound of `like`'s kind whose constants are `values` ([`Bound::constants`]'
+    /// order); `None` when their number does not match.
+    pub fn from_constants(like: &Primitive, values: &[f64]) -> Option<Bound> {
+        let mut b = Bound::new(like);
+        if values.len() != b.constants().len() {
+            return None;
+        }
+        let mut it = values.iter();
+        b.visit(&mut |_: &str, x: &mut f64| {
+            if let Some(&y) = it.next() {
+                *x = y;
+            }
+        });
+        Some(b)
     }
 
     /// An upper bound of the primitive's field over the ball of radius `rad` around `p`.

@@ -235,17 +235,24 @@ impl Sweep {
     }
 }
 
-/// Field and `df/dt` of one primitive at `t`.
+/// The point `origin + dir · t` of `ray` on dual numbers, `t` the variable: what the
+/// field evaluator gets along a ray (its value parts are the point, its derivative parts
+/// the direction).
 #[inline]
-pub fn eval_at<R: Real>(p: &Primitive, ray: &RayR<R>, t: R) -> (R, R) {
+pub fn ray_point<R: Real>(ray: &RayR<R>, t: R) -> V3<Dual<R, 1>> {
     let td = Dual::<R, 1>::var(t, 0);
     let lift = |o: R, d: R| td * Dual::constant(d) + Dual::constant(o);
-    let q = V3::new(
+    V3::new(
         lift(ray.origin.x, ray.dir.x),
         lift(ray.origin.y, ray.dir.y),
         lift(ray.origin.z, ray.dir.z),
-    );
-    let f = p.field(q);
+    )
+}
+
+/// Field and `df/dt` of one primitive at `t`.
+#[inline]
+pub fn eval_at<R: Real>(p: &Primitive, ray: &RayR<R>, t: R) -> (R, R) {
+    let f = p.field(ray_point(ray, t));
     (f.v, f.d[0])
 }
 
@@ -291,7 +298,7 @@ fn eval_clamped<R: Real>(
         }
         return (cap, zero);
     }
-    let lim = f * f.lit(2.0 * p.s);
+    let lim = f * f.lit_of(p.clamp_slope(), 0);
     if d > lim {
         work.field_clamps += 1;
         (f, lim)
@@ -336,7 +343,7 @@ fn hermite<R: Real>(n0: (R, R, R), n1: (R, R, R), t: R) -> (R, R) {
 
 /// Bernstein control points of `p - T` on `[a, b]` from Hermite end data.
 #[inline]
-fn bernstein<R: Real>(a: R, b: R, pa: (R, R), pb: (R, R), t: R) -> [R; 4] {
+pub fn bernstein<R: Real>(a: R, b: R, pa: (R, R), pb: (R, R), t: R) -> [R; 4] {
     let third = (b - a) * a.lit(1.0 / 3.0);
     [
         pa.0 - t,
@@ -381,8 +388,12 @@ fn first_root<R: Real, F: FnMut(R) -> bool>(
         .or_else(|| first_root(r, m, b, levels - 1, budget, touch))
 }
 
-/// [`first_root`] with the solver's depth and a fresh budget, the halvings counted.
-fn isolate<R: Real, F: FnMut(R) -> bool>(
+/// The first root of the cubic with control points `c` on `[a, b]` (or `a` when it
+/// starts at or above 0; `None` when it stays below), by de Casteljau halving at most
+/// `levels` deep with a budget of `16 · levels` halvings; the halvings spent are added to
+/// `bisections`, and `touch` decides a leaf that touches 0 without crossing
+/// (docs/units.md, root solver step 4).
+pub fn isolate<R: Real, F: FnMut(R) -> bool>(
     c: [R; 4],
     a: R,
     b: R,
@@ -399,7 +410,7 @@ fn isolate<R: Real, F: FnMut(R) -> bool>(
 
 /// De Casteljau halves of a cubic's control points.
 #[inline]
-fn split<R: Real>(c: [R; 4]) -> ([R; 4], [R; 4]) {
+pub fn split<R: Real>(c: [R; 4]) -> ([R; 4], [R; 4]) {
     let l1 = (c[0] + c[1]).shr(1);
     let m12 = (c[1] + c[2]).shr(1);
     let r2 = (c[2] + c[3]).shr(1);

@@ -10,11 +10,13 @@
 //! `U.resp.hex` and `U.<memory>.mem.hex`; its manifest entry ([`FunitEntry`]) names the
 //! function, the kernel parameters and the memory images.
 
-use super::WordInfo;
 use super::layout::Layout;
+use super::memory::{Memory, funit_memories};
+use super::{MemoryInfo, WordInfo};
 use crate::Error;
 use crate::arith::Real;
 use crate::arith::fixed::{Datapath, Format, Fx};
+use crate::pipeline::FunctionUnit;
 use serde::Serialize;
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -31,74 +33,58 @@ pub enum Function {
     Atan2,
 }
 
-/// A table of a unit as its ROM holds it: 64-bit words, address 0 first.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Memory {
-    /// What the table is (`table`, `angles`, `consts`); the file is `<unit>.<name>.mem.hex`.
-    pub name: &'static str,
-    pub words: Vec<u64>,
-}
-
-impl Memory {
-    /// The `$readmemh` image: one 16-digit word per line.
-    pub fn hex(&self) -> String {
-        self.words.iter().map(|w| format!("{w:016x}\n")).collect()
-    }
-}
-
 /// One function unit's vectors, ready to write.
 #[derive(Clone, Debug)]
 pub struct FunitVectors {
     /// The unit's name, which also names its files (e.g. `root_solver.recip`).
     pub unit: String,
+    /// What it computes.
     pub function: Function,
     /// The operand datapath's name.
     pub datapath: String,
+    /// The stimulus word.
     pub stim: Layout,
+    /// The response word.
     pub resp: Layout,
     /// One line per transaction, each ending in `\n`.
     pub stim_hex: String,
+    /// See `stim_hex`.
     pub resp_hex: String,
+    /// Transactions.
     pub count: usize,
     /// Kernel parameters (`table_bits`, `iterations`), as the RTL's parameters.
     pub params: BTreeMap<&'static str, i64>,
+    /// The unit's ROMs.
     pub memories: Vec<Memory>,
 }
 
-/// A memory image in the manifest.
-#[derive(Clone, Debug, Serialize)]
-pub struct MemoryInfo {
-    pub file: String,
-    pub word_bits: u32,
-    pub words: usize,
-}
-
 /// A function unit's manifest entry: the pipeline units' fields, plus what the RTL needs
-/// to instantiate the unit.
+/// to instantiate the unit (the same as `convpipe vectors` writes for its sub-units).
 #[derive(Clone, Debug, Serialize)]
 pub struct FunitEntry {
+    /// What it computes.
     pub function: Function,
+    /// The operand datapath's name.
     pub datapath: String,
+    /// The stimulus word.
     pub stimulus: WordInfo,
+    /// The response word.
     pub response: WordInfo,
     /// Transactions: lines in each file.
     pub count: usize,
     /// Always false: every operand given is written.
     pub limited: bool,
+    /// Kernel parameters.
     pub params: BTreeMap<&'static str, i64>,
-    pub memories: BTreeMap<&'static str, MemoryInfo>,
+    /// The ROMs' images.
+    pub memories: Vec<MemoryInfo>,
 }
 
 impl FunitVectors {
-    /// Its manifest entry.
-    pub fn entry(&self) -> FunitEntry {
-        let info = |l: &Layout, ext: &str| WordInfo {
-            file: format!("{}.{ext}.hex", self.unit),
-            word_bits: l.word_bits(),
-            hex_digits: l.hex_digits(),
-            fields: l.fields().to_vec(),
-        };
-        FunitEntry {
+    /// Its manifest entry, its ROM images written into `dir`.
+    pub fn entry(&self, dir: &Path) -> Result<FunitEntry, Error> {
+        let info = |l: &Layout, ext: &str| WordInfo::of(&format!("{}.{ext}.hex", self.unit), l);
+        Ok(FunitEntry {
             function: self.function,
             datapath: self.datapath.clone(),
             stimulus: info(&self.stim, "stim"),
@@ -109,32 +95,17 @@ impl FunitVectors {
             memories: self
                 .memories
                 .iter()
-                .map(|m| {
-                    let info = MemoryInfo {
-                        file: self.memory_file(m),
-                        word_bits: 64,
-                        words: m.words.len(),
-                    };
-                    (m.name, info)
-                })
-                .collect(),
-        }
+                .map(|m| m.write(dir, &self.unit))
+                .collect::<Result<_, _>>()?,
+        })
     }
 
-    fn memory_file(&self, m: &Memory) -> String {
-        format!("{}.{}.mem.hex", self.unit, m.name)
-    }
-
-    /// Every file of the unit: `(name, contents)`.
+    /// The stimulus and response files: `(name, contents)`.
     pub fn files(&self) -> Vec<(String, String)> {
-        let mut out = vec![
+        vec![
             (format!("{}.stim.hex", self.unit), self.stim_hex.clone()),
             (format!("{}.resp.hex", self.unit), self.resp_hex.clone()),
-        ];
-        for m in &self.memories {
-            out.push((self.memory_file(m), m.hex()));
-        }
-        out
+        ]
     }
 }
 
@@ -217,11 +188,8 @@ pub fn recip(unit: &str, dp: Datapath, operands: &[u64]) -> FunitVectors {
         ("table_bits", i64::from(u.table_bits)),
         ("iterations", i64::from(u.iterations)),
     ]);
-    let table = Memory {
-        name: "table",
-        words: dp.info().recip.table().to_vec(),
-    };
-    rows.done(unit, Function::Recip, dp, params, vec![table])
+    let mems = funit_memories(FunctionUnit::Recip, dp);
+    rows.done(unit, Function::Recip, dp, params, mems)
 }
 
 /// The square-root unit of `dp` on `operands`: both `sqrt` and `rsqrt` of each.
@@ -241,11 +209,8 @@ pub fn sqrt(unit: &str, dp: Datapath, operands: &[u64]) -> FunitVectors {
         ("table_bits", i64::from(u.table_bits)),
         ("iterations", i64::from(u.iterations)),
     ]);
-    let table = Memory {
-        name: "table",
-        words: dp.info().rsqrt.table().to_vec(),
-    };
-    rows.done(unit, Function::Sqrt, dp, params, vec![table])
+    let mems = funit_memories(FunctionUnit::Sqrt, dp);
+    rows.done(unit, Function::Sqrt, dp, params, mems)
 }
 
 /// The CORDIC unit of `dp` on `(y, x)` operand pairs (both words of `dp`'s format).
@@ -262,22 +227,14 @@ pub fn atan2(unit: &str, dp: Datapath, operands: &[(u64, u64)]) -> FunitVectors 
     }
     let u = dp.units().atan2;
     let params = BTreeMap::from([("iterations", i64::from(u.iterations))]);
-    let angles = Memory {
-        name: "angles",
-        words: dp
-            .info()
-            .cordic
-            .angles()
-            .iter()
-            .map(|&a| a as u64)
-            .collect(),
-    };
+    let mems = funit_memories(FunctionUnit::Atan2, dp);
+    rows.done(unit, Function::Atan2, dp, params, mems)
+}
+
+/// The CORDIC unit's constants image: π and π/2 at its 60 fractional bits.
+pub fn cordic_consts() -> [u64; 2] {
     let pi = pi_120();
-    let consts = Memory {
-        name: "consts",
-        words: vec![from_120(pi) as u64, from_120(pi / 2) as u64],
-    };
-    rows.done(unit, Function::Atan2, dp, params, vec![angles, consts])
+    [from_120(pi) as u64, from_120(pi / 2) as u64]
 }
 
 /// `atan(1/n) · 2^120` by its alternating series in integers: the CORDIC unit's own
@@ -346,14 +303,14 @@ pub fn edge_operands(f: Format) -> Vec<u64> {
 /// this tool so that `convpipe vectors` may replace it.
 pub fn write_set(dir: &Path, sets: &[FunitVectors]) -> Result<(), Error> {
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    let mut units: BTreeMap<String, FunitEntry> = BTreeMap::new();
     for v in sets {
         for (name, text) in v.files() {
             let p = dir.join(name);
             std::fs::write(&p, text).map_err(|e| Error::io(&p, e))?;
         }
+        units.insert(v.unit.clone(), v.entry(dir)?);
     }
-    let units: BTreeMap<String, FunitEntry> =
-        sets.iter().map(|v| (v.unit.clone(), v.entry())).collect();
     let manifest = serde_json::json!({
         "generator": "convpipe vectors",
         "convpipe_version": env!("CARGO_PKG_VERSION"),
@@ -393,7 +350,7 @@ mod tests {
         let v = recip("t.recip", d, &ops);
         assert_eq!(v.count, ops.len());
         assert_eq!(v.resp.fields()[0].format, Some(Format::signed(40, 20)));
-        assert_eq!(v.memories[0].words.len(), 32);
+        assert_eq!(v.memories[0].rows.len(), 32);
         let line = v
             .resp_hex
             .lines()
@@ -404,11 +361,15 @@ mod tests {
         assert!((r - (1 << 20)).abs() <= tol, "{r:#x} (tolerance {tol})");
         let s = sqrt("t.sqrt", d, &ops);
         assert_eq!(s.resp.fields().len(), 2);
-        assert_eq!(s.memories[0].words.len(), 3 << 6);
+        assert_eq!(s.memories[0].rows.len(), 3 << 6);
         let a = atan2("t.atan2", d, &[(1 << 16, 0), (0, 0)]);
-        assert_eq!(a.memories[0].words.len(), 12);
-        let e = a.entry();
-        assert_eq!(e.memories["consts"].words, 2);
+        assert_eq!(a.memories[0].rows.len(), 12);
+        let dir = std::env::temp_dir().join(format!("convpipe-funits-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let e = a.entry(&dir).unwrap();
+        let _ = std::fs::remove_dir_all(&dir);
+        assert_eq!(e.memories[1].name, "consts");
+        assert_eq!(e.memories[1].depth, 2);
         assert_eq!(e.response.fields[0].name, "atan2");
         // atan2(1, 0) = π/2 in s16.13: 12868 LSBs (within the 12 iterations' error).
         let z = u64::from_str_radix(a.resp_hex.lines().next().unwrap(), 16).unwrap() as i64;

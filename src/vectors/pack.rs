@@ -1,12 +1,13 @@
-//! Each unit's transactions as packed words: the layouts the manifest describes and the
-//! hex lines of the stimulus and response files.
+//! Each target's words: the stimulus, response (and stream) layouts the manifest
+//! describes, fixed by the configuration alone ([`Shape`]: its formats, its `[limits]` and
+//! the options that add fields), never by what a frame recorded — so one configuration
+//! gives one set of ports.
 
 use super::layout::{Layout, bits_for};
-use super::record::Transactions;
-use crate::arith::fixed::{Format, Fx};
-use crate::pipeline::EnvelopeTest;
-use crate::pipeline::UnitId;
-use crate::units::Coefs;
+use super::target::Target;
+use crate::arith::fixed::{Datapath, Format, Fx};
+use crate::hw::HwConfig;
+use crate::pipeline::{EnvelopeTest, FunctionUnit, Stage, UnitId};
 
 /// Width of a quadtree level field (levels to the pixel, and depth levels).
 pub const LEVEL_BITS: u32 = 8;
@@ -14,64 +15,96 @@ pub const LEVEL_BITS: u32 = 8;
 pub const XY_BITS: u32 = 16;
 /// Width of a perturbation's parent index (trees have at most 64 nodes).
 pub const PARENT_BITS: u32 = 6;
+/// Width of a primitive kind code (`root_solver.primitives`: point 0, segment 1, arc 2,
+/// triangle 3, plane 4).
+pub const KIND_BITS: u32 = 3;
 
 /// Coefficient names in the paper's order (eq. 7), most significant first in a word.
 pub const COEF_NAMES: [&str; 10] = [
     "a11", "a22", "a33", "a12", "a13", "a23", "a14", "a24", "a34", "a44",
 ];
 
-/// One unit's vectors, ready to write.
+/// What fixes every layout: the configuration's formats, limits and options.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Shape {
+    /// `formats.coefficient`, `formats.perturbation`, `formats.field`.
+    pub coef: Format,
+    /// See `coef`.
+    pub pert: Format,
+    /// See `coef`.
+    pub field: Format,
+    /// The function units' output formats (the field format where a unit has no `out`).
+    pub recip_out: Format,
+    /// See `recip_out`.
+    pub sqrt_out: Format,
+    /// See `recip_out`.
+    pub atan2_out: Format,
+    /// Node slots of a shell's tree (`limits.perturbations_per_shell + 1`).
+    pub nodes: usize,
+    /// `depth.levels`: leaf-cell bits.
+    pub depth_levels: u32,
+    /// Depth coherence on (`depth.tile_levels > 0`): the binary-depth word's `tile` and
+    /// `within` flags.
+    pub coherent: bool,
+    /// `limits.spans_per_ray`, `limits.primitives`, `limits.shells_per_tile`.
+    pub spans: u32,
+    /// See `spans`.
+    pub prims: u32,
+    /// See `spans`.
+    pub shells: u32,
+    /// `root_solver.root_levels`: the isolation's depth (its budget is 16 times it).
+    pub root_levels: u32,
+}
+
+impl Shape {
+    /// The shape of `cfg` with its field datapath `field` (which knows its function units'
+    /// output formats).
+    pub fn new(cfg: &HwConfig, field: Datapath) -> Shape {
+        let outs = funit_outputs(field);
+        Shape {
+            coef: cfg.formats.coefficient,
+            pert: cfg.formats.perturbation,
+            field: cfg.formats.field,
+            recip_out: outs[0].format(),
+            sqrt_out: outs[1].format(),
+            atan2_out: outs[2].format(),
+            nodes: cfg.limits.nodes(),
+            depth_levels: cfg.depth.levels,
+            coherent: cfg.depth.tile_levels > 0,
+            spans: cfg.limits.spans_per_ray,
+            prims: cfg.limits.primitives,
+            shells: cfg.limits.shells_per_tile,
+            root_levels: cfg.root_solver.root_levels,
+        }
+    }
+
+    /// Bits of a primitive index.
+    pub fn prim_bits(&self) -> u32 {
+        bits_for(u64::from(self.prims.max(1) - 1))
+    }
+}
+
+/// The output datapaths of `dp`'s reciprocal, square-root and CORDIC units (`dp` itself
+/// where a unit has no `out` format).
+pub fn funit_outputs(dp: Datapath) -> [Datapath; 3] {
+    let i = dp.info();
+    [
+        i.recip_out.unwrap_or(dp),
+        i.sqrt_out.unwrap_or(dp),
+        i.atan2_out.unwrap_or(dp),
+    ]
+}
+
+/// One target's words.
 #[derive(Clone, Debug)]
-pub struct UnitVectors {
-    pub unit: UnitId,
+pub struct Words {
+    /// One line per transaction of `<target>.stim.hex`.
     pub stim: Layout,
+    /// One line per transaction of `<target>.resp.hex`.
     pub resp: Layout,
-    /// One line per transaction, each ending in `\n`.
-    pub stim_hex: String,
-    pub resp_hex: String,
-    pub count: usize,
-}
-
-/// Collects rows of field values and packs them.
-struct Rows {
-    unit: UnitId,
-    stim: Layout,
-    resp: Layout,
-    stim_hex: String,
-    resp_hex: String,
-    count: usize,
-}
-
-impl Rows {
-    fn new(unit: UnitId, stim: Layout, resp: Layout) -> Self {
-        Self {
-            unit,
-            stim,
-            resp,
-            stim_hex: String::new(),
-            resp_hex: String::new(),
-            count: 0,
-        }
-    }
-
-    fn push(&mut self, stim: &[u64], resp: &[u64]) {
-        self.stim.hex(stim, &mut self.stim_hex);
-        self.stim_hex.push('\n');
-        self.resp.hex(resp, &mut self.resp_hex);
-        self.resp_hex.push('\n');
-        self.count += 1;
-    }
-
-    fn done(self) -> UnitVectors {
-        UnitVectors {
-            unit: self.unit,
-            stim: self.stim,
-            resp: self.resp,
-            stim_hex: self.stim_hex,
-            resp_hex: self.resp_hex,
-            count: self.count,
-        }
-    }
+    /// A stream of items that follow a transaction, `count` of them (its stimulus field
+    /// of that name): the root solver's spans, in `<target>.<name>.hex`.
+    pub stream: Option<(&'static str, Layout)>,
 }
 
 fn coefs(l: &mut Layout, prefix: &str, f: Format) {
@@ -80,213 +113,193 @@ fn coefs(l: &mut Layout, prefix: &str, f: Format) {
     }
 }
 
-/// The word of `x`, which must be in the field's format `f` (else the manifest would
-/// describe other bits than the file holds).
-fn word(x: Fx, f: Format) -> u64 {
-    assert_eq!(x.format(), f, "a value outside its field's format");
-    x.to_bits()
-}
-
-fn push_coefs(v: &mut Vec<u64>, c: &Coefs<Fx>, f: Format) {
-    v.extend(c.iter().map(|&x| word(x, f)));
-}
-
-fn tight(t: EnvelopeTest) -> u64 {
-    (t == EnvelopeTest::Tight) as u64
-}
-
-/// `±1` as a bit: 1 for `+1`.
-fn plus(s: i8) -> u64 {
-    (s > 0) as u64
-}
-
-/// The coefficient transformer: parent tile, child `(i, j)`, one quadric in; its child
-/// coefficients out.
-pub fn coefficient_transformer(t: &Transactions, coef: Format) -> UnitVectors {
-    let mut s = Layout::new();
-    s.uint("level", LEVEL_BITS)
-        .uint("tx", XY_BITS)
-        .uint("ty", XY_BITS)
-        .flag("i")
-        .flag("j");
-    coefs(&mut s, "", coef);
-    let mut r = Layout::new();
-    coefs(&mut r, "", coef);
-    let mut rows = Rows::new(UnitId::CoefficientTransformer, s, r);
-    let (mut sv, mut rv) = (Vec::new(), Vec::new());
-    for x in &t.ct {
-        sv.clear();
-        rv.clear();
-        sv.extend([
-            x.level as u64,
-            x.tx as u64,
-            x.ty as u64,
-            plus(x.i),
-            plus(x.j),
-        ]);
-        push_coefs(&mut sv, &x.input, coef);
-        push_coefs(&mut rv, &x.output, coef);
-        rows.push(&sv, &rv);
-    }
-    rows.done()
-}
-
-/// The envelope tester: base coefficients, the perturbation bound `R` (in the
-/// perturbation format) and the variant in; the cull bit and the upper bound out.
-pub fn envelope_tester(t: &Transactions, coef: Format, pert: Format) -> UnitVectors {
-    let mut s = Layout::new();
-    coefs(&mut s, "", coef);
-    s.fixed("r", pert).flag("tight");
-    let mut r = Layout::new();
-    r.flag("outside").fixed("upper", coef);
-    let mut rows = Rows::new(UnitId::EnvelopeTester, s, r);
-    let (mut sv, mut rv) = (Vec::new(), Vec::new());
-    for x in &t.et {
-        sv.clear();
-        rv.clear();
-        push_coefs(&mut sv, &x.base, coef);
-        sv.extend([word(x.r, pert), tight(x.test)]);
-        rv.extend([x.outside as u64, word(x.upper, coef)]);
-        rows.push(&sv, &rv);
-    }
-    rows.done()
-}
-
-/// Node fields shared by the perturbation max and binary-depth units: node count, live
-/// mask, parents of nodes `1..nmax`, coefficients of nodes `0..nmax` (zero padded).
-fn tree_fields(l: &mut Layout, nmax: usize, coef: Format) {
-    l.uint("nodes", bits_for(nmax as u64))
-        .uint("mask", nmax as u32);
-    for k in 1..nmax {
+/// The tree fields of the perturbation max and binary-depth units: node count, live
+/// mask, parents of nodes `1..nodes`, coefficients of nodes `0..nodes` (zero padded).
+fn tree_fields(l: &mut Layout, nodes: usize, coef: Format) {
+    l.uint("nodes", bits_for(nodes as u64))
+        .uint("mask", nodes as u32);
+    for k in 1..nodes {
         l.uint(format!("parent{k}"), PARENT_BITS);
     }
-    for k in 0..nmax {
+    for k in 0..nodes {
         coefs(l, &format!("node{k}_"), coef);
     }
 }
 
-fn push_tree(
+fn point(l: &mut Layout, prefix: &str, f: Format) {
+    for c in ["x", "y", "z"] {
+        l.fixed(format!("{prefix}{c}"), f);
+    }
+}
+
+/// The words of `t` under `sh`.
+pub fn words(t: Target, sh: &Shape) -> Words {
+    let (mut s, mut r) = (Layout::new(), Layout::new());
+    let mut stream = None;
+    match t {
+        Target::Unit(UnitId::CoefficientTransformer) => {
+            s.uint("level", LEVEL_BITS)
+                .uint("tx", XY_BITS)
+                .uint("ty", XY_BITS)
+                .flag("i")
+                .flag("j");
+            coefs(&mut s, "", sh.coef);
+            coefs(&mut r, "", sh.coef);
+        }
+        Target::Unit(UnitId::PerturbationMax) => {
+            s.flag("tight");
+            tree_fields(&mut s, sh.nodes, sh.coef);
+            r.fixed("r", sh.pert).uint("mask", sh.nodes as u32);
+        }
+        Target::Unit(UnitId::EnvelopeTester) => {
+            coefs(&mut s, "", sh.coef);
+            s.fixed("r", sh.pert).flag("tight");
+            r.flag("outside").fixed("upper", sh.coef);
+        }
+        Target::Unit(UnitId::BinaryDepth) => {
+            s.uint("px", XY_BITS).uint("py", XY_BITS);
+            if sh.coherent {
+                s.flag("tile").flag("within");
+            }
+            let lv = sh.depth_levels;
+            s.flag("tight")
+                .uint("levels", LEVEL_BITS)
+                .uint("leaf_lo", lv)
+                .uint("leaf_hi", lv);
+            tree_fields(&mut s, sh.nodes, sh.coef);
+            r.flag("found").uint("first", lv).uint("last", lv);
+        }
+        Target::Unit(UnitId::RootSolver) => {
+            s.uint("px", XY_BITS)
+                .uint("py", XY_BITS)
+                .uint("spans", bits_for(u64::from(sh.spans)));
+            point(&mut s, "origin_", sh.field);
+            point(&mut s, "dir_", sh.field);
+            let mut sp = Layout::new();
+            sp.uint("prim", sh.prim_bits())
+                .fixed("ta", sh.field)
+                .fixed("tb", sh.field);
+            stream = Some(("spans", sp));
+            r.flag("hit").fixed("t", sh.field);
+            point(&mut r, "grad_", sh.field);
+        }
+        Target::Function(FunctionUnit::Recip) => {
+            s.fixed("x", sh.field);
+            r.fixed("recip", sh.recip_out);
+        }
+        Target::Function(FunctionUnit::Sqrt) => {
+            s.fixed("x", sh.field);
+            r.fixed("sqrt", sh.sqrt_out).fixed("rsqrt", sh.sqrt_out);
+        }
+        Target::Function(FunctionUnit::Atan2) => {
+            s.fixed("y", sh.field).fixed("x", sh.field);
+            r.fixed("atan2", sh.atan2_out);
+        }
+        Target::Field(_) => {
+            s.uint("slot", sh.prim_bits());
+            point(&mut s, "", sh.field);
+            point(&mut s, "d", sh.field);
+            r.fixed("f", sh.field).fixed("df", sh.field);
+        }
+        Target::Stage(Stage::Bernstein) => {
+            for n in ["a", "b", "fa", "da", "fb", "db", "t"] {
+                s.fixed(n, sh.field);
+            }
+            for n in ["c0", "c1", "c2", "c3"] {
+                r.fixed(n, sh.field);
+            }
+        }
+        Target::Stage(Stage::Split) => {
+            for n in ["c0", "c1", "c2", "c3"] {
+                s.fixed(n, sh.field);
+            }
+            for n in ["l1", "l2", "mid", "r1", "r2"] {
+                r.fixed(n, sh.field);
+            }
+        }
+        Target::Stage(Stage::Isolate) => {
+            for n in ["c0", "c1", "c2", "c3", "a", "b"] {
+                s.fixed(n, sh.field);
+            }
+            r.flag("found")
+                .fixed("r", sh.field)
+                .uint("halvings", bits_for(16 * u64::from(sh.root_levels.max(1))));
+        }
+    }
+    Words {
+        stim: s,
+        resp: r,
+        stream,
+    }
+}
+
+/// The word of `x`, which must be in the field's format `f` (else the manifest would
+/// describe other bits than the file holds).
+pub fn word(x: Fx, f: Format) -> u64 {
+    assert_eq!(x.format(), f, "a value outside its field's format");
+    x.to_bits()
+}
+
+/// `1` for the sign-aware envelope test.
+pub fn tight(t: EnvelopeTest) -> u64 {
+    (t == EnvelopeTest::Tight) as u64
+}
+
+/// `±1` as a bit: 1 for `+1`.
+pub fn plus(s: i8) -> u64 {
+    (s > 0) as u64
+}
+
+/// The tree fields' values: node count, mask, parents of nodes `1..nodes`, every node's
+/// coefficients (the tree's own, then zeros up to `nodes` slots).
+pub fn tree_values(
     v: &mut Vec<u64>,
-    (nodes, parents, mask): (&[Coefs<Fx>], &[u8], u64),
-    nmax: usize,
+    (coefs, parents, mask): (&[[Fx; 10]], &[u8], u64),
+    nodes: usize,
     coef: Format,
 ) {
-    v.extend([nodes.len() as u64, mask]);
-    for k in 1..nmax {
-        v.push(parents.get(k).map_or(0, |&p| p as u64));
+    v.extend([coefs.len() as u64, mask]);
+    for k in 1..nodes {
+        v.push(parents.get(k).map_or(0, |&p| u64::from(p)));
     }
-    for k in 0..nmax {
-        match nodes.get(k) {
-            Some(c) => push_coefs(v, c, coef),
+    for k in 0..nodes {
+        match coefs.get(k) {
+            Some(c) => v.extend(c.iter().map(|&x| word(x, coef))),
             None => v.extend([0; 10]),
         }
     }
 }
 
-/// The perturbation max unit: a shell's node coefficients over a tile, its tree and live
-/// mask in; `R` (in the perturbation format) and the new mask out. `nmax` is the largest tree of the scene.
-pub fn perturbation_max(t: &Transactions, coef: Format, pert: Format, nmax: usize) -> UnitVectors {
-    let mut s = Layout::new();
-    s.flag("tight");
-    tree_fields(&mut s, nmax, coef);
-    let mut r = Layout::new();
-    r.fixed("r", pert).uint("mask", nmax as u32);
-    let mut rows = Rows::new(UnitId::PerturbationMax, s, r);
-    let (mut sv, mut rv) = (Vec::new(), Vec::new());
-    for x in &t.pmu {
-        sv.clear();
-        rv.clear();
-        sv.push(tight(x.test));
-        push_tree(&mut sv, (&x.nodes, &x.parents, x.mask_in), nmax, coef);
-        rv.extend([word(x.r, pert), x.mask_out]);
-        rows.push(&sv, &rv);
-    }
-    rows.done()
-}
+#[cfg(test)]
+mod tests {
+    use super::*;
 
-/// The binary-depth unit: a pixel's column coefficients of one shell and the leaf range
-/// in; the first and last leaf cell out (`found = 0`, cells 0, when every leaf is culled).
-/// With depth coherence (`coherent`), two flags follow `py`: `tile` (the coherence tile's
-/// own search) and `within` (a pixel search inside its tile's interval); without it the
-/// word is as before, so vectors of the paper's scheme do not change.
-pub fn binary_depth(
-    t: &Transactions,
-    coef: Format,
-    nmax: usize,
-    levels: u32,
-    coherent: bool,
-) -> UnitVectors {
-    let mut s = Layout::new();
-    s.uint("px", XY_BITS).uint("py", XY_BITS);
-    if coherent {
-        s.flag("tile").flag("within");
+    /// Two configurations that differ only in a limit give different words; the layouts
+    /// tile their words (the manifest's promise).
+    #[test]
+    fn limits_fix_the_words() {
+        let cfg = HwConfig::default_config();
+        let dp = crate::hw::datapaths(&cfg, std::path::Path::new("default"))
+            .unwrap()
+            .field
+            .datapath();
+        let sh = Shape::new(&cfg, dp);
+        let rs = words(Target::Unit(UnitId::RootSolver), &sh);
+        assert_eq!(rs.stim.fields()[2].name, "spans");
+        assert_eq!(rs.stim.fields()[2].width, 11);
+        let (_, spans) = rs.stream.unwrap();
+        assert_eq!(spans.fields()[0].width, 14);
+        let bdu = words(Target::Unit(UnitId::BinaryDepth), &sh);
+        let mask = bdu.stim.fields().iter().find(|f| f.name == "mask").unwrap();
+        assert_eq!(mask.width, 4);
+        let mut few = sh;
+        few.nodes = 1;
+        let bdu1 = words(Target::Unit(UnitId::BinaryDepth), &few);
+        assert_eq!(
+            bdu.stim.word_bits() - bdu1.stim.word_bits(),
+            // Three more nodes' coefficients and parents, three more mask bits, and a
+            // node count of 3 bits (0..=4) instead of 1.
+            3 * 480 + 3 * PARENT_BITS + 3 + 2
+        );
     }
-    s.flag("tight")
-        .uint("levels", LEVEL_BITS)
-        .uint("leaf_lo", levels)
-        .uint("leaf_hi", levels);
-    tree_fields(&mut s, nmax, coef);
-    let mut r = Layout::new();
-    r.flag("found").uint("first", levels).uint("last", levels);
-    let mut rows = Rows::new(UnitId::BinaryDepth, s, r);
-    let (mut sv, mut rv) = (Vec::new(), Vec::new());
-    for x in &t.bdu {
-        sv.clear();
-        rv.clear();
-        sv.extend([x.px as u64, x.py as u64]);
-        if coherent {
-            sv.extend([x.tile as u64, x.within as u64]);
-        }
-        sv.extend([tight(x.test), x.levels as u64, x.leaves.0, x.leaves.1]);
-        push_tree(&mut sv, (&x.nodes, &x.parents, x.mask), nmax, coef);
-        match x.result {
-            Some((a, b)) => rv.extend([1, a, b]),
-            None => rv.extend([0, 0, 0]),
-        }
-        rows.push(&sv, &rv);
-    }
-    rows.done()
-}
-
-/// The root solver: a pixel's ray and its spans (padded to the most any pixel has, with a
-/// count) in; the hit flag and distance out (`t = 0` on a miss).
-pub fn root_solver(t: &Transactions, field: Format, primitives: usize) -> UnitVectors {
-    let smax = t.rs.iter().map(|x| x.spans.len()).max().unwrap_or(1).max(1);
-    let pbits = bits_for(primitives.saturating_sub(1) as u64);
-    let mut s = Layout::new();
-    s.uint("px", XY_BITS)
-        .uint("py", XY_BITS)
-        .uint("spans", bits_for(smax as u64));
-    for n in [
-        "origin_x", "origin_y", "origin_z", "dir_x", "dir_y", "dir_z",
-    ] {
-        s.fixed(n, field);
-    }
-    for k in 0..smax {
-        s.uint(format!("span{k}_prim"), pbits)
-            .fixed(format!("span{k}_ta"), field)
-            .fixed(format!("span{k}_tb"), field);
-    }
-    let mut r = Layout::new();
-    r.flag("hit").fixed("t", field);
-    let mut rows = Rows::new(UnitId::RootSolver, s, r);
-    let (mut sv, mut rv) = (Vec::new(), Vec::new());
-    for x in &t.rs {
-        sv.clear();
-        rv.clear();
-        sv.extend([x.px as u64, x.py as u64, x.spans.len() as u64]);
-        sv.extend(x.origin.iter().chain(&x.dir).map(|&v| word(v, field)));
-        for k in 0..smax {
-            match x.spans.get(k) {
-                Some(&(p, a, b)) => sv.extend([p as u64, word(a, field), word(b, field)]),
-                None => sv.extend([0, 0, 0]),
-            }
-        }
-        match x.hit {
-            Some(h) => rv.extend([1, word(h, field)]),
-            None => rv.extend([0, 0]),
-        }
-        rows.push(&sv, &rv);
-    }
-    rows.done()
 }

@@ -124,8 +124,9 @@ def funit_spec(vs, unit):
     for k, v in e.get("params", {}).items():
         p[k.upper()] = v
     plusargs = []
-    for name, mem in e.get("memories", {}).items():
-        p[f"{name.upper()}_WORDS"] = mem["words"]
+    for mem in e.get("memories", []):
+        name = mem["name"]
+        p[f"{name.upper()}_WORDS"] = mem["depth"]
         plusargs.append(f"+{name.upper()}_FILE={os.path.abspath(vs.path(mem['file']))}")
     p.update({"LATENCY": e.get("latency", 1), "INTERVAL": e.get("interval", 1)})
     top = {"recip": "recip_unit", "sqrt": "sqrt_unit", "atan2": "atan2_unit"}[kind]
