@@ -1024,3 +1024,505 @@ fn reference_rtl_catches_a_corrupted_response() {
     assert_eq!(code, Some(2), "{text}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+// ------------------------------------------------- layouts, limits, sampling, coverage
+
+/// `hw_model/default.toml` with `extra` appended (a `[limits]` table, say).
+fn config_with(dir: &Path, name: &str, extra: &str) -> PathBuf {
+    let text = std::fs::read_to_string(repo("hw_model/default.toml")).unwrap();
+    let p = dir.join(name);
+    std::fs::write(&p, format!("{text}\n{extra}\n")).unwrap();
+    p
+}
+
+/// What fixes a target's ports: its words' fields (and the stream's), its memories'
+/// words by name (a scene without triangles has no triangle table, but every scene's
+/// point table has the same word).
+fn ports(u: &Value) -> Value {
+    let mems: serde_json::Map<String, Value> = u["memories"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| {
+            (
+                m["name"].as_str().unwrap().to_string(),
+                serde_json::json!([m["word_bits"], m["fields"]]),
+            )
+        })
+        .collect();
+    serde_json::json!({
+        "stimulus": [u["stimulus"]["word_bits"], u["stimulus"]["fields"]],
+        "response": [u["response"]["word_bits"], u["response"]["fields"]],
+        "stream": u.get("stream").map(|s| serde_json::json!([s["word_bits"], s["fields"]])),
+        "memories": mems,
+    })
+}
+
+/// One configuration, one set of ports: every target common to vector sets of different
+/// scenes, sizes and `--limit`s has the same fields and `word_bits`; a `[limits]` value
+/// changes them; a scene that needs more than a limit is refused with one line naming it.
+#[test]
+fn the_word_layout_follows_from_the_configuration_alone() {
+    let dir = temp_dir("layout");
+    let hw = repo("hw_model/default.toml");
+    let mid = dir.join("mid.toml");
+    std::fs::write(&mid, MID_DEPTH).unwrap();
+    let runs: [(PathBuf, &[&str]); 4] = [
+        (
+            repo("scenes/fig8.toml"),
+            &["--width", "24", "--height", "20", "--limit", "50"],
+        ),
+        (
+            repo("scenes/fig8.toml"),
+            &["--width", "32", "--height", "32"],
+        ),
+        (
+            repo("scenes/fig5.toml"),
+            &["--width", "24", "--height", "16", "--limit", "2000"],
+        ),
+        (mid.clone(), &[]),
+    ];
+    let mut seen: std::collections::BTreeMap<String, (Value, usize)> = Default::default();
+    for (k, (scene, extra)) in runs.iter().enumerate() {
+        let out = dir.join(format!("v{k}"));
+        let m = dump(scene, &hw, &out, extra);
+        check_manifest(&out, &m);
+        for (name, u) in m["units"].as_object().unwrap() {
+            let p = ports(u);
+            match seen.get(name) {
+                Some((q, first)) => {
+                    for side in ["stimulus", "response", "stream"] {
+                        assert_eq!(
+                            p[side], q[side],
+                            "{name}: run {k} has another {side} than run {first}"
+                        );
+                    }
+                    for (mem, w) in p["memories"].as_object().unwrap() {
+                        if let Some(v) = q["memories"].get(mem) {
+                            assert_eq!(w, v, "{name}.{mem}: run {k} against run {first}");
+                        }
+                    }
+                }
+                None => {
+                    seen.insert(name.clone(), (p, k));
+                }
+            }
+        }
+    }
+    for u in [
+        "binary_depth",
+        "root_solver",
+        "perturbation_max",
+        "root_solver.recip",
+    ] {
+        assert!(seen.contains_key(u), "no {u} in any run");
+    }
+    // Fewer spans per ray and fewer perturbations: narrower words.
+    let small = config_with(
+        &dir,
+        "small.toml",
+        "[limits]\nspans_per_ray = 15\nperturbations_per_shell = 1",
+    );
+    let out = dir.join("small");
+    let m = dump(&mid, &small, &out, &[]);
+    check_manifest(&out, &m);
+    assert_eq!(
+        get(&m["units"]["root_solver"]["stimulus"], "spans")["width"],
+        4
+    );
+    let bdu = &m["units"]["binary_depth"]["stimulus"];
+    assert_eq!(get(bdu, "mask")["width"], 2);
+    assert!(
+        bdu["word_bits"].as_u64().unwrap()
+            < seen["binary_depth"].0["stimulus"][0].as_u64().unwrap()
+    );
+    assert_eq!(m["limits"]["spans_per_ray"]["limit"], 15);
+    // A scene beyond a limit: exit 2, one line naming the key and what is needed.
+    for (extra, key, needed) in [
+        ("[limits]\nprimitives = 4", "limits.primitives", "9"),
+        (
+            "[limits]\nspans_per_ray = 2",
+            "limits.spans_per_ray",
+            "needs",
+        ),
+        (
+            "[limits]\nshells_per_tile = 3",
+            "limits.shells_per_tile",
+            "needs",
+        ),
+    ] {
+        let hw = config_with(&dir, "tight.toml", extra);
+        let bad = dir.join("refused");
+        let o = run(&[
+            "vectors",
+            "scenes/fig8.toml",
+            "--hw",
+            hw.to_str().unwrap(),
+            "--width",
+            "24",
+            "--height",
+            "20",
+            "--out",
+            bad.to_str().unwrap(),
+        ]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{extra}: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "{err}");
+        assert!(err.contains(key) && err.contains(needed), "{extra}: {err}");
+        assert!(!bad.exists(), "{extra}: a refused set was written");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `--sample N --seed S` takes N transactions spread over the frame, the same for the
+/// same seed: fig8's root solves then come from the top and the bottom of the image,
+/// where `--limit N` keeps the first quadrant the walk enters.
+#[test]
+fn a_sample_spreads_over_the_frame_and_repeats_with_its_seed() {
+    let dir = temp_dir("sample");
+    let hw = repo("hw_model/default.toml");
+    let fig8 = repo("scenes/fig8.toml");
+    let size = ["--width", "32", "--height", "32", "--units", "root_solver"];
+    let rows = |out: &Path, m: &Value| -> Vec<u64> {
+        let w = &m["units"]["root_solver"]["stimulus"];
+        lines(&out.join("root_solver.stim.hex"))
+            .iter()
+            .map(|l| value(w, l, "py"))
+            .collect()
+    };
+    let mut sets = Vec::new();
+    for (k, extra) in [
+        ["--sample", "40", "--seed", "3"],
+        ["--sample", "40", "--seed", "3"],
+        ["--sample", "40", "--seed", "4"],
+        ["--limit", "40", "--seed", "1"],
+    ]
+    .iter()
+    .enumerate()
+    {
+        let out = dir.join(format!("s{k}"));
+        let args: Vec<&str> = size
+            .iter()
+            .copied()
+            .chain(
+                extra
+                    .iter()
+                    .copied()
+                    .filter(|a| k < 3 || !["--seed", "1"].contains(a)),
+            )
+            .collect();
+        let m = dump(&fig8, &hw, &out, &args);
+        let u = &m["units"]["root_solver"];
+        assert_eq!(u["count"], 40);
+        assert_eq!(u["limited"], true);
+        assert!(u["frame_count"].as_u64().unwrap() > 40);
+        sets.push((lines(&out.join("root_solver.stim.hex")), rows(&out, &m)));
+    }
+    assert_eq!(sets[0].0, sets[1].0, "one seed, one sample");
+    assert_ne!(sets[0].0, sets[2].0, "another seed, another sample");
+    let spread = |r: &[u64]| r.iter().any(|&y| y < 16) && r.iter().any(|&y| y >= 16);
+    assert!(spread(&sets[0].1), "sample rows {:?}", sets[0].1);
+    assert!(!spread(&sets[3].1), "--limit rows {:?}", sets[3].1);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// Coverage counts what the transactions hit: a narrow saturating coefficient format
+/// saturates in fig5's coefficient transforms; a wrapping one wraps and rules saturation out; `--directed`
+/// adds transactions after the frame's, marked in the manifest, that reach the cases.
+#[test]
+fn coverage_counts_saturation_and_directed_transactions_reach_the_corners() {
+    let dir = temp_dir("coverage");
+    let mid = dir.join("mid.toml");
+    std::fs::write(&mid, MID_DEPTH).unwrap();
+    let case = |m: &Value, u: &str, c: &str| m["units"][u]["coverage"]["cases"][c].clone();
+    // fig5's perturbation quadrics reach coefficients of -61 and 107: far beyond s10.8, whose
+    // shifts and sums in the coefficient transformer saturate (or wrap).
+    let fig5 = repo("scenes/fig5.toml");
+    let sat = config(
+        &dir,
+        "sat.toml",
+        &[("coefficient", "{ bits = 10, frac = 8, overflow = \"sat\" }")],
+    );
+    let m = dump(
+        &fig5,
+        &sat,
+        &dir.join("sat"),
+        &[
+            "--units",
+            "coefficient_transformer",
+            "--width",
+            "24",
+            "--height",
+            "16",
+        ],
+    );
+    let c = case(&m, "coefficient_transformer", "coefficient.saturate");
+    assert!(c["frame"].as_u64().unwrap() > 0, "{c}");
+    assert_eq!(
+        case(&m, "coefficient_transformer", "coefficient.wrap")["possible"],
+        false
+    );
+    let wrap = config(
+        &dir,
+        "wrap.toml",
+        &[(
+            "coefficient",
+            "{ bits = 10, frac = 8, overflow = \"wrap\" }",
+        )],
+    );
+    let m = dump(
+        &fig5,
+        &wrap,
+        &dir.join("wrap"),
+        &[
+            "--units",
+            "coefficient_transformer",
+            "--width",
+            "24",
+            "--height",
+            "16",
+        ],
+    );
+    assert!(
+        case(&m, "coefficient_transformer", "coefficient.wrap")["frame"]
+            .as_u64()
+            .unwrap()
+            > 0
+    );
+    assert_eq!(
+        case(&m, "coefficient_transformer", "coefficient.saturate")["possible"],
+        false
+    );
+    // Directed: after the frame's transactions, counted apart.
+    let hw = repo("hw_model/default.toml");
+    let out = dir.join("directed");
+    let m = dump(&mid, &hw, &out, &["--directed", "--limit", "100"]);
+    check_manifest(&out, &m);
+    let mut reached = 0;
+    for (name, u) in m["units"].as_object().unwrap() {
+        let d = &u["directed"];
+        let (first, count) = (d["first"].as_u64(), d["count"].as_u64());
+        let Some(n) = count else { continue };
+        assert!(n > 0);
+        assert_eq!(first.unwrap() + n, u["count"].as_u64().unwrap(), "{name}");
+        for (c, k) in u["coverage"]["cases"].as_object().unwrap() {
+            if k["frame"] == 0 && k["directed"].as_u64().unwrap() > 0 {
+                reached += 1;
+                let _ = c;
+            }
+        }
+    }
+    for u in ["coefficient_transformer", "envelope_tester", "binary_depth"] {
+        assert!(
+            m["units"][u].get("directed").is_some(),
+            "{u}: no directed transactions"
+        );
+    }
+    let ct = &m["units"]["coefficient_transformer"]["coverage"]["cases"];
+    assert!(ct["coefficient.saturate"]["directed"].as_u64().unwrap() > 0);
+    assert!(
+        reached > 0,
+        "the directed transactions reach no case the frame missed"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The words of memory image `name` of target `u` in `dir`: per row, field name → bits.
+fn memory_rows(dir: &Path, u: &Value, name: &str) -> Vec<std::collections::BTreeMap<String, u64>> {
+    let mem = u["memories"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|m| m["name"] == name)
+        .unwrap_or_else(|| panic!("no memory {name}"));
+    lines(&dir.join(mem["file"].as_str().unwrap()))
+        .iter()
+        .map(|l| {
+            mem["fields"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|f| {
+                    let n = f["name"].as_str().unwrap();
+                    (n.to_string(), value(mem, l, n))
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// The memory images are sufficient: fig8's primitives (all five kinds) rebuilt from
+/// `root_solver.primitives` and the kind tables alone, the threshold from
+/// `root_solver.consts`, the ray from the stimulus and the spans from the span stream
+/// give, through the bit-accurate root solver, every response word (hit, `t`, gradient);
+/// and each field evaluator's vectors replay on the primitive its table row rebuilds.
+#[test]
+fn root_solver_replays_from_its_vectors_and_memory_images_alone() {
+    use convpipe::arith::{Dual, V3};
+    use convpipe::field::{Kind, Primitive};
+    use convpipe::units::field_bound::Bound;
+    use convpipe::units::root_solver::{RayR, RootSolver, RootWork, Scratch, Span};
+    use convpipe::vectors::{memory, subunits};
+    let dir = temp_dir("replay");
+    let hw = repo("hw_model/default.toml");
+    let out = dir.join("v");
+    let m = dump(
+        &repo("scenes/fig8.toml"),
+        &hw,
+        &out,
+        &["--width", "40", "--height", "32", "--sample", "300"],
+    );
+    check_manifest(&out, &m);
+    let text = std::fs::read_to_string(&hw).unwrap();
+    let cfg = convpipe::hw::HwConfig::parse(&text, &hw).unwrap();
+    let fdp = convpipe::hw::datapaths(&cfg, &hw).unwrap().field.datapath();
+    let fx = |w: u64| Fx::from_bits(w, fdp);
+    let rs = &m["units"]["root_solver"];
+    // The primitives, in scene order, from the images.
+    let table = |u: &Value, name: &str, kind: Kind| -> Vec<(Primitive, Bound)> {
+        let names = memory::table_names(kind);
+        let rule: Vec<[f64; 4]> = if kind == Kind::Triangle {
+            let rows = memory_rows(
+                &out,
+                u,
+                if name == "table" {
+                    "rule"
+                } else {
+                    "triangle_rule"
+                },
+            );
+            rows.iter()
+                .map(|r| ["x", "y", "z", "cw"].map(|n| convpipe::arith::Real::to_f64(fx(r[n]))))
+                .collect()
+        } else {
+            Vec::new()
+        };
+        let per = memory::triangle_rule_len();
+        memory_rows(&out, u, name)
+            .iter()
+            .enumerate()
+            .map(|(k, r)| {
+                let vals: Vec<f64> = names
+                    .iter()
+                    .map(|n| {
+                        if matches!(n.as_str(), "full" | "folded") {
+                            r[n] as f64
+                        } else {
+                            convpipe::arith::Real::to_f64(fx(r[n]))
+                        }
+                    })
+                    .collect();
+                let own = names.iter().filter(|n| !n.starts_with("bound.")).count();
+                let my_rule = if kind == Kind::Triangle {
+                    &rule[k * per..(k + 1) * per]
+                } else {
+                    &[][..]
+                };
+                let p = Primitive::from_constants(kind, &vals[..own], my_rule).unwrap();
+                let b = Bound::from_constants(&p, &vals[own..]).unwrap();
+                (p, b)
+            })
+            .collect()
+    };
+    let mut by_kind = std::collections::BTreeMap::new();
+    for kind in Kind::ALL {
+        if rs["memories"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|x| x["name"] == kind.name())
+        {
+            by_kind.insert(kind.name(), table(rs, kind.name(), kind));
+        }
+    }
+    assert_eq!(by_kind.len(), 5, "fig8 has every kind");
+    let (mut prims, mut bounds) = (Vec::new(), Vec::new());
+    for r in memory_rows(&out, rs, "primitives") {
+        let kind = Kind::ALL[r["kind"] as usize];
+        let (p, b) = by_kind[kind.name()][r["slot"] as usize].clone();
+        prims.push(p);
+        bounds.push(b);
+    }
+    let consts = &memory_rows(&out, rs, "consts")[0];
+    let threshold = convpipe::arith::Real::to_f64(fx(consts["t"]));
+    assert_eq!(threshold, m["scene"]["threshold"].as_f64().unwrap());
+    let opts = cfg.options().root;
+    let solver = RootSolver {
+        prims: &prims,
+        bounds: &bounds,
+        threshold,
+        opts: &opts,
+    };
+    let (ws, wr) = (&rs["stimulus"], &rs["response"]);
+    let sw = &rs["stream"];
+    let spans_lines = lines(&out.join(sw["file"].as_str().unwrap()));
+    let mut next = 0;
+    let mut hits = 0;
+    for (k, (s, r)) in lines(&out.join("root_solver.stim.hex"))
+        .iter()
+        .zip(lines(&out.join("root_solver.resp.hex")))
+        .enumerate()
+    {
+        let g = |n: &str| fx(value(ws, s, n));
+        let ray = RayR {
+            origin: V3::new(g("origin_x"), g("origin_y"), g("origin_z")),
+            dir: V3::new(g("dir_x"), g("dir_y"), g("dir_z")),
+        };
+        let n = value(ws, s, "spans") as usize;
+        let spans: Vec<Span<Fx>> = spans_lines[next..next + n]
+            .iter()
+            .map(|l| Span {
+                prim: value(sw, l, "prim") as u32,
+                ta: fx(value(sw, l, "ta")),
+                tb: fx(value(sw, l, "tb")),
+            })
+            .collect();
+        next += n;
+        let hit = solver.solve(&ray, &spans, &mut Scratch::new(), &mut RootWork::default());
+        assert_eq!(hit.is_some(), value(wr, &r, "hit") == 1, "transaction {k}");
+        if let Some(t) = hit {
+            hits += 1;
+            assert_eq!(t.to_bits(), value(wr, &r, "t"), "transaction {k}: t");
+            let grad = subunits::hit_gradient(&prims, &ray, &spans, t, |_, _, _| {});
+            for (axis, gk) in grad.iter().enumerate() {
+                let n = ["grad_x", "grad_y", "grad_z"][axis];
+                assert_eq!(gk.to_bits(), value(wr, &r, n), "transaction {k}: {n}");
+            }
+        }
+    }
+    assert_eq!(next, spans_lines.len(), "every span item is read");
+    assert!(hits > 0);
+    // Each field evaluator on its own table.
+    for kind in Kind::ALL {
+        let name = format!("root_solver.field.{}", kind.name());
+        let u = &m["units"][&name];
+        let table = table(u, "table", kind);
+        let (ws, wr) = (&u["stimulus"], &u["response"]);
+        let stim = lines(&out.join(format!("{name}.stim.hex")));
+        assert!(!stim.is_empty(), "{name}: no vectors");
+        for (k, (s, r)) in stim
+            .iter()
+            .zip(lines(&out.join(format!("{name}.resp.hex"))))
+            .enumerate()
+        {
+            let g = |n: &str| fx(value(ws, s, n));
+            let q = |c: &str| Dual {
+                v: g(c),
+                d: [g(&format!("d{c}"))],
+            };
+            let p = &table[value(ws, s, "slot") as usize].0;
+            let e = subunits::eval(p, V3::new(q("x"), q("y"), q("z")));
+            assert_eq!(
+                e.f.to_bits(),
+                value(wr, &r, "f"),
+                "{name} transaction {k}: f"
+            );
+            assert_eq!(
+                e.df.to_bits(),
+                value(wr, &r, "df"),
+                "{name} transaction {k}: df"
+            );
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -2,7 +2,7 @@
 //! the solver's clamp read, by name, in a fixed order per kind — each one value converted
 //! once into the field datapath (`Lits`), so the memory image has one word per name — and
 //! the primitive rebuilt from those values alone ([`Primitive::from_constants`]), which
-//! is how a replay proves the memory image sufficient (`docs/units/field.md`).
+//! is how a replay proves the memory image sufficient (docs/units.md, "Field evaluator").
 //!
 //! One visitor walks the constants both ways: export reads each value, import writes it,
 //! so the two lists cannot drift apart.

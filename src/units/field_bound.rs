@@ -91,7 +91,7 @@ impl Bound {
         }
     }
 
-    /// Walks its constants by name (`docs/units/field.md`): the skeleton's frame, then
+    /// Walks its constants by name (docs/units.md, "Field evaluator"): the skeleton's frame, then
     /// `s` and `w`; export reads them, import writes them.
     fn visit(&mut self, v: &mut Visitor<'_>) {
         match &mut self.kind {

@@ -6,7 +6,7 @@
 //!   the traversal's level-0 input.
 //! - `root_solver.primitives`: per primitive its kind and its slot in the kind's table;
 //!   `root_solver.<kind>`: per primitive of that kind every constant its closed form, its
-//!   field bound and the clamp read, in the field format (`docs/units/field.md`);
+//!   field bound and the clamp read, in the field format (docs/units.md, root solver);
 //!   `root_solver.triangle_rule`: the triangles' far-field rule (144 points each);
 //!   `root_solver.consts`: the threshold and every constant the solver forms from the
 //!   configuration; `root_solver.depth`: the eye depth of every leaf-cell boundary (the
