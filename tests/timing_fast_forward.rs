@@ -5,7 +5,7 @@
 
 use convpipe::pipeline::{Datapaths, WorkTree};
 use convpipe::scene::Scene;
-use convpipe::timing::{FifoDepths, Machine, TimingConfig};
+use convpipe::timing::{Discipline, FifoDepths, Machine, TimingConfig};
 use convpipe::traversal::{Setup, Traversal};
 use std::path::Path;
 
@@ -27,17 +27,52 @@ fn work(name: &str, w: u32, h: u32) -> (WorkTree, bool) {
     (tree, pmu)
 }
 
+/// The bit-accurate model's work (with its function-unit calls) of a bundled scene.
+fn hw_work(name: &str, w: u32, h: u32) -> (WorkTree, bool) {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenes")
+        .join(name);
+    let scene = Scene::load(&path).unwrap().with_size(w, h);
+    let cfg = convpipe::hw::HwConfig::default_config();
+    let r = convpipe::hw::render(&scene, &cfg, Path::new("default.toml"), true).unwrap();
+    (r.work.unwrap(), convpipe::hw::has_pmu(&r.units))
+}
+
+/// The default, and configurations that stress every mechanism: one context and FIFOs
+/// one beat deep, many contexts and deep FIFOs, odd latencies and intervals, both
+/// disciplines, narrow beats, stacks and coefficient buffers that spill, a narrow memory
+/// channel with no primitive buffer, few items in flight and busy function units.
 fn configs() -> Vec<TimingConfig> {
     let base = convpipe::hw::HwConfig::default_config().timing();
     let mut v = vec![base];
-    for (contexts, depth, lanes, latency) in [(1, 1, 1, 1), (32, 64, 8, 40), (2, 3, 1, 7)] {
+    for (k, (contexts, depth, lanes, latency)) in
+        [(1, 1, 1, 1), (32, 64, 8, 40), (2, 3, 1, 7), (4, 2, 3, 5)]
+            .into_iter()
+            .enumerate()
+    {
         let mut c = base;
         c.contexts = contexts;
         c.fifos = FifoDepths::uniform(depth);
+        c.fifos.width = [64, 512, 100, 33][k];
         c.units.root_solver.lanes = lanes;
         c.units.binary_depth.lanes = lanes.max(2) / 2;
         c.units.coefficient_transformer.latency = latency;
         c.units.envelope_tester.interval = 1 + latency % 3;
+        c.discipline = if k % 2 == 0 {
+            Discipline::Elastic
+        } else {
+            Discipline::Stall
+        };
+        c.stack_depth = [1, 64, 3, 2][k];
+        c.memory.coefficient_buffer = [0, 1 << 20, 700, 3000][k];
+        c.memory.bytes_per_cycle = [0.3, 64.0, 3.0, 1.5][k];
+        c.memory.latency = [7, 200, 0, 31][k];
+        c.memory.primitive_buffer = [0, 1 << 20, 100, 0][k];
+        c.units.binary_depth.in_flight = [1, 64, 3, 5][k];
+        c.units.root_solver.in_flight = [1, 64, 2, 7][k];
+        c.units.root_solver.atan2.lanes = 1;
+        c.units.root_solver.recip.interval = 1 + k as u32;
+        c.units.perturbation_max.in_flight = [1, 16, 2, 3][k];
         v.push(c);
     }
     v
@@ -52,15 +87,22 @@ fn fast_forward_gives_the_cycle_by_cycle_run() {
         ("stress/empty_view.toml", 16, 16),
         ("stress/image_1x1.toml", 1, 1),
     ] {
-        let (tree, pmu) = work(name, w, h);
+        let (tree, pmu) = if name == "fig8.toml" {
+            hw_work(name, w, h)
+        } else {
+            work(name, w, h)
+        };
         for cfg in configs() {
-            let (fast, _) = Machine::new(&tree, &cfg, pmu).run().unwrap();
-            let (slow, _) = Machine::new(&tree, &cfg, pmu)
-                .cycle_by_cycle()
-                .run()
-                .unwrap();
+            let traced = |m: Machine| {
+                let mut m = m;
+                m.record_trace();
+                m.run().unwrap().0
+            };
+            let fast = traced(Machine::new(&tree, &cfg, pmu));
+            let slow = traced(Machine::new(&tree, &cfg, pmu).cycle_by_cycle());
             assert_eq!(fast, slow, "{name} {cfg:?}");
             assert!(fast.cycles > 0);
+            assert!(!fast.events.is_empty());
         }
     }
 }

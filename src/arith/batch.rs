@@ -413,6 +413,7 @@ impl Real for Word {
 
     #[inline(always)]
     fn sqrt(self) -> Self {
+        counters::count_function_unit(counters::FU_SQRT);
         with(|s| {
             let (x, Some(i)) = (self.0, s.dp.map(Datapath::info)) else {
                 return spoil(s);
@@ -430,6 +431,7 @@ impl Real for Word {
 
     #[inline(always)]
     fn recip(self) -> Self {
+        counters::count_function_unit(counters::FU_RECIP);
         with(|s| {
             let (x, Some(i)) = (self.0, s.dp.map(Datapath::info)) else {
                 return spoil(s);
@@ -450,6 +452,7 @@ impl Real for Word {
 
     #[inline(always)]
     fn atan2(self, x: Self) -> Self {
+        counters::count_function_unit(counters::FU_ATAN2);
         with(|s| {
             let (yr, xr, Some(i)) = (self.0, x.0, s.dp.map(Datapath::info)) else {
                 return spoil(s);

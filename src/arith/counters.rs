@@ -296,6 +296,38 @@ pub(crate) fn record_invalid(id: u32) {
     });
 }
 
+/// Function units by their index in [`function_unit_calls`]: the reciprocal (also
+/// division), the (reciprocal) square root, and CORDIC `atan2`.
+pub const FU_RECIP: usize = 0;
+/// See [`FU_RECIP`].
+pub const FU_SQRT: usize = 1;
+/// See [`FU_RECIP`].
+pub const FU_ATAN2: usize = 2;
+
+thread_local! {
+    /// Calls of each function unit on this thread (fixed point only), for the timing
+    /// model's work record: a count beside the datapath counters, never reset, read as
+    /// differences around a unit call ([`function_unit_calls`]).
+    static FU_CALLS: std::cell::Cell<[u64; 3]> = const { std::cell::Cell::new([0; 3]) };
+}
+
+/// Counts one call of function unit `k` ([`FU_RECIP`], [`FU_SQRT`], [`FU_ATAN2`]).
+#[inline(always)]
+pub(crate) fn count_function_unit(k: usize) {
+    FU_CALLS.with(|c| {
+        let mut v = c.get();
+        v[k] += 1;
+        c.set(v);
+    });
+}
+
+/// The function-unit calls this thread has made so far, by [`FU_RECIP`] … index: a
+/// caller takes the difference around the work it wants counted (the root solver around
+/// one ray). Changes no result.
+pub fn function_unit_calls() -> [u64; 3] {
+    FU_CALLS.with(|c| c.get())
+}
+
 /// One task's raw counters, carried from the worker thread that ran the task to the
 /// thread that collects the render: a render that brackets its tasks with [`take_tally`]
 /// and [`absorb`] counts its own work only, whatever else shares the rayon pool (other

@@ -455,6 +455,7 @@ impl Fx {
     /// `1 / sqrt(self)` by the reciprocal-square-root unit, into its output format;
     /// `self ≤ 0` gives the largest value (a saturation).
     pub fn rsqrt(self) -> Self {
+        counters::count_function_unit(counters::FU_SQRT);
         let i = self.dp.info();
         let dest = i.sqrt_out.unwrap_or(self.dp);
         let x = self.raw();
@@ -641,6 +642,7 @@ impl Real for Fx {
     /// By the reciprocal-square-root unit: `d · r`; `self ≤ 0` gives 0.
     fn sqrt(self) -> Self {
         let i = self.dp.info();
+        counters::count_function_unit(counters::FU_SQRT);
         let dest = i.sqrt_out.unwrap_or(self.dp);
         let x = self.raw();
         if x <= 0 {
@@ -658,6 +660,7 @@ impl Real for Fx {
     /// saturation), the sign follows the operand.
     fn recip(self) -> Self {
         let i = self.dp.info();
+        counters::count_function_unit(counters::FU_RECIP);
         let dest = i.recip_out.unwrap_or(self.dp);
         let x = self.raw();
         if x == 0 {
@@ -681,6 +684,7 @@ impl Real for Fx {
     /// are scaled by one power of two so the larger has 60 bits (the smaller truncated).
     fn atan2(self, x: Self) -> Self {
         let i = self.dp.info();
+        counters::count_function_unit(counters::FU_ATAN2);
         let dest = i.atan2_out.unwrap_or(self.dp);
         let (yr, yf) = (self.raw(), i.frac);
         let (xr, xf) = (x.raw(), x.dp.info().frac);

@@ -12,7 +12,9 @@ use super::format::{Format, pow2};
 use serde::Serialize;
 use std::collections::BTreeMap;
 
-pub use super::counters::{Tally, absorb, take_tally};
+pub use super::counters::{
+    FU_ATAN2, FU_RECIP, FU_SQRT, Tally, absorb, function_unit_calls, take_tally,
+};
 
 /// What one datapath did.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]

@@ -5,6 +5,7 @@
 use crate::arith::format::Format;
 use crate::arith::funits::FunctionUnits;
 use crate::pipeline::{EnvelopeTest, LinkId, Options, RootOptions, UnitId};
+use crate::timing::config::{Discipline, MemoryConfig};
 use crate::timing::{FifoDepths, TimingConfig, UnitsTiming};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -54,12 +55,26 @@ pub struct Formats {
     pub field: Format,
 }
 
-/// `[timing]`: the clock and the traversal contexts.
+/// `[timing]`: the clock, the traversal contexts and their stacks, and what a unit does
+/// while its output is blocked.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TimingTop {
+    /// Clock frequency, MHz (for frames per second).
     pub clock_mhz: f64,
+    /// Traversal contexts: tiles in flight in the CT → PMU → ET loop.
     pub contexts: u32,
+    /// Entries of each context's on-chip depth-first stack (omitted: 32); a push that
+    /// does not fit spills the stack's oldest entries to memory.
+    #[serde(default = "default_stack_depth")]
+    pub stack_depth: u32,
+    /// `"stall"` (the default: a blocked output holds the whole unit) or `"elastic"`.
+    #[serde(default)]
+    pub discipline: Discipline,
+}
+
+fn default_stack_depth() -> u32 {
+    32
 }
 
 /// A whole hardware configuration.
@@ -75,6 +90,10 @@ pub struct HwConfig {
     pub timing: TimingTop,
     pub units: UnitsTiming,
     pub fifos: FifoDepths,
+    /// `[memory]`: the channel behind the chip and the on-chip buffers (omitted: the
+    /// defaults of [`MemoryConfig`]).
+    #[serde(default)]
+    pub memory: MemoryConfig,
 }
 
 /// The recommended configuration, compiled in (the same text as `hw_model/default.toml`).
@@ -89,8 +108,9 @@ impl HwConfig {
 
     /// Parse and validate configuration text; `source` names it in errors.
     pub fn parse(text: &str, source: &Path) -> Result<Self, crate::Error> {
-        let cfg: HwConfig =
+        let mut cfg: HwConfig =
             toml::from_str(text).map_err(|e| crate::scene::locate::toml_error(text, source, &e))?;
+        cfg.units.resolve_defaults();
         cfg.validate(source)?;
         Ok(cfg)
     }
@@ -168,8 +188,20 @@ impl HwConfig {
                 format!("must be in 1..=1024, got {}", self.timing.contexts),
             );
         }
+        if !(1..=4096).contains(&self.timing.stack_depth) {
+            return err(
+                "timing.stack_depth",
+                format!("must be in 1..=4096, got {}", self.timing.stack_depth),
+            );
+        }
         for u in UnitId::ALL {
             let (name, t) = (u.name(), self.units.get(u));
+            if !(1..=4096).contains(&t.in_flight) {
+                return err(
+                    &format!("units.{name}.in_flight"),
+                    format!("must be in 1..=4096, got {}", t.in_flight),
+                );
+            }
             if !(1..=1024).contains(&t.lanes) {
                 return err(
                     &format!("units.{name}.lanes"),
@@ -188,6 +220,69 @@ impl HwConfig {
                     format!("must be at most 100000, got {}", t.latency),
                 );
             }
+        }
+        let rs = &self.units.root_solver;
+        let mut steps = vec![("polynomial".to_string(), rs.polynomial)];
+        for k in crate::field::Kind::ALL {
+            steps.push((format!("field.{}", k.name()), rs.field.get(k)));
+        }
+        for (name, t) in steps {
+            if !(1..=1024).contains(&t.interval) {
+                return err(
+                    &format!("units.root_solver.{name}.interval"),
+                    format!("must be in 1..=1024, got {}", t.interval),
+                );
+            }
+            if t.latency > 100_000 {
+                return err(
+                    &format!("units.root_solver.{name}.latency"),
+                    format!("must be at most 100000, got {}", t.latency),
+                );
+            }
+        }
+        for f in crate::pipeline::FunctionUnit::ALL {
+            let (name, t) = (f.name(), rs.function_unit(f));
+            for (key, v, lo, hi) in [
+                ("lanes", t.lanes, 1, 1024),
+                ("interval", t.interval, 1, 1024),
+                ("latency", t.latency, 0, 100_000),
+            ] {
+                if !(lo..=hi).contains(&v) {
+                    return err(
+                        &format!("units.root_solver.{name}.{key}"),
+                        format!("must be in {lo}..={hi}, got {v}"),
+                    );
+                }
+            }
+        }
+        if !(1..=65_536).contains(&self.fifos.width) {
+            return err(
+                "fifos.width",
+                format!("must be in 1..=65536 bits, got {}", self.fifos.width),
+            );
+        }
+        let m = &self.memory;
+        if !(m.bytes_per_cycle.is_finite() && (1.0 / 1024.0..=65_536.0).contains(&m.bytes_per_cycle))
+        {
+            return err(
+                "memory.bytes_per_cycle",
+                format!(
+                    "must be a number in 1/1024..=65536, got {}",
+                    m.bytes_per_cycle
+                ),
+            );
+        }
+        if m.latency > 1_000_000 {
+            return err(
+                "memory.latency",
+                format!("must be at most 1000000, got {}", m.latency),
+            );
+        }
+        if !(1..=1024).contains(&m.pixel_bytes) {
+            return err(
+                "memory.pixel_bytes",
+                format!("must be in 1..=1024, got {}", m.pixel_bytes),
+            );
         }
         for l in LinkId::ALL {
             let d = self.fifos.get(l);
@@ -217,8 +312,14 @@ impl HwConfig {
         TimingConfig {
             clock_mhz: self.timing.clock_mhz,
             contexts: self.timing.contexts,
+            stack_depth: self.timing.stack_depth,
+            discipline: self.timing.discipline,
             units: self.units,
             fifos: self.fifos,
+            memory: self.memory,
+            coef_bits: self.formats.coefficient.bits as u32,
+            pert_bits: self.formats.perturbation.bits as u32,
+            field_bits: self.formats.field.bits as u32,
         }
     }
 

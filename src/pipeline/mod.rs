@@ -14,7 +14,7 @@ pub mod work;
 pub use params::{EnvelopeTest, Options, RootOptions};
 pub use quadtree::{CHILDREN, child_position, coherence_level, tile_rect};
 pub use unit::{FunctionUnit, Instance, LinkId, UnitId};
-pub use work::{PixelWork, TileWork, WorkTree};
+pub use work::{PixelWork, RayWork, TileWork, WorkTree};
 
 /// One value per datapath of the pipeline, in one arithmetic: for the models, prototype
 /// values that carry each datapath's format (zeros, used as zeros too).

@@ -101,6 +101,12 @@ impl FunctionUnit {
     }
 }
 
+impl serde::Serialize for FunctionUnit {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.name())
+    }
+}
+
 /// A unit or a sub-unit a scene instantiates: the five units, and inside the root solver
 /// the field evaluator of each primitive kind, the polynomial datapath and the function
 /// units. Named `unit` or `unit.sub` (`root_solver.field.segment`).

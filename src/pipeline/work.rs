@@ -18,6 +18,9 @@ pub struct TileWork {
     pub et_ops: u32,
     /// Shells live at this tile (its children's live lists are subsets).
     pub live: u32,
+    /// Coefficient sets the tile carries: the live node sets of its live shells (what its
+    /// stack entry and its item into the coefficient transformer hold).
+    pub quadrics: u32,
 }
 
 /// What the binary-depth unit and root solver did for one pixel.
@@ -25,10 +28,54 @@ pub struct TileWork {
 pub struct PixelWork {
     /// The pixel was reached by the quadtree (some shell live at its leaf).
     pub reached: bool,
-    /// Depth cells transformed.
+    /// Depth cells transformed: one dependent chain (each step waits for the last's
+    /// envelope test), the pixel's searches one after the other.
     pub bdu_ops: u32,
     /// Primitive field evaluations.
     pub rs_ops: u32,
+    /// Coefficient sets of the shells live at the pixel (the payload of its item into
+    /// the binary-depth unit).
+    pub quadrics: u32,
+    /// Primitive depth intervals (spans) the binary-depth unit passed to the root solver
+    /// (the payload of its item into the root solver).
+    pub spans: u32,
+    /// The root solver's work for this pixel: `rays[ray - 1]` of the [`WorkTree`] (0:
+    /// no spans, no root solve). Set by the recorder.
+    pub ray: u32,
+}
+
+/// What the root solver did along one pixel's ray, from the bit-accurate model's own
+/// counts (`units::root_solver::RootWork`): the timing model charges each part of it
+/// (docs/hardware.md §Timing model).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct RayWork {
+    /// Field evaluations by primitive kind (`field::Kind::ALL` order).
+    pub evals: [u32; 5],
+    /// Rounds of independent evaluations by kind (each round waits for the last).
+    pub rounds: [u32; 5],
+    /// Pieces examined.
+    pub pieces: u32,
+    /// Hermite-to-Bernstein conversions.
+    pub conversions: u32,
+    /// De Casteljau halvings (root isolation and peak searches): a dependent chain.
+    pub halvings: u32,
+    /// Roots checked against the exact field.
+    pub root_checks: u32,
+    /// Function-unit calls by [`FunctionUnit`](super::FunctionUnit) (`atan2`, `recip`,
+    /// `sqrt`, the order of `FunctionUnit::ALL`).
+    pub fu: [u32; 3],
+}
+
+impl RayWork {
+    /// All field evaluations.
+    pub fn evals_total(&self) -> u32 {
+        self.evals.iter().sum()
+    }
+
+    /// All rounds.
+    pub fn rounds_total(&self) -> u32 {
+        self.rounds.iter().sum()
+    }
 }
 
 /// The traversal's work, tile by tile and pixel by pixel, recorded by the functional
@@ -53,6 +100,11 @@ pub struct WorkTree {
     pub tiles: Vec<Vec<TileWork>>,
     /// `width · height` pixels, in blocks ([`WorkTree::pixel_index`]).
     pub pixels: Vec<PixelWork>,
+    /// The root solver's work per ray with spans, in walk order ([`PixelWork::ray`]).
+    pub rays: Vec<RayWork>,
+    /// The scene's primitives' kinds, in scene order (their records' sizes and which
+    /// of them the on-chip primitive buffer holds).
+    pub primitives: Vec<crate::field::Kind>,
 }
 
 /// Side of the blocks a [`WorkTree`] level is stored in (a power of two).
@@ -79,6 +131,8 @@ impl WorkTree {
             height,
             tiles: Vec::new(),
             pixels: vec![PixelWork::default(); width as usize * height as usize],
+            rays: Vec::new(),
+            primitives: Vec::new(),
         };
         t.tiles = (0..levels)
             .map(|l| {
@@ -126,6 +180,15 @@ impl WorkTree {
     #[inline]
     pub fn pixel(&self, x: u32, y: u32) -> &PixelWork {
         &self.pixels[self.pixel_index(x, y)]
+    }
+
+    /// The root solver's work for `pixel` (`None`: no root solve).
+    #[inline]
+    pub fn ray(&self, pixel: &PixelWork) -> Option<&RayWork> {
+        pixel
+            .ray
+            .checked_sub(1)
+            .and_then(|i| self.rays.get(i as usize))
     }
 }
 

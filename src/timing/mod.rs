@@ -3,13 +3,14 @@
 //! gathered by tracers, waveforms as VCD. It schedules the work the functional model
 //! recorded and never alters a result.
 
+pub mod charge;
 pub mod config;
 pub mod fifo;
 pub mod report;
 pub mod sim;
 pub mod vcd;
 
-pub use config::{FifoDepths, TimingConfig, UnitTiming, UnitsTiming};
+pub use config::{Discipline, FifoDepths, MemoryConfig, TimingConfig, UnitTiming, UnitsTiming};
 pub use report::TimingReport;
 pub use sim::{Machine, Run, SimError};
 

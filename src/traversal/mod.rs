@@ -17,8 +17,8 @@ use crate::arith::stats;
 use crate::arith::{Real, V3};
 use crate::frame::{Frame, Pixel, PixelCost, RenderStats};
 use crate::pipeline::{
-    CHILDREN, Datapaths, Options, PixelWork, TileWork, WorkTree, child_position, coherence_level,
-    quadtree::BLOCK_LEVEL, tile_rect,
+    CHILDREN, Datapaths, FunctionUnit, Options, PixelWork, RayWork, TileWork, WorkTree,
+    child_position, coherence_level, quadtree::BLOCK_LEVEL, tile_rect,
 };
 use crate::scene::Scene;
 use crate::units::binary_depth::{self, DepthStack, DepthWork};
@@ -276,7 +276,9 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
         let (w, h) = (self.scene.image.width, self.scene.image.height);
         let mut rec = WorkRecorder::new(self.setup.levels, w, h);
         let (frame, counters) = self.walk(&mut rec);
-        (frame, counters, rec.into_tree())
+        let mut tree = rec.into_tree();
+        tree.primitives = self.scene.primitives.iter().map(|p| p.kind()).collect();
+        (frame, counters, tree)
     }
 
     /// The walk: depth first over the quadtree from the root, children in the units'
@@ -433,7 +435,10 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
         }
         let (iw, ih) = (self.scene.image.width, self.scene.image.height);
         let cside = 1u32 << (levels - level - 1);
-        let mut work = TileWork::default();
+        let mut work = TileWork {
+            quadrics: self.quadrics(&tiles[level as usize]),
+            ..TileWork::default()
+        };
         for (k, &(i, j)) in CHILDREN.iter().enumerate() {
             let (cx, cy) = child_position(tx, ty, (i, j));
             // Pad and skip: tiles wholly outside the image are never looked at.
@@ -607,6 +612,11 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
         }
     }
 
+    /// The coefficient sets `tile` carries on: the live node sets of its live shells.
+    fn quadrics(&self, tile: &Tile<R>) -> u32 {
+        tile.live.iter().map(|l| l.1.count_ones()).sum()
+    }
+
     /// The quadtree level of the depth-coherence tiles, when on: `depth_tile_levels` above
     /// the pixel, but not above the block level (blocks are walked independently).
     fn coherence_level(&self) -> Option<u32> {
@@ -719,6 +729,7 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
             threshold: self.scene.threshold,
             opts: &self.opts.root,
         };
+        let root_before = c.root;
         let evals_before = c.root.field_evals;
         let hit = solver.solve(&rr, &w.spans, &mut w.root, &mut c.root);
         if P::UNITS && !w.spans.is_empty() {
@@ -732,6 +743,9 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
             tests: (c.depth.tests - before.tests) as u32,
             field_evals: (c.root.field_evals - evals_before) as u32,
         };
+        if !w.spans.is_empty() {
+            probe.ray_work(i, j, &ray_work(&c.root, &root_before));
+        }
         probe.pixel_work(
             i,
             j,
@@ -739,6 +753,9 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
                 reached: true,
                 bdu_ops: (c.depth.steps - before.steps) as u32,
                 rs_ops: (c.root.field_evals - evals_before) as u32,
+                quadrics: self.quadrics(tile),
+                spans: w.spans.len() as u32,
+                ray: 0,
             },
         );
         let Some(t) = hit else {
@@ -762,6 +779,33 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
         px.normal = normal;
         px.rgb = crate::frame::shade(self.scene, normal, weights);
     }
+}
+
+/// The root solver's work on one ray: its counters `now` against those `before` it.
+fn ray_work(now: &RootWork, before: &RootWork) -> RayWork {
+    let d = |a: u64, b: u64| (a - b) as u32;
+    let mut r = RayWork {
+        pieces: d(now.pieces, before.pieces),
+        conversions: d(now.conversions, before.conversions),
+        halvings: d(
+            now.bisections + now.peak_halvings,
+            before.bisections + before.peak_halvings,
+        ),
+        root_checks: d(now.root_checks, before.root_checks),
+        ..RayWork::default()
+    };
+    for k in 0..5 {
+        r.evals[k] = d(now.evals_by_kind[k], before.evals_by_kind[k]);
+        r.rounds[k] = d(now.rounds_by_kind[k], before.rounds_by_kind[k]);
+    }
+    for (fu, k) in [
+        (FunctionUnit::Recip, stats::FU_RECIP),
+        (FunctionUnit::Sqrt, stats::FU_SQRT),
+        (FunctionUnit::Atan2, stats::FU_ATAN2),
+    ] {
+        r.fu[fu as usize] = d(now.fu_calls[k], before.fu_calls[k]);
+    }
+    r
 }
 
 /// Whether the tile with pixel rectangle `rect` lies outside the shell's screen extent

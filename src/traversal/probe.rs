@@ -10,7 +10,7 @@
 //! order whatever the thread count.
 
 use super::{BoxShell, Searched};
-use crate::pipeline::{EnvelopeTest, PixelWork, TileWork, WorkTree};
+use crate::pipeline::{EnvelopeTest, PixelWork, RayWork, TileWork, WorkTree};
 use crate::units::Coefs;
 use crate::units::perturbation_max::Tree;
 use crate::units::root_solver::{RayR, Span};
@@ -118,6 +118,10 @@ pub trait Probe<R>: Send + Sync + Sized {
     /// the tile at `(tx, ty)` of `level` (producing its children).
     fn tile_work(&mut self, _level: u32, _tx: u32, _ty: u32, _work: &TileWork) {}
 
+    /// What the root solver did along pixel `(x, y)`'s ray (only pixels with spans; just
+    /// before that pixel's [`Probe::pixel_work`]).
+    fn ray_work(&mut self, _x: u32, _y: u32, _work: &RayWork) {}
+
     /// What the binary-depth unit and root solver did for pixel `(x, y)`.
     fn pixel_work(&mut self, _x: u32, _y: u32, _work: &PixelWork) {}
 }
@@ -140,7 +144,10 @@ pub struct WorkRecorder {
     /// The tree (the root probe's); parts hold none.
     tree: Option<WorkTree>,
     tiles: Vec<(u32, u32, u32, TileWork)>,
-    pixels: Vec<(u32, u32, PixelWork)>,
+    /// Each pixel's work and its ray's, if it had one.
+    pixels: Vec<(u32, u32, PixelWork, Option<RayWork>)>,
+    /// The ray work of the pixel whose [`Probe::pixel_work`] comes next.
+    ray: Option<RayWork>,
 }
 
 impl WorkRecorder {
@@ -150,6 +157,7 @@ impl WorkRecorder {
             tree: Some(WorkTree::new(levels, width, height)),
             tiles: Vec::new(),
             pixels: Vec::new(),
+            ray: None,
         }
     }
 
@@ -166,8 +174,12 @@ impl WorkRecorder {
             let i = tree.tile_index(l, tx, ty);
             tree.tiles[l as usize][i] = work;
         }
-        for (x, y, work) in part.pixels {
+        for (x, y, mut work, ray) in part.pixels {
             let i = tree.pixel_index(x, y);
+            if let Some(r) = ray {
+                tree.rays.push(r);
+                work.ray = tree.rays.len() as u32;
+            }
             tree.pixels[i] = work;
         }
     }
@@ -192,7 +204,11 @@ impl<R> Probe<R> for WorkRecorder {
         self.tiles.push((level, tx, ty, *work));
     }
 
+    fn ray_work(&mut self, _x: u32, _y: u32, work: &RayWork) {
+        self.ray = Some(*work);
+    }
+
     fn pixel_work(&mut self, x: u32, y: u32, work: &PixelWork) {
-        self.pixels.push((x, y, *work));
+        self.pixels.push((x, y, *work, self.ray.take()));
     }
 }

@@ -36,6 +36,7 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 use crate::arith::batch::{Batch, Word};
+use crate::arith::stats::function_unit_calls;
 use crate::arith::{Dual, Real, V3};
 use crate::field::Primitive;
 use crate::pipeline::RootOptions;
@@ -72,6 +73,24 @@ pub struct RootWork {
     pub root_checks_failed: u64,
     /// Field values clamped at `field_clamp · T`, and derivatives clamped to `2 s f`.
     pub field_clamps: u64,
+    /// Field evaluations by primitive kind (`field::Kind` order): what the timing model
+    /// charges each kind's evaluator.
+    pub evals_by_kind: [u64; 5],
+    /// Rounds of evaluations by kind: a round is the evaluations one point needs (the
+    /// active primitives' fields at a piece end, its midpoint, a root or a peak), which
+    /// are independent of each other while each round depends on the one before; a round
+    /// counts once for every kind it evaluated.
+    pub rounds_by_kind: [u64; 5],
+    /// Hermite-to-Bernstein conversions (one per piece whose root is isolated).
+    pub conversions: u64,
+    /// De Casteljau halvings that locate a near-tangent piece's peak (the root
+    /// isolation's own halvings are `bisections`).
+    pub peak_halvings: u64,
+    /// Roots checked against the exact field (`root_check`).
+    pub root_checks: u64,
+    /// Function-unit calls of the ray's fixed-point arithmetic (`arith::stats::FU_RECIP`
+    /// order: reciprocal, square root, atan2); 0 in floating point.
+    pub fu_calls: [u64; 3],
     /// Splits of the current ray (for the budget).
     ray_refinements: u64,
 }
@@ -88,6 +107,38 @@ impl RootWork {
         self.tangent_roots += o.tangent_roots;
         self.root_checks_failed += o.root_checks_failed;
         self.field_clamps += o.field_clamps;
+        for k in 0..5 {
+            self.evals_by_kind[k] += o.evals_by_kind[k];
+            self.rounds_by_kind[k] += o.rounds_by_kind[k];
+        }
+        self.conversions += o.conversions;
+        self.peak_halvings += o.peak_halvings;
+        self.root_checks += o.root_checks;
+        for k in 0..3 {
+            self.fu_calls[k] += o.fu_calls[k];
+        }
+    }
+
+    /// Counts a round for every kind evaluated since `before` (the evaluations by kind
+    /// at the round's start).
+    #[inline]
+    fn round_since(&mut self, before: &[u64; 5]) {
+        for (r, (now, was)) in self
+            .rounds_by_kind
+            .iter_mut()
+            .zip(self.evals_by_kind.iter().zip(before))
+        {
+            *r += u64::from(now > was);
+        }
+    }
+
+    /// Adds the function-unit calls made since `before` ([`function_unit_calls`]).
+    #[inline]
+    fn add_fu_since(&mut self, before: [u64; 3]) {
+        let now = function_unit_calls();
+        for k in 0..3 {
+            self.fu_calls[k] += now[k] - before[k];
+        }
     }
 
     /// The stability counters, under their stats names (`RenderStats::extra`).
@@ -456,6 +507,7 @@ impl<'a> RootSolver<'a> {
         scratch: &mut Scratch<R>,
         work: &mut RootWork,
     ) -> Option<R> {
+        let fu = function_unit_calls();
         if let Some(b) = Batch::of(spans.first()?.ta) {
             let before = *work;
             let hit = WORDS.with_borrow_mut(|(scratch_w, spans_w)| {
@@ -475,11 +527,15 @@ impl<'a> RootSolver<'a> {
             });
             let hit: Option<Option<R>> = hit.map(|h| b.value(h));
             if !matches!(hit, Some(None)) && b.commit() {
+                work.add_fu_since(fu);
                 return hit.flatten();
             }
             *work = before;
         }
-        self.solve_on(ray, spans, scratch, work)
+        let fu = function_unit_calls();
+        let hit = self.solve_on(ray, spans, scratch, work);
+        work.add_fu_since(fu);
+        hit
     }
 
     /// [`RootSolver::solve`] on any arithmetic (the batch's words or the values).
@@ -606,12 +662,14 @@ struct RayCtx<'s, 'r, R> {
 impl<R: Real> RayCtx<'_, '_, R> {
     /// Exact (clamped) sum of the active primitives' field and `df/dt` at `t`.
     fn exact(&mut self, t: R) -> (R, R) {
+        let before = self.work.evals_by_kind;
         let zero = t.zero_like();
         let mut sum = (zero, zero);
         for i in 0..self.active.len() {
             let (f, d) = self.eval(self.active[i] as usize, t);
             sum = (sum.0 + f, sum.1 + d);
         }
+        self.work.round_since(&before);
         sum
     }
 
@@ -619,6 +677,7 @@ impl<R: Real> RayCtx<'_, '_, R> {
     /// there, and often the end of the piece before: the values known there are taken,
     /// not evaluated again (the same values, bit for bit).
     fn exact_end(&mut self, t: R) -> (R, R) {
+        let before = self.work.evals_by_kind;
         let zero = t.zero_like();
         let mut sum = (zero, zero);
         for i in 0..self.active.len() {
@@ -635,6 +694,7 @@ impl<R: Real> RayCtx<'_, '_, R> {
             };
             sum = (sum.0 + f, sum.1 + d);
         }
+        self.work.round_since(&before);
         sum
     }
 
@@ -644,6 +704,7 @@ impl<R: Real> RayCtx<'_, '_, R> {
         let i = self.spans[k].prim as usize;
         let (p, bound) = (&self.solver.prims[i], &self.solver.bounds[i]);
         self.work.field_evals += 1;
+        self.work.evals_by_kind[p.kind() as usize] += 1;
         eval_clamped(p, bound, self.ray, t, self.cap, self.work)
     }
 
@@ -661,6 +722,7 @@ impl<R: Real> RayCtx<'_, '_, R> {
     /// Sum of the active primitives' cubics at `t` on the piece between two breakpoints
     /// that ends at `b`.
     fn cubic_at(&mut self, t: R, b: R) -> (R, R) {
+        let before = self.work.evals_by_kind;
         let zero = t.zero_like();
         let mut sum = (zero, zero);
         let nsub = self.stride - 1;
@@ -676,6 +738,7 @@ impl<R: Real> RayCtx<'_, '_, R> {
             let (v, d) = hermite((t0, f0, d0), (t1, f1, d1), t);
             sum = (sum.0 + v, sum.1 + d);
         }
+        self.work.round_since(&before);
         sum
     }
 
@@ -711,6 +774,7 @@ impl<R: Real> RayCtx<'_, '_, R> {
         if !opts.adaptive {
             let (pa, pb) = (self.value(a, &mut ea), self.value(b, &mut eb));
             let c = bernstein(a, b, pa, pb, tt);
+            self.work.conversions += 1;
             let bisections = &mut self.work.bisections;
             return isolate(c, a, b, opts.root_levels, bisections, &mut |_| true);
         }
@@ -779,6 +843,7 @@ impl<R: Real> RayCtx<'_, '_, R> {
         let (tt, tol) = (self.tt, self.tol);
         let (pa, pb) = (self.value(a, &mut ea), self.value(b, &mut eb));
         let c = bernstein(a, b, pa, pb, tt);
+        self.work.conversions += 1;
         let zero = a.zero_like();
         let levels = opts.root_levels;
         if opts.tangent_check && c[0] < zero && c[3] < zero && hull_max(&c) < zero {
@@ -786,6 +851,7 @@ impl<R: Real> RayCtx<'_, '_, R> {
             if hull_max(&c) + tol >= zero {
                 self.work.tangent_roots += 1;
                 let tp = peak(c, a, b);
+                self.work.peak_halvings += u64::from(PEAK_LEVELS);
                 let fp = self.exact(tp);
                 if fp.0 < tt {
                     return None;
@@ -793,6 +859,7 @@ impl<R: Real> RayCtx<'_, '_, R> {
                 // The exact field reaches T by the peak: a crossing lies in [a, tp].
                 let xa = self.exact_at(a, ea);
                 let cl = bernstein(a, tp, xa, fp, tt);
+                self.work.conversions += 1;
                 return isolate(cl, a, tp, levels, &mut self.work.bisections, &mut |_| true);
             }
             return None;
@@ -812,6 +879,7 @@ impl<R: Real> RayCtx<'_, '_, R> {
             return Some(r);
         }
         let fr = self.exact(r);
+        self.work.root_checks += 1;
         if (fr.0 - tt).abs() <= tol || !self.work.may_split(opts.ray_refine_budget) {
             return Some(r);
         }
