@@ -37,7 +37,7 @@ fn run(tree: &WorkTree, pmu: bool, cfg: &TimingConfig) -> TimingReport {
         r.pixels_written,
         tree.pixels.iter().filter(|p| p.reached).count() as u64
     );
-    TimingReport::new(&r, cfg, (tree.width * tree.height) as u64)
+    TimingReport::new(&r, cfg, tree, pmu)
 }
 
 #[test]

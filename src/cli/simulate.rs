@@ -25,6 +25,10 @@ pub struct Args {
     /// Cycles to record in the VCD, `START..END` (default the first 10000).
     #[arg(long, value_name = "START..END")]
     pub vcd_window: Option<String>,
+    /// Write the replayed work and the per-item event log (`$readmemh` files and a
+    /// manifest, docs/simulate.md §Trace) into this directory.
+    #[arg(long, value_name = "DIR")]
+    pub trace: Option<PathBuf>,
 }
 
 /// Parse `START..END`.
@@ -69,6 +73,7 @@ pub fn run(args: Args) -> Result<i32, convpipe::Error> {
     });
     let opts = SimulateOptions {
         vcd,
+        trace: args.trace.clone(),
         progress: if bar.is_some() { Some(phase) } else { None },
     };
     let sim = simulate(&scene, &cfg, &args.hw, &opts)?;

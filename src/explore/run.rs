@@ -68,8 +68,7 @@ pub fn evaluate(
             let (run, _) = Machine::new(work, &tcfg, has_pmu)
                 .run()
                 .map_err(|e| Error::input(source, "", e.to_string()))?;
-            let pixels = scene.image.width as u64 * scene.image.height as u64;
-            Some(TimingReport::new(&run, &tcfg, pixels))
+            Some(TimingReport::new(&run, &tcfg, work, has_pmu))
         }
         _ => None,
     };

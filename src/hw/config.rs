@@ -262,7 +262,8 @@ impl HwConfig {
             );
         }
         let m = &self.memory;
-        if !(m.bytes_per_cycle.is_finite() && (1.0 / 1024.0..=65_536.0).contains(&m.bytes_per_cycle))
+        if !(m.bytes_per_cycle.is_finite()
+            && (1.0 / 1024.0..=65_536.0).contains(&m.bytes_per_cycle))
         {
             return err(
                 "memory.bytes_per_cycle",

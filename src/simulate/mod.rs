@@ -16,6 +16,9 @@ use std::path::{Path, PathBuf};
 pub struct SimulateOptions {
     /// Write a VCD of this window of cycles to this file.
     pub vcd: Option<(PathBuf, std::ops::Range<u64>)>,
+    /// Write the work the timing model replays and its per-item event log into this
+    /// directory ([`crate::timing::trace`]).
+    pub trace: Option<PathBuf>,
     /// Called with a phase name as each phase starts (for a progress display).
     pub progress: Option<fn(&str)>,
 }
@@ -73,6 +76,9 @@ pub fn simulate(
     if let Some((_, window)) = &opts.vcd {
         machine.record_vcd(window.clone());
     }
+    if opts.trace.is_some() {
+        machine.record_trace();
+    }
     let (run, vcd) = machine
         .run()
         .map_err(|e| crate::Error::input(cfg_source, "", e.to_string()))?;
@@ -83,8 +89,13 @@ pub fn simulate(
         (Some(a), Some(b)) => (b - a).as_secs_f64() * 1e3,
         _ => 0.0,
     };
-    let pixels = scene.image.width as u64 * scene.image.height as u64;
-    let mut timing = TimingReport::new(&run, &tcfg, pixels);
+    let mut timing = TimingReport::new(&run, &tcfg, work, has_pmu);
+    phase("FIFO depths");
+    for (l, f) in fifo_depths_for_1pct(work, &tcfg, has_pmu, run.cycles) {
+        if let Some(r) = timing.fifos.get_mut(l.name_in(has_pmu)) {
+            r.depth_for_1pct = Some(f);
+        }
+    }
     timing.sim_cycles_per_s = run.cycles as f64 / (timing_ms / 1e3).max(1e-9);
     if timing_cpu_ms > 0.0 {
         timing.sim_cycles_per_cpu_s = run.cycles as f64 / (timing_cpu_ms / 1e3);
@@ -96,6 +107,13 @@ pub fn simulate(
             cfg_source.display()
         );
         crate::io::write_atomic(path, |w| v.write(w, &comment))?;
+    }
+    if let Some(dir) = &opts.trace {
+        let header = serde_json::json!({
+            "scene": scene.source.display().to_string(),
+            "config": cfg_source.display().to_string(),
+        });
+        crate::timing::trace::write(dir, work, &run, header)?;
     }
     let depth_range = scene.camera.far - scene.camera.near;
     let error = compare(&golden, &hwr.frame, depth_range);
@@ -120,6 +138,40 @@ pub fn simulate(
     })
 }
 
+/// Per link, the smallest depth at which `work` takes at most 1 % more than `cycles`
+/// under `cfg` with every other link as configured (a binary search over `1..=depth`,
+/// re-running the timing model, as if a shallower FIFO never made the frame faster).
+fn fifo_depths_for_1pct(
+    work: &crate::pipeline::WorkTree,
+    cfg: &crate::timing::TimingConfig,
+    has_pmu: bool,
+    cycles: u64,
+) -> Vec<(crate::pipeline::LinkId, u32)> {
+    let limit = cycles + cycles / 100;
+    let mut out = Vec::new();
+    for l in crate::pipeline::LinkId::ALL {
+        if !has_pmu && l == crate::pipeline::LinkId::PmuToEt {
+            continue;
+        }
+        let (mut lo, mut hi) = (1u32, cfg.fifos.get(l).max(1));
+        while lo < hi {
+            let mid = lo + (hi - lo) / 2;
+            let mut c = *cfg;
+            *c.fifos.get_mut(l) = mid;
+            let ok = Machine::new(work, &c, has_pmu)
+                .run()
+                .is_ok_and(|(r, _)| r.cycles <= limit);
+            if ok {
+                hi = mid;
+            } else {
+                lo = mid + 1;
+            }
+        }
+        out.push((l, lo));
+    }
+    out
+}
+
 impl Simulation {
     /// `report.json`: the timing figures, the error against golden, the units, the
     /// datapaths' counters and the configuration.
@@ -142,7 +194,13 @@ impl Simulation {
             "pixels_per_cycle": t.pixels_per_cycle,
             "bottleneck": t.bottleneck,
             "efficiency": t.efficiency,
+            "bounds": t.bounds,
             "contexts": t.contexts,
+            "context_stats": t.context_stats,
+            "memory": t.memory,
+            "function_units": t.function_units,
+            "pixels_written": t.pixels_written,
+            "background_written": t.background_written,
             "sim_cycles_per_s": t.sim_cycles_per_s,
             "sim_cycles_per_cpu_s": t.sim_cycles_per_cpu_s,
             "units": units,
@@ -188,6 +246,24 @@ impl Simulation {
         s += &format!(
             "bottleneck: {} (efficiency {:.2}); contexts {}\n",
             t.bottleneck, t.efficiency, t.contexts
+        );
+        let b = &t.bounds;
+        let split = &b.efficiency;
+        s += &format!(
+            "bounds: largest {} = {} cycles ({:.1}% of the frame); context loop {}, memory {}\n",
+            b.largest_name,
+            b.largest,
+            100.0 * b.largest as f64 / t.cycles.max(1) as f64,
+            b.context_loop,
+            b.memory
+        );
+        s += &format!(
+            "cycles split: work {:.1}%, lane fragmentation {:.1}%, dependency {:.1}%, memory {:.1}%, pipeline {:.1}%\n",
+            100.0 * split.work,
+            100.0 * split.lane_fragmentation,
+            100.0 * split.dependency,
+            100.0 * split.memory,
+            100.0 * split.pipeline
         );
         s += "where the cycles went (busy / stalled / starved):\n";
         for (name, u) in &t.units {

@@ -99,10 +99,15 @@ impl StepTiming {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct FieldTiming {
+    /// A point skeleton's evaluator.
     pub point: StepTiming,
+    /// A segment's.
     pub segment: StepTiming,
+    /// An arc's (two `atan2` terms).
     pub arc: StepTiming,
+    /// A triangle's (three edges).
     pub triangle: StepTiming,
+    /// A plane's.
     pub plane: StepTiming,
 }
 
@@ -232,10 +237,15 @@ impl RootSolverTiming {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct UnitsTiming {
+    /// `[units.coefficient_transformer]`.
     pub coefficient_transformer: UnitTiming,
+    /// `[units.perturbation_max]`.
     pub perturbation_max: UnitTiming,
+    /// `[units.envelope_tester]`.
     pub envelope_tester: UnitTiming,
+    /// `[units.binary_depth]`.
     pub binary_depth: UnitTiming,
+    /// `[units.root_solver]`, with its steps and function units.
     pub root_solver: RootSolverTiming,
 }
 
@@ -258,7 +268,10 @@ impl UnitsTiming {
                 UnitId::CoefficientTransformer,
                 &mut self.coefficient_transformer.in_flight,
             ),
-            (UnitId::PerturbationMax, &mut self.perturbation_max.in_flight),
+            (
+                UnitId::PerturbationMax,
+                &mut self.perturbation_max.in_flight,
+            ),
             (UnitId::EnvelopeTester, &mut self.envelope_tester.in_flight),
             (UnitId::BinaryDepth, &mut self.binary_depth.in_flight),
             (UnitId::RootSolver, &mut self.root_solver.in_flight),
@@ -392,8 +405,11 @@ pub struct TimingConfig {
     pub stack_depth: u32,
     /// What a unit does while its output is blocked.
     pub discipline: Discipline,
+    /// Per unit timing.
     pub units: UnitsTiming,
+    /// Per link FIFO depth, and the beat width.
     pub fifos: FifoDepths,
+    /// The memory channel and on-chip buffers.
     pub memory: MemoryConfig,
     /// Bits of a shell coefficient (the coefficient datapath's word).
     pub coef_bits: u32,

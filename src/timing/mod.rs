@@ -3,13 +3,16 @@
 //! gathered by tracers, waveforms as VCD. It schedules the work the functional model
 //! recorded and never alters a result.
 
+pub mod bounds;
 pub mod charge;
 pub mod config;
 pub mod fifo;
 pub mod report;
 pub mod sim;
+pub mod trace;
 pub mod vcd;
 
+pub use bounds::Bounds;
 pub use config::{Discipline, FifoDepths, MemoryConfig, TimingConfig, UnitTiming, UnitsTiming};
 pub use report::TimingReport;
 pub use sim::{Machine, Run, SimError};

@@ -1,8 +1,12 @@
 //! Throughput figures from a run: cycles, fps at the clock, pixels per cycle, the
-//! bottleneck and the efficiency, per-unit and per-FIFO counters.
+//! analytic bounds beside them and the bottleneck they name, the efficiency split by
+//! limit, per-unit counters with stall attribution, per-FIFO occupancy histograms, the
+//! contexts' and stacks' occupancy, memory traffic and the function units' calls.
 
+use super::bounds::Bounds;
 use super::config::TimingConfig;
-use super::sim::Run;
+use super::sim::{LoopStats, Run, Traffic};
+use crate::pipeline::{FunctionUnit, WorkTree};
 use std::collections::BTreeMap;
 
 /// One unit's figures in `report.json`.
@@ -16,17 +20,69 @@ pub struct UnitReport {
     pub lanes: u32,
     pub latency: u32,
     pub interval: u32,
+    /// Items the unit holds at once (`units.<unit>.in_flight`).
+    pub in_flight: u32,
     /// `busy / cycles`.
     pub utilization: f64,
+    /// Most finished items waiting inside the unit for its output at once.
+    pub held_max: u64,
+    /// Who held this unit up, in cycles: its full output FIFO (by link name; the unit
+    /// stalled), and item-cycles its items waited for each busy function unit
+    /// (`root_solver.<unit>`) and for memory (`memory`).
+    pub blocked_by: BTreeMap<String, u64>,
 }
 
-/// One FIFO's figures in `report.json`.
+/// One FIFO's figures in `report.json` (occupancies in beats).
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct FifoReport {
     pub depth: u32,
     pub max_occupancy: u32,
     pub mean_occupancy: f64,
     pub full_cycles: u64,
+    /// Items and beats that passed through.
+    pub pushes: u64,
+    /// Beats that passed through.
+    pub beats: u64,
+    /// Cycles that ended with each occupancy (index: beats held).
+    pub histogram: Vec<u64>,
+    /// The smallest depth at which the frame takes at most 1 % more cycles, the other
+    /// FIFOs as configured (filled by `simulate`, which re-runs the timing model;
+    /// `None` when not measured).
+    pub depth_for_1pct: Option<u32>,
+}
+
+/// The memory channel's figures in `report.json`.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct MemoryReport {
+    /// `memory.bytes_per_cycle`.
+    pub bytes_per_cycle: f64,
+    /// `memory.latency`.
+    pub latency: u32,
+    /// Bytes and requests by who moved them ([`Traffic::name`]).
+    pub bytes: BTreeMap<String, u64>,
+    /// Requests by who made them.
+    pub requests: BTreeMap<String, u64>,
+    /// All bytes moved.
+    pub total_bytes: u64,
+    /// `total_bytes / bytes_per_cycle / cycles`.
+    pub utilization: f64,
+    /// Cycles the framebuffer had a pixel to write but the channel was busy.
+    pub framebuffer_wait: u64,
+}
+
+/// A function unit's figures in `report.json`.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct FunctionUnitReport {
+    /// Calls booked by the root solver's rays.
+    pub calls: u64,
+    /// Its configured latency, interval and lanes.
+    pub latency: u32,
+    /// See `latency`.
+    pub interval: u32,
+    /// See `latency`.
+    pub lanes: u32,
+    /// `calls · interval / lanes / cycles`.
+    pub utilization: f64,
 }
 
 /// The timing model's summary of one frame.
@@ -36,14 +92,25 @@ pub struct TimingReport {
     pub clock_mhz: f64,
     pub fps: f64,
     pub pixels_per_cycle: f64,
-    /// The unit that was busy the most cycles.
+    /// The limit with the largest bound ([`Bounds::largest_name`]): a unit, a root-solver
+    /// function unit, `"context_loop"` or `"memory"`.
     pub bottleneck: String,
-    /// `max over units of (ops / lanes · interval) / cycles`: 1 when the bottleneck unit
-    /// never waits.
+    /// The busiest unit's work over the cycles ([`super::bounds::Efficiency::work`]): 1
+    /// when it never waits.
     pub efficiency: f64,
     pub contexts: u32,
     pub units: BTreeMap<String, UnitReport>,
     pub fifos: BTreeMap<String, FifoReport>,
+    /// The analytic bounds, the efficiency split by limit.
+    pub bounds: Bounds,
+    /// Contexts busy and stack entries per cycle, spills and refills.
+    pub context_stats: LoopStats,
+    pub memory: MemoryReport,
+    pub function_units: BTreeMap<String, FunctionUnitReport>,
+    /// Shaded and background pixels written.
+    pub pixels_written: u64,
+    /// Background pixels written.
+    pub background_written: u64,
     /// Simulated cycles per second of host (wall) time (filled by the caller).
     pub sim_cycles_per_s: f64,
     /// Simulated cycles per second of the timing model's thread CPU time (filled by the
@@ -52,21 +119,36 @@ pub struct TimingReport {
 }
 
 impl TimingReport {
-    /// Summarise `run` of a `pixels`-pixel frame.
-    pub fn new(run: &Run, cfg: &TimingConfig, pixels: u64) -> Self {
+    /// Summarise `run` of `tree`'s work under `cfg` (`pmu`: the perturbation max unit
+    /// exists).
+    pub fn new(run: &Run, cfg: &TimingConfig, tree: &WorkTree, pmu: bool) -> Self {
+        let pixels = tree.width as u64 * tree.height as u64;
         let cycles = run.cycles.max(1);
+        let bounds = Bounds::new(tree, cfg, pmu, run);
+        let link_of: BTreeMap<_, _> = run
+            .fifos
+            .iter()
+            .enumerate()
+            .map(|(i, (n, _))| (i, n.to_string()))
+            .collect();
         let mut units = BTreeMap::new();
-        let mut bottleneck = ("", 0u64);
-        let mut bound = 0.0f64;
-        for (unit, t, c) in &run.units {
-            let name = unit.name();
-            if c.busy > bottleneck.1 || bottleneck.0.is_empty() {
-                bottleneck = (name, c.busy);
+        for (i, (unit, t, c)) in run.units.iter().enumerate() {
+            let mut blocked_by = BTreeMap::new();
+            // The units in pipeline order write the links after the first in order.
+            if let Some(out) = link_of.get(&(i + 1)) {
+                blocked_by.insert(out.clone(), c.stalled);
             }
-            let lower = c.ops as f64 / t.lanes.max(1) as f64 * t.interval.max(1) as f64;
-            bound = bound.max(lower);
+            for f in FunctionUnit::ALL {
+                let w = c.waits[f as usize];
+                if w > 0 {
+                    blocked_by.insert(format!("root_solver.{}", f.name()), w);
+                }
+            }
+            if c.waits[3] > 0 {
+                blocked_by.insert("memory".to_string(), c.waits[3]);
+            }
             units.insert(
-                name.to_string(),
+                unit.name().to_string(),
                 UnitReport {
                     items: c.items,
                     ops: c.ops,
@@ -76,7 +158,10 @@ impl TimingReport {
                     lanes: t.lanes,
                     latency: t.latency,
                     interval: t.interval,
+                    in_flight: t.in_flight(),
                     utilization: c.busy as f64 / cycles as f64,
+                    held_max: c.held_max,
+                    blocked_by,
                 },
             );
         }
@@ -91,6 +176,44 @@ impl TimingReport {
                         max_occupancy: s.max_occupancy,
                         mean_occupancy: s.occupancy_sum as f64 / cycles as f64,
                         full_cycles: s.full_cycles,
+                        pushes: s.pushes,
+                        beats: s.beats,
+                        histogram: s.histogram.clone(),
+                        depth_for_1pct: None,
+                    },
+                )
+            })
+            .collect();
+        let m = &run.memory;
+        let by = |v: &[u64; 6]| -> BTreeMap<String, u64> {
+            Traffic::ALL
+                .iter()
+                .map(|t| (t.name().to_string(), v[*t as usize]))
+                .collect()
+        };
+        let memory = MemoryReport {
+            bytes_per_cycle: cfg.memory.bytes_per_cycle,
+            latency: cfg.memory.latency,
+            bytes: by(&m.bytes),
+            requests: by(&m.requests),
+            total_bytes: m.total(),
+            utilization: m.total() as f64 / cfg.memory.bytes_per_cycle / cycles as f64,
+            framebuffer_wait: m.framebuffer_wait,
+        };
+        let function_units = run
+            .function_units
+            .iter()
+            .map(|(f, t, calls)| {
+                (
+                    f.name().to_string(),
+                    FunctionUnitReport {
+                        calls: *calls,
+                        latency: t.latency,
+                        interval: t.interval,
+                        lanes: t.lanes,
+                        utilization: (*calls * t.interval.max(1) as u64) as f64
+                            / t.lanes.max(1) as f64
+                            / cycles as f64,
                     },
                 )
             })
@@ -100,11 +223,17 @@ impl TimingReport {
             clock_mhz: cfg.clock_mhz,
             fps: cfg.clock_mhz * 1e6 / cycles as f64,
             pixels_per_cycle: pixels as f64 / cycles as f64,
-            bottleneck: bottleneck.0.to_string(),
-            efficiency: bound / cycles as f64,
+            bottleneck: bounds.largest_name.clone(),
+            efficiency: bounds.efficiency.work,
             contexts: cfg.contexts,
             units,
             fifos,
+            bounds,
+            context_stats: run.contexts.clone(),
+            memory,
+            function_units,
+            pixels_written: run.pixels_written,
+            background_written: run.background_written,
             sim_cycles_per_s: 0.0,
             sim_cycles_per_cpu_s: 0.0,
         }

@@ -600,6 +600,7 @@ pub struct LoopStats {
     pub max_buffer_bytes: u64,
     /// Stack entries spilled to memory, and read back.
     pub spills: u64,
+    /// Spilled entries read back.
     pub refills: u64,
     /// Cycles from refill requests to their data, summed.
     pub refill_wait: u64,
@@ -763,6 +764,7 @@ pub enum EventKind {
 pub struct TraceEvent {
     /// The cycle it happened in.
     pub cycle: u64,
+    /// What happened.
     pub kind: EventKind,
     /// The unit (`UnitId::index`, 5 the framebuffer, 6 dispatch), link
     /// (`LinkId::index`) or context, by `kind`.
@@ -821,9 +823,11 @@ pub struct Run {
     pub fifos: Vec<(&'static str, FifoStats)>,
     /// FIFO occupancies sampled every `history_stride` cycles.
     pub history: Vec<Vec<u32>>,
+    /// Cycles between history rows.
     pub history_stride: u64,
     /// Pixels written to the framebuffer: shaded ones, and background.
     pub pixels_written: u64,
+    /// Background pixels of culled tiles written.
     pub background_written: u64,
     /// The root solver's function units: calls booked.
     pub function_units: Vec<(FunctionUnit, SharedTiming, u64)>,
@@ -1623,9 +1627,9 @@ fn deliver_set(
     }
     let culled = set.computed & !set.survivors;
     if culled != 0 {
-        for k in 0..4 {
+        for (k, &child) in CHILDREN.iter().enumerate() {
             if culled & (1 << k) != 0 {
-                let (x, y) = child_position(set.x, set.y, CHILDREN[k]);
+                let (x, y) = child_position(set.x, set.y, child);
                 let n = pixels_inside(tree, child_level, x, y);
                 let id = item_id(child_level, x, y);
                 trace.ev(c, EventKind::Cull, ET as u16, id, n);
