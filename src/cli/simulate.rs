@@ -36,6 +36,10 @@ pub struct Args {
     pub baseline: Option<PathBuf>,
     #[command(flatten)]
     pub progress: super::progress::ProgressArgs,
+    /// Write the replayed work and the per-item event log (`$readmemh` files and a
+    /// manifest, docs/simulate.md §Trace) into this directory.
+    #[arg(long, value_name = "DIR")]
+    pub trace: Option<PathBuf>,
 }
 
 /// Parse `START..END`.
@@ -79,6 +83,7 @@ pub fn run(args: Args) -> Result<i32, convpipe::Error> {
         progress: display.progress(),
         provenance: Provenance::new(&command_line, &loaded.text),
         budget: args.budget,
+        trace: args.trace.clone(),
     };
     let sim = simulate(&scene, &loaded.config, &loaded.source, &opts)?;
     sim.write(&args.out)?;
@@ -92,6 +97,7 @@ pub fn run(args: Args) -> Result<i32, convpipe::Error> {
             progress: display.progress(),
             provenance: Provenance::new(&command_line, &base.text),
             budget: false,
+            trace: None,
         };
         let a = simulate(&scene, &base.config, &base.source, &opts)?;
         let dir = args.out.join("baseline");
