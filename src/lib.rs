@@ -37,6 +37,7 @@ pub mod scene;
 pub mod shell;
 pub mod simulate;
 pub mod stability;
+pub mod synth;
 pub mod timing;
 pub mod traversal;
 pub mod units;

@@ -1,9 +1,9 @@
 //! The cost model: only the units a scene instantiates are priced, widths and lanes drive
-//! it the way the proxy says, the bundled constants are `hw_model/cost.toml`, and
-//! `simulate` reports it.
+//! it, the bundled constants are `hw_model/cost.toml`, and `simulate` reports the area and
+//! the achievable clock, warning when the configured clock is above it.
 
 use convpipe::cost::{CostModel, estimate};
-use convpipe::hw::{HwConfig, has_pmu, instantiated_units};
+use convpipe::hw::{HwConfig, has_pmu, instantiated_units, tree_nodes};
 use convpipe::pipeline::Instance;
 use convpipe::scene::Scene;
 use convpipe::simulate::{SimulateOptions, simulate};
@@ -13,9 +13,10 @@ fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
 
-fn units_of(scene: &str) -> Vec<Instance> {
+fn units_of(scene: &str) -> (Vec<Instance>, usize) {
     let s = Scene::load(&root().join("scenes").join(scene)).unwrap();
-    instantiated_units(&s, &s.shells())
+    let shells = s.shells();
+    (instantiated_units(&s, &shells), tree_nodes(&shells))
 }
 
 #[test]
@@ -24,6 +25,19 @@ fn bundled_constants_are_the_file() {
     assert_eq!(file, CostModel::bundled());
     let e = CostModel::parse("[weights]\nadder_bit = 1.0\n", Path::new("c.toml")).unwrap_err();
     assert!(e.to_string().contains("c.toml"), "{e}");
+    // Every unit with RTL is calibrated, and the file records how well: over a design of
+    // 20 points or more, but for the function units, whose fit is short of its design
+    // (docs/exploration.md, "Calibration").
+    use convpipe::synth::Target;
+    for t in Target::ALL {
+        let c = file.calibrated(t).unwrap_or_else(|| panic!("{}", t.name()));
+        let f = c
+            .fit
+            .unwrap_or_else(|| panic!("{} has no fit record", t.name()));
+        let function_unit = matches!(t, Target::Recip | Target::Sqrt | Target::Atan2);
+        assert!(function_unit || f.area.points >= 20, "{}", t.name());
+        assert!(f.area.points >= 3, "{}", t.name());
+    }
 }
 
 #[test]
@@ -32,8 +46,8 @@ fn only_the_units_a_scene_needs_are_priced() {
     let fig8 = units_of("fig8.toml");
     let fig5 = units_of("fig5.toml");
     let uniform = units_of("uniform.toml");
-    for units in [&fig8, &fig5, &uniform] {
-        let r = estimate(&cfg, units);
+    for (units, nodes) in [&fig8, &fig5, &uniform] {
+        let r = estimate(&cfg, units, *nodes);
         assert!(r.unpriced.is_empty(), "{:?}", r.unpriced);
         for u in &r.per_unit {
             assert!(
@@ -51,8 +65,8 @@ fn only_the_units_a_scene_needs_are_priced() {
     }
     // Points only: no segment, arc or triangle field units, no sqrt or atan2: cheaper
     // than fig. 8, which uses every kind.
-    let points = estimate(&cfg, &uniform);
-    let all = estimate(&cfg, &fig8);
+    let points = estimate(&cfg, &uniform.0, uniform.1);
+    let all = estimate(&cfg, &fig8.0, fig8.1);
     assert!(
         !points
             .per_unit
@@ -61,13 +75,24 @@ fn only_the_units_a_scene_needs_are_priced() {
     );
     assert!(points.total < all.total);
     // fig. 5's explicit shell has perturbations: a perturbation max unit is priced.
-    let r = estimate(&cfg, &fig5);
+    let r = estimate(&cfg, &fig5.0, fig5.1);
     assert!(r.per_unit.iter().any(|u| u.name == "perturbation_max"));
+    // A larger tree: bigger perturbation max and binary-depth units.
+    let bdu = |nodes| {
+        estimate(&cfg, &fig5.0, nodes)
+            .per_unit
+            .into_iter()
+            .find(|u| u.name == "binary_depth")
+            .unwrap()
+            .area
+    };
+    assert!(bdu(8) > bdu(4));
 }
 
 #[test]
 fn widths_and_lanes_drive_the_cost() {
-    let units = units_of("fig8.toml");
+    let (units, nodes) = units_of("fig8.toml");
+    let estimate = |c: &HwConfig, u: &[Instance]| estimate(c, u, nodes);
     let base = HwConfig::default_config();
     let c0 = estimate(&base, &units);
     let mut narrow = base.clone();
@@ -111,10 +136,35 @@ fn simulate_reports_the_cost() {
         &SimulateOptions::default(),
     )
     .unwrap();
-    assert_eq!(sim.cost, estimate(&cfg, &sim.hw.units));
+    assert_eq!(sim.cost, estimate(&cfg, &sim.hw.units, sim.hw.tree_nodes));
     let json = sim.report_json();
     assert_eq!(json["cost"]["total"].as_f64(), Some(sim.cost.total));
-    assert!(sim.summary().contains("cost:"));
+    let summary = sim.summary();
+    assert!(
+        summary.contains("area:") && summary.contains("gates"),
+        "{summary}"
+    );
+    // The achievable clock, and a warning exactly when the configured one is above it.
+    let fmax = sim.cost.clock.fmax_mhz.unwrap();
+    assert_eq!(json["fmax_mhz"].as_f64(), Some(fmax));
+    assert!(summary.contains("achievable clock:"), "{summary}");
+    assert_eq!(
+        summary.contains("warning: timing.clock_mhz"),
+        cfg.timing.clock_mhz > fmax
+    );
+    for clock in [fmax * 0.5, fmax * 2.0] {
+        let mut c = cfg.clone();
+        c.timing.clock_mhz = clock;
+        let s = simulate(
+            &scene,
+            &c,
+            Path::new("clock.toml"),
+            &SimulateOptions::default(),
+        )
+        .unwrap();
+        assert_eq!(s.clock_warning().is_some(), clock > fmax, "{clock}");
+        assert_eq!(s.report_json()["clock_warning"].is_string(), clock > fmax);
+    }
 }
 
 #[test]

@@ -130,11 +130,15 @@ fn table_shape_and_order_do_not_depend_on_jobs_and_shards_merge_to_it() {
         "psnr_db",
         "cycles",
         "fps",
-        "cost",
+        "fmax_mhz",
+        "fps_at_fmax",
+        "area",
+        "area_source",
         "overflows",
         "wall_ms",
+        "sweep_points",
         "pareto",
-        "pareto_cost",
+        "pareto_area",
     ] {
         assert!(one.column(c).is_some(), "column {c}");
     }
@@ -158,11 +162,13 @@ fn table_shape_and_order_do_not_depend_on_jobs_and_shards_merge_to_it() {
         assert!(d[s] > d[2 + s] && d[2 + s] >= d[4 + s], "{d:?}");
     }
     assert!(floats(&one, "cycles").iter().all(|&c| c > 0.0));
-    assert!(floats(&one, "cost").iter().all(|&c| c > 0.0));
+    assert!(floats(&one, "area").iter().all(|&c| c > 0.0));
+    assert!(col(&one, "area_source").iter().all(|&s| s == "model"));
+    assert!(col(&one, "sweep_points").iter().all(|&s| s == "6"));
 
     // The Pareto columns match the definition on the rows written.
     check_pareto(&one, "pareto", "cycles");
-    check_pareto(&one, "pareto_cost", "cost");
+    check_pareto(&one, "pareto_area", "area");
 
     // Plots: an SVG with drawn points.
     let text = std::fs::read_to_string(&svg).unwrap();
@@ -216,19 +222,117 @@ fn table_shape_and_order_do_not_depend_on_jobs_and_shards_merge_to_it() {
     let bytes = std::fs::read(&png).unwrap();
     assert!(bytes.len() > 1000 && &bytes[1..4] == b"PNG");
 
-    // A missing part is reported.
+    // A missing part is reported by its points, those after the last part present too.
+    for (have, missing) in [([0, 2], "1, 4"), ([0, 1], "2, 5")] {
+        let out = run(
+            &[
+                "merge",
+                parts[have[0]].to_str().unwrap(),
+                parts[have[1]].to_str().unwrap(),
+                "-o",
+                tmp("gap.csv").to_str().unwrap(),
+            ],
+            &[],
+        );
+        assert_eq!(out.status.code(), Some(1));
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.contains(&format!("2 point(s) missing ({missing})")),
+            "{err}"
+        );
+    }
+}
+
+/// A sweep killed part-way (rows in the order points finished, a last row cut short)
+/// resumed with `--resume` gives the uninterrupted table: the rows it had are kept as they
+/// were, the others computed.
+#[test]
+fn an_interrupted_sweep_resumes_to_the_uninterrupted_table() {
+    let whole = sweep(&tmp("whole.csv"), &["--jobs", "2"], &[]);
+    // What a killed run leaves: the header, two rows out of order, half a row.
+    let partial = tmp("partial.csv");
+    let mut text = whole.header.join(",") + "\n";
+    for i in [3, 0] {
+        text += &whole.rows[i].join(",");
+        text += "\n";
+    }
+    text += &whole.rows[4].join(",")[..20];
+    std::fs::write(&partial, text).unwrap();
+    let resumed = sweep(&partial, &["--jobs", "1", "--resume"], &[]);
+    assert_eq!(without_wall(&resumed), without_wall(&whole));
+    // The rows it had were not computed again.
+    for i in [0, 3] {
+        assert_eq!(resumed.rows[i], whole.rows[i]);
+    }
+    // Resuming a complete table computes nothing and changes nothing.
+    let again = sweep(&partial, &["--resume"], &[]);
+    assert_eq!(again, resumed);
+
+    // Killed for real while it runs: whatever it wrote resumes to the same table.
+    let killed = tmp("killed.csv");
+    let s = scene();
+    let mut args = vec![
+        "sweep".to_string(),
+        s.to_str().unwrap().to_string(),
+        "--csv".into(),
+        killed.to_str().unwrap().into(),
+        "--width".into(),
+        SIZE.into(),
+        "--height".into(),
+        SIZE.into(),
+        "--jobs".into(),
+        "1".into(),
+    ];
+    args.extend(VARY.iter().map(|a| a.to_string()));
+    let mut child = Command::new(BIN)
+        .args(&args)
+        .current_dir(root())
+        .spawn()
+        .unwrap();
+    let t0 = std::time::Instant::now();
+    loop {
+        let rows = std::fs::read_to_string(&killed)
+            .map(|t| t.lines().count())
+            .unwrap_or(0);
+        if rows >= 3 || child.try_wait().unwrap().is_some() {
+            break;
+        }
+        assert!(t0.elapsed().as_secs() < 300, "the sweep wrote no rows");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let _ = child.kill();
+    let _ = child.wait();
+    let resumed = sweep(&killed, &["--jobs", "2", "--resume"], &[]);
+    assert_eq!(without_wall(&resumed), without_wall(&whole));
+
+    // A table of another sweep is not resumed.
+    let other = tmp("other.csv");
+    std::fs::write(&other, std::fs::read(&partial).unwrap()).unwrap();
+    let s = scene();
     let out = run(
         &[
-            "merge",
-            parts[0].to_str().unwrap(),
-            parts[2].to_str().unwrap(),
-            "-o",
-            tmp("gap.csv").to_str().unwrap(),
+            "sweep",
+            s.to_str().unwrap(),
+            "--csv",
+            other.to_str().unwrap(),
+            "--width",
+            SIZE,
+            "--height",
+            SIZE,
+            "--vary",
+            "formats.coefficient.frac=14..30:4",
+            "--vary",
+            "root_solver.subintervals=1,2",
+            "--resume",
         ],
         &[],
     );
-    assert_eq!(out.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("missing"));
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("not this sweep"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 }
 
 /// `column` is true exactly where no other row is at least as good in error and in
@@ -265,7 +369,7 @@ fn check_pareto(t: &Table, column: &str, price: &str) {
 fn merge_recomputes_pareto_on_a_constructed_table() {
     let header = convpipe::explore::table::header(&["k".to_string()]);
     let idx = |n: &str| header.iter().position(|h| h == n).unwrap();
-    // (point, depth_p99_abs, coverage_mismatch_frac, cycles, cost)
+    // (point, depth_p99_abs, coverage_mismatch_frac, cycles, area)
     let data = [
         (0, 3.0, 0.0, 100, 9.0),
         (1, 1.0, 0.0, 200, 5.0),
@@ -287,9 +391,10 @@ fn merge_recomputes_pareto_on_a_constructed_table() {
             r[idx("depth_p99_abs")] = d.to_string();
             r[idx("coverage_mismatch_frac")] = c.to_string();
             r[idx("cycles")] = cy.to_string();
-            r[idx("cost")] = co.to_string();
+            r[idx("area")] = co.to_string();
+            r[idx("sweep_points")] = "5".into();
             r[idx("pareto")] = "stale".into();
-            r[idx("pareto_cost")] = "stale".into();
+            r[idx("pareto_area")] = "stale".into();
             t.rows.push(r);
         }
         let path = tmp(&format!("constructed{k}.csv"));
@@ -311,13 +416,13 @@ fn merge_recomputes_pareto_on_a_constructed_table() {
     // Cycles: 0 cheapest; 2 beats 0 on depth; 1 has 2's depth but better coverage and more
     // cycles: neither dominates; 3 is the most exact; 4 is dearer than 1 and worse.
     assert_eq!(col(&t, "pareto"), ["true", "true", "true", "true", "false"]);
-    // Cost: 4 cheapest; 1 beats 2 at equal cost on coverage; 3 most exact; 0 dominated.
+    // Area: 4 smallest; 1 beats 2 at equal area on coverage; 3 most exact; 0 dominated.
     assert_eq!(
-        col(&t, "pareto_cost"),
+        col(&t, "pareto_area"),
         ["false", "true", "false", "true", "true"]
     );
     check_pareto(&t, "pareto", "cycles");
-    check_pareto(&t, "pareto_cost", "cost");
+    check_pareto(&t, "pareto_area", "area");
 }
 
 #[test]
@@ -438,6 +543,7 @@ fn plots_are_written_without_a_system_font() {
         r[1] = (p * 2).to_string();
         r[header.iter().position(|h| h == "cycles").unwrap()] = (100 + p).to_string();
         r[header.iter().position(|h| h == "pixels_both_hit").unwrap()] = "5".into();
+        r[header.iter().position(|h| h == "sweep_points").unwrap()] = "3".into();
         r[header.iter().position(|h| h == "depth_p99_abs").unwrap()] = format!("1e-{p}");
         t.rows.push(r);
     }

@@ -1,4 +1,5 @@
-//! `convpipe merge`: join the parts of a sharded sweep and recompute the Pareto columns.
+//! `convpipe merge`: join the parts of a sharded sweep, recompute the Pareto columns and
+//! name the points no part has.
 
 use convpipe::Error;
 use convpipe::explore::{Table, merge, plot};
@@ -51,8 +52,13 @@ pub fn run(args: Args) -> Result<i32, Error> {
         .take(20)
         .map(|p| p.to_string())
         .collect();
+    let of = match report.sweep_points {
+        Some(n) => format!("of the sweep's {n}"),
+        None => "below the last one".into(),
+    };
     eprintln!(
-        "convpipe: {} point(s) missing below the last one ({}{}): is a part absent?",
+        "convpipe: {} point(s) missing ({}{}) {of}: is a part absent? `sweep --shard K/N \
+         --resume` computes only the points its part lacks",
         report.missing.len(),
         shown.join(", "),
         if report.missing.len() > 20 {

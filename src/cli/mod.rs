@@ -12,6 +12,7 @@ mod render;
 mod simulate;
 mod stability;
 mod sweep;
+mod synth;
 mod vectors;
 
 use clap::{Parser, Subcommand};
@@ -45,6 +46,9 @@ enum Command {
     Propose(propose::Args),
     /// Join sweep shards into one CSV and recompute the Pareto columns.
     Merge(merge::Args),
+    /// Synthesize each unit's reference RTL with Yosys: gates, flip-flops, logic depth,
+    /// achievable clock, beside the cost model; `--fit` recalibrates the model.
+    Synth(synth::Args),
     /// Write golden test vectors for RTL, per unit, with a manifest.
     Vectors(vectors::Args),
     /// Run the stress suite: golden against reference and hw against golden per scene.
@@ -75,6 +79,7 @@ pub fn main() -> i32 {
         Command::Ranges(a) => ranges::run(a),
         Command::Propose(a) => propose::run(a),
         Command::Merge(a) => merge::run(a),
+        Command::Synth(a) => synth::run(a),
         Command::Vectors(a) => vectors::run(a),
         Command::Stability(a) => stability::run(a),
         Command::BenchMethods(a) => bench_methods::run(a),

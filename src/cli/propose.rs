@@ -28,6 +28,13 @@ pub struct Args {
     /// Datapaths searched at once, each in its own thread pool (default: one per core).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1024))]
     pub jobs: Option<u32>,
+    /// Where the area of the given and proposed configurations comes from: `model` or
+    /// `synth` (Yosys on each unit's RTL, the model for what has none).
+    #[arg(long, value_enum, default_value_t = super::sweep::CostSource::Model)]
+    pub cost: super::sweep::CostSource,
+    /// With --cost synth: where synthesis results are kept.
+    #[arg(long)]
+    pub cache: Option<PathBuf>,
     #[command(flatten)]
     pub size: super::args::SizeArgs,
 }
@@ -50,6 +57,7 @@ pub fn run(args: Args) -> Result<i32, Error> {
     }
     let scene = args.size.load(&args.scene)?;
     let cfg = super::args::load_config(&args.hw)?;
+    let synth = super::sweep::synthesizer(args.cost, &args.cache)?;
     let target = Target {
         depth_lsb16: args.target_depth_lsb,
         coverage: args.target_coverage,
@@ -57,12 +65,28 @@ pub fn run(args: Args) -> Result<i32, Error> {
     let jobs = args
         .jobs
         .map_or_else(convpipe::explore::run::default_jobs, |j| j as usize);
-    let p = propose(&scene, &cfg, &args.hw, target, args.margin, jobs)?;
+    let mut p = propose(&scene, &cfg, &args.hw, target, args.margin, jobs)?;
+    let shells = scene.shells();
+    let units = convpipe::hw::instantiated_units(&scene, &shells);
+    let nodes = convpipe::hw::tree_nodes(&shells);
+    let model = convpipe::cost::CostModel::bundled();
+    let price = |c: &convpipe::hw::HwConfig| match &synth {
+        Some(s) => convpipe::cost::synthesized::estimate(&model, s, c, &units, nodes),
+        None => Ok(convpipe::cost::estimate_with(&model, c, &units, nodes)),
+    };
+    let given = price(&cfg)?;
+    p.check.cost = price(&p.config)?;
     convpipe::io::write_bytes(
         &args.output,
         p.config_text(&args.scene, &args.hw).as_bytes(),
     )?;
     print!("{}", p.summary());
+    println!(
+        "area ({}): {:.0} gates given, {:.0} proposed",
+        p.check.cost.source.name(),
+        given.total,
+        p.check.cost.total
+    );
     println!("proposed configuration in {}", args.output.display());
     Ok(if p.met { 0 } else { 1 })
 }

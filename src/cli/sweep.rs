@@ -1,9 +1,12 @@
-//! `convpipe sweep`: a grid of configurations, one CSV row of error, cycles and cost per
-//! point, optionally plotted; `--shard` runs one part of it for a job array.
+//! `convpipe sweep`: a grid of configurations, one CSV row of error, cycles, clock and
+//! area per point, optionally plotted; `--shard` runs one part of it for a job array,
+//! `--resume` finishes a sweep that was killed.
 
 use convpipe::Error;
 use convpipe::cost::CostModel;
+use convpipe::explore::sweep::Sink;
 use convpipe::explore::{Grid, Shard, Sweep, Vary, plot};
+use convpipe::synth::{Synthesizer, Yosys, default_cache_dir};
 use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
 
@@ -36,12 +39,54 @@ pub struct Args {
     /// Cost constants (default: the bundled hw_model/cost.toml).
     #[arg(long = "cost-model", value_name = "FILE")]
     pub cost_model: Option<PathBuf>,
+    /// Where the `area` column comes from: `model` (the calibrated cost model) or `synth`
+    /// (Yosys on each unit's RTL, the model for what has none; needs yosys).
+    #[arg(long, value_enum, default_value_t = CostSource::Model)]
+    pub cost: CostSource,
+    /// With --cost synth: where synthesis results are kept (default: CONVPIPE_SYNTH_CACHE
+    /// or ~/.cache/convpipe/synth).
+    #[arg(long)]
+    pub cache: Option<PathBuf>,
+    /// Keep the rows already in --csv (a killed sweep, a failed shard) and compute only
+    /// the points it lacks.
+    #[arg(long)]
+    pub resume: bool,
     #[command(flatten)]
     pub size: super::args::SizeArgs,
 }
 
+/// `--cost`: how the area column is priced.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum CostSource {
+    /// The calibrated cost model (hw_model/cost.toml).
+    Model,
+    /// Yosys on each unit's reference RTL; the model where there is none.
+    Synth,
+}
+
+/// The synthesizer `--cost synth` asks for (Yosys found before any work), or `None`.
+pub fn synthesizer(
+    cost: CostSource,
+    cache: &Option<PathBuf>,
+) -> Result<Option<Synthesizer>, Error> {
+    Ok(match cost {
+        CostSource::Model => None,
+        CostSource::Synth => Some(Synthesizer::new(
+            Yosys::find()?,
+            cache.clone().unwrap_or_else(default_cache_dir),
+        )),
+    })
+}
+
 /// Run it; returns the exit code.
 pub fn run(args: Args) -> Result<i32, Error> {
+    if args.resume && args.csv.is_none() {
+        return Err(Error::input(
+            std::path::Path::new("<command line>"),
+            "--resume",
+            "needs --csv (the table to resume)",
+        ));
+    }
     let varies = args
         .vary
         .iter()
@@ -57,6 +102,7 @@ pub fn run(args: Args) -> Result<i32, Error> {
         Some(p) => CostModel::load(p)?,
         None => CostModel::bundled(),
     };
+    let synth = synthesizer(args.cost, &args.cache)?;
     let sweep = Sweep {
         scene: &scene,
         config: &cfg,
@@ -67,6 +113,7 @@ pub fn run(args: Args) -> Result<i32, Error> {
             .jobs
             .map_or_else(convpipe::explore::run::default_jobs, |j| j as usize),
         cost_model,
+        synth: synth.as_ref(),
     };
     let total = sweep.points().len();
     let bar = (std::io::stderr().is_terminal() && total > 0).then(|| {
@@ -78,28 +125,33 @@ pub fn run(args: Args) -> Result<i32, Error> {
         }
         b
     });
-    let outcome = sweep.run(|_, _| {
+    let sink = Sink {
+        csv: args.csv.as_deref(),
+        resume: args.resume,
+    };
+    let outcome = sweep.run(&sink, |d, t| {
         if let Some(b) = &bar {
-            b.inc(1);
+            // Resumed points are not computed: the bar counts the others.
+            b.set_length(t as u64);
+            b.set_position(d as u64);
         }
     });
     if let Some(b) = &bar {
         b.finish_and_clear();
     }
     let outcome = outcome?;
-    let csv = outcome.table.to_csv();
-    match &args.csv {
-        Some(p) => convpipe::io::write_bytes(p, &csv)?,
-        None => {
-            let _ = std::io::stdout().write_all(&csv);
-        }
+    if args.csv.is_none() {
+        let _ = std::io::stdout().write_all(&outcome.table.to_csv());
     }
     let mut note = format!(
         "{} of {} points (shard {shard}), {} golden render(s)",
-        outcome.points.len(),
+        outcome.points.len() + outcome.resumed,
         sweep.grid.len(),
         outcome.golden_renders
     );
+    if outcome.resumed > 0 {
+        note += &format!(" ({} resumed from the CSV)", outcome.resumed);
+    }
     let on = |col: &str| {
         let c = outcome.table.column(col).expect("pareto columns");
         outcome
@@ -112,9 +164,9 @@ pub fn run(args: Args) -> Result<i32, Error> {
             .join(" ")
     };
     note += &format!(
-        "; Pareto against cycles: points {}; against cost: points {}",
+        "; Pareto against cycles: points {}; against area: points {}",
         on("pareto"),
-        on("pareto_cost")
+        on("pareto_area")
     );
     if let Some(p) = &args.csv {
         note += &format!("; table in {}", p.display());

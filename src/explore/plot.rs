@@ -1,5 +1,5 @@
 //! Plots of a sweep table (plotters): depth error and coverage mismatch against cycles and
-//! against cost with the Pareto frontier drawn, and both errors against each varied key.
+//! against area with the Pareto frontier drawn, and both errors against each varied key.
 //!
 //! `.svg` or `.png` by the file's extension. SVG is the robust choice: its text is plain
 //! `<text>` elements, whereas PNG text is rasterised from a system font. Laying out labels
@@ -73,9 +73,9 @@ impl Data {
             depth: t.floats("depth_p99_abs", source)?,
             coverage: t.floats("coverage_mismatch_frac", source)?,
             cycles: t.floats("cycles", source)?,
-            cost: t.floats("cost", source)?,
+            cost: t.floats("area", source)?,
             pareto: bools(t, "pareto", source)?,
-            pareto_cost: bools(t, "pareto_cost", source)?,
+            pareto_cost: bools(t, "pareto_area", source)?,
             unmeasured: t
                 .error_keys(source)?
                 .iter()
@@ -287,7 +287,7 @@ fn draw_panel<DB: DrawingBackend>(
 const DEPTH: &str = "depth p99 |t_hw - t_golden|, scene units";
 const COVERAGE: &str = "coverage mismatch, fraction of pixels";
 const CYCLES: &str = "cycles per frame";
-const COST: &str = "cost, adder-bit equivalents";
+const COST: &str = "area, gates (NAND2 equivalents)";
 
 fn draw_all<DB: DrawingBackend>(
     root: DrawingArea<DB, Shift>,
@@ -310,7 +310,7 @@ fn draw_all<DB: DrawingBackend>(
             x_names: None,
         },
         Panel {
-            title: "depth error against cost (red: Pareto frontier)".into(),
+            title: "depth error against area (red: Pareto frontier)".into(),
             x_desc: COST.into(),
             y_desc: DEPTH,
             x: &d.cost,
@@ -332,7 +332,7 @@ fn draw_all<DB: DrawingBackend>(
             x_names: None,
         },
         Panel {
-            title: "coverage mismatch against cost (red: Pareto frontier)".into(),
+            title: "coverage mismatch against area (red: Pareto frontier)".into(),
             x_desc: COST.into(),
             y_desc: COVERAGE,
             x: &d.cost,
@@ -454,9 +454,9 @@ mod tests {
             r[col("pixels_both_hit")] = "4".into();
             r[col("depth_p99_abs")] = err.to_string();
             r[col("cycles")] = cyc.to_string();
-            r[col("cost")] = (frac * 10).to_string();
+            r[col("area")] = (frac * 10).to_string();
             r[col("pareto")] = "false".into();
-            r[col("pareto_cost")] = "false".into();
+            r[col("pareto_area")] = "false".into();
             rows.push(r);
         }
         let mut t = Table { header: h, rows };

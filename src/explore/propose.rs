@@ -263,7 +263,7 @@ impl Proposal {
             if self.met { "met" } else { "NOT met" }
         );
         s += &format!(
-            "cycles {}, cost {:.0}, overflows {}\n",
+            "cycles {}, area {:.0} gates, overflows {}\n",
             self.check.cycles(),
             self.check.cost.total,
             self.check.overflows()

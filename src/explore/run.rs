@@ -14,6 +14,7 @@ use crate::hw::{self, HwConfig};
 use crate::pipeline::Options;
 use crate::report::{Comparison, compare};
 use crate::scene::Scene;
+use crate::synth::Synthesizer;
 use crate::timing::{Machine, TimingReport};
 use std::collections::HashMap;
 use std::path::Path;
@@ -27,6 +28,7 @@ pub struct PointResult {
     pub error: Comparison,
     /// Timing figures; `None` when the point ran without the timing model.
     pub timing: Option<TimingReport>,
+    /// Area and clock of the configuration.
     pub cost: CostReport,
     /// Counters of every datapath.
     pub datapaths: DatapathStats,
@@ -47,13 +49,40 @@ impl PointResult {
     }
 }
 
-/// Render `cfg`'s hardware model of `scene`, optionally time it, and compare with `golden`.
+/// How a point's area is priced: by the calibrated model, or from Yosys where RTL exists
+/// (the model elsewhere) when a synthesizer is given.
+#[derive(Clone, Copy)]
+pub struct Pricing<'a> {
+    /// The calibrated cost model.
+    pub model: &'a CostModel,
+    /// Yosys (with its cache), when `--cost synth`.
+    pub synth: Option<&'a Synthesizer>,
+}
+
+/// Render `cfg`'s hardware model of `scene`, optionally time it, and compare with `golden`;
+/// area from the model.
 pub fn evaluate(
     scene: &Scene,
     cfg: &HwConfig,
     source: &Path,
     golden: &Frame,
     cost_model: &CostModel,
+    with_timing: bool,
+) -> Result<PointResult, Error> {
+    let pricing = Pricing {
+        model: cost_model,
+        synth: None,
+    };
+    evaluate_with(scene, cfg, source, golden, pricing, with_timing)
+}
+
+/// [`evaluate`] with the area priced as `pricing` says.
+pub fn evaluate_with(
+    scene: &Scene,
+    cfg: &HwConfig,
+    source: &Path,
+    golden: &Frame,
+    pricing: Pricing,
     with_timing: bool,
 ) -> Result<PointResult, Error> {
     let start = std::time::Instant::now();
@@ -74,10 +103,16 @@ pub fn evaluate(
         _ => None,
     };
     let error = compare(golden, &hwr.frame, scene.camera.far - scene.camera.near);
+    let cost = match pricing.synth {
+        Some(s) => {
+            crate::cost::synthesized::estimate(pricing.model, s, cfg, &hwr.units, hwr.tree_nodes)?
+        }
+        None => estimate_with(pricing.model, cfg, &hwr.units, hwr.tree_nodes),
+    };
     Ok(PointResult {
         error,
         timing,
-        cost: estimate_with(cost_model, cfg, &hwr.units),
+        cost,
         datapaths: hwr.datapaths,
         wall_ms: start.elapsed().as_secs_f64() * 1e3,
     })

@@ -3,9 +3,10 @@
 //! whatever rows are present.
 //!
 //! Columns: `point` (the index in the whole sweep), the varied keys (their TOML paths),
-//! every [`Comparison`] metric against golden, `cycles`, `fps`, `cost`, `overflows`,
-//! `wall_ms`, `pareto`, `pareto_cost`. Floats are written in Rust's shortest form that
-//! reads back to the same number.
+//! every [`Comparison`] metric against golden, `cycles`, `fps`, `fmax_mhz`,
+//! `fps_at_fmax`, `area`, `area_source`, `overflows`, `wall_ms`, `sweep_points`,
+//! `pareto`, `pareto_area`. Floats are written in Rust's shortest form that reads back to
+//! the same number.
 
 use super::pareto::{ErrorKey, frontier};
 use crate::Error;
@@ -28,15 +29,22 @@ pub const METRIC_COLUMNS: [&str; 12] = [
     "psnr_db",
 ];
 
-/// The columns after the metrics.
-pub const TAIL_COLUMNS: [&str; 7] = [
+/// The columns after the metrics: cycles per frame, frames per second at the configured
+/// clock, the achievable clock and the frames per second at it, the area (gates) and
+/// whether it came from the model or from synthesis, overflows, host time, the number of
+/// points of the whole sweep (so `merge` can name the missing ones), the Pareto columns.
+pub const TAIL_COLUMNS: [&str; 11] = [
     "cycles",
     "fps",
-    "cost",
+    "fmax_mhz",
+    "fps_at_fmax",
+    "area",
+    "area_source",
     "overflows",
     "wall_ms",
+    "sweep_points",
     "pareto",
-    "pareto_cost",
+    "pareto_area",
 ];
 
 /// A float as a CSV cell: plain decimals in the usual range, exponent form outside it;
@@ -71,7 +79,9 @@ pub fn metric_cells(c: &Comparison) -> Vec<String> {
 /// A sweep table.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Table {
+    /// Column names.
     pub header: Vec<String>,
+    /// Cells, one vector per row, in the header's order.
     pub rows: Vec<Vec<String>>,
 }
 
@@ -128,10 +138,10 @@ impl Table {
             .collect())
     }
 
-    /// Fill `pareto` (error against cycles) and `pareto_cost` (error against cost).
+    /// Fill `pareto` (error against cycles) and `pareto_area` (error against area).
     pub fn recompute_pareto(&mut self, source: &Path) -> Result<(), Error> {
         let err = self.error_keys(source)?;
-        for (col, price) in [("pareto", "cycles"), ("pareto_cost", "cost")] {
+        for (col, price) in [("pareto", "cycles"), ("pareto_area", "area")] {
             let p = self.floats(price, source)?;
             let pts: Vec<(ErrorKey, f64)> = err.iter().copied().zip(p).collect();
             let on = frontier(&pts);
@@ -213,8 +223,11 @@ impl Table {
 /// What `merge` found besides the joined table.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct MergeReport {
-    /// Point numbers below the largest one present that no part had.
+    /// Point numbers of the sweep that no part had: below its `sweep_points` (below the
+    /// largest one present in tables without that column).
     pub missing: Vec<usize>,
+    /// Points of the whole sweep, when the parts say.
+    pub sweep_points: Option<usize>,
 }
 
 /// Join sweep parts (written by `sweep --shard`) into one table in point order, with the
@@ -254,18 +267,62 @@ pub fn merge(parts: &[(PathBuf, Table)]) -> Result<(Table, MergeReport), Error> 
             ));
         }
     }
+    // Every part names the size of the sweep it belongs to; they must agree.
+    let mut sweep_points = None;
+    if let Some(c) = first.column("sweep_points") {
+        for (p, row, path) in &rows {
+            let n: usize = row[c].trim().parse().map_err(|_| {
+                Error::input(
+                    path,
+                    format!("point {p} sweep_points"),
+                    format!("`{}` is not a count", row[c]),
+                )
+            })?;
+            match sweep_points {
+                None => sweep_points = Some((n, *path)),
+                Some((m, other)) if m != n => {
+                    return Err(Error::input(
+                        path,
+                        format!("point {p}"),
+                        format!(
+                            "from a sweep of {n} points, {} is from one of {m} (parts of one sweep only)",
+                            other.display()
+                        ),
+                    ));
+                }
+                _ => {}
+            }
+            if *p >= n {
+                return Err(Error::input(
+                    path,
+                    format!("point {p}"),
+                    format!("beyond its sweep's {n} points"),
+                ));
+            }
+        }
+    }
+    let sweep_points = sweep_points.map(|(n, _)| n);
     let mut missing = Vec::new();
     let mut next = 0;
     for (p, _, _) in &rows {
         missing.extend(next..*p);
         next = p + 1;
     }
+    if let Some(n) = sweep_points {
+        missing.extend(next..n);
+    }
     let mut table = Table {
         header: first.header.clone(),
         rows: rows.into_iter().map(|r| r.1).collect(),
     };
     table.recompute_pareto(Path::new("<merged>"))?;
-    Ok((table, MergeReport { missing }))
+    Ok((
+        table,
+        MergeReport {
+            missing,
+            sweep_points,
+        },
+    ))
 }
 
 #[cfg(test)]
@@ -310,7 +367,8 @@ mod tests {
                 r[col("pixels_both_hit")] = "10".into();
                 r[col("depth_p99_abs")] = float_cell(err);
                 r[col("cycles")] = float_cell(cycles);
-                r[col("cost")] = float_cell(cost);
+                r[col("area")] = float_cell(cost);
+                r[col("sweep_points")] = "6".into();
                 r
             })
             .collect();
@@ -338,7 +396,7 @@ mod tests {
             ["true", "true", "false", "true", "false"]
         );
         assert_eq!(
-            column(&t, "pareto_cost"),
+            column(&t, "pareto_area"),
             ["false", "true", "true", "true", "false"]
         );
         assert_eq!(t.keys(), ["k"]);
@@ -353,9 +411,18 @@ mod tests {
         let (m, rep) = merge(&[("a".into(), a.clone()), ("b".into(), b.clone())]).unwrap();
         assert_eq!(column(&m, "point"), ["0", "1", "3", "4"]);
         assert_eq!(column(&m, "pareto"), ["true", "true", "true", "true"]);
-        assert_eq!(rep.missing, [2]);
+        // Point 2 between the parts, point 5 after them: the sweep has 6.
+        assert_eq!(rep.missing, [2, 5]);
+        assert_eq!(rep.sweep_points, Some(6));
         let e = merge(&[("a".into(), a.clone()), ("a2".into(), a.clone())]).unwrap_err();
         assert!(e.to_string().contains("point 0"), "{e}");
+        let mut other_sweep = b.clone();
+        let c = other_sweep.column("sweep_points").unwrap();
+        for r in &mut other_sweep.rows {
+            r[c] = "9".into();
+        }
+        let e = merge(&[("a".into(), a.clone()), ("b".into(), other_sweep)]).unwrap_err();
+        assert!(e.to_string().contains("sweep of 9 points"), "{e}");
         let mut other = b.clone();
         other.header[1] = "j".into();
         assert!(merge(&[("a".into(), a), ("b".into(), other)]).is_err());

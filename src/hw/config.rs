@@ -58,22 +58,41 @@ pub struct Formats {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TimingTop {
+    /// The clock `fps` is computed at, MHz.
     pub clock_mhz: f64,
+    /// Tiles in flight in the CT → PMU → ET loop.
     pub contexts: u32,
+    /// Delay of one generic gate on a unit's longest path, ps: with the logic depth from
+    /// synthesis or the cost model it gives the highest clock each unit's pipelining
+    /// allows (`cost::Clock`). Omitted: 20 ps.
+    #[serde(default = "default_gate_delay_ps")]
+    pub gate_delay_ps: f64,
+}
+
+fn default_gate_delay_ps() -> f64 {
+    20.0
 }
 
 /// A whole hardware configuration.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct HwConfig {
+    /// `[algorithm]`: the envelope test and renormalisation.
     pub algorithm: AlgorithmConfig,
+    /// `[depth]`: the depth search.
     pub depth: DepthConfig,
+    /// `[root_solver]`: the root solver's algorithm.
     pub root_solver: RootOptions,
+    /// `[formats]`: the datapaths' fixed-point formats.
     pub formats: Formats,
+    /// `[function_units]`: tables, iterations and output formats.
     #[serde(default)]
     pub function_units: FunctionUnits,
+    /// `[timing]`: clock, contexts, gate delay.
     pub timing: TimingTop,
+    /// `[units.<unit>]`: latency, interval, lanes.
     pub units: UnitsTiming,
+    /// `[fifos]`: FIFO depths.
     pub fifos: FifoDepths,
 }
 
@@ -160,6 +179,13 @@ impl HwConfig {
             return err(
                 "timing.clock_mhz",
                 format!("must be a finite number > 0, got {}", self.timing.clock_mhz),
+            );
+        }
+        let g = self.timing.gate_delay_ps;
+        if !(g.is_finite() && g > 0.0 && g <= 1e6) {
+            return err(
+                "timing.gate_delay_ps",
+                format!("must be a finite number in (0, 1e6], got {g}"),
             );
         }
         if !(1..=1024).contains(&self.timing.contexts) {

@@ -19,7 +19,9 @@ use std::path::Path;
 
 /// What one hardware-model render produced.
 pub struct HwRender {
+    /// The rendered frame.
     pub frame: Frame,
+    /// What the render counted.
     pub stats: RenderStats,
     /// Overflows, saturations and ranges per datapath.
     pub datapaths: DatapathStats,
@@ -27,6 +29,18 @@ pub struct HwRender {
     pub work: Option<WorkTree>,
     /// The units and sub-units this scene instantiates.
     pub units: Vec<Instance>,
+    /// Nodes of the scene's largest perturbation tree (1 when no shell has
+    /// perturbations): the tree the perturbation max and binary-depth units hold.
+    pub tree_nodes: usize,
+}
+
+/// Nodes of the largest perturbation tree of `shells` (a base and its perturbations).
+pub fn tree_nodes(shells: &[Shell]) -> usize {
+    shells
+        .iter()
+        .map(|s| 1 + s.form.perturbation_count())
+        .max()
+        .unwrap_or(1)
 }
 
 /// The datapaths of a configuration.
@@ -123,5 +137,6 @@ pub fn render_prepared(
         datapaths,
         work,
         units: instantiated_units(scene, shells),
+        tree_nodes: tree_nodes(shells),
     })
 }

@@ -22,21 +22,32 @@ pub struct SimulateOptions {
 
 /// Everything one simulation produced.
 pub struct Simulation {
+    /// The scene's name.
     pub scene_name: String,
+    /// The scene's file.
     pub scene_source: PathBuf,
+    /// The hardware configuration simulated.
     pub config: HwConfig,
+    /// Its file.
     pub config_source: PathBuf,
+    /// The float model's frame.
     pub golden: Frame,
+    /// What the float model counted.
     pub golden_stats: RenderStats,
+    /// The bit-accurate model's render.
     pub hw: HwRender,
+    /// The timing model's report.
     pub timing: TimingReport,
     /// FIFO names and occupancies sampled every `history_stride` cycles.
     pub fifo_names: Vec<String>,
+    /// FIFO occupancies sampled every `history_stride` cycles.
     pub history: Vec<Vec<u32>>,
+    /// Cycles between two samples of `history`.
     pub history_stride: u64,
     /// hw against golden.
     pub error: Comparison,
-    /// Area proxy of the units this scene instantiates ([`crate::cost`]).
+    /// Area (gates) and achievable clock of the units this scene instantiates
+    /// ([`crate::cost`]).
     pub cost: crate::cost::CostReport,
     /// Host time of the timing model alone, ms.
     pub timing_ms: f64,
@@ -130,7 +141,7 @@ pub fn simulate(
     }
     let depth_range = scene.camera.far - scene.camera.near;
     let error = compare(&golden, &hwr.frame, depth_range);
-    let cost = crate::cost::estimate(cfg, &hwr.units);
+    let cost = crate::cost::estimate(cfg, &hwr.units, hwr.tree_nodes);
     Ok(Simulation {
         scene_name: scene.name.clone(),
         scene_source: scene.source.clone(),
@@ -180,6 +191,8 @@ impl Simulation {
             "fifos": t.fifos,
             "error": self.error,
             "cost": self.cost,
+            "fmax_mhz": self.cost.clock.fmax_mhz,
+            "clock_warning": self.clock_warning(),
             "instantiated_units": self.hw.units,
             "datapaths": self.hw.datapaths.datapaths,
             "golden_stats": self.golden_stats,
@@ -188,6 +201,21 @@ impl Simulation {
             "timing_ms": self.timing_ms,
             "timing_cpu_ms": self.timing_cpu_ms,
             "config": self.config,
+        })
+    }
+
+    /// When `timing.clock_mhz` is above the clock the units' logic depths allow: what to
+    /// say about it.
+    pub fn clock_warning(&self) -> Option<String> {
+        let c = &self.cost.clock;
+        let f = c.fmax_mhz?;
+        (self.timing.clock_mhz > f).then(|| {
+            format!(
+                "timing.clock_mhz {} exceeds the achievable clock {f:.0} MHz of {} \
+                 (more pipeline registers, a shorter gate delay or a lower clock)",
+                self.timing.clock_mhz,
+                c.limit.as_deref().unwrap_or("a unit")
+            )
         })
     }
 
@@ -244,9 +272,13 @@ impl Simulation {
             e.psnr_db
         );
         s += &format!(
-            "cost: {:.0} adder-bit equivalents (hw_model/cost.toml)\n",
+            "area: {:.0} gates (NAND2 equivalents; hw_model/cost.toml, calibrated against Yosys)\n",
             self.cost.total
         );
+        s += &format!("achievable clock: {}\n", self.cost.clock.summary());
+        if let Some(w) = self.clock_warning() {
+            s += &format!("warning: {w}\n");
+        }
         let ovf = self.hw.datapaths.overflows();
         s += &format!("overflows: {ovf}\n");
         // Where the host time went: the functional models dominate; the timing model's own

@@ -17,8 +17,9 @@
 #                  OUT/sweep.csv           the merged table
 #                  OUT/job                 the array job id while it runs
 #   SWEEP-OPTION   the rest of the `convpipe sweep` command line: `--vary KEY=VALUES`...,
-#                  `--hw`, `--width`, `--height`, `--cost-model` (not `--csv`, `--shard`,
-#                  `--jobs`: the script sets them)
+#                  `--hw`, `--width`, `--height`, `--cost-model`, `--cost` (not `--csv`,
+#                  `--shard`, `--jobs`, `--resume`: the script sets them; a resubmitted
+#                  task resumes the rows its part already holds)
 #
 #   -p PARTITION   the partition (default: the cluster's default one); other sbatch
 #                  options through sbatch's environment (SBATCH_TIMELIMIT, SBATCH_ACCOUNT,
@@ -70,7 +71,7 @@ sweep_opts=("$@")
 [[ $retries =~ ^[0-9]+$ ]] || fail "--retries: expected a count, got '$retries'"
 for o in "${sweep_opts[@]}"; do
     case $o in
-    --csv | --csv=* | --shard | --shard=* | --jobs | --jobs=* | --plot | --plot=*)
+    --csv | --csv=* | --shard | --shard=* | --jobs | --jobs=* | --plot | --plot=* | --resume)
         fail "$o: set by the script (the parts go to OUT/parts; --plot is the script's own option)"
         ;;
     esac

@@ -7,7 +7,8 @@
 #
 # Task K runs part K of N into OUT/parts/part-K.csv and, once `convpipe` has exited,
 # records its exit code in OUT/status/task-K.rc. A task that was killed (scancel, time
-# limit, node failure) leaves no exit code, and the driver runs it again. In the array of
+# limit, node failure) leaves no exit code, and the driver runs it again, resuming the rows
+# its part already holds (`sweep --resume`). In the array of
 # all N tasks the part comes from the scheduler (`--shard auto`); a resubmission of some
 # of them is a smaller array whose own count is not N, so it names the part (`--shard K/N`).
 #SBATCH --job-name=convpipe-sweep
@@ -33,10 +34,12 @@ fi
 
 rc_file=$out/status/task-$id.rc
 mkdir -p "$out/parts" "$out/status"
-rm -f "$rc_file" "$out/parts/part-$id.csv"
+# A part left by an earlier attempt (killed, failed) keeps the rows it has: `--resume`
+# computes only the points it lacks.
+rm -f "$rc_file"
 echo "task $id of $parts (${SLURM_ARRAY_JOB_ID:-?}_$id) on $(hostname): $cpus CPU(s), --shard $shard" >&2
 TIMEFORMAT="task $id: %R s wall, %U s user, %S s system"
-time "$convpipe" sweep "$@" --shard "$shard" --jobs "$cpus" --csv "$out/parts/part-$id.csv"
+time "$convpipe" sweep "$@" --shard "$shard" --jobs "$cpus" --csv "$out/parts/part-$id.csv" --resume
 rc=$?
 echo "$rc" >"$rc_file.tmp" && mv "$rc_file.tmp" "$rc_file"
 exit "$rc"
