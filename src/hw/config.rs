@@ -71,10 +71,19 @@ pub struct TimingTop {
     /// `"stall"` (the default: a blocked output holds the whole unit) or `"elastic"`.
     #[serde(default)]
     pub discipline: Discipline,
+    /// Delay of one generic gate on a unit's longest path, ps: with the logic depth from
+    /// synthesis or the cost model it gives the highest clock each unit's pipelining
+    /// allows (`cost::Clock`). Omitted: 20 ps.
+    #[serde(default = "default_gate_delay_ps")]
+    pub gate_delay_ps: f64,
 }
 
 fn default_stack_depth() -> u32 {
     32
+}
+
+fn default_gate_delay_ps() -> f64 {
+    20.0
 }
 
 /// `[limits]`: the hardware's fixed capacities, which fix the test vectors' word layouts
@@ -123,14 +132,22 @@ impl Limits {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct HwConfig {
+    /// `[algorithm]`: the envelope test and renormalisation.
     pub algorithm: AlgorithmConfig,
+    /// `[depth]`: the depth search.
     pub depth: DepthConfig,
+    /// `[root_solver]`: the root solver's algorithm.
     pub root_solver: RootOptions,
+    /// `[formats]`: the datapaths' fixed-point formats.
     pub formats: Formats,
+    /// `[function_units]`: tables, iterations and output formats.
     #[serde(default)]
     pub function_units: FunctionUnits,
+    /// `[timing]`: clock, contexts, gate delay.
     pub timing: TimingTop,
+    /// `[units.<unit>]`: latency, interval, lanes.
     pub units: UnitsTiming,
+    /// `[fifos]`: FIFO depths.
     pub fifos: FifoDepths,
     /// Hardware capacities; the defaults when the table is absent.
     #[serde(default, skip_serializing_if = "Limits::is_default")]
@@ -225,6 +242,13 @@ impl HwConfig {
             return err(
                 "timing.clock_mhz",
                 format!("must be a finite number > 0, got {}", self.timing.clock_mhz),
+            );
+        }
+        let g = self.timing.gate_delay_ps;
+        if !(g.is_finite() && g > 0.0 && g <= 1e6) {
+            return err(
+                "timing.gate_delay_ps",
+                format!("must be a finite number in (0, 1e6], got {g}"),
             );
         }
         if !(1..=1024).contains(&self.timing.contexts) {

@@ -16,7 +16,7 @@ use crate::report::compare::PSNR_CAP_DB;
 use std::fmt::Write as _;
 
 /// What the area model counts in (the cost model's unit).
-const AREA_UNIT: &str = "adder-bit equivalents";
+const AREA_UNIT: &str = "NAND2-equivalent gates";
 
 /// The page's sections, in order.
 const SECTIONS: &[fn(&Simulation) -> String] = &[
@@ -723,17 +723,17 @@ fill=\"{}\"><title>{}: {:.0} {AREA_UNIT}</title></rect><text x=\"{:.1}\" y=\"{}\
             100.0 * u.total / c.total.max(1e-300)
         );
     }
-    o += "</svg><table><tr><th>unit</th><th>lanes</th><th>width (bits)</th><th>logic per lane</th>\
-<th>storage per lane</th><th>total</th><th>share</th></tr>";
+    o += "</svg><table><tr><th>unit</th><th>lanes</th><th>width (bits)</th><th>area per lane</th>\
+<th>logic depth (gates)</th><th>total</th><th>share</th></tr>";
     for u in &c.per_unit {
         let _ = write!(
             o,
-            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{:.0}</td><td>{:.0}</td><td>{:.0}</td><td>{:.1} %</td></tr>",
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{:.0}</td><td>{}</td><td>{:.0}</td><td>{:.1} %</td></tr>",
             esc(&u.name),
             u.lanes,
             u.width,
-            u.logic,
-            u.storage,
+            u.area,
+            u.logic_depth.map_or("—".to_string(), |d| format!("{d:.0}")),
             u.total,
             100.0 * u.total / c.total.max(1e-300)
         );

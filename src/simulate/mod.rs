@@ -108,17 +108,27 @@ pub const STAGES: [&str; 3] = [
 
 /// Everything one simulation produced.
 pub struct Simulation {
+    /// The scene's name.
     pub scene_name: String,
+    /// The scene's file.
     pub scene_source: PathBuf,
+    /// The hardware configuration simulated.
     pub config: HwConfig,
+    /// Its file.
     pub config_source: PathBuf,
+    /// The float model's frame.
     pub golden: Frame,
+    /// What the float model counted.
     pub golden_stats: RenderStats,
+    /// The bit-accurate model's render.
     pub hw: HwRender,
+    /// The timing model's report.
     pub timing: TimingReport,
     /// FIFO names and occupancies sampled every `history_stride` cycles.
     pub fifo_names: Vec<String>,
+    /// FIFO occupancies sampled every `history_stride` cycles.
     pub history: Vec<Vec<u32>>,
+    /// Cycles between two samples of `history`.
     pub history_stride: u64,
     /// hw against golden.
     pub error: Comparison,
@@ -126,7 +136,8 @@ pub struct Simulation {
     pub error_budget: Option<ErrorBudget>,
     /// Host time of the error budget's models, ms (0 without it).
     pub budget_ms: f64,
-    /// Area proxy of the units this scene instantiates ([`crate::cost`]).
+    /// Area (gates) and achievable clock of the units this scene instantiates
+    /// ([`crate::cost`]).
     pub cost: crate::cost::CostReport,
     /// Host time of the timing model alone, ms.
     pub timing_ms: f64,
@@ -239,7 +250,7 @@ pub fn simulate(
     }
     let depth_range = scene.camera.far - scene.camera.near;
     let error = compare(&golden, &hwr.frame, depth_range);
-    let cost = crate::cost::estimate(cfg, &hwr.units);
+    let cost = crate::cost::estimate(cfg, &hwr.units, hwr.tree_nodes);
     let b0 = std::time::Instant::now();
     let error_budget = if opts.budget {
         progress.stage("error budget", STAGES.len() + 1, STAGES.len() + 1);
@@ -363,6 +374,8 @@ impl Simulation {
             "fifos": t.fifos,
             "error": self.error,
             "cost": self.cost,
+            "fmax_mhz": self.cost.clock.fmax_mhz,
+            "clock_warning": self.clock_warning(),
             "instantiated_units": self.hw.units,
             "datapaths": self.hw.datapaths.datapaths,
             "golden_stats": self.golden_stats,
@@ -371,15 +384,7 @@ impl Simulation {
             "timing_ms": self.timing_ms,
             "timing_cpu_ms": self.timing_cpu_ms,
             "config": self.config,
-            "provenance": {
-                "scene_file": self.scene_source.display().to_string(),
-                "scene_sha256": self.provenance.scene_sha256,
-                "imports": self.provenance.imports,
-                "config_file": self.config_source.display().to_string(),
-                "config_sha256": self.provenance.config_sha256,
-                "command_line": self.provenance.command_line,
-                "convpipe_version": env!("CARGO_PKG_VERSION"),
-            },
+            "provenance": self.provenance_json(),
         });
         if let (Some(b), Some(obj)) = (&self.error_budget, v.as_object_mut()) {
             obj.insert(
@@ -388,6 +393,34 @@ impl Simulation {
             );
         }
         v
+    }
+
+    /// When `timing.clock_mhz` is above the clock the units' logic depths allow: what to
+    /// say about it.
+    pub fn clock_warning(&self) -> Option<String> {
+        let c = &self.cost.clock;
+        let f = c.fmax_mhz?;
+        (self.timing.clock_mhz > f).then(|| {
+            format!(
+                "timing.clock_mhz {} exceeds the achievable clock {f:.0} MHz of {} \
+                 (more pipeline registers, a shorter gate delay or a lower clock)",
+                self.timing.clock_mhz,
+                c.limit.as_deref().unwrap_or("a unit")
+            )
+        })
+    }
+
+    /// `report.json`'s `provenance`: what made the report.
+    fn provenance_json(&self) -> serde_json::Value {
+        serde_json::json!({
+            "scene_file": self.scene_source.display().to_string(),
+            "scene_sha256": self.provenance.scene_sha256,
+            "imports": self.provenance.imports,
+            "config_file": self.config_source.display().to_string(),
+            "config_sha256": self.provenance.config_sha256,
+            "command_line": self.provenance.command_line,
+            "convpipe_version": env!("CARGO_PKG_VERSION"),
+        })
     }
 
     /// `stats.txt`: one `name value # description` line per figure, as gem5 writes.
@@ -470,9 +503,13 @@ impl Simulation {
             }
         }
         s += &format!(
-            "cost: {:.0} adder-bit equivalents (hw_model/cost.toml)\n",
+            "area: {:.0} gates (NAND2 equivalents; hw_model/cost.toml, calibrated against Yosys)\n",
             self.cost.total
         );
+        s += &format!("achievable clock: {}\n", self.cost.clock.summary());
+        if let Some(w) = self.clock_warning() {
+            s += &format!("warning: {w}\n");
+        }
         let ovf = self.hw.datapaths.overflows();
         s += &format!("overflows: {ovf}\n");
         // Where the host time went: the functional models dominate; the timing model's own

@@ -50,6 +50,16 @@ impl Memory {
         }
     }
 
+    /// The image as `$readmemh` text, one row per line (what [`Memory::write`] writes).
+    pub fn hex(&self) -> String {
+        let mut out = String::new();
+        for r in &self.rows {
+            self.layout.hex(r, &mut out);
+            out.push('\n');
+        }
+        out
+    }
+
     /// Writes it as `dir/<target>.<name>.mem.hex`; its manifest entry.
     pub fn write(&self, dir: &Path, target: &str) -> Result<MemoryInfo, Error> {
         let file = format!("{target}.{}.mem.hex", self.name);
