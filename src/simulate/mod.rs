@@ -313,29 +313,34 @@ fn fifo_depths_for_1pct(
     has_pmu: bool,
     cycles: u64,
 ) -> Vec<(crate::pipeline::LinkId, u32)> {
+    use rayon::prelude::*;
     let limit = cycles + cycles / 100;
-    let mut out = Vec::new();
-    for l in crate::pipeline::LinkId::ALL {
-        if !has_pmu && l == crate::pipeline::LinkId::PmuToEt {
-            continue;
-        }
-        let (mut lo, mut hi) = (1u32, cfg.fifos.get(l).max(1));
-        while lo < hi {
-            let mid = lo + (hi - lo) / 2;
-            let mut c = *cfg;
-            *c.fifos.get_mut(l) = mid;
-            let ok = Machine::new(work, &c, has_pmu)
-                .run()
-                .is_ok_and(|(r, _)| r.cycles <= limit);
-            if ok {
-                hi = mid;
-            } else {
-                lo = mid + 1;
+    // Each link's search is independent of the others': they run side by side, and each
+    // gives the same depth whichever core ran it.
+    let links: Vec<crate::pipeline::LinkId> = crate::pipeline::LinkId::ALL
+        .into_iter()
+        .filter(|&l| has_pmu || l != crate::pipeline::LinkId::PmuToEt)
+        .collect();
+    links
+        .into_par_iter()
+        .map(|l| {
+            let (mut lo, mut hi) = (1u32, cfg.fifos.get(l).max(1));
+            while lo < hi {
+                let mid = lo + (hi - lo) / 2;
+                let mut c = *cfg;
+                *c.fifos.get_mut(l) = mid;
+                let ok = Machine::new(work, &c, has_pmu)
+                    .run()
+                    .is_ok_and(|(r, _)| r.cycles <= limit);
+                if ok {
+                    hi = mid;
+                } else {
+                    lo = mid + 1;
+                }
             }
-        }
-        out.push((l, lo));
-    }
-    out
+            (l, lo)
+        })
+        .collect()
 }
 
 impl Simulation {
