@@ -18,6 +18,8 @@
 //!   [`reference`](mod@reference) is the independent brute-force judge.
 //! - [`report`] compares frames and writes the numbers users read.
 
+#![warn(missing_docs)]
+
 pub mod arith;
 pub mod bench;
 pub mod camera;

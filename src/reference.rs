@@ -110,6 +110,7 @@ pub struct RayTrace {
     pub normal: DVec3,
     /// Every primitive's field at the hit, `(index, f_i)` (empty on a miss).
     pub weights: Vec<(usize, f64)>,
+    /// The work the march along this ray took.
     pub counters: RayCounters,
 }
 

@@ -123,8 +123,9 @@ pub struct DatapathRange {
     pub datapath: String,
     /// Its format in the given configuration.
     pub format: Format,
-    /// Smallest and largest value in the range probe.
+    /// Smallest value the range probe saw.
     pub min: f64,
+    /// Largest value the range probe saw.
     pub max: f64,
     /// Results the probe still clamped (values beyond any 64-bit word: `1/0` and the like).
     pub probe_saturations: u64,
@@ -143,6 +144,8 @@ pub struct DatapathRange {
 /// What [`analyze`] found.
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct RangeReport {
+    /// Per datapath (`coefficient`, `field`, a function unit's own `out` format), its range
+    /// and integer bits (docs/exploration.md, `convpipe ranges`).
     pub datapaths: Vec<DatapathRange>,
     /// Integer bits the final probe ran with, per slot key.
     pub probe_int_bits: Vec<(String, i32)>,
@@ -150,6 +153,7 @@ pub struct RangeReport {
     pub probe_error: Comparison,
     /// The given configuration against golden.
     pub given_error: Comparison,
+    /// Safety margin added to `int_bits` for `proposed_int_bits` (`--margin`, default 1).
     pub margin_bits: i32,
 }
 

@@ -44,6 +44,7 @@ const END_LOSS: f64 = 1.0 / 256.0;
 /// A circular arc's frame.
 #[derive(Clone, Debug)]
 pub struct Arc {
+    /// Centre of the arc's circle, world space.
     pub center: DVec3,
     /// Unit vector from the centre to the first end.
     pub e1: DVec3,

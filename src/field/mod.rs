@@ -20,10 +20,16 @@ use glam::DVec3;
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Kind {
+    /// A point `center`: `F = 1 / (1 + s² |p − c|²)²` (docs/algorithm.md §1.2).
     Point,
+    /// A line segment `a → b`, length measure (docs/algorithm.md §1.2).
     Segment,
+    /// A circular arc of angle `θ ∈ (0, 2π]`, arc-length measure (docs/algorithm.md §1.2).
     Arc,
+    /// A triangle, area measure, split at the altitude onto its longest edge
+    /// (docs/algorithm.md §1.2).
     Triangle,
+    /// An infinite plane: `F = π / (s² (1 + s² δ²))` at distance `δ` (docs/algorithm.md §1.2).
     Plane,
 }
 
@@ -53,15 +59,21 @@ impl Kind {
 /// point, a zero-angle (or zero-radius) arc a point, a collinear triangle its longest edge.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Skeleton {
+    /// A point; also what a degenerate segment, arc or triangle reduces to.
     Point {
+        /// The point, world space.
         center: DVec3,
     },
+    /// A segment of nonzero length; a collinear triangle reduces to its longest edge.
     Segment {
+        /// The first end, world space.
         a: DVec3,
+        /// The second end, world space; `b ≠ a`.
         b: DVec3,
     },
     /// `center + cos φ · start + sin φ · (normal × start)`, `φ ∈ [0, angle]`.
     Arc {
+        /// Centre of the arc's circle, world space.
         center: DVec3,
         /// Unit normal.
         normal: DVec3,
@@ -70,10 +82,14 @@ pub enum Skeleton {
         /// Radians, in `(0, 2π]`.
         angle: f64,
     },
+    /// A triangle whose longest edge and altitude are not negligible.
     Triangle {
+        /// The three vertices, world space, as given.
         vertices: [DVec3; 3],
     },
+    /// An infinite plane.
     Plane {
+        /// Any point on the plane, world space.
         point: DVec3,
         /// Unit normal.
         normal: DVec3,
@@ -107,6 +123,7 @@ pub struct Material {
 /// Why a primitive cannot be made sense of. The scene loader adds the file and field path.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum PrimitiveError {
+    /// One field of the primitive is invalid: which one, and why.
     #[error("{field}: {message}")]
     Invalid {
         /// The offending field, relative to the primitive (`radius`, `normal`, …).

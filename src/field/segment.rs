@@ -18,8 +18,11 @@ const Z_SWITCH: f64 = 8.0;
 /// A segment's frame: start `a`, unit direction `u`, length `l > 0`.
 #[derive(Clone, Debug)]
 pub struct Segment {
+    /// Start `a`, world space; the axial coordinate is `x = (p − a)·u`.
     pub a: DVec3,
+    /// Unit direction `(b − a)/l`.
     pub u: DVec3,
+    /// Length `l = |b − a| > 0`, finite.
     pub l: f64,
     /// `a`, `u` and `l` for the datapaths (see [`Lits`]).
     la: Lits<3>,

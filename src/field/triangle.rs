@@ -66,12 +66,20 @@ const LEN: usize = 6;
 /// towards the opposite vertex, unit normal `n̂ = û × v̂`, and the lengths `a1`, `a2`, `h`.
 #[derive(Clone, Debug)]
 pub struct Triangle {
+    /// Foot `f` of the altitude from `A3` onto the longest edge `A1A2`: the frame's origin
+    /// (docs/algorithm.md §1.2).
     pub foot: DVec3,
+    /// Unit `û` along the longest edge, from `A1` towards `A2`.
     pub u: DVec3,
+    /// Unit `v̂` from the foot towards the opposite vertex `A3`.
     pub v: DVec3,
+    /// Unit normal `û × v̂` of the triangle's plane.
     pub normal: DVec3,
+    /// `|A1 − f| ≥ 0`: `A1` sits at `(−a1, 0)` in plane coordinates.
     pub a1: f64,
+    /// `|A2 − f| ≥ 0`: `A2` sits at `(a2, 0)`; `a1 + a2` is the longest edge's length.
     pub a2: f64,
+    /// The altitude `|A3 − f| > 0`: `A3` sits at `(0, h)`.
     pub h: f64,
     edges: [Edge; 3],
     /// `foot`, `u`, `v`, `normal` and the centroid for the datapaths (see [`Lits`]).

@@ -92,8 +92,9 @@ impl RayWork {
 pub struct WorkTree {
     /// Quadtree levels to the pixel.
     pub levels: u32,
-    /// Image size.
+    /// Image width in pixels.
     pub width: u32,
+    /// Image height in pixels.
     pub height: u32,
     /// Per level `l < levels`, the tiles that intersect the image, in blocks over the
     /// level's grid ([`WorkTree::grid`], [`WorkTree::tile_index`]).

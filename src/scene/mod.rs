@@ -19,16 +19,25 @@ use std::path::{Path, PathBuf};
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Projection {
+    /// Rays from `eye` through each pixel, `fov_y_deg` high (`projection = "perspective"`,
+    /// the default; docs/scene-format.md `[camera]`).
     Perspective,
+    /// Parallel rays along the view direction from a view `2 · half_height` high
+    /// (`projection = "orthographic"`).
     Orthographic,
 }
 
 /// The `[camera]` table, validated.
 #[derive(Clone, Debug, PartialEq)]
 pub struct CameraSpec {
+    /// `camera.projection`: how rays leave the eye.
     pub projection: Projection,
+    /// Where the view looks from, world space.
     pub eye: DVec3,
+    /// The point the view looks at; `target − eye` (never zero) is `forward`.
     pub target: DVec3,
+    /// Which way is up on screen: unit, not parallel to `target − eye`
+    /// (default `[0, 1, 0]`).
     pub up: DVec3,
     /// Vertical field of view, degrees (perspective).
     pub fov_y_deg: f64,
@@ -36,6 +45,7 @@ pub struct CameraSpec {
     pub half_height: f64,
     /// Near and far bound the depth along `forward`; `0 < near < far`.
     pub near: f64,
+    /// Far end of that depth range, scene units along `forward`.
     pub far: f64,
 }
 
@@ -44,6 +54,8 @@ pub struct CameraSpec {
 pub struct ImageSpec {
     /// `>= 1`, any size.
     pub width: u32,
+    /// `>= 1`, any size; `width` and `height` within the limits of docs/scene-format.md
+    /// `[image]` (each `<= 65536`, at most 2^28 pixels).
     pub height: u32,
     /// Linear RGB of pixels whose ray misses.
     pub background: [f64; 3],
@@ -81,10 +93,16 @@ pub struct Scene {
     /// What a blend of a few automatic shells may lose together, as a fraction of `T`
     /// in `(0, 1]` (`shell::overlap`): smaller is more exact blends, wider shells.
     pub blend_loss: f64,
+    /// The view (`[camera]`).
     pub camera: CameraSpec,
+    /// The image size and background (`[image]`).
     pub image: ImageSpec,
+    /// The light (`[light]`, its defaults when the table is absent).
     pub light: Light,
+    /// The `[[primitive]]`s, then each `[[import]]`'s, in file order: shells and reports
+    /// refer to them by this index.
     pub primitives: Vec<Primitive>,
+    /// The `[[shell]]`s, each replacing its primitives' automatic shells.
     pub shells: Vec<ExplicitShell>,
     /// Files whose primitives the scene imported (`[[import]]`), as resolved, in order.
     pub imports: Vec<PathBuf>,

@@ -124,7 +124,10 @@ pub struct TimingReport {
     pub bounds: Bounds,
     /// Contexts busy and stack entries per cycle, spills and refills.
     pub context_stats: LoopStats,
+    /// The memory channel: traffic by source, utilization and framebuffer wait.
     pub memory: MemoryReport,
+    /// Per root-solver function unit, by name (`recip`, `sqrt`, `atan2`): calls,
+    /// latency, interval, lanes and utilization.
     pub function_units: BTreeMap<String, FunctionUnitReport>,
     /// Shaded and background pixels written.
     pub pixels_written: u64,

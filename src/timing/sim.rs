@@ -842,6 +842,7 @@ pub struct Run {
 /// Why a run could not finish.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum SimError {
+    /// Work was left but no part could act any more; the cycle it stopped at.
     #[error("the pipeline can make no further progress (deadlock) at cycle {0}")]
     Deadlock(u64),
 }

@@ -30,14 +30,27 @@ use rayon::prelude::*;
 /// Counters a walk accumulates; summed over blocks (order-free, so deterministic).
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Counters {
+    /// Child tiles the quadtree walk computed (docs/algorithm.md §3.2; the root not counted).
     pub tiles_visited: u64,
+    /// Of those, tiles left with no live shell (culled, not subdivided further).
     pub tiles_culled: u64,
+    /// Envelope tests of the quadtree walk (docs/algorithm.md §3.3); the depth
+    /// search's are in `depth`.
     pub envelope_tests: u64,
+    /// Perturbation bounds of the quadtree walk (shells with perturbations); the depth
+    /// search's are in `depth`.
     pub pmu_runs: u64,
+    /// The binary-depth unit's work, tile and pixel searches together.
     pub depth: DepthWork,
+    /// The root solver's work, all rays together.
     pub root: RootWork,
+    /// Pixels whose ray found a root (the surface `f = T`).
     pub pixels_hit: u64,
+    /// Pixels the walk reached with some shell still live (each gets depth searches and
+    /// a root solve).
     pub pixels_reached: u64,
+    /// Depth intervals handed to the root solver: one per primitive of each shell whose
+    /// depth search found a cell.
     pub spans: u64,
     /// Shells culled for a tile by their screen extent alone.
     pub extent_culls: u64,
@@ -134,7 +147,9 @@ impl<R> Tile<R> {
 /// mask, offset of its node coefficients in coefs)`.
 #[derive(Clone, Copy, Debug)]
 pub struct LiveShells<'a, R> {
+    /// Per live shell: `(shell index, live-perturbation mask, offset into coefs)`.
     pub live: &'a [(u32, u64, u32)],
+    /// The live shells' node coefficients in the tile's frame, back to back.
     pub coefs: &'a [Coefs<R>],
 }
 

@@ -49,6 +49,7 @@ pub struct Span<R> {
     pub prim: u32,
     /// Entry and exit distance, `ta <= tb`.
     pub ta: R,
+    /// Exit distance along the ray's unit direction (see `ta`).
     pub tb: R,
 }
 
@@ -172,7 +173,9 @@ impl RootWork {
 /// A ray in the field datapath's format.
 #[derive(Clone, Copy, Debug)]
 pub struct RayR<R> {
+    /// Where the ray starts: the eye, or the pixel's point on the eye plane (orthographic).
     pub origin: V3<R>,
+    /// Unit direction: `t` along it is distance, as in [`Span`].
     pub dir: V3<R>,
 }
 
@@ -508,10 +511,13 @@ const PEAK_LEVELS: u32 = 10;
 
 /// The solver for one scene: its primitives, threshold and parameters.
 pub struct RootSolver<'a> {
+    /// The scene's primitives, indexed by [`Span::prim`].
     pub prims: &'a [Primitive],
     /// Field bounds of the same primitives (the adaptive check's safe skip).
     pub bounds: &'a [super::field_bound::Bound],
+    /// Iso-level `T`: a root is where the summed field crosses `T` (docs/algorithm.md §3.4).
     pub threshold: f64,
+    /// The `[root_solver]` parameters (sub-intervals, adaptive check, root halvings).
     pub opts: &'a RootOptions,
 }
 

@@ -732,7 +732,7 @@ fn out_parent(dir: &Path) -> Result<(PathBuf, String), Error> {
     Ok((parent, name))
 }
 
-/// Check, before any work, that [`write()`] can put a vector set at `dir`: it is absent,
+/// Check, before any work, that [`run`] can put a vector set at `dir`: it is absent,
 /// empty or an earlier vector set, and its parent accepts a new directory.
 pub fn check_out_dir(dir: &Path) -> Result<(), Error> {
     if dir.is_dir() && !replaceable(dir) {

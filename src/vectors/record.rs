@@ -3,7 +3,7 @@
 //! packed words) in walk order (depth first over the quadtree from the root, children in
 //! the units' order), for the targets wanted, the tiles and pixels of a region. Each part
 //! of the walk keeps its records in a spilling buffer ([`PartBuf`]); the root writes them
-//! into the targets' files as the parts join ([`sink`](super::sink)).
+//! into the targets' files as the parts join ([`sink`](mod@super::sink)).
 //!
 //! The root solver's transactions also give its sub-units' (`docs/test-vectors.md`,
 //! "Sub-units"): every function-unit call of the solve, and, per span, the field evaluator

@@ -51,7 +51,7 @@ pub struct PartBuf {
 }
 
 impl PartBuf {
-    /// Appends a record (a line of [`record`]); spills to `path()` past [`SPILL_BYTES`].
+    /// Appends a record (a line of [`record`]); spills to `path()` past 64 KiB (`SPILL_BYTES`).
     pub fn push(&mut self, line: &str, path: impl FnOnce() -> PathBuf) -> Result<(), Error> {
         self.text.push_str(line);
         if self.text.len() >= SPILL_BYTES {
