@@ -102,11 +102,7 @@ fn progress_to_a_file_is_one_plain_line_per_stage() {
         &log,
     );
     assert!(out.status.success(), "{text}");
-    assert_stage_lines(
-        &text,
-        "vectors",
-        &["recording transactions", "packing vectors"],
-    );
+    assert_stage_lines(&text, "vectors", &["recording and writing vectors"]);
 
     let suite = dir.join("suite");
     std::fs::create_dir_all(&suite).unwrap();
