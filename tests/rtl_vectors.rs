@@ -1167,7 +1167,14 @@ fn the_word_layout_follows_from_the_configuration_alone() {
         ]);
         let err = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(2), "{extra}: {err}");
-        assert_eq!(err.trim().lines().count(), 1, "{err}");
+        // Progress goes to stderr as one plain line per stage when it is not a terminal;
+        // the error itself is one line.
+        let errors: Vec<&str> = err
+            .lines()
+            .filter(|l| !l.starts_with("vectors: "))
+            .collect();
+        assert_eq!(errors.len(), 1, "{err}");
+        assert!(errors[0].starts_with("convpipe: "), "{err}");
         assert!(err.contains(key) && err.contains(needed), "{extra}: {err}");
         assert!(!bad.exists(), "{extra}: a refused set was written");
     }
