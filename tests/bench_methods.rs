@@ -1,4 +1,4 @@
-//! `bench-methods` (issue 9): the JSON names the three methods with every key, each
+//! `bench-methods`: the JSON names the three methods with every key, each
 //! method draws what the reference draws, and subdivision spends fewer field evaluations
 //! than the march where the paper says it should shine (many small points spread evenly).
 

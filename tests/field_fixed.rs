@@ -1,6 +1,6 @@
 //! Stiff primitives (B = 0.05) in the hardware's field format (`s64.32`, saturating): the
 //! field and its derivative along a ray keep their digits at and around the primitive's
-//! own surface (issue 8: a stiff point's `1/q²` and its derivative `-(1/q²)²·…` underflowed
+//! own surface (a stiff point's `1/q²` and its derivative `-(1/q²)²·…` underflowed
 //! the format, a stiff triangle's `s⁴` overflowed it, a stiff arc's far-side form
 //! overflowed beyond its ends).
 

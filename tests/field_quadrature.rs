@@ -16,7 +16,7 @@ use convpipe::field::{Kind, Material, Primitive, Skeleton};
 use glam::DVec3;
 use std::f64::consts::PI;
 
-/// Required relative accuracy (issue 2).
+/// Required relative accuracy.
 const TOL: f64 = 1e-9;
 /// Relative accuracy asked of the quadrature, well below `TOL`.
 const QUAD_REL: f64 = 1e-14;

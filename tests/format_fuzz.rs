@@ -1,4 +1,4 @@
-//! Fuzzing the fixed-point formats (issue 27, item 4): random formats for the three
+//! Fuzzing the fixed-point formats: random formats for the three
 //! datapaths of the hardware configuration (coefficient, perturbation, field) on random
 //! small scenes.
 //!

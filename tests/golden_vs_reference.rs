@@ -1,5 +1,5 @@
 //! The golden model against the independent brute-force reference on every bundled scene
-//! (issue 3): coverage mismatch at most 0.1 % of the pixels and the 99th percentile of the
+//!: coverage mismatch at most 0.1 % of the pixels and the 99th percentile of the
 //! depth error at most 1e-3 of the depth range.
 //!
 //! `uniform.toml` is judged at 0.5 % coverage: its 1000 spheres are 2–3 pixels wide at this

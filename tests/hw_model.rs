@@ -1,4 +1,4 @@
-//! The bit-accurate model (issue 4): against the golden model on the bundled scenes, the
+//! The bit-accurate model: against the golden model on the bundled scenes, the
 //! units each scene instantiates, determinism across thread counts, and the coefficient
 //! transformer exact against eq. (9) in rational arithmetic.
 

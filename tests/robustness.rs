@@ -1,4 +1,4 @@
-//! No input makes convpipe panic (issue 8, item 4).
+//! No input makes convpipe panic.
 //!
 //! - Random scenes (every kind, extreme radii and roundness, huge and tiny coordinates,
 //!   degenerate cameras, NaN and infinities, tiny images) go through the whole library:
@@ -626,7 +626,7 @@ proptest! {
 }
 
 /// A valid configuration whose worst case is 2^24 adaptive splits per piece: the root
-/// solver's refinement must be bounded per ray (issue 8: "bounded, counted"); the per-ray
+/// solver's refinement must be bounded per ray (bounded and counted); the per-ray
 /// budget (`root_solver.ray_refine_budget`, 4096) caps it (unbounded, a 5×4 image ran for
 /// minutes).
 #[test]

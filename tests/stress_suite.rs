@@ -1,4 +1,4 @@
-//! The stress suite (`scenes/stress/`, issue 8): every case the issue lists is there with
+//! The stress suite (`scenes/stress/`): every case is there with
 //! a header saying what it stresses, the suite runs through `convpipe::stability` without
 //! an error or a panic, and the cases whose right answer is known exactly get it.
 
@@ -13,7 +13,7 @@ fn suite_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/stress")
 }
 
-/// The cases of issue 8, item 1, by file.
+/// The stress cases, by file.
 const CASES: &[&str] = &[
     "stiff.toml",
     "soft.toml",
@@ -283,7 +283,7 @@ fn the_command_writes_the_table_and_reports_broken_scenes() {
     assert!(left.is_empty(), "{left:?}");
 }
 
-/// The extremes of the closed forms at their own sizes (issue 27): where the field cannot
+/// The extremes of the closed forms at their own sizes: where the field cannot
 /// reach `T` (thin arcs at `s·r` = 1e6 and 1e8 under `T` = 1e290, their rays 1.5 kernel
 /// widths from the tube along it and past its end) no model hits anything, although
 /// golden evaluates the field there; where it can (a segment of `s·l` = 1e8 seen end-on,

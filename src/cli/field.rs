@@ -28,7 +28,7 @@ struct PrimitiveValue {
     gradient: [f64; 3],
 }
 
-/// The JSON printed on stdout (issue 2's contract).
+/// The JSON printed on stdout (its keys are a contract).
 #[derive(Serialize)]
 struct FieldValue {
     value: f64,

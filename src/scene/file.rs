@@ -1,4 +1,4 @@
-//! The scene file format: serde structs that mirror the TOML schema of issue 2 key for key
+//! The scene file format: serde structs that mirror the TOML schema key for key
 //! (`docs/scene-format.md`). Unknown keys are errors, so a misspelt key never silently falls
 //! back to a default. Everything here is raw: [`super::validate`] turns it into a
 //! [`Scene`] and says which field is wrong.

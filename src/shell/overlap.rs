@@ -1,4 +1,4 @@
-//! Overlap counts for the automatic shells' cut (issue 8, `docs/stability.md`).
+//! Overlap counts for the automatic shells' cut (`docs/stability.md`).
 //!
 //! Each automatic shell holds its primitive's field down to its cut ε_i and drops the
 //! rest. Where `n` shells overlap, up to `Σ ε_i` of the field sum is lost: 1000 coincident
