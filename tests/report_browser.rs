@@ -170,6 +170,7 @@ fn report_page_runs_clean_in_a_browser() {
         "id=\"provenance\"",
         "id=\"images\"",
         "id=\"utilisation\"",
+        "id=\"bounds\"",
         "id=\"fifos\"",
         "id=\"area\"",
         "id=\"error\"",
@@ -199,6 +200,14 @@ fn report_page_runs_clean_in_a_browser() {
     );
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    // The bounds section names the largest bound report.json gives.
+    let largest = json["bounds"]["largest_name"]
+        .as_str()
+        .expect("bounds.largest_name in report.json");
+    assert!(
+        html.contains(&format!("the largest bound is <b>{largest}</b>")),
+        "the page's bounds do not name {largest}"
+    );
     for f in fifos {
         let depth = json["fifos"][f]["depth"].as_u64().unwrap();
         let at = html.find(&format!("data-fifo=\"{f}\"")).unwrap();

@@ -24,6 +24,7 @@ const SECTIONS: &[fn(&Simulation) -> String] = &[
     provenance,
     images,
     utilisation,
+    bounds,
     fifos,
     area,
     error,
@@ -68,6 +69,93 @@ fn units_in_order(s: &Simulation) -> Vec<(UnitId, &crate::timing::report::UnitRe
 
 fn has_pmu(s: &Simulation) -> bool {
     crate::hw::has_pmu(&s.hw.units)
+}
+
+/// The analytic lower bounds beside the simulated frame, the cycle split, what blocked
+/// each unit, and per FIFO the depth that would cost at most 1 % (`report.json`'s
+/// `bounds`, `blocked_by`, `depth_for_1pct`; docs/simulate.md, "Bounds").
+fn bounds(s: &Simulation) -> String {
+    let t = &s.timing;
+    let b = &t.bounds;
+    let pct = |x: u64| 100.0 * x as f64 / t.cycles.max(1) as f64;
+    let mut o = String::from("<section id=\"bounds\"><h2>Bounds beside the simulation</h2>");
+    let _ = write!(
+        o,
+        "<p>The frame took {} cycles; the largest bound is <b>{}</b>, {} cycles ({:.1} % of the frame).</p>",
+        t.cycles,
+        esc(&b.largest_name),
+        b.largest,
+        pct(b.largest)
+    );
+    o += "<table><tr><th>bound</th><th>work (ops · interval / lanes)</th><th>issue</th><th>dependency</th><th>share of the frame</th></tr>";
+    for (name, u) in &b.units {
+        let most = u.issue.max(u.dependency);
+        let _ = write!(
+            o,
+            "<tr><td>{}</td><td>{:.0}</td><td>{}</td><td>{}</td><td>{:.1} %</td></tr>",
+            esc(name),
+            u.work,
+            u.issue,
+            u.dependency,
+            pct(most)
+        );
+    }
+    for (name, c) in &b.function_units {
+        let _ = write!(
+            o,
+            "<tr><td>{}</td><td>{c}</td><td></td><td></td><td>{:.1} %</td></tr>",
+            esc(name),
+            pct(*c)
+        );
+    }
+    for (name, c) in [("context loop", b.context_loop), ("memory", b.memory)] {
+        let _ = write!(
+            o,
+            "<tr><td>{name}</td><td>{c}</td><td></td><td></td><td>{:.1} %</td></tr>",
+            pct(c)
+        );
+    }
+    let e = &b.efficiency;
+    let _ = write!(
+        o,
+        "</table><p>Cycles split: work {:.1} %, lane fragmentation {:.1} %, dependency {:.1} %, memory {:.1} %, pipeline {:.1} %.</p>",
+        100.0 * e.work,
+        100.0 * e.lane_fragmentation,
+        100.0 * e.dependency,
+        100.0 * e.memory,
+        100.0 * e.pipeline
+    );
+    o += "<h3>What blocked each unit (cycles)</h3><table><tr><th>unit</th><th>blocked by</th></tr>";
+    for (name, u) in &t.units {
+        let by: Vec<String> = u
+            .blocked_by
+            .iter()
+            .map(|(k, v)| format!("{} {v}", esc(k)))
+            .collect();
+        let _ = write!(
+            o,
+            "<tr><td>{}</td><td class=\"l\">{}</td></tr>",
+            esc(name),
+            if by.is_empty() {
+                "nothing".to_string()
+            } else {
+                by.join(", ")
+            }
+        );
+    }
+    o += "</table><h3>FIFO depth within 1 % of the frame</h3><table><tr><th>FIFO</th><th>depth (beats)</th><th>depth for 1 %</th><th>cycles at each occupancy 0, 1, 2, …</th></tr>";
+    for (name, f) in &t.fifos {
+        let hist: Vec<String> = f.histogram.iter().map(|c| c.to_string()).collect();
+        let _ = write!(
+            o,
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td class=\"l\">{}</td></tr>",
+            esc(name),
+            f.depth,
+            f.depth_for_1pct.map_or("—".to_string(), |d| d.to_string()),
+            hist.join(", ")
+        );
+    }
+    o + "</table></section>"
 }
 
 /// The error budget against the reference, one row per source (empty without it).
