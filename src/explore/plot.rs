@@ -7,8 +7,10 @@
 //! plot is drawn without any text rather than not at all, and [`Written::without_text`]
 //! says so.
 //!
-//! Errors are on log axes (they span decades); an error of exactly 0 is drawn on a grey
-//! line marked "error 0", a tenth below the smallest non-zero value.
+//! Errors are on log axes (they span decades); an error of exactly 0 is drawn as a
+//! triangle on a grey line marked "error 0", a tenth below the smallest non-zero value.
+//! In SVG every mark carries its point's number and configuration as a hover title, and
+//! where a panel has 12 points or fewer each is labelled `#point`.
 
 use super::table::Table;
 use crate::Error;
@@ -35,6 +37,10 @@ struct Data {
     unmeasured: Vec<bool>,
     /// Per varied key: its name, the x of every row, and value labels for non-numbers.
     keys: Vec<(String, Vec<f64>, Option<Vec<String>>)>,
+    /// Per row: `#point (key = value, …)`, the SVG's hover title of its marks.
+    labels: Vec<String>,
+    /// Per row: `#point`, the label drawn beside a mark where a panel has few.
+    names: Vec<String>,
 }
 
 fn bools(t: &Table, name: &str, source: &Path) -> Result<Vec<bool>, Error> {
@@ -69,7 +75,27 @@ impl Data {
                 }
             }
         }
+        let key_cols: Vec<(String, usize)> = t
+            .keys()
+            .into_iter()
+            .filter_map(|k| t.column(&k).map(|c| (k, c)))
+            .collect();
+        let names: Vec<String> = t.rows.iter().map(|r| format!("#{}", r[0].trim())).collect();
+        let labels = t
+            .rows
+            .iter()
+            .zip(&names)
+            .map(|(r, n)| {
+                let cfg: Vec<String> = key_cols
+                    .iter()
+                    .map(|(k, c)| format!("{k} = {}", r[*c].trim()))
+                    .collect();
+                format!("{n} ({})", cfg.join(", "))
+            })
+            .collect();
         Ok(Data {
+            labels,
+            names,
             depth: t.floats("depth_p99_abs", source)?,
             coverage: t.floats("coverage_mismatch_frac", source)?,
             cycles: t.floats("cycles", source)?,
@@ -147,12 +173,22 @@ struct Panel<'a> {
     /// rows that drew nothing golden drew).
     unmeasured: Option<&'a [bool]>,
     x_names: Option<&'a [String]>,
+    /// Per row: the hover title and the short label of its mark.
+    labels: &'a [String],
+    names: &'a [String],
 }
+
+/// Where fewer points than this share a panel, each mark gets its `#point` beside it.
+const LABEL_BELOW: usize = 13;
+
+/// A mark's place on the SVG canvas and its hover title.
+type Hover = (i32, i32, String);
 
 fn draw_panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     p: &Panel,
     text: bool,
+    hover: &mut Vec<Hover>,
 ) -> Result<(), String> {
     let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
     let skip = |i: usize| p.unmeasured.is_some_and(|u| u[i]);
@@ -220,10 +256,10 @@ fn draw_panel<DB: DrawingBackend>(
                 .map_err(e)?;
         }
     }
-    let pts: Vec<(f64, f64)> = (0..p.x.len())
+    let rows: Vec<usize> = (0..p.x.len())
         .filter(|&i| p.x[i].is_finite() && !skip(i))
-        .map(|i| (p.x[i], y_at(p.y[i])))
         .collect();
+    let pts: Vec<(f64, f64)> = rows.iter().map(|&i| (p.x[i], y_at(p.y[i]))).collect();
     let top = yr.end / 1.6;
     let nothing: Vec<(f64, f64)> = (0..p.x.len())
         .filter(|&i| p.x[i].is_finite() && skip(i))
@@ -246,12 +282,37 @@ fn draw_panel<DB: DrawingBackend>(
             )))
             .map_err(e)?;
     }
+    // A point of error 0 gets its own mark (a triangle on the "error 0" line), others a dot.
+    let zero = |i: usize| p.y[i] == 0.0;
     chart
         .draw_series(
-            pts.iter()
-                .map(|&q| Circle::new(q, 3, BLUE.mix(0.6).filled())),
+            rows.iter()
+                .zip(&pts)
+                .filter(|(i, _)| !zero(**i))
+                .map(|(_, &q)| Circle::new(q, 3, BLUE.mix(0.6).filled())),
         )
         .map_err(e)?;
+    chart
+        .draw_series(
+            rows.iter()
+                .zip(&pts)
+                .filter(|(i, _)| zero(**i))
+                .map(|(_, &q)| TriangleMarker::new(q, 5, GREEN.mix(0.9).filled())),
+        )
+        .map_err(e)?;
+    if text && pts.len() < LABEL_BELOW {
+        chart
+            .draw_series(
+                rows.iter().zip(&pts).map(|(&i, &q)| {
+                    Text::new(p.names[i].clone(), q, ("sans-serif", 11)).into_dyn()
+                }),
+            )
+            .map_err(e)?;
+    }
+    for (&i, q) in rows.iter().zip(&pts) {
+        let (px, py) = chart.backend_coord(q);
+        hover.push((px, py, p.labels[i].clone()));
+    }
     if let Some(on) = p.frontier {
         let mut f: Vec<(f64, f64)> =
             p.x.iter()
@@ -293,6 +354,7 @@ fn draw_all<DB: DrawingBackend>(
     root: DrawingArea<DB, Shift>,
     d: &Data,
     text: bool,
+    hover: &mut Vec<Hover>,
 ) -> Result<(), String> {
     root.fill(&WHITE).map_err(|e| e.to_string())?;
     let rows = 2 + d.keys.len();
@@ -308,6 +370,8 @@ fn draw_all<DB: DrawingBackend>(
             best_per_x: false,
             unmeasured: Some(&d.unmeasured),
             x_names: None,
+            labels: &d.labels,
+            names: &d.names,
         },
         Panel {
             title: "depth error against area (red: Pareto frontier)".into(),
@@ -319,6 +383,8 @@ fn draw_all<DB: DrawingBackend>(
             best_per_x: false,
             unmeasured: Some(&d.unmeasured),
             x_names: None,
+            labels: &d.labels,
+            names: &d.names,
         },
         Panel {
             title: "coverage mismatch against cycles (red: Pareto frontier)".into(),
@@ -330,6 +396,8 @@ fn draw_all<DB: DrawingBackend>(
             best_per_x: false,
             unmeasured: None,
             x_names: None,
+            labels: &d.labels,
+            names: &d.names,
         },
         Panel {
             title: "coverage mismatch against area (red: Pareto frontier)".into(),
@@ -341,6 +409,8 @@ fn draw_all<DB: DrawingBackend>(
             best_per_x: false,
             unmeasured: None,
             x_names: None,
+            labels: &d.labels,
+            names: &d.names,
         },
     ];
     for (k, x, names) in &d.keys {
@@ -358,11 +428,13 @@ fn draw_all<DB: DrawingBackend>(
                 best_per_x: true,
                 unmeasured,
                 x_names: names.as_deref(),
+                labels: &d.labels,
+                names: &d.names,
             });
         }
     }
     for (a, p) in areas.iter().zip(&panels) {
-        draw_panel(a, p, text)?;
+        draw_panel(a, p, text, hover)?;
     }
     root.present().map_err(|e| e.to_string())
 }
@@ -375,9 +447,24 @@ const PANEL: (u32, u32) = (640, 420);
 
 fn render_svg(d: &Data, size: (u32, u32), text: bool) -> Result<Vec<u8>, String> {
     let mut s = String::new();
+    let mut hover = Vec::new();
     {
         let root = SVGBackend::with_string(&mut s, size).into_drawing_area();
-        draw_all(root, d, text)?;
+        draw_all(root, d, text, &mut hover)?;
+    }
+    // Each mark's configuration on hover: an invisible disc over it with a <title>.
+    let mut titles = String::new();
+    for (x, y, label) in hover {
+        titles += &format!(
+            "<circle cx=\"{x}\" cy=\"{y}\" r=\"6\" fill=\"#000\" fill-opacity=\"0\"><title>{}</title></circle>\n",
+            label
+                .replace('&', "&amp;")
+                .replace('<', "&lt;")
+                .replace('>', "&gt;")
+        );
+    }
+    if let Some(end) = s.rfind("</svg>") {
+        s.insert_str(end, &titles);
     }
     Ok(s.into_bytes())
 }
@@ -386,7 +473,7 @@ fn render_png(d: &Data, size: (u32, u32), text: bool) -> Result<Vec<u8>, String>
     let mut buf = vec![255u8; size.0 as usize * size.1 as usize * 3];
     {
         let root = BitMapBackend::with_buffer(&mut buf, size).into_drawing_area();
-        draw_all(root, d, text)?;
+        draw_all(root, d, text, &mut Vec::new())?;
     }
     let img = image::RgbImage::from_raw(size.0, size.1, buf).ok_or("bad image buffer")?;
     let mut out = std::io::Cursor::new(Vec::new());
@@ -493,6 +580,20 @@ mod tests {
                 assert!(text, "the text-free PNG must always render");
             }
         }
+    }
+
+    #[test]
+    fn svg_marks_carry_their_configuration_and_error_zero_its_own_mark() {
+        let d = Data::of(&table(), Path::new("t")).unwrap();
+        let size = (PANEL.0 * 2, PANEL.1 * 4);
+        let s = String::from_utf8(render_svg(&d, size, false).unwrap()).unwrap();
+        // Every mark of every panel has a hover title naming its point and configuration:
+        // 4 rows in 4 cost/cycle panels and 2 panels per key, row 1 on each of them.
+        let title = "<title>#1 (formats.coefficient.frac = 30, algorithm.envelope = tight)</title>";
+        assert_eq!(s.matches(title).count(), 8, "{s}");
+        assert_eq!(s.matches("<title>#").count(), 4 * 8);
+        // Row 1's depth error is 0: its depth marks are triangles, not dots.
+        assert!(s.contains("<polygon"), "no triangle for the error-0 point");
     }
 
     #[test]
