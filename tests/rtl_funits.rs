@@ -9,71 +9,12 @@
 use convpipe::arith::fixed::{Datapath, Format, Overflow, Round};
 use convpipe::arith::funits::{Atan2Unit, FunctionUnits, RecipUnit, SqrtUnit};
 use convpipe::vectors::funits::{self, FunitVectors};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 
-fn repo(p: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join(p)
-}
-
-fn temp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("convpipe-funits-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-/// The simulator the benches run on, or `None` (skipped, with the reason on stderr).
-fn simulator() -> Option<String> {
-    if std::env::var("CONVPIPE_SKIP_RTL").is_ok_and(|v| v == "1") {
-        eprintln!("CONVPIPE_SKIP_RTL=1: RTL benches skipped");
-        return None;
-    }
-    match Command::new("python3")
-        .arg(repo("hw_model/rtl/run_bench.py"))
-        .arg("--simulator")
-        .output()
-    {
-        Ok(o) if o.status.success() => Some(String::from_utf8_lossy(&o.stdout).trim().into()),
-        Ok(o) => {
-            eprintln!(
-                "RTL benches skipped: {}",
-                String::from_utf8_lossy(&o.stderr).trim()
-            );
-            None
-        }
-        Err(e) => {
-            eprintln!("RTL benches skipped: python3: {e}");
-            None
-        }
-    }
-}
-
-fn run_bench(dir: &Path, units: &[&str], env: &[(&str, &str)]) -> (Option<i32>, String) {
-    let mut c = Command::new("python3");
-    c.arg(repo("hw_model/rtl/run_bench.py"))
-        .arg(dir)
-        .args(units);
-    for (k, v) in env {
-        c.env(k, v);
-    }
-    let o = c.output().unwrap();
-    let text =
-        String::from_utf8_lossy(&o.stdout).into_owned() + &String::from_utf8_lossy(&o.stderr);
-    (o.status.code(), text)
-}
-
-/// A seeded stream of 64-bit words (splitmix64).
-fn stream(seed: u64) -> impl FnMut() -> u64 {
-    let mut s = seed;
-    move || {
-        s = s.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = s;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    }
-}
+#[path = "common/bench.rs"]
+mod bench;
+use bench::{run_bench, simulator, stream, temp_dir};
 
 /// Edge-case operands of `f` and `random` more: uniform words, and words of every
 /// magnitude (a random word shifted right by a random amount, either sign).

@@ -12,18 +12,11 @@ use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
+#[path = "common/bench.rs"]
+mod bench;
+use bench::{repo, run_bench, simulator, temp_dir};
+
 const BIN: &str = env!("CARGO_BIN_EXE_convpipe");
-
-fn repo(p: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join(p)
-}
-
-fn temp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("convpipe-vectors-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
 
 /// A scene not in the repository: orthographic, so shells at mid depth sit near NDC
 /// z = 0 where the envelope test does cull tiles (the bundled perspective scenes are
@@ -720,50 +713,6 @@ fn binary_depth_vectors_replay_on_the_hw_model_with_and_without_depth_coherence(
 }
 
 // ---------------------------------------------------------------- the RTL benches
-
-/// The simulator the benches run on (`run_bench.py --simulator`), or `None` when they
-/// are skipped: on purpose (`CONVPIPE_SKIP_RTL=1`) or because cocotb or every simulator
-/// is missing, which is said on stderr.
-fn simulator() -> Option<String> {
-    if std::env::var("CONVPIPE_SKIP_RTL").is_ok_and(|v| v == "1") {
-        eprintln!("CONVPIPE_SKIP_RTL=1: RTL benches skipped");
-        return None;
-    }
-    let o = Command::new("python3")
-        .arg(repo("hw_model/rtl/run_bench.py"))
-        .arg("--simulator")
-        .output();
-    match o {
-        Ok(o) if o.status.success() => Some(String::from_utf8_lossy(&o.stdout).trim().into()),
-        Ok(o) => {
-            eprintln!(
-                "RTL benches skipped: {} (install them as .ci/run does)",
-                String::from_utf8_lossy(&o.stderr).trim()
-            );
-            None
-        }
-        Err(e) => {
-            eprintln!("RTL benches skipped: python3: {e}");
-            None
-        }
-    }
-}
-
-/// `run_bench.py DIR UNITS...` (every unit with RTL when `units` is empty), with `env`
-/// added: its exit status and everything it printed.
-fn run_bench(dir: &Path, units: &[&str], env: &[(&str, &str)]) -> (Option<i32>, String) {
-    let mut c = Command::new("python3");
-    c.arg(repo("hw_model/rtl/run_bench.py"))
-        .arg(dir)
-        .args(units);
-    for (k, v) in env {
-        c.env(k, v);
-    }
-    let o = c.output().unwrap();
-    let text =
-        String::from_utf8_lossy(&o.stdout).into_owned() + &String::from_utf8_lossy(&o.stderr);
-    (o.status.code(), text)
-}
 
 /// The units of a vector set that have reference RTL.
 const RTL_UNITS: [&str; 4] = [
