@@ -24,6 +24,7 @@ pub mod arith;
 pub mod bench;
 pub mod camera;
 pub mod check;
+pub mod correlate;
 pub mod cost;
 pub mod error;
 pub mod explore;

@@ -4,6 +4,7 @@ mod args;
 mod bench_methods;
 mod check;
 mod compare;
+mod correlate;
 mod diff;
 mod field;
 mod merge;
@@ -51,6 +52,9 @@ enum Command {
     Propose(propose::Args),
     /// Join sweep shards into one CSV and recompute the Pareto columns.
     Merge(merge::Args),
+    /// Run the frame's work on the RTL pipeline top under Verilator and compare it with
+    /// the timing model item for item: cycles, busy/stalled/starved, FIFO occupancy.
+    Correlate(correlate::Args),
     /// Synthesize each unit's reference RTL with Yosys: gates, flip-flops, logic depth,
     /// achievable clock, beside the cost model; `--fit` recalibrates the model.
     Synth(synth::Args),
@@ -85,6 +89,7 @@ pub fn main() -> i32 {
         Command::Ranges(a) => ranges::run(a),
         Command::Propose(a) => propose::run(a),
         Command::Merge(a) => merge::run(a),
+        Command::Correlate(a) => correlate::run(a),
         Command::Synth(a) => synth::run(a),
         Command::Vectors(a) => vectors::run(a),
         Command::Stability(a) => stability::run(a),

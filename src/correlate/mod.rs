@@ -1,0 +1,518 @@
+//! `correlate`: the timing model against the pipeline top in RTL (`hw_model/rtl/pipeline/`)
+//! on the same frame's work, item for item (docs/correlate.md).
+//!
+//! The bit-accurate model renders the frame and records its work; the timing model
+//! replays it and keeps its event log; the trace of both ([`crate::timing::trace`]) is
+//! what the RTL pipeline top reads. Built once per RTL and parameter set under
+//! Verilator, the top runs the same work with each unit's slot a shell (the unit's
+//! work per item from the trace, its lanes, interval, latency and items in flight) or
+//! the unit's reference RTL, and writes its own event log and counters. Both logs are
+//! compared item for item: a cycle model that agrees with RTL on every item's issue
+//! and retire cycle is one a chip team can believe.
+
+pub mod events;
+pub mod verilator;
+
+use crate::Error;
+use crate::hw::{self, HwConfig};
+use crate::pipeline::UnitId;
+use crate::progress::Progress;
+use crate::scene::Scene;
+use crate::timing::Machine;
+use events::Event;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use verilator::{Build, Verilator};
+
+/// What to run besides the defaults.
+#[derive(Clone, Debug, Default)]
+pub struct CorrelateOptions<'a> {
+    /// Units whose slot holds their reference RTL rather than a shell.
+    pub rtl_units: Vec<UnitId>,
+    /// Extra `-GNAME=VALUE` parameters of the top, after the configuration's (a changed
+    /// latency in the RTL, to see the comparison catch it).
+    pub overrides: Vec<String>,
+    /// Keep the trace and the RTL's outputs here (default: a temporary directory).
+    pub keep: Option<PathBuf>,
+    /// Where builds are cached (default [`verilator::default_build_root`]).
+    pub build_root: Option<PathBuf>,
+    /// Told each stage as it starts.
+    pub progress: Progress<'a>,
+}
+
+/// The stages of [`correlate`], as its progress names them.
+pub const STAGES: [&str; 4] = [
+    "bit-accurate model",
+    "timing model",
+    "Verilator build",
+    "RTL pipeline",
+];
+
+/// One unit's cycles as each simulator counted them.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct Cycles {
+    /// Cycles issuing work.
+    pub busy: u64,
+    /// Cycles held by a full output.
+    pub stalled: u64,
+    /// Cycles without input.
+    pub starved: u64,
+}
+
+/// A unit in both simulators.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct UnitCompare {
+    /// The timing model's counts.
+    pub model: Cycles,
+    /// The RTL's counts.
+    pub rtl: Cycles,
+    /// Whether the unit ran as its reference RTL (else a shell).
+    pub real: bool,
+}
+
+/// A FIFO's occupancy in both simulators.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct FifoCompare {
+    /// The timing model's maximum occupancy, beats.
+    pub model_max: u64,
+    /// The RTL's.
+    pub rtl_max: u64,
+    /// The timing model's mean occupancy over the frame.
+    pub model_mean: f64,
+    /// The RTL's.
+    pub rtl_mean: f64,
+}
+
+/// What [`correlate`] found (its JSON is `--json`'s file).
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Correlation {
+    /// The scene file.
+    pub scene: String,
+    /// The configuration file.
+    pub config: String,
+    /// Image size.
+    pub width: u32,
+    /// Image size.
+    pub height: u32,
+    /// The timing model's cycles for the frame.
+    pub model_cycles: u64,
+    /// The RTL pipeline's.
+    pub rtl_cycles: u64,
+    /// `(rtl - model) / model`.
+    pub delta_frac: f64,
+    /// Every unit's issue and retire cycle of every item the same in both.
+    pub items_equal: bool,
+    /// The issue and retire events compared.
+    pub items: events::Agreement,
+    /// Every event kind the RTL logs, compared the same way (FIFO pushes and pops,
+    /// stack events, framebuffer writes), by kind name.
+    pub event_kinds: BTreeMap<String, events::Agreement>,
+    /// Per unit, both simulators' busy, stalled and starved cycles.
+    pub units: BTreeMap<String, UnitCompare>,
+    /// Per FIFO, both simulators' maximum and mean occupancy.
+    pub fifos: BTreeMap<String, FifoCompare>,
+    /// The unit busiest in the timing model's run (most busy cycles).
+    pub model_busiest: String,
+    /// The unit busiest in the RTL's.
+    pub rtl_busiest: String,
+    /// Units that ran as their reference RTL.
+    pub rtl_units: Vec<String>,
+    /// Extra parameters given to the top.
+    pub overrides: Vec<String>,
+    /// The timing model's simulated cycles per CPU second.
+    pub model_cycles_per_s: f64,
+    /// The bit-accurate and timing models together: frame cycles per CPU second of both.
+    pub model_and_hw_cycles_per_s: f64,
+    /// Verilator's simulated cycles per CPU second of its simulation loop.
+    pub rtl_cycles_per_s: f64,
+    /// `model_cycles_per_s / rtl_cycles_per_s`.
+    pub speed_ratio: f64,
+    /// `model_and_hw_cycles_per_s / rtl_cycles_per_s`.
+    pub speed_ratio_with_hw: f64,
+    /// Verilator's version line.
+    pub verilator: String,
+    /// Seconds the Verilator build took (0 when cached).
+    pub build_seconds: f64,
+    /// Whether the build came from the cache.
+    pub build_cached: bool,
+}
+
+impl Correlation {
+    /// Whether the two agree item for item (and so the command succeeds).
+    pub fn agrees(&self) -> bool {
+        self.items_equal && self.model_cycles == self.rtl_cycles
+    }
+}
+
+/// CPU time of the whole process so far (every thread).
+fn process_cpu() -> f64 {
+    #[cfg(unix)]
+    {
+        let mut ts = libc::timespec {
+            tv_sec: 0,
+            tv_nsec: 0,
+        };
+        // SAFETY: `ts` is a valid timespec that the call only writes.
+        if unsafe { libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut ts) } == 0 {
+            return ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9;
+        }
+    }
+    0.0
+}
+
+/// The abbreviation the top's parameters use for a unit's slot (`CT_RTL`, …).
+pub fn slot_name(u: UnitId) -> &'static str {
+    match u {
+        UnitId::CoefficientTransformer => "CT",
+        UnitId::PerturbationMax => "PMU",
+        UnitId::EnvelopeTester => "ET",
+        UnitId::BinaryDepth => "BDU",
+        UnitId::RootSolver => "RS",
+    }
+}
+
+/// What the RTL's summary says, read from `rtl_summary.json`.
+struct RtlSummary {
+    cycles: u64,
+    units: BTreeMap<String, Cycles>,
+    fifos: BTreeMap<String, (u64, f64)>,
+    sim_seconds: f64,
+}
+
+fn read_summary(path: &Path) -> Result<RtlSummary, Error> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
+    let v: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| Error::input(path, "", e.to_string()))?;
+    let bad = |f: &str| Error::input(path, f, "missing or not a number");
+    let num = |v: &serde_json::Value, f: &str| v.get(f).and_then(|x| x.as_u64()).ok_or(bad(f));
+    let mut units = BTreeMap::new();
+    if let Some(m) = v.get("units").and_then(|u| u.as_object()) {
+        for (name, u) in m {
+            let f = |k: &str| num(u, k).map_err(|_| bad(&format!("units.{name}.{k}")));
+            units.insert(
+                name.clone(),
+                Cycles {
+                    busy: f("busy")?,
+                    stalled: f("stalled")?,
+                    starved: f("starved")?,
+                },
+            );
+        }
+    }
+    let mut fifos = BTreeMap::new();
+    if let Some(m) = v.get("fifos").and_then(|u| u.as_object()) {
+        for (name, f) in m {
+            let max = num(f, "max").map_err(|_| bad(&format!("fifos.{name}.max")))?;
+            let mean = f.get("mean").and_then(|x| x.as_f64()).unwrap_or(0.0);
+            fifos.insert(name.clone(), (max, mean));
+        }
+    }
+    Ok(RtlSummary {
+        cycles: num(&v, "cycles")?,
+        units,
+        fifos,
+        sim_seconds: v.get("sim_seconds").and_then(|x| x.as_f64()).unwrap_or(0.0),
+    })
+}
+
+/// Runs the frame on the bit-accurate and timing models, then on the RTL pipeline
+/// top, and compares them. Fails (before any work) when Verilator or the top's
+/// sources are missing, and when the RTL cannot finish the frame.
+pub fn correlate(
+    scene: &Scene,
+    cfg: &HwConfig,
+    cfg_source: &Path,
+    opts: &CorrelateOptions,
+) -> Result<Correlation, Error> {
+    let v = Verilator::find()?;
+    let rtl = verilator::rtl_dir();
+    if !rtl.join("pipeline/files.f").exists() {
+        return Err(Error::input(
+            &rtl.join("pipeline/files.f"),
+            "",
+            "the pipeline top's source list is missing: set CONVPIPE_RTL_DIR to a \
+             checkout's hw_model/rtl",
+        ));
+    }
+    let top = std::fs::read_to_string(rtl.join("pipeline/pipeline_top.v")).unwrap_or_default();
+    for &u in &opts.rtl_units {
+        let p = format!("{}_RTL", slot_name(u));
+        if !top.contains(&p) {
+            return Err(Error::input(
+                Path::new("<command line>"),
+                "--rtl-units",
+                format!(
+                    "the pipeline top has no slot parameter {p}: {} runs only as a shell",
+                    u.name()
+                ),
+            ));
+        }
+    }
+    let stage = |k: usize| opts.progress.stage(STAGES[k], k + 1, STAGES.len());
+    stage(0);
+    let cpu0 = process_cpu();
+    let shells = scene.shells();
+    let setup = crate::traversal::Setup::new(scene, &shells)?;
+    let hwr = hw::render_prepared(
+        scene,
+        (&shells, &setup),
+        cfg,
+        cfg_source,
+        true,
+        Progress::NONE,
+    )?;
+    let hw_cpu = process_cpu() - cpu0;
+    stage(1);
+    let work = hwr.work.as_ref().expect("recorded");
+    let has_pmu = hw::has_pmu(&hwr.units);
+    let tcfg = cfg.timing();
+    let mut machine = Machine::new(work, &tcfg, has_pmu);
+    machine.record_trace();
+    let t0 = crate::timing::thread_cpu();
+    let (run, _) = machine
+        .run()
+        .map_err(|e| Error::input(cfg_source, "", e.to_string()))?;
+    let t1 = crate::timing::thread_cpu();
+    let timing_cpu = match (t0, t1) {
+        (Some(a), Some(b)) => (b - a).as_secs_f64(),
+        _ => 0.0,
+    };
+    let tmp;
+    let dir = match &opts.keep {
+        Some(d) => d.clone(),
+        None => {
+            tmp = TempDir::new()?;
+            tmp.0.clone()
+        }
+    };
+    let trace = dir.join("trace");
+    let header = serde_json::json!({
+        "scene": scene.source.display().to_string(),
+        "config": cfg_source.display().to_string(),
+    });
+    crate::timing::trace::write(&trace, work, &run, header)?;
+    stage(2);
+    let params_path = trace.join("params.f");
+    let mut params =
+        std::fs::read_to_string(&params_path).map_err(|e| Error::io(&params_path, e))?;
+    for &u in &opts.rtl_units {
+        params.push_str(&format!("-G{}_RTL=1\n", slot_name(u)));
+    }
+    let build = Build {
+        rtl,
+        params,
+        overrides: opts.overrides.iter().map(|o| format!("-G{o}")).collect(),
+    };
+    let root = opts
+        .build_root
+        .clone()
+        .unwrap_or_else(verilator::default_build_root);
+    let built = build.build(&v, &root)?;
+    stage(3);
+    let out = dir.join("rtl");
+    verilator::run(&built, &trace, &out)?;
+    let ev_path = out.join("rtl_events.hex");
+    let rtl_text = std::fs::read_to_string(&ev_path).map_err(|e| Error::io(&ev_path, e))?;
+    let rtl_events = events::parse(&rtl_text, &ev_path)?;
+    let summary = read_summary(&out.join("rtl_summary.json"))?;
+    let model_events: Vec<Event> = run.events.iter().map(Event::from).collect();
+    let levels = work.levels;
+    let items = events::agree(&model_events, &rtl_events, &[1, 2], levels, has_pmu);
+    let mut event_kinds = BTreeMap::new();
+    for (k, name) in events::KINDS {
+        let k = k as u8;
+        if rtl_events.iter().any(|e| e.kind == k) {
+            event_kinds.insert(
+                name.to_string(),
+                events::agree(&model_events, &rtl_events, &[k], levels, has_pmu),
+            );
+        }
+    }
+    let mut units = BTreeMap::new();
+    for (id, _, c) in &run.units {
+        let name = id.name().to_string();
+        units.insert(
+            name.clone(),
+            UnitCompare {
+                model: Cycles {
+                    busy: c.busy,
+                    stalled: c.stalled,
+                    starved: c.starved,
+                },
+                rtl: summary.units.get(&name).copied().unwrap_or_default(),
+                real: opts.rtl_units.contains(id),
+            },
+        );
+    }
+    let mut fifos = BTreeMap::new();
+    for (name, s) in &run.fifos {
+        let (rmax, rmean) = summary.fifos.get(*name).copied().unwrap_or_default();
+        fifos.insert(
+            name.to_string(),
+            FifoCompare {
+                model_max: u64::from(s.max_occupancy),
+                rtl_max: rmax,
+                model_mean: s.occupancy_sum as f64 / run.cycles.max(1) as f64,
+                rtl_mean: rmean,
+            },
+        );
+    }
+    let busiest = |f: &dyn Fn(&UnitCompare) -> u64| {
+        units
+            .iter()
+            .max_by_key(|(_, u)| f(u))
+            .map(|(n, _)| n.clone())
+            .unwrap_or_default()
+    };
+    let rate = |secs: f64| {
+        if secs > 0.0 {
+            run.cycles as f64 / secs
+        } else {
+            0.0
+        }
+    };
+    let (model_rate, both_rate) = (rate(timing_cpu), rate(timing_cpu + hw_cpu));
+    let rtl_rate = if summary.sim_seconds > 0.0 {
+        summary.cycles as f64 / summary.sim_seconds
+    } else {
+        0.0
+    };
+    let ratio = |a: f64| if rtl_rate > 0.0 { a / rtl_rate } else { 0.0 };
+    Ok(Correlation {
+        scene: scene.source.display().to_string(),
+        config: cfg_source.display().to_string(),
+        width: scene.image.width,
+        height: scene.image.height,
+        model_cycles: run.cycles,
+        rtl_cycles: summary.cycles,
+        delta_frac: (summary.cycles as f64 - run.cycles as f64) / run.cycles.max(1) as f64,
+        items_equal: items.equal,
+        items,
+        event_kinds,
+        model_busiest: busiest(&|u| u.model.busy),
+        rtl_busiest: busiest(&|u| u.rtl.busy),
+        units,
+        fifos,
+        rtl_units: opts
+            .rtl_units
+            .iter()
+            .map(|u| u.name().to_string())
+            .collect(),
+        overrides: opts.overrides.clone(),
+        model_cycles_per_s: model_rate,
+        model_and_hw_cycles_per_s: both_rate,
+        rtl_cycles_per_s: rtl_rate,
+        speed_ratio: ratio(model_rate),
+        speed_ratio_with_hw: ratio(both_rate),
+        verilator: v.version.clone(),
+        build_seconds: built.build_seconds,
+        build_cached: built.cached,
+    })
+}
+
+/// A scratch directory removed when dropped.
+struct TempDir(PathBuf);
+
+impl TempDir {
+    fn new() -> Result<TempDir, Error> {
+        let d = std::env::temp_dir().join(format!("convpipe-correlate-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).map_err(|e| Error::io(&d, e))?;
+        Ok(TempDir(d))
+    }
+}
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// The correlation as a table for the terminal.
+pub fn summary(c: &Correlation) -> String {
+    use std::fmt::Write as _;
+    let mut s = String::new();
+    let _ = writeln!(s, "{} at {}x{}, {}", c.scene, c.width, c.height, c.config);
+    let _ = writeln!(
+        s,
+        "frame cycles: model {}, RTL {} (delta {:+.3} %)",
+        c.model_cycles,
+        c.rtl_cycles,
+        100.0 * c.delta_frac
+    );
+    let _ = writeln!(
+        s,
+        "items: {} issue/retire events, {} disagree{}",
+        c.items.model_events,
+        c.items.mismatches,
+        c.items
+            .first
+            .as_ref()
+            .map_or(String::new(), |f| format!("; first: {f}"))
+    );
+    for (k, a) in &c.event_kinds {
+        if k != "issue" && k != "retire" {
+            let _ = writeln!(
+                s,
+                "  {k}: {} events, {} disagree",
+                a.model_events, a.mismatches
+            );
+        }
+    }
+    let _ = writeln!(
+        s,
+        "{:<24} {:>5} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10}",
+        "unit", "slot", "busy", "RTL", "stalled", "RTL", "starved", "RTL"
+    );
+    for (name, u) in &c.units {
+        let _ = writeln!(
+            s,
+            "{:<24} {:>5} {:>10} {:>10} {:>10} {:>10} {:>10} {:>10}",
+            name,
+            if u.real { "RTL" } else { "shell" },
+            u.model.busy,
+            u.rtl.busy,
+            u.model.stalled,
+            u.rtl.stalled,
+            u.model.starved,
+            u.rtl.starved
+        );
+    }
+    let _ = writeln!(
+        s,
+        "{:<24} {:>10} {:>10} {:>10} {:>10}",
+        "fifo", "max", "RTL", "mean", "RTL"
+    );
+    for (name, f) in &c.fifos {
+        let _ = writeln!(
+            s,
+            "{:<24} {:>10} {:>10} {:>10.3} {:>10.3}",
+            name, f.model_max, f.rtl_max, f.model_mean, f.rtl_mean
+        );
+    }
+    let _ = writeln!(
+        s,
+        "busiest unit: model {}, RTL {}",
+        c.model_busiest, c.rtl_busiest
+    );
+    let _ = writeln!(
+        s,
+        "speed: timing model {:.3e} cycles/CPU s, with the bit-accurate model {:.3e}, \
+         Verilator {:.3e} ({:.0}x, {:.1}x)",
+        c.model_cycles_per_s,
+        c.model_and_hw_cycles_per_s,
+        c.rtl_cycles_per_s,
+        c.speed_ratio,
+        c.speed_ratio_with_hw
+    );
+    let _ = writeln!(
+        s,
+        "{}",
+        if c.agrees() {
+            "agree: every item at the same cycles"
+        } else {
+            "DISAGREE"
+        }
+    );
+    s
+}
