@@ -4,27 +4,36 @@
 use super::args::load_config;
 use convpipe::Error;
 use convpipe::correlate::{self, CorrelateOptions};
+use convpipe::explore::vary::{base_table, check_keys};
+use convpipe::explore::{Grid, Vary};
 use convpipe::pipeline::UnitId;
 use std::path::{Path, PathBuf};
 
 /// Arguments of `convpipe correlate`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// The scene file.
-    pub scene: PathBuf,
-    /// Hardware configuration (formats, algorithm parameters, timing).
+    /// The scene files: each is correlated under every configuration.
+    #[arg(required = true)]
+    pub scenes: Vec<PathBuf>,
+    /// Hardware configurations (formats, algorithm parameters, timing); repeatable.
     #[arg(long = "hw", default_value = "hw_model/default.toml")]
-    pub hw: PathBuf,
+    pub hw: Vec<PathBuf>,
+    /// `KEY=LO..HI[:STEP]` or `KEY=a,b,c`, as for `sweep`: every point of the cross
+    /// product is correlated (`timing.contexts=1,8,32`).
+    #[arg(long, value_name = "KEY=VALUES")]
+    pub vary: Vec<String>,
     #[command(flatten)]
     pub size: super::args::SizeArgs,
     /// Units whose slot holds their reference RTL: a comma-separated list of unit names,
     /// `all` or `none` (default: none, every slot a shell).
     #[arg(long = "rtl-units", value_name = "LIST", default_value = "none")]
     pub rtl_units: String,
-    /// Write the comparison as JSON.
+    /// Write the comparison as JSON (an object for one run, `{"runs": [...]}` for
+    /// several).
     #[arg(long)]
     pub json: Option<PathBuf>,
-    /// Keep the trace and the RTL's outputs in this directory.
+    /// Keep the trace and the RTL's outputs in this directory (one subdirectory per run
+    /// when there are several).
     #[arg(long, value_name = "DIR")]
     pub keep: Option<PathBuf>,
     /// Override a parameter of the RTL top, `NAME=VALUE` (repeatable): a unit's latency
@@ -83,22 +92,86 @@ pub fn run(args: Args) -> Result<i32, Error> {
     if let Some(p) = &args.json {
         convpipe::io::check_output_file(p, "--json")?;
     }
-    let scene = args.size.load(&args.scene)?;
-    let loaded = load_config(&args.hw)?;
-    let display = super::progress::Display::new(&args.progress, "correlate");
-    let opts = CorrelateOptions {
-        rtl_units,
-        overrides: args.rtl_param.clone(),
-        keep: args.keep.clone(),
-        build_root: None,
-        progress: display.progress(),
-    };
-    let c = correlate::correlate(&scene, &loaded.config, &loaded.source, &opts)?;
-    display.finish();
-    print!("{}", correlate::summary(&c));
+    let varies = args
+        .vary
+        .iter()
+        .map(|v| Vary::parse(v))
+        .collect::<Result<Vec<_>, _>>()?;
+    let grid = Grid { varies };
+    // Everything read and checked before the first frame runs.
+    let mut scenes = Vec::new();
+    for s in &args.scenes {
+        scenes.push(args.size.load(s)?);
+    }
+    let mut configs = Vec::new();
+    for hw in &args.hw {
+        let loaded = load_config(hw)?;
+        let base = base_table(&loaded.config);
+        check_keys(&base, &grid.varies, &loaded.source)?;
+        for i in 0..grid.len() {
+            let cfg = if grid.varies.is_empty() {
+                loaded.config.clone()
+            } else {
+                grid.config(&base, i, &loaded.source)?
+            };
+            let label = grid.label(i);
+            let source = if label.is_empty() {
+                loaded.source.clone()
+            } else {
+                PathBuf::from(format!("{} [{label}]", loaded.source.display()))
+            };
+            configs.push((cfg, source));
+        }
+    }
+    let runs = scenes.len() * configs.len();
+    let mut results = Vec::new();
+    for scene in &scenes {
+        for (cfg, source) in &configs {
+            let keep = args.keep.as_ref().map(|d| {
+                if runs == 1 {
+                    d.clone()
+                } else {
+                    d.join(format!("run{}", results.len() + 1))
+                }
+            });
+            let display = super::progress::Display::new(&args.progress, "correlate");
+            let opts = CorrelateOptions {
+                rtl_units: rtl_units.clone(),
+                overrides: args.rtl_param.clone(),
+                keep,
+                build_root: None,
+                progress: display.progress(),
+            };
+            let c = correlate::correlate(scene, cfg, source, &opts)?;
+            display.finish();
+            if runs == 1 {
+                print!("{}", correlate::summary(&c));
+            } else {
+                if results.is_empty() {
+                    println!("{}", correlate::row_header());
+                }
+                println!("{}", correlate::row(&c));
+            }
+            results.push(c);
+        }
+    }
     if let Some(p) = &args.json {
-        let text = serde_json::to_string_pretty(&c).expect("serializable");
+        let v = if results.len() == 1 {
+            serde_json::to_value(&results[0])
+        } else {
+            serde_json::to_value(serde_json::json!({ "runs": results }))
+        }
+        .expect("serializable");
+        let text = serde_json::to_string_pretty(&v).expect("serializable");
         convpipe::io::write_bytes(p, format!("{text}\n").as_bytes())?;
     }
-    Ok(if c.agrees() { 0 } else { 1 })
+    let bad = results.iter().filter(|c| !c.agrees()).count();
+    if runs > 1 {
+        println!(
+            "{} of {runs} runs agree item for item{}",
+            runs - bad,
+            if bad > 0 { "; DISAGREE" } else { "" }
+        );
+    }
+    Ok(if bad == 0 { 0 } else { 1 })
 }

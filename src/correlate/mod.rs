@@ -516,3 +516,41 @@ pub fn summary(c: &Correlation) -> String {
     );
     s
 }
+
+/// The columns of [`row`].
+pub fn row_header() -> String {
+    format!(
+        "{:<28} {:<40} {:>10} {:>10} {:>9} {:>6} {:>16} {:>16} {:>7}",
+        "scene",
+        "config",
+        "model",
+        "RTL",
+        "delta %",
+        "items",
+        "busiest model",
+        "busiest RTL",
+        "speed"
+    )
+}
+
+/// One line of a table of runs: scene, configuration, cycles, Δ, whether every item
+/// agrees, the busiest unit on each side, the timing model's speed against Verilator's.
+pub fn row(c: &Correlation) -> String {
+    let short = |n: &str| {
+        n.split('_')
+            .map(|w| w.chars().next().unwrap_or(' ').to_ascii_uppercase())
+            .collect::<String>()
+    };
+    format!(
+        "{:<28} {:<40} {:>10} {:>10} {:>+9.3} {:>6} {:>16} {:>16} {:>6.0}x",
+        c.scene,
+        c.config,
+        c.model_cycles,
+        c.rtl_cycles,
+        100.0 * c.delta_frac,
+        if c.items_equal { "equal" } else { "DIFF" },
+        short(&c.model_busiest),
+        short(&c.rtl_busiest),
+        c.speed_ratio
+    )
+}
