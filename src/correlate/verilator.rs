@@ -251,6 +251,7 @@ impl Build {
                 "--exe",
                 "--build",
                 "-O3",
+                "-Wno-fatal",
                 "--top-module",
                 "pipeline_top",
             ])
