@@ -1,7 +1,8 @@
 //! What the timing model charges, seen from outside: latency costs what it would in RTL
 //! when few items are in flight, more latency never makes a frame faster, the frame is at
 //! least every analytic bound and close to the largest where one limit dominates, a
-//! narrow memory moves the bottleneck to memory, and the event log is complete.
+//! narrow memory moves the bottleneck to memory, the event log is complete, and a run at
+//! the depth it needed is the same run.
 
 use convpipe::pipeline::WorkTree;
 use convpipe::scene::Scene;
@@ -170,4 +171,50 @@ fn the_event_log_is_complete_and_agrees_with_the_report() {
     // Every event lies inside the frame, in cycle order.
     assert!(run.events.windows(2).all(|w| w[0].cycle <= w[1].cycle));
     assert!(run.events.iter().all(|e| e.cycle <= run.cycles));
+}
+
+#[test]
+fn a_depth_from_the_one_needed_up_gives_the_same_run_and_a_budget_stops_a_run() {
+    // fig5 has the perturbation max unit, so every link exists; shallow and deep FIFOs.
+    let (tree, pmu) = hw_work("fig5.toml", 32);
+    for depth in [2, 8] {
+        let mut cfg = base();
+        for l in convpipe::pipeline::LinkId::ALL {
+            *cfg.fifos.get_mut(l) = depth;
+        }
+        let (run, _) = Machine::new(&tree, &cfg, pmu).run().unwrap();
+        for l in convpipe::pipeline::LinkId::ALL {
+            let need = run.depth_needed[l.index()];
+            assert!((1..=depth).contains(&need), "{l:?}: {need} of {depth}");
+            let mut c = cfg;
+            *c.fifos.get_mut(l) = need;
+            let (same, _) = Machine::new(&tree, &c, pmu).run().unwrap();
+            // Only the statistics that name the depth can differ.
+            assert_eq!(same.cycles, run.cycles, "{l:?} at {need}");
+            assert_eq!(same.units, run.units, "{l:?} at {need}");
+            assert_eq!(same.memory, run.memory, "{l:?} at {need}");
+            assert_eq!(same.history, run.history, "{l:?} at {need}");
+            if need > 1 {
+                // One beat less refuses a push that entered: a different run.
+                *c.fifos.get_mut(l) = need - 1;
+                let (other, _) = Machine::new(&tree, &c, pmu).run().unwrap();
+                assert_ne!(
+                    (other.units, other.history),
+                    (run.units.clone(), run.history.clone()),
+                    "{l:?} at {}",
+                    need - 1
+                );
+            }
+        }
+        // A budget the frame meets changes nothing; one it misses stops the run.
+        let mut m = Machine::new(&tree, &cfg, pmu);
+        m.give_up_after(run.cycles);
+        assert_eq!(m.run().unwrap().0, run);
+        let mut m = Machine::new(&tree, &cfg, pmu);
+        m.give_up_after(run.cycles - 1);
+        assert_eq!(
+            m.run().unwrap_err(),
+            convpipe::timing::SimError::OverLimit(run.cycles - 1)
+        );
+    }
 }

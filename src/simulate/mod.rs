@@ -224,7 +224,7 @@ pub fn simulate(
     let has_pmu = hw::has_pmu(&hwr.units);
     let mut timing = TimingReport::new(&run, &tcfg, work, has_pmu);
     phase(2);
-    for (l, f) in fifo_depths_for_1pct(work, &tcfg, has_pmu, run.cycles) {
+    for (l, f) in fifo_depths_for_1pct(work, &tcfg, has_pmu, &run) {
         if let Some(r) = timing.fifos.get_mut(l.name_in(has_pmu)) {
             r.depth_for_1pct = Some(f);
         }
@@ -304,17 +304,21 @@ pub fn simulate(
     })
 }
 
-/// Per link, the smallest depth at which `work` takes at most 1 % more than `cycles`
-/// under `cfg` with every other link as configured (a binary search over `1..=depth`,
-/// re-running the timing model, as if a shallower FIFO never made the frame faster).
+/// Per link, the smallest depth at which `work` takes at most 1 % more than `run`'s
+/// cycles under `cfg` with every other link as configured (a binary search over
+/// `1..=depth`, re-running the timing model, as if a shallower FIFO never made the frame
+/// faster). The search asks what it always asked, but answers without a run where the
+/// answer is known: a depth from a run's [`crate::timing::Run::depth_needed`] up to its
+/// own gives that same run (`run`, the configured depths, is the first such), and a run
+/// stops as soon as it is sure to miss the budget ([`Machine::give_up_after`]).
 fn fifo_depths_for_1pct(
     work: &crate::pipeline::WorkTree,
     cfg: &crate::timing::TimingConfig,
     has_pmu: bool,
-    cycles: u64,
+    run: &crate::timing::Run,
 ) -> Vec<(crate::pipeline::LinkId, u32)> {
     use rayon::prelude::*;
-    let limit = cycles + cycles / 100;
+    let limit = run.cycles + run.cycles / 100;
     // Each link's search is independent of the others': they run side by side, and each
     // gives the same depth whichever core ran it.
     let links: Vec<crate::pipeline::LinkId> = crate::pipeline::LinkId::ALL
@@ -324,14 +328,26 @@ fn fifo_depths_for_1pct(
     links
         .into_par_iter()
         .map(|l| {
-            let (mut lo, mut hi) = (1u32, cfg.fifos.get(l).max(1));
+            let depth = cfg.fifos.get(l).max(1);
+            // Depths known to give a run within the budget: `lo..=hi`, each the range of
+            // one run that was.
+            let mut within = vec![(run.depth_needed[l.index()], depth)];
+            let (mut lo, mut hi) = (1u32, depth);
             while lo < hi {
                 let mid = lo + (hi - lo) / 2;
-                let mut c = *cfg;
-                *c.fifos.get_mut(l) = mid;
-                let ok = Machine::new(work, &c, has_pmu)
-                    .run()
-                    .is_ok_and(|(r, _)| r.cycles <= limit);
+                let ok = within.iter().any(|&(a, b)| (a..=b).contains(&mid)) || {
+                    let mut c = *cfg;
+                    *c.fifos.get_mut(l) = mid;
+                    let mut m = Machine::new(work, &c, has_pmu);
+                    m.give_up_after(limit);
+                    match m.run() {
+                        Ok((r, _)) if r.cycles <= limit => {
+                            within.push((r.depth_needed[l.index()], mid));
+                            true
+                        }
+                        _ => false,
+                    }
+                };
                 if ok {
                     hi = mid;
                 } else {

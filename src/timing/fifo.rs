@@ -103,6 +103,9 @@ pub struct Fifo<T> {
     stats: FifoStats,
     /// First cycle whose end-of-cycle occupancy is not yet in `stats`.
     since: u64,
+    /// The smallest depth that answers every [`Fifo::can_push`] so far as this one did
+    /// (see [`Fifo::depth_needed`]).
+    needed: std::cell::Cell<u32>,
 }
 
 /// Occupancy statistics of one FIFO over a run (occupancies in beats).
@@ -140,6 +143,7 @@ impl<T: Copy + Default> Fifo<T> {
                 ..Default::default()
             },
             since: 0,
+            needed: std::cell::Cell::new(1),
         }
     }
     /// The link's name in reports.
@@ -150,7 +154,26 @@ impl<T: Copy + Default> Fifo<T> {
     /// enters it when it is empty (it streams through), so no item waits for ever.
     #[inline]
     pub fn can_push(&self, beats: u32) -> bool {
-        self.beats + beats as usize <= self.depth || self.beats == 0
+        let after = self.beats + beats as usize;
+        if self.beats == 0 {
+            return true;
+        }
+        if after > self.depth {
+            // Refused at this depth, so at every smaller one too.
+            return false;
+        }
+        if after as u32 > self.needed.get() {
+            self.needed.set(after as u32);
+        }
+        true
+    }
+    /// The smallest depth at which every [`Fifo::can_push`] so far gets the answer it got
+    /// at this FIFO's depth: a refusal stays one at a smaller depth, an item into an empty
+    /// FIFO always enters, and the others need the beats they filled. Nothing else of the
+    /// machine reads a FIFO's depth, so a run with any depth from this one up to the
+    /// configured one is the same run, cycle for cycle (what the FIFO-depth search uses).
+    pub fn depth_needed(&self) -> u32 {
+        self.needed.get()
     }
     /// Append an item of `beats` beats at cycle `now`; the caller must have checked
     /// [`Fifo::can_push`]. Returns the cycle it is ready for the consumer.

@@ -837,6 +837,11 @@ pub struct Run {
     pub contexts: LoopStats,
     /// The per-item event log (empty unless [`Machine::record_trace`]).
     pub events: Vec<TraceEvent>,
+    /// Per link ([`LinkId::index`]), the smallest depth that gives this same run with
+    /// every other link as configured ([`Fifo::depth_needed`]; 1 for a link that does
+    /// not exist). Not a report figure: what lets a search over depths skip runs.
+    #[serde(skip)]
+    pub depth_needed: [u32; 6],
 }
 
 /// Why a run could not finish.
@@ -845,6 +850,9 @@ pub enum SimError {
     /// Work was left but no part could act any more; the cycle it stopped at.
     #[error("the pipeline can make no further progress (deadlock) at cycle {0}")]
     Deadlock(u64),
+    /// The frame would take more cycles than [`Machine::give_up_after`] allowed.
+    #[error("the frame takes more than {0} cycles")]
+    OverLimit(u64),
 }
 
 /// Which primitive records the primitive buffer holds: those of the scene's first
@@ -910,6 +918,9 @@ pub struct Machine<'w> {
     next_sample: u64,
     vcd: Option<VcdRecorder>,
     trace: Trace,
+    /// The most cycles the frame may take before the run gives up
+    /// ([`Machine::give_up_after`]; `u64::MAX`: never).
+    limit: u64,
 }
 
 impl<'w> Machine<'w> {
@@ -958,6 +969,7 @@ impl<'w> Machine<'w> {
             next_sample: 0,
             vcd: None,
             trace: Trace(None),
+            limit: u64::MAX,
         };
         let (missing, count, held) = record_residency(tree, &pay, cfg.memory.primitive_buffer);
         m.records = (missing, count, [0; 5]);
@@ -1008,6 +1020,14 @@ impl<'w> Machine<'w> {
         self.trace = Trace(Some(Vec::new()));
     }
 
+    /// Stop with [`SimError::OverLimit`] as soon as the frame is sure to take more than
+    /// `cycles` cycles (a part acts at cycle `cycles` or later): a search that only asks
+    /// whether a configuration stays within a budget need not finish the runs that do
+    /// not. A run that finishes is unchanged.
+    pub fn give_up_after(&mut self, cycles: u64) {
+        self.limit = cycles;
+    }
+
     fn probe_names(&self) -> Vec<(String, Probe)> {
         let mut v = Vec::new();
         for &k in &self.units {
@@ -1043,6 +1063,10 @@ impl<'w> Machine<'w> {
             // The common case without the reference's ticking or a waveform window.
             while self.work_left > 0 {
                 let next = self.next_wake()?;
+                // The frame then ends after cycle `next`.
+                if next >= self.limit {
+                    return Err(SimError::OverLimit(self.limit));
+                }
                 self.advance::<P>(next, false);
             }
         }
@@ -1057,6 +1081,9 @@ impl<'w> Machine<'w> {
             {
                 next = next.min(v.window.start.max(self.now));
                 every |= v.window.contains(&next);
+            }
+            if next >= self.limit {
+                return Err(SimError::OverLimit(self.limit));
             }
             self.advance::<P>(next, every);
             if every
@@ -1109,6 +1136,13 @@ impl<'w> Machine<'w> {
                 },
                 contexts: self.cx.stats.clone(),
                 events: self.trace.0.take().unwrap_or_default(),
+                depth_needed: std::array::from_fn(|l| {
+                    if self.links.contains(&l) {
+                        self.fifos[l].depth_needed()
+                    } else {
+                        1
+                    }
+                }),
             },
             vcd,
         ))
