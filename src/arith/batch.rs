@@ -6,8 +6,8 @@
 //! bound, a ray's root). [`Word`] runs the same generic code (every unit is written once,
 //! against [`Real`]) on raw `i64` words of one datapath. While a [`Batch`] is open, this
 //! thread's batch state holds that datapath's format, read once, and sums the op counts
-//! by class and the extremes; [`Batch::commit`] records them into the datapath's counter
-//! in one step (the datapath counters). A word is 8 bytes and names no datapath, so the
+//! by class, the extremes and the function-unit calls; [`Batch::commit`] records them
+//! into the datapath's counter and the thread's function-unit count in one step each. A word is 8 bytes and names no datapath, so the
 //! units' registers and buffers are plain integers.
 //!
 //! Every operation gives the raw word [`Fx`] gives and counts it in the same class, as
@@ -59,6 +59,10 @@ struct State {
     max: i64,
     /// A result left `Fx`'s fast path (see the module doc).
     spoiled: bool,
+    /// Function-unit calls of the batch, by [`counters::FU_RECIP`] … index: added to the
+    /// thread's count when the batch commits (a dropped batch's calls are made again by
+    /// the unbatched run, which counts them).
+    fu: [u64; 3],
 }
 
 thread_local! {
@@ -74,6 +78,7 @@ thread_local! {
             min: i64::MAX,
             max: i64::MIN,
             spoiled: false,
+            fu: [0; 3],
         })
     };
 }
@@ -214,6 +219,7 @@ impl Batch {
                 min,
                 max,
                 spoiled: false,
+                fu: [0; 3],
             };
             s.reseen();
         });
@@ -298,12 +304,15 @@ impl Batch {
     /// caller then runs the call again on [`Fx`]).
     #[inline]
     pub fn commit(self) -> bool {
-        let (ok, ops, min, max) = with(|s| {
+        let (ok, ops, min, max, fu) = with(|s| {
             let ok = !s.spoiled && (s.min > s.max || (s.min >= self.lo && s.max <= self.hi));
-            (ok, s.ops, s.min, s.max)
+            (ok, s.ops, s.min, s.max, s.fu)
         });
         if ok && ops.iter().any(|&n| n != 0) {
             counters::record_fits(self.id, ops, min, max);
+        }
+        if ok && fu.iter().any(|&n| n != 0) {
+            counters::count_function_units(fu);
         }
         #[cfg(test)]
         COMMITTED.with(|c| c.set(c.get() + ok as u64));
@@ -413,8 +422,8 @@ impl Real for Word {
 
     #[inline(always)]
     fn sqrt(self) -> Self {
-        counters::count_function_unit(counters::FU_SQRT);
         with(|s| {
+            s.fu[counters::FU_SQRT] += 1;
             let (x, Some(i)) = (self.0, s.dp.map(Datapath::info)) else {
                 return spoil(s);
             };
@@ -431,8 +440,8 @@ impl Real for Word {
 
     #[inline(always)]
     fn recip(self) -> Self {
-        counters::count_function_unit(counters::FU_RECIP);
         with(|s| {
+            s.fu[counters::FU_RECIP] += 1;
             let (x, Some(i)) = (self.0, s.dp.map(Datapath::info)) else {
                 return spoil(s);
             };
@@ -452,8 +461,8 @@ impl Real for Word {
 
     #[inline(always)]
     fn atan2(self, x: Self) -> Self {
-        counters::count_function_unit(counters::FU_ATAN2);
         with(|s| {
+            s.fu[counters::FU_ATAN2] += 1;
             let (yr, xr, Some(i)) = (self.0, x.0, s.dp.map(Datapath::info)) else {
                 return spoil(s);
             };
@@ -627,9 +636,16 @@ mod tests {
                 // Values below 8 in magnitude: most formulas fit, a few overflow.
                 let bits = (f.frac as u32 + 3).min(f.bits as u32 - 1);
                 let x = [0; 4].map(|_| Fx::from_raw((next(bits)) as i128, dp));
+                let calls = |since: [u64; 3]| {
+                    let now = counters::function_unit_calls();
+                    [0, 1, 2].map(|k| now[k] - since[k])
+                };
                 stats::reset();
+                let fu = counters::function_unit_calls();
                 let want = formula(x, &c);
+                let want_fu = calls(fu);
                 let want_stats = stats::take();
+                let fu = counters::function_unit_calls();
                 let b = Batch::open(x[0]).expect("a fast format batches");
                 assert!(Batch::open(x[1]).is_none(), "one batch per thread");
                 let got = b.fx(formula(x.map(|v| b.word_of(Some(v))), &c));
@@ -637,10 +653,12 @@ mod tests {
                     batched += 1;
                     assert_eq!(got.raw(), want.raw(), "{name}: {x:?}");
                     assert_eq!(stats::take(), want_stats, "{name}: {x:?}");
+                    assert_eq!(calls(fu), want_fu, "{name}: {x:?}");
                 } else {
                     unbatched += 1;
                     // Nothing was recorded: the caller runs the call unbatched.
                     assert_eq!(stats::take(), stats::DatapathStats::default(), "{name}");
+                    assert_eq!(calls(fu), [0; 3], "{name}");
                 }
             }
             assert!(batched > 1000, "{name}: {batched} batched, {unbatched} not");

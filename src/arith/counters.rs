@@ -321,6 +321,15 @@ pub(crate) fn count_function_unit(k: usize) {
     });
 }
 
+/// Counts `n[k]` calls of each function unit `k` at once (a committed batch's).
+#[inline]
+pub(crate) fn count_function_units(n: [u64; 3]) {
+    FU_CALLS.with(|c| {
+        let v = c.get();
+        c.set(std::array::from_fn(|k| v[k] + n[k]));
+    });
+}
+
 /// The function-unit calls this thread has made so far, by [`FU_RECIP`] … index: a
 /// caller takes the difference around the work it wants counted (the root solver around
 /// one ray). Changes no result.
