@@ -78,8 +78,8 @@ fn progress_to_a_file_is_one_plain_line_per_stage() {
         &text,
         "simulate",
         &[
-            "golden and bit-accurate models",
-            "timing model",
+            "bit-accurate model",
+            "timing model, golden model beside it",
             "FIFO depths",
         ],
     );

@@ -97,12 +97,11 @@ pub fn shell_words(words: &[String]) -> String {
         .join(" ")
 }
 
-/// The stages of [`simulate`], in order, as its progress names them.
-/// The golden model runs beside the bit-accurate one; the first stage's blocks are the
-/// bit-accurate model's (the longer of the two).
+/// The stages of [`simulate`], in order, as its progress names them (the first stage's
+/// blocks are the bit-accurate model's). The golden model runs beside the last two.
 pub const STAGES: [&str; 3] = [
-    "golden and bit-accurate models",
-    "timing model",
+    "bit-accurate model",
+    "timing model, golden model beside it",
     "FIFO depths",
 ];
 
@@ -202,29 +201,30 @@ pub fn simulate(
     let progress = opts.progress;
     let stages = STAGES.len() + usize::from(opts.budget);
     let phase = |k: usize| progress.stage(STAGES[k], k + 1, stages);
-    // One set of shells for both models. The golden model needs nothing of the other
-    // two, so it runs beside the bit-accurate model and the timing model that replays
-    // the latter's work; each render brings its own counters home (see
-    // `hw::render_prepared`), so the bits do not depend on which core ran what.
+    // One set of shells for both models. The bit-accurate model runs first, on every
+    // core; the timing model replays its work and the FIFO-depth search replays it again,
+    // one run or a few links at a time, so the golden model (which needs neither) runs
+    // beside them and fills the cores they leave. Each render brings its own counters
+    // home (see `hw::render_prepared`), so the bits do not depend on which core ran what.
     let shells = scene.shells();
     let setup = crate::traversal::Setup::new(scene, &shells)?;
     phase(0);
-    let ((golden, golden_stats), hw_and_timing) = rayon::join(
-        || crate::golden::render_prepared(scene, &setup, &cfg.options(), Progress::NONE),
-        || -> Result<_, crate::Error> {
-            let hwr =
-                hw::render_prepared(scene, (&shells, &setup), cfg, cfg_source, true, progress)?;
-            phase(1);
-            let timed = run_timing(&hwr, cfg, cfg_source, opts)?;
-            Ok((hwr, timed))
-        },
-    );
-    let (hwr, (run, tcfg, vcd, timing_ms, timing_cpu_ms)) = hw_and_timing?;
+    let hwr = hw::render_prepared(scene, (&shells, &setup), cfg, cfg_source, true, progress)?;
     let work = hwr.work.as_ref().expect("recorded");
     let has_pmu = hw::has_pmu(&hwr.units);
+    phase(1);
+    let (timed, (golden, golden_stats)) = rayon::join(
+        || -> Result<_, crate::Error> {
+            let timed = run_timing(&hwr, cfg, cfg_source, opts)?;
+            phase(2);
+            let depths = fifo_depths_for_1pct(work, &timed.1, has_pmu, &timed.0);
+            Ok((timed, depths))
+        },
+        || crate::golden::render_prepared(scene, &setup, &cfg.options(), Progress::NONE),
+    );
+    let ((run, tcfg, vcd, timing_ms, timing_cpu_ms), depths) = timed?;
     let mut timing = TimingReport::new(&run, &tcfg, work, has_pmu);
-    phase(2);
-    for (l, f) in fifo_depths_for_1pct(work, &tcfg, has_pmu, &run) {
+    for (l, f) in depths {
         if let Some(r) = timing.fifos.get_mut(l.name_in(has_pmu)) {
             r.depth_for_1pct = Some(f);
         }
