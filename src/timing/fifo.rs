@@ -105,7 +105,7 @@ pub struct Fifo<T> {
     since: u64,
     /// The smallest depth that answers every [`Fifo::can_push`] so far as this one did
     /// (see [`Fifo::depth_needed`]).
-    needed: std::cell::Cell<u32>,
+    needed: u32,
 }
 
 /// Occupancy statistics of one FIFO over a run (occupancies in beats).
@@ -143,7 +143,7 @@ impl<T: Copy + Default> Fifo<T> {
                 ..Default::default()
             },
             since: 0,
-            needed: std::cell::Cell::new(1),
+            needed: 1,
         }
     }
     /// The link's name in reports.
@@ -154,33 +154,27 @@ impl<T: Copy + Default> Fifo<T> {
     /// enters it when it is empty (it streams through), so no item waits for ever.
     #[inline]
     pub fn can_push(&self, beats: u32) -> bool {
-        let after = self.beats + beats as usize;
-        if self.beats == 0 {
-            return true;
-        }
-        if after > self.depth {
-            // Refused at this depth, so at every smaller one too.
-            return false;
-        }
-        if after as u32 > self.needed.get() {
-            self.needed.set(after as u32);
-        }
-        true
+        self.beats + beats as usize <= self.depth || self.beats == 0
     }
     /// The smallest depth at which every [`Fifo::can_push`] so far gets the answer it got
     /// at this FIFO's depth: a refusal stays one at a smaller depth, an item into an empty
-    /// FIFO always enters, and the others need the beats they filled. Nothing else of the
-    /// machine reads a FIFO's depth, so a run with any depth from this one up to the
-    /// configured one is the same run, cycle for cycle (what the FIFO-depth search uses).
+    /// FIFO always enters, and an item that entered beside others needs the beats they
+    /// fill together (every `can_push` that says yes is followed by that push, so the
+    /// pushes see them all). Nothing else of the machine reads a FIFO's depth, so a run
+    /// with any depth from this one up to the configured one is the same run, cycle for
+    /// cycle (what the FIFO-depth search uses).
     pub fn depth_needed(&self) -> u32 {
-        self.needed.get()
+        self.needed
     }
     /// Append an item of `beats` beats at cycle `now`; the caller must have checked
     /// [`Fifo::can_push`]. Returns the cycle it is ready for the consumer.
-    #[inline]
+    #[inline(always)]
     pub fn push(&mut self, item: T, beats: u32, now: u64) -> u64 {
         debug_assert!(self.can_push(beats), "push into full FIFO {}", self.name);
         self.settle(now);
+        if self.beats > 0 {
+            self.needed = self.needed.max((self.beats + beats as usize) as u32);
+        }
         self.stats.pushes += 1;
         self.stats.beats += beats as u64;
         let ready = self.tail_ready.max(now) + beats.max(1) as u64;
@@ -203,7 +197,7 @@ impl<T: Copy + Default> Fifo<T> {
         self.items.front().map_or(u64::MAX, |e| e.0)
     }
     /// Remove the oldest item at cycle `now` if it is ready.
-    #[inline]
+    #[inline(always)]
     pub fn pop(&mut self, now: u64) -> Option<T> {
         if self.head_ready() > now {
             return None;
