@@ -7,8 +7,9 @@
 //! against [`Real`]) on raw `i64` words of one datapath. While a [`Batch`] is open, this
 //! thread's batch state holds that datapath's format, read once, and sums the op counts
 //! by class, the extremes and the function-unit calls; [`Batch::commit`] records them
-//! into the datapath's counter and the thread's function-unit count in one step each. A word is 8 bytes and names no datapath, so the
-//! units' registers and buffers are plain integers.
+//! into the datapath's counter and the thread's function-unit count in one step each. A
+//! word is 8 bytes and names no datapath, so the units' registers and buffers are plain
+//! integers.
 //!
 //! Every operation gives the raw word [`Fx`] gives and counts it in the same class, as
 //! long as every result fits the format and takes `Fx`'s fast path. Anything else — a
