@@ -97,12 +97,11 @@ pub fn shell_words(words: &[String]) -> String {
         .join(" ")
 }
 
-/// The stages of [`simulate`], in order, as its progress names them.
-/// The golden model runs beside the bit-accurate one; the first stage's blocks are the
-/// bit-accurate model's (the longer of the two).
+/// The stages of [`simulate`], in order, as its progress names them (the first stage's
+/// blocks are the bit-accurate model's). The golden model runs beside the last two.
 pub const STAGES: [&str; 3] = [
-    "golden and bit-accurate models",
-    "timing model",
+    "bit-accurate model",
+    "timing model, golden model beside it",
     "FIFO depths",
 ];
 
@@ -202,29 +201,30 @@ pub fn simulate(
     let progress = opts.progress;
     let stages = STAGES.len() + usize::from(opts.budget);
     let phase = |k: usize| progress.stage(STAGES[k], k + 1, stages);
-    // One set of shells for both models. The golden model needs nothing of the other
-    // two, so it runs beside the bit-accurate model and the timing model that replays
-    // the latter's work; each render brings its own counters home (see
-    // `hw::render_prepared`), so the bits do not depend on which core ran what.
+    // One set of shells for both models. The bit-accurate model runs first, on every
+    // core; the timing model replays its work and the FIFO-depth search replays it again,
+    // one run or a few links at a time, so the golden model (which needs neither) runs
+    // beside them and fills the cores they leave. Each render brings its own counters
+    // home (see `hw::render_prepared`), so the bits do not depend on which core ran what.
     let shells = scene.shells();
     let setup = crate::traversal::Setup::new(scene, &shells)?;
     phase(0);
-    let ((golden, golden_stats), hw_and_timing) = rayon::join(
-        || crate::golden::render_prepared(scene, &setup, &cfg.options(), Progress::NONE),
-        || -> Result<_, crate::Error> {
-            let hwr =
-                hw::render_prepared(scene, (&shells, &setup), cfg, cfg_source, true, progress)?;
-            phase(1);
-            let timed = run_timing(&hwr, cfg, cfg_source, opts)?;
-            Ok((hwr, timed))
-        },
-    );
-    let (hwr, (run, tcfg, vcd, timing_ms, timing_cpu_ms)) = hw_and_timing?;
+    let hwr = hw::render_prepared(scene, (&shells, &setup), cfg, cfg_source, true, progress)?;
     let work = hwr.work.as_ref().expect("recorded");
     let has_pmu = hw::has_pmu(&hwr.units);
+    phase(1);
+    let (timed, (golden, golden_stats)) = rayon::join(
+        || -> Result<_, crate::Error> {
+            let timed = run_timing(&hwr, cfg, cfg_source, opts)?;
+            phase(2);
+            let depths = fifo_depths_for_1pct(work, &timed.1, has_pmu, &timed.0);
+            Ok((timed, depths))
+        },
+        || crate::golden::render_prepared(scene, &setup, &cfg.options(), Progress::NONE),
+    );
+    let ((run, tcfg, vcd, timing_ms, timing_cpu_ms), depths) = timed?;
     let mut timing = TimingReport::new(&run, &tcfg, work, has_pmu);
-    phase(2);
-    for (l, f) in fifo_depths_for_1pct(work, &tcfg, has_pmu, run.cycles) {
+    for (l, f) in depths {
         if let Some(r) = timing.fifos.get_mut(l.name_in(has_pmu)) {
             r.depth_for_1pct = Some(f);
         }
@@ -304,17 +304,21 @@ pub fn simulate(
     })
 }
 
-/// Per link, the smallest depth at which `work` takes at most 1 % more than `cycles`
-/// under `cfg` with every other link as configured (a binary search over `1..=depth`,
-/// re-running the timing model, as if a shallower FIFO never made the frame faster).
+/// Per link, the smallest depth at which `work` takes at most 1 % more than `run`'s
+/// cycles under `cfg` with every other link as configured (a binary search over
+/// `1..=depth`, re-running the timing model, as if a shallower FIFO never made the frame
+/// faster). The search asks what it always asked, but answers without a run where the
+/// answer is known: a depth from a run's [`crate::timing::Run::depth_needed`] up to its
+/// own gives that same run (`run`, the configured depths, is the first such), and a run
+/// stops as soon as it is sure to miss the budget ([`Machine::give_up_after`]).
 fn fifo_depths_for_1pct(
     work: &crate::pipeline::WorkTree,
     cfg: &crate::timing::TimingConfig,
     has_pmu: bool,
-    cycles: u64,
+    run: &crate::timing::Run,
 ) -> Vec<(crate::pipeline::LinkId, u32)> {
     use rayon::prelude::*;
-    let limit = cycles + cycles / 100;
+    let limit = run.cycles + run.cycles / 100;
     // Each link's search is independent of the others': they run side by side, and each
     // gives the same depth whichever core ran it.
     let links: Vec<crate::pipeline::LinkId> = crate::pipeline::LinkId::ALL
@@ -324,14 +328,26 @@ fn fifo_depths_for_1pct(
     links
         .into_par_iter()
         .map(|l| {
-            let (mut lo, mut hi) = (1u32, cfg.fifos.get(l).max(1));
+            let depth = cfg.fifos.get(l).max(1);
+            // Depths known to give a run within the budget: `lo..=hi`, each the range of
+            // one run that was.
+            let mut within = vec![(run.depth_needed[l.index()], depth)];
+            let (mut lo, mut hi) = (1u32, depth);
             while lo < hi {
                 let mid = lo + (hi - lo) / 2;
-                let mut c = *cfg;
-                *c.fifos.get_mut(l) = mid;
-                let ok = Machine::new(work, &c, has_pmu)
-                    .run()
-                    .is_ok_and(|(r, _)| r.cycles <= limit);
+                let ok = within.iter().any(|&(a, b)| (a..=b).contains(&mid)) || {
+                    let mut c = *cfg;
+                    *c.fifos.get_mut(l) = mid;
+                    let mut m = Machine::new(work, &c, has_pmu);
+                    m.give_up_after(limit);
+                    match m.run() {
+                        Ok((r, _)) if r.cycles <= limit => {
+                            within.push((r.depth_needed[l.index()], mid));
+                            true
+                        }
+                        _ => false,
+                    }
+                };
                 if ok {
                     hi = mid;
                 } else {
