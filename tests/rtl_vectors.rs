@@ -1283,6 +1283,72 @@ fn coverage_counts_saturation_and_directed_transactions_reach_the_corners() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// Under `hw_model/narrow.toml` the coverage shows saturations: the field datapath's in
+/// fig8's root solves and reciprocals, the coefficient datapath's in fig5's transforms
+/// and perturbation bounds. The envelope tester only adds (its rounding cases are
+/// impossible), and its sums stay inside s24.20 on every bundled scene (each shell's base
+/// is scaled to peak 1 at the root: fig8's bound peaks near 3.2), so under `narrow.toml`
+/// its saturations are the directed transactions'; with two integer bits (s20.18) the
+/// frame's own bounds saturate.
+#[test]
+fn coverage_shows_saturations_under_the_narrow_configuration() {
+    let dir = temp_dir("narrow-coverage");
+    let narrow = repo("hw_model/narrow.toml");
+    let frame = |m: &Value, u: &str, c: &str| {
+        m["units"][u]["coverage"]["cases"][c]["frame"]
+            .as_u64()
+            .unwrap_or_else(|| panic!("{u}: no case {c}"))
+    };
+    let small = ["--width", "24", "--height", "16"];
+    let units = "root_solver,root_solver.recip,envelope_tester";
+    let mut args = vec!["--directed", "--units", units];
+    args.extend(small);
+    let m = dump(&repo("scenes/fig8.toml"), &narrow, &dir.join("fig8"), &args);
+    assert!(frame(&m, "root_solver", "field.saturate") > 0);
+    assert!(frame(&m, "root_solver.recip", "field.saturate") > 0);
+    let et = &m["units"]["envelope_tester"]["coverage"]["cases"];
+    assert!(
+        et["coefficient.saturate"]["directed"].as_u64().unwrap() > 0,
+        "{et}"
+    );
+    for c in ["round_down", "round_up", "round_tie", "invalid"] {
+        let k = &et[format!("coefficient.{c}")];
+        assert_eq!(k["possible"], false, "envelope_tester {c}: {k}");
+        assert_eq!(
+            k["frame"].as_u64().unwrap() + k["directed"].as_u64().unwrap(),
+            0
+        );
+    }
+    let mut args = vec!["--units", "coefficient_transformer,perturbation_max"];
+    args.extend(small);
+    let m = dump(&repo("scenes/fig5.toml"), &narrow, &dir.join("fig5"), &args);
+    assert!(frame(&m, "coefficient_transformer", "coefficient.saturate") > 0);
+    assert!(frame(&m, "perturbation_max", "coefficient.saturate") > 0);
+    // Two integer bits: fig8's envelope bounds at 32² (up to about 3.2) saturate in the
+    // frame.
+    let text = std::fs::read_to_string(&narrow).unwrap().replace(
+        "coefficient = { bits = 24, frac = 20, overflow = \"sat\" }",
+        "coefficient = { bits = 20, frac = 18, overflow = \"sat\" }",
+    );
+    assert!(
+        text.contains("bits = 20, frac = 18"),
+        "narrow.toml changed its coefficient line"
+    );
+    let s20 = dir.join("narrow-s20.18.toml");
+    std::fs::write(&s20, text).unwrap();
+    let args = [
+        "--units",
+        "envelope_tester",
+        "--width",
+        "32",
+        "--height",
+        "32",
+    ];
+    let m = dump(&repo("scenes/fig8.toml"), &s20, &dir.join("s20"), &args);
+    assert!(frame(&m, "envelope_tester", "coefficient.saturate") > 0);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 /// The words of memory image `name` of target `u` in `dir`: per row, field name → bits.
 fn memory_rows(dir: &Path, u: &Value, name: &str) -> Vec<std::collections::BTreeMap<String, u64>> {
     let mem = u["memories"]

@@ -93,7 +93,7 @@ impl Cases {
             let f = dp.format();
             for (ev, ev_name) in event::ALL {
                 names.push(format!("{name}.{ev_name}"));
-                impossible.push(ruled_out(f, ev, out));
+                impossible.push(ruled_out(f, ev, out) || !computes(t, ev));
             }
         }
         for d in decisions(t) {
@@ -170,6 +170,17 @@ impl Cases {
     /// No case at all.
     pub fn is_empty(&self) -> bool {
         self.names.is_empty()
+    }
+}
+
+/// Can target `t`'s own operations produce event `ev` at all? The envelope tester only
+/// adds, negates, takes absolute values and maxima of words of one format
+/// (`units::envelope_tester::upper_bound`): exact but for overflow, so it never rounds
+/// and converts no constant (no NaN); its datapath cases are saturation and wrap alone.
+fn computes(t: Target, ev: u8) -> bool {
+    match t {
+        Target::Unit(UnitId::EnvelopeTester) => matches!(ev, event::SAT | event::WRAP),
+        _ => true,
     }
 }
 
