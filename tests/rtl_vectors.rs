@@ -974,6 +974,111 @@ fn reference_rtl_catches_a_corrupted_response() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// The function units a vector set may hold, whose reference RTL is in
+/// `hw_model/rtl/funits/`.
+const RTL_FUNITS: [&str; 3] = ["root_solver.recip", "root_solver.sqrt", "root_solver.atan2"];
+
+/// Every unit of `m` with reference RTL, the function units included.
+fn with_any_rtl(m: &Value) -> Vec<&'static str> {
+    let mut v = with_rtl(m);
+    v.extend(
+        RTL_FUNITS
+            .into_iter()
+            .filter(|u| m["units"].get(*u).is_some()),
+    );
+    v
+}
+
+/// Flips the lowest bit of response `k` of `unit` in `dir`; returns the file's text
+/// before.
+fn flip_response(dir: &Path, unit: &str, k: usize) -> String {
+    let file = dir.join(format!("{unit}.resp.hex"));
+    let good = std::fs::read_to_string(&file).unwrap();
+    let mut ls = lines(&file);
+    let last = ls[k].pop().unwrap();
+    let d = last.to_digit(16).unwrap() ^ 1;
+    ls[k].push(char::from_digit(d, 16).unwrap());
+    std::fs::write(&file, ls.join("\n") + "\n").unwrap();
+    good
+}
+
+/// `--directed` vector sets of fig5 (whose perturbations give every unit with RTL
+/// vectors) under the default and the narrow configuration: every bench of every unit
+/// with reference RTL, the function units included, passes every frame and directed
+/// transaction; a flipped response bit in a directed transaction fails the bench, which
+/// names the transaction.
+#[test]
+fn reference_rtl_passes_directed_transactions_and_catches_a_flipped_one() {
+    let Some(sim) = simulator() else { return };
+    let dir = temp_dir("rtl-directed");
+    let args = [
+        "--width",
+        "24",
+        "--height",
+        "16",
+        "--limit",
+        "200",
+        "--directed",
+    ];
+    // The narrow formats are a new parameter set: Icarus builds it in seconds.
+    let icarus = Command::new("iverilog").arg("-V").output().is_ok()
+        && std::env::var_os("CONVPIPE_RTL_SIM").is_none()
+        && sim != "icarus";
+    let narrow_env: &[(&str, &str)] = if icarus {
+        &[("CONVPIPE_RTL_SIM", "icarus")]
+    } else {
+        &[]
+    };
+    let sets = [
+        ("default", repo("hw_model/default.toml"), &[][..]),
+        ("narrow", repo("hw_model/narrow.toml"), narrow_env),
+    ];
+    let mut default_set = None;
+    for (name, hw, env) in sets {
+        let out = dir.join(name);
+        let m = dump(&repo("scenes/fig5.toml"), &hw, &out, &args);
+        check_manifest(&out, &m);
+        let units = with_any_rtl(&m);
+        assert_eq!(units.len(), 7, "{name}: {units:?}");
+        for u in &units {
+            let d = &m["units"][u]["directed"];
+            assert!(
+                d["count"].as_u64().is_some_and(|n| n > 0),
+                "{name}: {u}: {d}"
+            );
+        }
+        benches_pass(&out, &m, &units, env);
+        if name == "default" {
+            default_set = Some((out, m));
+        }
+    }
+    let (out, m) = default_set.unwrap();
+    for unit in with_any_rtl(&m) {
+        let u = &m["units"][unit];
+        let n = u["count"].as_u64().unwrap();
+        let d = &u["directed"];
+        let (first, count) = (d["first"].as_u64().unwrap(), d["count"].as_u64().unwrap());
+        let k = (first + count / 2) as usize;
+        let good = flip_response(&out, unit, k);
+        let (code, text) = run_bench(&out, &[unit], &[]);
+        assert_eq!(
+            code,
+            Some(1),
+            "{unit}: passed a corrupted directed vector:\n{text}"
+        );
+        assert!(
+            text.contains(&format!("{unit}: {} passed, 1 failed", n - 1)),
+            "{unit}:\n{text}"
+        );
+        assert!(
+            text.contains(&format!("transaction {k}")),
+            "{unit}: names the transaction:\n{text}"
+        );
+        std::fs::write(out.join(format!("{unit}.resp.hex")), good).unwrap();
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 // ------------------------------------------------- layouts, limits, sampling, coverage
 
 /// `hw_model/default.toml` with `extra` appended (a `[limits]` table, say).
