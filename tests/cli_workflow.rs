@@ -426,3 +426,62 @@ fn type_errors_name_no_rust_type() {
         }
     }
 }
+
+/// A reader that stops early (`convpipe … | head -1`) closes stdout: every command then
+/// finishes quietly, its files written and its exit code its own, with no panic. Here the
+/// pipe is closed before the command writes anything, so every write to stdout fails
+/// with EPIPE.
+#[test]
+fn a_closed_stdout_ends_no_command_in_a_panic() {
+    let dir = temp_dir("epipe");
+    let fig1 = repo("scenes/fig1.toml");
+    let fig1 = fig1.to_str().unwrap();
+    let png = dir.join("fig1.png");
+    let vectors = dir.join("v");
+    let small = ["--width", "16", "--height", "16"];
+    let commands: Vec<(Vec<&str>, Option<&Path>)> = vec![
+        (
+            [&["render", fig1, "-o", png.to_str().unwrap()][..], &small].concat(),
+            Some(&png),
+        ),
+        ([&["ranges", fig1][..], &small].concat(), None),
+        (
+            [
+                &[
+                    "vectors",
+                    fig1,
+                    "--units",
+                    "envelope_tester",
+                    "--progress",
+                    "none",
+                    "-o",
+                    vectors.to_str().unwrap(),
+                ][..],
+                &small,
+            ]
+            .concat(),
+            Some(&vectors),
+        ),
+    ];
+    for (args, made) in commands {
+        let mut child = Command::new(BIN)
+            .args(&args)
+            .current_dir(repo(""))
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        drop(child.stdout.take());
+        let out = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "{args:?}: {:?}\n{err}", out.status);
+        assert!(
+            !err.contains("panicked") && !err.contains("Broken pipe"),
+            "{args:?}:\n{err}"
+        );
+        if let Some(p) = made {
+            assert!(p.exists(), "{args:?}: {} not written", p.display());
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -56,7 +56,7 @@ pub fn run(args: Args) -> Result<i32, Error> {
     let display = super::progress::Display::new(&args.progress, "bench-methods");
     let report = bench::run_with(&scene, &methods, &opts, |_| {}, display.progress())?;
     display.finish();
-    print!("{}", report.table());
+    out!("{}", report.table());
     if let Some(p) = &args.json {
         write_json(
             p,

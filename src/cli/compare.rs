@@ -99,11 +99,17 @@ pub fn run(args: Args) -> Result<i32, Error> {
         let (fa, sa) = a.render(&scene, &opts)?;
         let (fb, sb) = b.render(&scene, &opts)?;
         let cmp = report::compare(&fa, &fb, range);
-        println!(
+        outln!(
             "{} {}×{}: a = {} ({:.0} ms), b = {} ({:.0} ms)",
-            scene.name, fa.width, fa.height, a, sa.wall_ms, b, sb.wall_ms
+            scene.name,
+            fa.width,
+            fa.height,
+            a,
+            sa.wall_ms,
+            b,
+            sb.wall_ms
         );
-        print!("{}", cmp.table());
+        out!("{}", cmp.table());
         if let Some(p) = &args.diff {
             heat::write_diff(p, &fa, &fb, range)?;
         }
@@ -111,16 +117,16 @@ pub fn run(args: Args) -> Result<i32, Error> {
     }
     if let Some(b) = &budget {
         if pair.is_some() {
-            println!();
+            outln!();
         }
-        println!(
+        outln!(
             "{} {}×{}: error budget of hw ({}) against the reference",
             scene.name,
             scene.image.width,
             scene.image.height,
             args.models.hw.display()
         );
-        print!("{}", b.table());
+        out!("{}", b.table());
     }
     if let Some(p) = &args.json {
         match &pair_report {

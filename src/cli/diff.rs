@@ -2,7 +2,6 @@
 //! architect reads after every change of a key.
 
 use convpipe::simulate::diff::{self, Figures};
-use std::io::Write as _;
 use std::path::PathBuf;
 
 /// Arguments of `convpipe diff`.
@@ -38,7 +37,6 @@ pub fn run(args: Args) -> Result<i32, convpipe::Error> {
         convpipe::io::write_bytes(p, diff::html(&a, &b).as_bytes())?;
         text += &format!("\npage in {}\n", p.display());
     }
-    // A reader that stops early (`| head`) is not an error.
-    let _ = std::io::stdout().lock().write_all(text.as_bytes());
+    out!("{text}");
     Ok(0)
 }

@@ -41,7 +41,7 @@ pub fn run(args: Args) -> Result<i32, Error> {
             );
         }
     }
-    println!(
+    outln!(
         "{} rows from {} parts -> {}",
         table.rows.len(),
         parts.len(),

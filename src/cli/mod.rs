@@ -1,5 +1,7 @@
 //! Argument parsing and dispatch; one file per subcommand.
 
+#[macro_use]
+mod stdout;
 mod args;
 mod bench_methods;
 mod check;

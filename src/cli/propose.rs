@@ -79,13 +79,13 @@ pub fn run(args: Args) -> Result<i32, Error> {
     let given = price(&cfg)?;
     p.check.cost = price(&p.config)?;
     convpipe::io::write_bytes(&args.output, p.config_text(&args.scene, &hw).as_bytes())?;
-    print!("{}", p.summary());
-    println!(
+    out!("{}", p.summary());
+    outln!(
         "area ({}): {:.0} gates given, {:.0} proposed",
         p.check.cost.source.name(),
         given.total,
         p.check.cost.total
     );
-    println!("proposed configuration in {}", args.output.display());
+    outln!("proposed configuration in {}", args.output.display());
     Ok(if p.met { 0 } else { 1 })
 }

@@ -31,7 +31,7 @@ pub fn run(args: Args) -> Result<i32, Error> {
     let scene = args.size.load(&args.scene)?;
     let loaded = super::args::load_config(&args.hw)?;
     let report = analyze(&scene, &loaded.config, &loaded.source, args.margin)?;
-    print!("{}", report.table());
+    out!("{}", report.table());
     if let Some(p) = &args.json {
         super::args::write_json(p, &report)?;
     }

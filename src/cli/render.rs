@@ -72,7 +72,7 @@ pub fn run(args: Args) -> Result<i32, Error> {
     if let Some(p) = &args.cost {
         heat::write_cost(p, &frame, args.cost_metric)?;
     }
-    println!(
+    outln!(
         "{} {}×{} with {}: {} pixels hit, {} field evaluations, {:.0} ms -> {}",
         scene.name,
         frame.width,

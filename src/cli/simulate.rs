@@ -88,8 +88,8 @@ pub fn run(args: Args) -> Result<i32, convpipe::Error> {
     let sim = simulate(&scene, &loaded.config, &loaded.source, &opts)?;
     sim.write(&args.out)?;
     display.finish();
-    print!("{}", sim.summary());
-    println!("reports in {}", args.out.display());
+    out!("{}", sim.summary());
+    outln!("reports in {}", args.out.display());
     if let Some(base) = baseline {
         let display = super::progress::Display::new(&args.progress, "simulate baseline");
         let opts = SimulateOptions {
@@ -107,9 +107,9 @@ pub fn run(args: Args) -> Result<i32, convpipe::Error> {
         let fb = Figures::from_json(&sim.report_json(), &args.out.join("report.json"))?;
         let page = args.out.join("diff.html");
         convpipe::io::write_bytes(&page, diff::html(&fa, &fb).as_bytes())?;
-        println!();
-        print!("{}", diff::text(&fa, &fb));
-        println!(
+        outln!();
+        out!("{}", diff::text(&fa, &fb));
+        outln!(
             "\nbaseline reports in {}; diff page {}",
             dir.display(),
             page.display()

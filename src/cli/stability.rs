@@ -46,14 +46,14 @@ pub fn run(args: Args) -> Result<i32, convpipe::Error> {
     match &args.out {
         Some(p) => {
             suite.write_markdown(p)?;
-            println!(
+            outln!(
                 "{} scenes, {} broken -> {}",
                 suite.rows.len(),
                 suite.broken(),
                 p.display()
             );
         }
-        None => print!("{}", suite.markdown()),
+        None => out!("{}", suite.markdown()),
     }
     Ok(if suite.broken() > 0 { 1 } else { 0 })
 }

@@ -204,7 +204,7 @@ pub fn run(args: Args) -> Result<i32, Error> {
     }
     // The table may be on standard output; the note goes where it cannot mix with it.
     if args.csv.is_some() {
-        println!("{note}");
+        outln!("{note}");
     } else {
         eprintln!("{note}");
     }

@@ -170,10 +170,10 @@ pub fn run(args: Args) -> Result<i32, Error> {
         b.finish_and_clear();
     }
     let report = report?;
-    print!("{}", report.table());
+    out!("{}", report.table());
     if let Some(p) = &args.json {
         super::args::write_json(p, &report)?;
-        println!("report in {}", p.display());
+        outln!("report in {}", p.display());
     }
     Ok(0)
 }
@@ -217,7 +217,7 @@ fn run_fit(
         b.finish_and_clear();
     }
     let fits = fits?;
-    print!("{}", fit_table(&fits));
+    out!("{}", fit_table(&fits));
     if let Some(p) = &args.json {
         let v: Vec<serde_json::Value> = fits
             .iter()
@@ -238,7 +238,7 @@ fn run_fit(
         let text = std::fs::read_to_string(p).map_err(|e| Error::io(p, e))?;
         let new = fit::rewrite(&text, model, &fits).map_err(|m| Error::input(p, "", m))?;
         convpipe::io::write_bytes(p, new.as_bytes())?;
-        println!("calibrated block of {} rewritten", p.display());
+        outln!("calibrated block of {} rewritten", p.display());
     }
     Ok(0)
 }

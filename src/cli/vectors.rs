@@ -102,11 +102,13 @@ pub fn run(args: Args) -> Result<i32, Error> {
     )?;
     display.finish();
     for (name, u) in &m.units {
-        println!(
+        outln!(
             "{name:<36} {:>9} transactions, stimulus {} bits, response {} bits",
-            u.count, u.stimulus.word_bits, u.response.word_bits
+            u.count,
+            u.stimulus.word_bits,
+            u.response.word_bits
         );
     }
-    println!("wrote {}", args.out.display());
+    outln!("wrote {}", args.out.display());
     Ok(0)
 }
