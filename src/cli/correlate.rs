@@ -145,12 +145,12 @@ pub fn run(args: Args) -> Result<i32, Error> {
             let c = correlate::correlate(scene, cfg, source, &opts)?;
             display.finish();
             if runs == 1 {
-                print!("{}", correlate::summary(&c));
+                out!("{}", correlate::summary(&c));
             } else {
                 if results.is_empty() {
-                    println!("{}", correlate::row_header());
+                    outln!("{}", correlate::row_header());
                 }
-                println!("{}", correlate::row(&c));
+                outln!("{}", correlate::row(&c));
             }
             results.push(c);
         }
@@ -167,7 +167,7 @@ pub fn run(args: Args) -> Result<i32, Error> {
     }
     let bad = results.iter().filter(|c| !c.agrees()).count();
     if runs > 1 {
-        println!(
+        outln!(
             "{} of {runs} runs agree item for item{}",
             runs - bad,
             if bad > 0 { "; DISAGREE" } else { "" }
