@@ -200,20 +200,25 @@ struct Part {
 }
 
 impl Part {
-    /// The part of `w × h` pixels at `(x0, y0)`, all missed.
-    fn new(x0: u32, y0: u32, w: u32, h: u32, background: [f64; 3]) -> Self {
+    /// The part of `w × h` pixels at `(x0, y0)`, all missed; without pixels at all
+    /// when the walk keeps no frame ([`Probe::FRAME`]).
+    fn new(x0: u32, y0: u32, w: u32, h: u32, background: [f64; 3], frame: bool) -> Self {
+        let n = if frame { (w * h) as usize } else { 0 };
         Part {
             x0,
             y0,
             w,
             h,
-            pixels: vec![Pixel::miss(background); (w * h) as usize],
+            pixels: vec![Pixel::miss(background); n],
             counters: Counters::default(),
         }
     }
 
     /// Record the level at which a region was culled, for the cost map.
     fn mark_culled(&mut self, x0: u32, y0: u32, side: u32, level: u32) {
+        if self.pixels.is_empty() {
+            return;
+        }
         for y in y0..(y0 + side).min(self.y0 + self.h) {
             for x in x0..(x0 + side).min(self.x0 + self.w) {
                 let (dx, dy) = (x - self.x0, y - self.y0);
@@ -316,7 +321,7 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
         let levels = self.setup.levels;
         let (w, h) = (self.scene.image.width, self.scene.image.height);
         let background = self.scene.image.background;
-        let mut top = Part::new(0, 0, w, h, background);
+        let mut top = Part::new(0, 0, w, h, background, P::FRAME);
         let mut frontier = Frontier {
             level: levels.min(BLOCK_LEVEL),
             blocks: Vec::new(),
@@ -369,7 +374,8 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
             for (part, part_probe, tally) in results {
                 stats::absorb(&tally);
                 total.add(&part.counters);
-                for dy in 0..part.h {
+                // A walk that keeps no frame has no pixels to copy.
+                for dy in 0..if P::FRAME { part.h } else { 0 } {
                     let row = (dy * part.w) as usize;
                     let at = (part.y0 + dy) as usize * w as usize + part.x0 as usize;
                     frame.pixels[at..at + part.w as usize]
@@ -420,7 +426,7 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
         let (x0, y0) = (bx * side, by * side);
         let w = side.min(self.scene.image.width - x0);
         let h = side.min(self.scene.image.height - y0);
-        let mut part = Part::new(x0, y0, w, h, self.scene.image.background);
+        let mut part = Part::new(x0, y0, w, h, self.scene.image.background, P::FRAME);
         let mut tiles = self.tile_stack();
         tiles[level as usize] = tile.clone();
         let mut walker = self.walker();
@@ -770,14 +776,14 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
         if P::UNITS && !w.spans.is_empty() {
             probe.root_solver((i, j), &rr, &w.spans, hit, &this_ray);
         }
-        let dx = i - out.x0;
-        let dy = j - out.y0;
-        let px = &mut out.pixels[(dy * out.w + dx) as usize];
-        px.cost = PixelCost {
-            tiles: self.setup.levels + 1,
-            tests: (c.depth.tests - before.tests) as u32,
-            field_evals: this_ray.field_evals as u32,
-        };
+        let at = ((j - out.y0) * out.w + (i - out.x0)) as usize;
+        if P::FRAME {
+            out.pixels[at].cost = PixelCost {
+                tiles: self.setup.levels + 1,
+                tests: (c.depth.tests - before.tests) as u32,
+                field_evals: this_ray.field_evals as u32,
+            };
+        }
         if !w.spans.is_empty() {
             probe.ray_work(i, j, &ray_work(&c.root, &root_before));
         }
@@ -797,6 +803,10 @@ impl<'s, R: Real + Send + Sync> Traversal<'s, R> {
             return;
         };
         c.pixels_hit += 1;
+        if !P::FRAME {
+            return;
+        }
+        let px = &mut out.pixels[at];
         let t = t.to_f64();
         let p = ray.at(t);
         let mut grad = DVec3::ZERO;

@@ -53,6 +53,12 @@ pub trait Probe<R>: Send + Sync + Sized {
     /// the values it shows are `R`'s. Results and counts are the same either way.
     const UNITS: bool = false;
 
+    /// The walk keeps the frame (each pixel's depth, normal, colour and cost). A probe
+    /// that only records (the vector recorder) says no: the walk then holds no image,
+    /// shades nothing, and its memory does not grow with the frame; the frame it returns
+    /// has no pixels.
+    const FRAME: bool = true;
+
     /// A fresh probe for one part of the walk (a block of the frame, or a stretch of the
     /// top levels), of the same configuration.
     fn fork(&self) -> Self;

@@ -588,6 +588,7 @@ impl<'s> Recorder<'s> {
 
 impl Probe<Tap> for Recorder<'_> {
     const UNITS: bool = true;
+    const FRAME: bool = false;
 
     fn fork(&self) -> Self {
         tap::reset();
