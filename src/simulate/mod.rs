@@ -246,7 +246,7 @@ pub fn simulate(
             "scene": scene.source.display().to_string(),
             "config": cfg_source.display().to_string(),
         });
-        crate::timing::trace::write(dir, work, &run, header)?;
+        crate::timing::trace::write(dir, work, &run, &tcfg, has_pmu, header)?;
     }
     let depth_range = scene.camera.far - scene.camera.near;
     let error = compare(&golden, &hwr.frame, depth_range);

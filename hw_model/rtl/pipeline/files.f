@@ -1,0 +1,11 @@
++incdir+hw_model/rtl/pipeline
+hw_model/rtl/pipeline/pl_rom.v
+hw_model/rtl/pipeline/pl_fifo.v
+hw_model/rtl/pipeline/pl_slot.v
+hw_model/rtl/pipeline/pl_unit_pipe.v
+hw_model/rtl/pipeline/pl_unit_et.v
+hw_model/rtl/pipeline/pl_unit_bdu.v
+hw_model/rtl/pipeline/pl_unit_rs.v
+hw_model/rtl/pipeline/pl_framebuffer.v
+hw_model/rtl/pipeline/pl_contexts.v
+hw_model/rtl/pipeline/pipeline_top.v

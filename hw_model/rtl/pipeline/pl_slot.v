@@ -1,0 +1,122 @@
+// The shell of one unit's slot (docs/hardware.md §Timing model): the items in flight,
+// oldest result first, each ready a number of cycles after its issue that the unit's
+// wrapper computes from the item's work (pipelined units: ceil(ops / lanes) * interval
+// - 1 + latency; units of dependent steps: the chain's duration), an issue port that
+// frees `occ` cycles after an issue, at most CAP items held, and the discipline: under
+// STALL, while a finished item cannot leave the whole unit holds, so nothing issues and
+// every unfinished item is as many cycles later. That hold is a clock enable: the
+// unit's own time `lt` does not advance in a held cycle, and every ready cycle and the
+// issue port's are kept in it (the model's shift of the pending results).
+//
+// Per cycle: the wrapper sees which items are ready (rdy, in order), delivers a prefix
+// of them (n_ret) and says whether the next one was blocked (stall_now); the slot then
+// issues the input's head (issue) when it may, and classifies the cycle as busy
+// (issuing: an item's operations still issuing, a unit of chains: some context
+// working), stalled (blocked, or full) or starved.
+module pl_slot #(
+    parameter integer CAP = 4,
+    parameter integer STALL = 1,
+    parameter integer CHAINED = 0
+) (
+    input  wire              clk,
+    input  wire              rst,
+    input  wire              count_en,
+    // Items in flight: ready flags and items, oldest result first.
+    output wire [CAP-1:0]    rdy,
+    output wire [CAP*IW-1:0] items,
+    // Delivery.
+    input  wire [7:0]        n_ret,
+    input  wire              stall_now,
+    // Issue.
+    input  wire              in_ok,
+    input  wire [IW-1:0]     in_item,
+    input  wire [63:0]       in_occ,
+    input  wire [63:0]       in_roff,
+    output wire              issue,
+    // Cycle counters.
+    output reg  [63:0]       n_busy,
+    output reg  [63:0]       n_stalled,
+    output reg  [63:0]       n_starved
+);
+`include "pl_defs.vh"
+    reg [IW-1:0] e_item [0:CAP-1];
+    reg [63:0]   e_ready [0:CAP-1];
+    reg [7:0]    len;
+    reg [63:0]   lt;
+    reg [63:0]   busy_until;
+
+    genvar g;
+    generate
+        for (g = 0; g < CAP; g = g + 1) begin : g_out
+            assign rdy[g] = ({24'd0, len} > g) && (e_ready[g] <= lt);
+            assign items[g*IW +: IW] = e_item[g];
+        end
+    endgenerate
+
+    wire frozen = (STALL != 0) && stall_now;
+    wire [7:0] left = len - n_ret;
+    assign issue = !frozen && (lt >= busy_until) && ({24'd0, left} < CAP) && in_ok;
+
+    integer j;
+    reg [7:0] pos, nl;
+    reg [63:0] r, bu, last;
+    reg busy;
+    always @(posedge clk) begin
+        if (rst) begin
+            len <= 0;
+            lt <= 0;
+            busy_until <= 0;
+            n_busy <= 0;
+            n_stalled <= 0;
+            n_starved <= 0;
+        end else begin
+            // Remove the delivered prefix, insert the issued item after every item
+            // ready no later than it.
+            r = lt + in_roff;
+            pos = 0;
+            for (j = 0; j < CAP; j = j + 1)
+                if (j < {24'd0, left} && e_ready[j + n_ret] <= r) pos = pos + 1'b1;
+            for (j = 0; j < CAP; j = j + 1) begin
+                if (issue && j == {24'd0, pos}) begin
+                    e_item[j] <= in_item;
+                    e_ready[j] <= r;
+                end else if (issue && j > {24'd0, pos}) begin
+                    if (j - 1 + n_ret < CAP) begin
+                        e_item[j] <= e_item[j - 1 + n_ret];
+                        e_ready[j] <= e_ready[j - 1 + n_ret];
+                    end
+                end else if (j + n_ret < CAP) begin
+                    e_item[j] <= e_item[j + n_ret];
+                    e_ready[j] <= e_ready[j + n_ret];
+                end
+            end
+            nl = left + {7'd0, issue};
+            bu = issue ? lt + in_occ : busy_until;
+            len <= nl;
+            busy_until <= bu;
+            // The cycle's class, after delivery and issue.
+            last = 0;
+            if (CHAINED != 0) begin
+                for (j = 0; j < CAP; j = j + 1) begin
+                    if (issue && j == {24'd0, pos}) begin
+                        if (r > last) last = r;
+                    end else if (issue && j > {24'd0, pos}) begin
+                        if (j - 1 + n_ret < CAP && j < {24'd0, nl} && e_ready[j - 1 + n_ret] > last)
+                            last = e_ready[j - 1 + n_ret];
+                    end else if (j + n_ret < CAP && j < {24'd0, nl} && e_ready[j + n_ret] > last) begin
+                        last = e_ready[j + n_ret];
+                    end
+                end
+            end else begin
+                last = bu;
+            end
+            busy = !frozen && (lt < last);
+            if (count_en) begin
+                if (busy) n_busy <= n_busy + 1;
+                else if (stall_now || {24'd0, nl} >= CAP) n_stalled <= n_stalled + 1;
+                else n_starved <= n_starved + 1;
+            end
+            if (!frozen) lt <= lt + 1;
+        end
+    end
+endmodule

@@ -1,0 +1,115 @@
+// The binary-depth unit's slot with a shell in it (docs/hardware.md §Dependent steps):
+// each pixel is a chain of n depth cells (bdu_ops of pixels.hex) in one of INFL
+// contexts bound to the lanes, which serve their contexts round robin, so a context
+// issues once every slot = ceil(INFL / lanes) * interval cycles and a cell waits for
+// the last one's latency at the next slot: the pixel holds its context
+// max(n, 1) * ceil(max(latency, 1) / slot) * slot cycles (charge::depth_duration). The
+// unit takes an item a cycle; results leave oldest first into bdu_to_rs (the spans).
+module pl_unit_bdu #(
+    parameter integer RTL = 0,
+    parameter integer LAT = 3,
+    parameter integer IV = 1,
+    parameter integer LANES = 2,
+    parameter integer INFL = 8,
+    parameter integer STALL = 1,
+    parameter integer D_OUT = 8,
+    parameter integer BEAT_W = 512,
+    parameter integer FIELD_BITS = 64,
+    parameter integer N_PIXELS = 1,
+    parameter integer RANK = 2
+) (
+    input  wire                clk,
+    input  wire                rst,
+    input  wire [63:0]         now,
+    input  wire                count_en,
+    input  wire                in_ok,
+    input  wire [IW-1:0]       in_item,
+    output wire                in_pop,
+    input  wire [31:0]         out_occ_ap,
+    output reg  [7:0]          out_push_n,
+    output wire [INFL*IW-1:0]  out_push_item,
+    output reg  [INFL*32-1:0]  out_push_beats,
+    output wire [63:0]         n_busy,
+    output wire [63:0]         n_stalled,
+    output wire [63:0]         n_starved
+);
+`include "pl_defs.vh"
+    localparam integer CAP = INFL < 1 ? 1 : INFL;
+    localparam integer LN = LANES < 1 ? 1 : (LANES > CAP ? CAP : LANES);
+    localparam integer IVL = IV < 1 ? 1 : IV;
+    localparam integer SLOT = ((CAP + LN - 1) / LN) * IVL;
+    localparam integer LAT1 = LAT < 1 ? 1 : LAT;
+    localparam integer WAIT = ((LAT1 + SLOT - 1) / SLOT) * SLOT;
+    localparam integer PART = 3, LIN = 3, LOUT = 4;
+
+    generate
+        if (RTL != 0) begin : g_rtl
+            initial $display("pl_unit_bdu: the real unit's RTL is not wired yet");
+        end
+    endgenerate
+
+    wire [CAP-1:0] rdy;
+    wire [CAP*IW-1:0] items;
+    wire [(CAP+1)*32-1:0] addr;
+    wire [(CAP+1)*176-1:0] rd;
+    genvar g;
+    generate
+        for (g = 0; g < CAP; g = g + 1) begin : g_a
+            assign addr[g*32 +: 32] = items[g*IW + 8 +: 32];
+        end
+    endgenerate
+    assign addr[CAP*32 +: 32] = in_item[8 +: 32];
+    pl_rom #(.W(176), .N(N_PIXELS), .NAME("pixels.hex"), .NR(CAP+1)) u_rom (
+        .addr(addr), .data(rd));
+    assign out_push_item = items;
+
+    integer j;
+    reg [31:0] occ, b;
+    reg blocked;
+    always @* begin
+        occ = out_occ_ap;
+        out_push_n = 0;
+        out_push_beats = 0;
+        blocked = 0;
+        for (j = 0; j < CAP; j = j + 1) begin
+            if (!blocked && {24'd0, out_push_n} == j && rdy[j]) begin
+                b = pl_beats(64'd64 + {32'd0, rd[j*176 + 64 +: 32]} * (32 + 2 * FIELD_BITS), BEAT_W);
+                if (occ + b <= D_OUT || occ == 0) begin
+                    out_push_beats[j*32 +: 32] = b;
+                    occ = occ + b;
+                    out_push_n = out_push_n + 1'b1;
+                end else begin
+                    blocked = 1;
+                end
+            end
+        end
+    end
+
+    wire [31:0] n_ops = rd[CAP*176 + 96 +: 32];
+    wire [63:0] roff = {32'd0, pl_max1(n_ops)} * WAIT;
+
+    pl_slot #(.CAP(CAP), .STALL(STALL), .CHAINED(1)) u_slot (
+        .clk(clk), .rst(rst), .count_en(count_en),
+        .rdy(rdy), .items(items), .n_ret(out_push_n), .stall_now(blocked),
+        .in_ok(in_ok), .in_item(in_item), .in_occ(64'd1), .in_roff(roff), .issue(in_pop),
+        .n_busy(n_busy), .n_stalled(n_stalled), .n_starved(n_starved));
+
+`ifdef VERILATOR
+    always @(posedge clk) begin
+        if (!rst) begin
+            for (j = 0; j < CAP; j = j + 1)
+                if (j < {24'd0, out_push_n}) begin
+                    pl_event(now, 3, LOUT, {16'd0, items[j*IW + 40 +: 48]},
+                             out_push_beats[j*32 +: 32], (RANK << 24) | (j << 12));
+                    pl_event(now, 2, PART, {16'd0, items[j*IW + 40 +: 48]}, 0,
+                             (RANK << 24) | (j << 12) | 1);
+                end
+            if (in_pop) begin
+                pl_event(now, 4, LIN, {16'd0, in_item[40 +: 48]}, 0, (RANK << 24) | (255 << 12));
+                pl_event(now, 1, PART, {16'd0, in_item[40 +: 48]}, n_ops,
+                         (RANK << 24) | (255 << 12) | 1);
+            end
+        end
+    end
+`endif
+endmodule

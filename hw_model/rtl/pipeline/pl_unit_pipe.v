@@ -1,0 +1,131 @@
+// The slot of a pipelined unit with a shell in it: the coefficient transformer
+// (KIND 0) or the perturbation max unit (KIND 1) (docs/hardware.md §Timing model). An
+// item (a tile, standing for its four children) of n operations (ct_ops, pmu_ops of
+// tiles.hex) occupies the issue port ceil(max(n, 1) / lanes) * interval cycles and is
+// ready latency cycles after its last operation issues; finished items leave in order
+// into the output link while it has room for their beats (the children's coefficient
+// sets; out of the perturbation max unit their bounds too).
+module pl_unit_pipe #(
+    parameter integer KIND = 0,
+    parameter integer RTL = 0,
+    parameter integer LAT = 2,
+    parameter integer IV = 1,
+    parameter integer LANES = 4,
+    parameter integer INFL = 4,
+    parameter integer STALL = 1,
+    parameter integer D_OUT = 4,
+    parameter integer BEAT_W = 512,
+    parameter integer COEF_BITS = 48,
+    parameter integer PERT_BITS = 48,
+    parameter integer N_TILES = 1,
+    parameter integer PART = 0,
+    parameter integer LIN = 0,
+    parameter integer LOUT = 1,
+    parameter integer RANK = 5
+) (
+    input  wire                clk,
+    input  wire                rst,
+    input  wire [63:0]         now,
+    input  wire                count_en,
+    input  wire                in_ok,
+    input  wire [IW-1:0]       in_item,
+    output wire                in_pop,
+    input  wire [31:0]         out_occ_ap,
+    output reg  [7:0]          out_push_n,
+    output wire [INFL*IW-1:0]  out_push_item,
+    output reg  [INFL*32-1:0]  out_push_beats,
+    output wire [63:0]         n_busy,
+    output wire [63:0]         n_stalled,
+    output wire [63:0]         n_starved
+);
+`include "pl_defs.vh"
+    localparam integer CAP = INFL < 1 ? 1 : INFL;
+    localparam integer LN = LANES < 1 ? 1 : LANES;
+    localparam integer IVL = IV < 1 ? 1 : IV;
+
+    generate
+        if (RTL != 0) begin : g_rtl
+            initial $display("pl_unit_pipe: KIND %0d: the real unit's RTL is not wired yet", KIND);
+        end
+    endgenerate
+
+    wire [CAP-1:0] rdy;
+    wire [CAP*IW-1:0] items;
+    wire [CAP*192-1:0] w_rd;
+    wire [191:0] w_in;
+    wire [(CAP+1)*32-1:0] addr;
+    genvar g;
+    generate
+        for (g = 0; g < CAP; g = g + 1) begin : g_a
+            assign addr[g*32 +: 32] = items[g*IW + 8 +: 32];
+        end
+    endgenerate
+    assign addr[CAP*32 +: 32] = in_item[8 +: 32];
+    wire [(CAP+1)*192-1:0] rd;
+    pl_rom #(.W(192), .N(N_TILES), .NAME("tiles.hex"), .NR(CAP+1)) u_rom (
+        .addr(addr), .data(rd));
+    assign w_rd = rd[CAP*192-1:0];
+    assign w_in = rd[CAP*192 +: 192];
+    assign out_push_item = items;
+
+    // Output beats of a finished tile.
+    function automatic [31:0] out_beats(input [191:0] w);
+        reg [63:0] bits;
+        begin
+            bits = 64'd64 + {32'd0, w[143:112]} * 64'd10 * COEF_BITS;
+            if (KIND == 1) bits = bits + {32'd0, w[111:80]} * PERT_BITS;
+            out_beats = pl_beats(bits, BEAT_W);
+        end
+    endfunction
+
+    integer j;
+    reg [31:0] occ, b;
+    reg blocked;
+    always @* begin
+        occ = out_occ_ap;
+        out_push_n = 0;
+        blocked = 0;
+        out_push_beats = 0;
+        for (j = 0; j < CAP; j = j + 1) begin
+            if (!blocked && {24'd0, out_push_n} == j && rdy[j]) begin
+                b = out_beats(w_rd[j*192 +: 192]);
+                if (occ + b <= D_OUT || occ == 0) begin
+                    out_push_beats[j*32 +: 32] = b;
+                    occ = occ + b;
+                    out_push_n = out_push_n + 1'b1;
+                end else begin
+                    blocked = 1;
+                end
+            end
+        end
+    end
+
+    wire [31:0] n_ops = (KIND == 1) ? w_in[111:80] : w_in[143:112];
+    wire [63:0] occ_in = ((pl_max1(n_ops) + LN - 1) / LN) * IVL;
+    wire [63:0] roff = occ_in - 64'd1 + LAT;
+
+    pl_slot #(.CAP(CAP), .STALL(STALL), .CHAINED(0)) u_slot (
+        .clk(clk), .rst(rst), .count_en(count_en),
+        .rdy(rdy), .items(items), .n_ret(out_push_n), .stall_now(blocked),
+        .in_ok(in_ok), .in_item(in_item), .in_occ(occ_in), .in_roff(roff), .issue(in_pop),
+        .n_busy(n_busy), .n_stalled(n_stalled), .n_starved(n_starved));
+
+`ifdef VERILATOR
+    always @(posedge clk) begin
+        if (!rst) begin
+            for (j = 0; j < CAP; j = j + 1)
+                if (j < {24'd0, out_push_n}) begin
+                    pl_event(now, 3, LOUT, {16'd0, items[j*IW + 40 +: 48]},
+                             out_push_beats[j*32 +: 32], (RANK << 24) | (j << 12));
+                    pl_event(now, 2, PART, {16'd0, items[j*IW + 40 +: 48]}, 0,
+                             (RANK << 24) | (j << 12) | 1);
+                end
+            if (in_pop) begin
+                pl_event(now, 4, LIN, {16'd0, in_item[40 +: 48]}, 0, (RANK << 24) | (255 << 12));
+                pl_event(now, 1, PART, {16'd0, in_item[40 +: 48]}, n_ops,
+                         (RANK << 24) | (255 << 12) | 1);
+            end
+        end
+    end
+`endif
+endmodule
