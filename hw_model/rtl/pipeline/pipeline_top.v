@@ -78,9 +78,14 @@ module pipeline_top #(
     wire count_en = !finished;
     wire [63:0] mem_free, mem_fb, mem_rs;
     wire [63:0] px_written, bg_written;
+    // Stack entries spilled and read back (kept for waveforms).
+    /* verilator lint_off UNUSEDSIGNAL */
+    wire [63:0] spills, refills;
+    /* verilator lint_on UNUSEDSIGNAL */
     // Every pixel of the image is written once, shaded or as background.
     wire done = (px_written + bg_written) == IMG_W * IMG_H;
-    assign finished = done && (cycle >= (mem_free + MEM_BW - 1) / MEM_BW);
+    localparam [63:0] MEM_BW_W = {32'd0, MEM_BW[31:0]};
+    assign finished = done && (cycle >= (mem_free + MEM_BW_W - 1) / MEM_BW_W);
     always @(posedge clk) begin
         if (rst) cycle <= 0;
         else cycle <= cycle + 1;
@@ -90,7 +95,11 @@ module pipeline_top #(
     wire c2c_ok, c2p_ok, p2e_ok, e2b_ok, b2r_ok, r2f_ok;
     wire [IW-1:0] c2c_item, c2p_item, p2e_item, e2b_item, b2r_item, r2f_item;
     wire c2c_pop, c2p_pop, p2e_pop, e2b_pop, b2r_pop, r2f_pop;
-    wire [31:0] c2p_occ, p2e_occ, e2b_occ, b2r_occ, r2f_occ;
+    wire [31:0] c2p_occ, e2b_occ, b2r_occ, r2f_occ;
+    // pmu_to_et's room: unused without the perturbation max unit.
+    /* verilator lint_off UNUSEDSIGNAL */
+    wire [31:0] p2e_occ;
+    /* verilator lint_on UNUSEDSIGNAL */
     wire [7:0] c2p_n, p2e_n, e2b_n, b2r_n, r2f_n;
     wire [CT_N*IW-1:0] c2p_items;
     wire [CT_N*32-1:0] c2p_beats;
@@ -253,5 +262,5 @@ module pipeline_top #(
         .tp_n(tp_n), .tp_item(tp_item), .tp_j(tp_j), .rel_n(rel_n), .rel_ctx(rel_ctx),
         .head_ok(c2c_ok), .head_item(c2c_item), .pop(c2c_pop),
         .occ_max(fifo_max[0*32 +: 32]), .occ_sum(fifo_sum[0*64 +: 64]),
-        .mem_in(mem_rs), .mem_free(mem_free), .spills(), .refills());
+        .mem_in(mem_rs), .mem_free(mem_free), .spills(spills), .refills(refills));
 endmodule

@@ -51,6 +51,14 @@ module pl_contexts #(
     output reg  [63:0]        refills
 );
 `include "pl_defs.vh"
+    // The parameters in 64-bit arithmetic.
+    localparam [63:0] COEF_BUF_W = {32'd0, COEF_BUF[31:0]};
+    localparam [63:0] MEM_BW_W = {32'd0, MEM_BW[31:0]};
+    localparam [63:0] MEM_LAT_W = {32'd0, MEM_LAT[31:0]};
+    localparam [63:0] SCENE_HELD_W = {32'd0, SCENE_HELD[31:0]};
+    // The clocked blocks compute with blocking temporaries and commit state with <=
+    // (pl_contexts: its stacks are working state of one block, as a software step).
+    /* verilator lint_off BLKSEQ */
     localparam integer N = CONTEXTS;
     localparam integer SD = STACK_DEPTH;
     localparam integer LW = 80;  // a stack entry: {id[47:0], line[31:0]}
@@ -65,12 +73,17 @@ module pl_contexts #(
         end
     end
 `endif
+    /* verilator lint_off UNUSEDSIGNAL */
+    function automatic [31:0] b32(input [63:0] v);
+        b32 = v[31:0];
+    endfunction
     function automatic [63:0] ebytes(input [LW-1:0] e);
         ebytes = pl_bytes(64'd64 + {32'd0, trom[e[31:0]][47:16]} * 64'd10 * COEF_BITS);
     endfunction
     function automatic [31:0] ebeats(input [LW-1:0] e);
         ebeats = pl_beats(64'd64 + {32'd0, trom[e[31:0]][47:16]} * 64'd10 * COEF_BITS, BEAT_W);
     endfunction
+    /* verilator lint_on UNUSEDSIGNAL */
 
     // Stacks: a ring per context (bottom, length); spilled entries, oldest first; a
     // refill under way; a tile in flight.
@@ -101,13 +114,16 @@ module pl_contexts #(
 
     // The channel: a request of `bytes` from cycle `now`.
     function automatic [63:0] xfer(input [63:0] m, input [63:0] bytes);
-        xfer = ((now * MEM_BW > m) ? now * MEM_BW : m) + bytes * 64'd65536;
+        xfer = ((now * MEM_BW_W > m) ? now * MEM_BW_W : m) + bytes * 64'd65536;
     endfunction
 
     integer p, i, k, d, jj, seq, thief, ready;
     reg [LW-1:0] e, top;
     reg [63:0] m, b, at;
-    reg [31:0] o, bt, need, pos;
+    reg [31:0] o, bt, need;
+    /* verilator lint_off UNUSEDSIGNAL */
+    reg [31:0] pos;
+    /* verilator lint_on UNUSEDSIGNAL */
     reg [AW:0] ql;
     reg [7:0] ci;
     reg [63:0] nsp, nrf;
@@ -126,9 +142,9 @@ module pl_contexts #(
             b = ebytes({48'd0, 32'd0});
             m = b * 64'd65536;
             rf_v[0] = 1;
-            rf_at[0] = (m + MEM_BW - 1) / MEM_BW + MEM_LAT;
+            rf_at[0] = (m + MEM_BW_W - 1) / MEM_BW_W + MEM_LAT_W;
             rf_e[0] = {48'd0, 32'd0};
-            mem_free <= m + SCENE_HELD * 64'd65536;
+            mem_free <= m + SCENE_HELD_W * 64'd65536;
             pool = 0;
             rr = 0;
             q_head <= 0;
@@ -152,7 +168,7 @@ module pl_contexts #(
                     e = tp_item[p*IW + 8 +: LW];
                     b = ebytes(e);
                     for (k = 0; k < SD; k = k + 1) begin
-                        if ((s_len[i] >= SD || pool + b > COEF_BUF) && s_len[i] > 0) begin
+                        if ((s_len[i] >= SD || pool + b > COEF_BUF_W) && s_len[i] > 0) begin
                             top = stk[i*SD + s_bot[i]];
                             s_bot[i] = (s_bot[i] + 1) % SD;
                             s_len[i] = s_len[i] - 1;
@@ -162,13 +178,13 @@ module pl_contexts #(
                             sp_n[i] = sp_n[i] + 1;
                             nsp = nsp + 1;
 `ifdef VERILATOR
-                            pl_event(now, 8, i, {16'd0, top[79:32]}, ebytes(top),
+                            pl_event(now, 8, i, {16'd0, top[79:32]}, b32(ebytes(top)),
                                      (3 << 24) | ({24'd0, tp_j[p*8 +: 8]} << 12) | (16 + seq));
 `endif
                             seq = seq + 1;
                         end
                     end
-                    if (s_len[i] < SD && pool + b <= COEF_BUF) begin
+                    if (s_len[i] < SD && pool + b <= COEF_BUF_W) begin
                         stk[i*SD + (s_bot[i] + s_len[i]) % SD] = e;
                         s_len[i] = s_len[i] + 1;
                         pool = pool + b;
@@ -182,7 +198,7 @@ module pl_contexts #(
                         sp_n[i] = sp_n[i] + 1;
                         nsp = nsp + 1;
 `ifdef VERILATOR
-                        pl_event(now, 8, i, {16'd0, e[79:32]}, b,
+                        pl_event(now, 8, i, {16'd0, e[79:32]}, b32(b),
                                  (3 << 24) | ({24'd0, tp_j[p*8 +: 8]} << 12) | (16 + seq));
 `endif
                     end
@@ -190,7 +206,7 @@ module pl_contexts #(
                 end
             end
             for (p = 0; p < NR; p = p + 1)
-                if (p < {24'd0, rel_n}) infl[rel_ctx[p*8 +: 8]] = 0;
+                if (p < {24'd0, rel_n}) infl[{24'd0, rel_ctx[p*8 +: 8]} % N] = 0;
             // Dispatch.
             seq = 0;
             thief = -1;
@@ -202,13 +218,13 @@ module pl_contexts #(
                         sp_n[i] = sp_n[i] - 1;
                         top = spl[i*SPILL_MAX + sp_n[i]];
                         m = xfer(m, ebytes(top));
-                        at = (m + MEM_BW - 1) / MEM_BW + MEM_LAT;
+                        at = (m + MEM_BW_W - 1) / MEM_BW_W + MEM_LAT_W;
                         rf_v[i] = 1;
                         rf_at[i] = at;
                         rf_e[i] = top;
                         nrf = nrf + 1;
 `ifdef VERILATOR
-                        pl_event(now, 9, i, {16'd0, top[79:32]}, at - now, (6 << 24) | seq);
+                        pl_event(now, 9, i, {16'd0, top[79:32]}, b32(at - now), (6 << 24) | seq);
 `endif
                         seq = seq + 1;
                     end

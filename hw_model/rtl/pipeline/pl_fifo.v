@@ -28,6 +28,9 @@ module pl_fifo #(
     output reg  [63:0]       occ_sum
 );
 `include "pl_defs.vh"
+    // The clocked blocks compute with blocking temporaries and commit state with <=
+    // (pl_contexts: its stacks are working state of one block, as a software step).
+    /* verilator lint_off BLKSEQ */
     localparam integer AW = (DEPTH <= 1) ? 1 : $clog2(DEPTH);
     localparam integer RSZ = 1 << AW;
 

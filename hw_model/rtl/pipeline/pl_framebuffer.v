@@ -13,7 +13,10 @@ module pl_framebuffer #(
     input  wire             rst,
     input  wire [63:0]      now,
     input  wire             in_ok,
+    // Only the item's id is written.
+    /* verilator lint_off UNUSEDSIGNAL */
     input  wire [IW-1:0]    in_item,
+    /* verilator lint_on UNUSEDSIGNAL */
     output wire             in_pop,
     input  wire [7:0]       cull_n,
     input  wire [NC*48-1:0] cull_id,
@@ -24,6 +27,12 @@ module pl_framebuffer #(
     output reg  [63:0]      background_written
 );
 `include "pl_defs.vh"
+    // The parameters in 64-bit arithmetic.
+    localparam [63:0] PIXEL_BYTES_W = {32'd0, PIXEL_BYTES[31:0]};
+    localparam [63:0] MEM_BW_W = {32'd0, MEM_BW[31:0]};
+    // The clocked blocks compute with blocking temporaries and commit state with <=
+    // (pl_contexts: its stacks are working state of one block, as a software step).
+    /* verilator lint_off BLKSEQ */
     localparam integer AW = (FILLQ + NC <= 2) ? 1 : $clog2(FILLQ + NC);
     localparam integer RSZ = 1 << AW;
     reg [47:0] f_id [0:RSZ-1];
@@ -31,15 +40,15 @@ module pl_framebuffer #(
     reg [AW-1:0] f_head;
     reg [AW:0] f_len;
 
-    wire [63:0] channel = (mem_in + MEM_BW - 1) / MEM_BW;
+    wire [63:0] channel = (mem_in + MEM_BW_W - 1) / MEM_BW_W;
     wire fill = f_len != 0;
     wire act = (in_ok || fill) && !(channel > now);
     assign in_pop = act && in_ok;
     wire do_fill = act && !in_ok;
     wire [31:0] burst = (f_left[f_head] < 32'd64) ? f_left[f_head] : 32'd64;
-    wire [63:0] start = (now * MEM_BW > mem_in) ? now * MEM_BW : mem_in;
-    assign mem_out = in_pop ? start + PIXEL_BYTES * 64'd65536
-                   : do_fill ? start + {32'd0, burst} * PIXEL_BYTES * 64'd65536 : mem_in;
+    wire [63:0] start = (now * MEM_BW_W > mem_in) ? now * MEM_BW_W : mem_in;
+    assign mem_out = in_pop ? start + PIXEL_BYTES_W * 64'd65536
+                   : do_fill ? start + {32'd0, burst} * PIXEL_BYTES_W * 64'd65536 : mem_in;
 
     integer i;
     reg [AW-1:0] h, wp;

@@ -39,6 +39,9 @@ module pl_slot #(
     output reg  [63:0]       n_starved
 );
 `include "pl_defs.vh"
+    // The clocked blocks compute with blocking temporaries and commit state with <=
+    // (pl_contexts: its stacks are working state of one block, as a software step).
+    /* verilator lint_off BLKSEQ */
     reg [IW-1:0] e_item [0:CAP-1];
     reg [63:0]   e_ready [0:CAP-1];
     reg [7:0]    len;
@@ -55,6 +58,7 @@ module pl_slot #(
 
     wire frozen = (STALL != 0) && stall_now;
     wire [7:0] left = len - n_ret;
+    wire [31:0] nr = {24'd0, n_ret};
     assign issue = !frozen && (lt >= busy_until) && ({24'd0, left} < CAP) && in_ok;
 
     integer j;
@@ -75,19 +79,19 @@ module pl_slot #(
             r = lt + in_roff;
             pos = 0;
             for (j = 0; j < CAP; j = j + 1)
-                if (j < {24'd0, left} && e_ready[j + n_ret] <= r) pos = pos + 1'b1;
+                if (j < {24'd0, left} && e_ready[j + nr] <= r) pos = pos + 1'b1;
             for (j = 0; j < CAP; j = j + 1) begin
                 if (issue && j == {24'd0, pos}) begin
                     e_item[j] <= in_item;
                     e_ready[j] <= r;
                 end else if (issue && j > {24'd0, pos}) begin
-                    if (j - 1 + n_ret < CAP) begin
-                        e_item[j] <= e_item[j - 1 + n_ret];
-                        e_ready[j] <= e_ready[j - 1 + n_ret];
+                    if (j - 1 + nr < CAP) begin
+                        e_item[j] <= e_item[j - 1 + nr];
+                        e_ready[j] <= e_ready[j - 1 + nr];
                     end
-                end else if (j + n_ret < CAP) begin
-                    e_item[j] <= e_item[j + n_ret];
-                    e_ready[j] <= e_ready[j + n_ret];
+                end else if (j + nr < CAP) begin
+                    e_item[j] <= e_item[j + nr];
+                    e_ready[j] <= e_ready[j + nr];
                 end
             end
             nl = left + {7'd0, issue};
@@ -101,10 +105,10 @@ module pl_slot #(
                     if (issue && j == {24'd0, pos}) begin
                         if (r > last) last = r;
                     end else if (issue && j > {24'd0, pos}) begin
-                        if (j - 1 + n_ret < CAP && j < {24'd0, nl} && e_ready[j - 1 + n_ret] > last)
-                            last = e_ready[j - 1 + n_ret];
-                    end else if (j + n_ret < CAP && j < {24'd0, nl} && e_ready[j + n_ret] > last) begin
-                        last = e_ready[j + n_ret];
+                        if (j - 1 + nr < CAP && j < {24'd0, nl} && e_ready[j - 1 + nr] > last)
+                            last = e_ready[j - 1 + nr];
+                    end else if (j + nr < CAP && j < {24'd0, nl} && e_ready[j + nr] > last) begin
+                        last = e_ready[j + nr];
                     end
                 end
             end else begin

@@ -68,6 +68,7 @@ module pl_unit_bdu #(
     reg blocked;
     always @* begin
         occ = out_occ_ap;
+        b = 0;
         out_push_n = 0;
         out_push_beats = 0;
         blocked = 0;

@@ -51,9 +51,14 @@ module pl_unit_et #(
     output wire [63:0]           n_starved
 );
 `include "pl_defs.vh"
+    // The clocked blocks compute with blocking temporaries and commit state with <=
+    // (pl_contexts: its stacks are working state of one block, as a software step).
+    /* verilator lint_off BLKSEQ */
     localparam integer CAP = INFL < 1 ? 1 : INFL;
     localparam integer LN = LANES < 1 ? 1 : LANES;
     localparam integer IVL = IV < 1 ? 1 : IV;
+    localparam [63:0] LAT_W = {32'd0, LAT[31:0]};
+    localparam [31:0] LN32 = LN, IVL32 = IVL;
     localparam integer PART = 2;
     localparam integer LOUT = 3;
 
@@ -97,13 +102,25 @@ module pl_unit_et #(
     reg [7:0] n_ret;
     reg [191:0] tw;
     reg [255:0] tr;
+    // Records read whole, fields used in part.
+    /* verilator lint_off UNUSEDSIGNAL */
     reg [175:0] pw;
     reg [7:0] lvl, ctx;
     reg [19:0] x, y;
+    /* verilator lint_on UNUSEDSIGNAL */
     reg [31:0] child;
     reg [4*CAP*8-1:0] px_j, cl_j;
     always @* begin
         occ = out_occ_ap;
+        b = 0;
+        tw = 0;
+        tr = 0;
+        pw = 0;
+        lvl = 0;
+        ctx = 0;
+        x = 0;
+        y = 0;
+        child = 0;
         out_push_n = 0;
         out_push_item = 0;
         out_push_beats = 0;
@@ -175,10 +192,12 @@ module pl_unit_et #(
         end
     end
 
+    /* verilator lint_off UNUSEDSIGNAL */
     wire [191:0] w_in = t_rd[CAP*192 +: 192];
+    /* verilator lint_on UNUSEDSIGNAL */
     wire [31:0] n_ops = w_in[79:48];
-    wire [63:0] occ_in = ((pl_max1(n_ops) + LN - 1) / LN) * IVL;
-    wire [63:0] roff = occ_in - 64'd1 + LAT;
+    wire [63:0] occ_in = {32'd0, ((pl_max1(n_ops) + LN32 - 32'd1) / LN32) * IVL32};
+    wire [63:0] roff = occ_in - 64'd1 + LAT_W;
 
     pl_slot #(.CAP(CAP), .STALL(STALL), .CHAINED(0)) u_slot (
         .clk(clk), .rst(rst), .count_en(count_en),
@@ -208,11 +227,11 @@ module pl_unit_et #(
                 if (j < {24'd0, n_ret}) begin
                     while (q < {24'd0, cull_n} && {24'd0, cl_j[q*8 +: 8]} == j) begin
                         pl_event(now, 12, PART, {16'd0, cull_id[q*48 +: 48]}, cull_px[q*32 +: 32],
-                                 (RANK << 24) | (j << 12) | 12'h800 | q);
+                                 (RANK << 24) | (j << 12) | 32'h800 | q);
                         q = q + 1;
                     end
                     pl_event(now, 2, PART, {16'd0, items[j*IW + 40 +: 48]}, 0,
-                             (RANK << 24) | (j << 12) | 12'hfff);
+                             (RANK << 24) | (j << 12) | 32'hfff);
                 end
             end
             if (in_pop) begin

@@ -39,9 +39,12 @@ module pl_unit_pipe #(
     output wire [63:0]         n_starved
 );
 `include "pl_defs.vh"
+    // The parameters in 64-bit arithmetic.
+    localparam [63:0] LAT_W = {32'd0, LAT[31:0]};
     localparam integer CAP = INFL < 1 ? 1 : INFL;
     localparam integer LN = LANES < 1 ? 1 : LANES;
     localparam integer IVL = IV < 1 ? 1 : IV;
+    localparam [31:0] LN32 = LN, IVL32 = IVL;
 
     generate
         if (RTL != 0) begin : g_rtl
@@ -52,7 +55,10 @@ module pl_unit_pipe #(
     wire [CAP-1:0] rdy;
     wire [CAP*IW-1:0] items;
     wire [CAP*192-1:0] w_rd;
+    // Records read whole, fields used in part.
+    /* verilator lint_off UNUSEDSIGNAL */
     wire [191:0] w_in;
+    /* verilator lint_on UNUSEDSIGNAL */
     wire [(CAP+1)*32-1:0] addr;
     genvar g;
     generate
@@ -69,6 +75,7 @@ module pl_unit_pipe #(
     assign out_push_item = items;
 
     // Output beats of a finished tile.
+    /* verilator lint_off UNUSEDSIGNAL */
     function automatic [31:0] out_beats(input [191:0] w);
         reg [63:0] bits;
         begin
@@ -77,12 +84,14 @@ module pl_unit_pipe #(
             out_beats = pl_beats(bits, BEAT_W);
         end
     endfunction
+    /* verilator lint_on UNUSEDSIGNAL */
 
     integer j;
     reg [31:0] occ, b;
     reg blocked;
     always @* begin
         occ = out_occ_ap;
+        b = 0;
         out_push_n = 0;
         blocked = 0;
         out_push_beats = 0;
@@ -101,8 +110,8 @@ module pl_unit_pipe #(
     end
 
     wire [31:0] n_ops = (KIND == 1) ? w_in[111:80] : w_in[143:112];
-    wire [63:0] occ_in = ((pl_max1(n_ops) + LN - 1) / LN) * IVL;
-    wire [63:0] roff = occ_in - 64'd1 + LAT;
+    wire [63:0] occ_in = {32'd0, ((pl_max1(n_ops) + LN32 - 32'd1) / LN32) * IVL32};
+    wire [63:0] roff = occ_in - 64'd1 + LAT_W;
 
     pl_slot #(.CAP(CAP), .STALL(STALL), .CHAINED(0)) u_slot (
         .clk(clk), .rst(rst), .count_en(count_en),

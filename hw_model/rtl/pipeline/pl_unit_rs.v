@@ -58,11 +58,54 @@ module pl_unit_rs #(
     output wire [63:0]         n_starved
 );
 `include "pl_defs.vh"
+    // The parameters in 64-bit arithmetic.
+    localparam [63:0] LAT_W = {32'd0, LAT[31:0]};
+    localparam [63:0] FIELD_BITS_W = {32'd0, FIELD_BITS[31:0]};
+    localparam [63:0] PIXEL_BYTES_W = {32'd0, PIXEL_BYTES[31:0]};
+    localparam [63:0] FLD_LAT_0_W = {32'd0, FLD_LAT_0[31:0]};
+    localparam [63:0] FLD_IV_0_W = {32'd0, FLD_IV_0[31:0]};
+    localparam [63:0] FLD_LAT_1_W = {32'd0, FLD_LAT_1[31:0]};
+    localparam [63:0] FLD_IV_1_W = {32'd0, FLD_IV_1[31:0]};
+    localparam [63:0] FLD_LAT_2_W = {32'd0, FLD_LAT_2[31:0]};
+    localparam [63:0] FLD_IV_2_W = {32'd0, FLD_IV_2[31:0]};
+    localparam [63:0] FLD_LAT_3_W = {32'd0, FLD_LAT_3[31:0]};
+    localparam [63:0] FLD_IV_3_W = {32'd0, FLD_IV_3[31:0]};
+    localparam [63:0] FLD_LAT_4_W = {32'd0, FLD_LAT_4[31:0]};
+    localparam [63:0] FLD_IV_4_W = {32'd0, FLD_IV_4[31:0]};
+    localparam [63:0] POLY_LAT_W = {32'd0, POLY_LAT[31:0]};
+    localparam [63:0] POLY_IV_W = {32'd0, POLY_IV[31:0]};
+    localparam [63:0] FU_LAT_0_W = {32'd0, FU_LAT_0[31:0]};
+    localparam [63:0] FU_IV_0_W = {32'd0, FU_IV_0[31:0]};
+    localparam [63:0] FU_LANES_0_W = {32'd0, FU_LANES_0[31:0]};
+    localparam [63:0] FU_LAT_1_W = {32'd0, FU_LAT_1[31:0]};
+    localparam [63:0] FU_IV_1_W = {32'd0, FU_IV_1[31:0]};
+    localparam [63:0] FU_LANES_1_W = {32'd0, FU_LANES_1[31:0]};
+    localparam [63:0] FU_LAT_2_W = {32'd0, FU_LAT_2[31:0]};
+    localparam [63:0] FU_IV_2_W = {32'd0, FU_IV_2[31:0]};
+    localparam [63:0] FU_LANES_2_W = {32'd0, FU_LANES_2[31:0]};
+    localparam [63:0] MEM_BW_W = {32'd0, MEM_BW[31:0]};
+    localparam [63:0] MEM_LAT_W = {32'd0, MEM_LAT[31:0]};
+    localparam [63:0] REC_MISS_0_W = {32'd0, REC_MISS_0[31:0]};
+    localparam [63:0] REC_CNT_0_W = {32'd0, REC_CNT_0[31:0]};
+    localparam [63:0] REC_WORDS_0_W = {32'd0, REC_WORDS_0[31:0]};
+    localparam [63:0] REC_MISS_1_W = {32'd0, REC_MISS_1[31:0]};
+    localparam [63:0] REC_CNT_1_W = {32'd0, REC_CNT_1[31:0]};
+    localparam [63:0] REC_WORDS_1_W = {32'd0, REC_WORDS_1[31:0]};
+    localparam [63:0] REC_MISS_2_W = {32'd0, REC_MISS_2[31:0]};
+    localparam [63:0] REC_CNT_2_W = {32'd0, REC_CNT_2[31:0]};
+    localparam [63:0] REC_WORDS_2_W = {32'd0, REC_WORDS_2[31:0]};
+    localparam [63:0] REC_MISS_3_W = {32'd0, REC_MISS_3[31:0]};
+    localparam [63:0] REC_CNT_3_W = {32'd0, REC_CNT_3[31:0]};
+    localparam [63:0] REC_WORDS_3_W = {32'd0, REC_WORDS_3[31:0]};
+    localparam [63:0] REC_MISS_4_W = {32'd0, REC_MISS_4[31:0]};
+    localparam [63:0] REC_CNT_4_W = {32'd0, REC_CNT_4[31:0]};
+    localparam [63:0] REC_WORDS_4_W = {32'd0, REC_WORDS_4[31:0]};
     localparam integer CAP = INFL < 1 ? 1 : INFL;
     localparam integer LN = LANES < 1 ? 1 : (LANES > CAP ? CAP : LANES);
     localparam integer IVL = IV < 1 ? 1 : IV;
     localparam integer SLOT = ((CAP + LN - 1) / LN) * IVL;
     localparam integer PART = 4, LIN = 4, LOUT = 5;
+    localparam [63:0] SLOT64 = {32'd0, SLOT[31:0]};
 
     generate
         if (RTL != 0) begin : g_rtl
@@ -74,13 +117,16 @@ module pl_unit_rs #(
         reg [63:0] l1;
         begin
             l1 = (l == 0) ? 64'd1 : l;
-            wait_for = ((l1 + SLOT - 1) / SLOT) * SLOT;
+            wait_for = ((l1 + SLOT64 - 1) / SLOT64) * SLOT64;
         end
     endfunction
 
     wire [CAP-1:0] rdy;
     wire [CAP*IW-1:0] items;
+    // The root solver reads a pixel's ray only.
+    /* verilator lint_off UNUSEDSIGNAL */
     wire [175:0] pw;
+    /* verilator lint_on UNUSEDSIGNAL */
     pl_rom #(.W(176), .N(N_PIXELS), .NAME("pixels.hex"), .NR(1)) u_pixels (
         .addr(in_item[8 +: 32]), .data(pw));
     wire [31:0] ray = pw[31:0];
@@ -94,7 +140,7 @@ module pl_unit_rs #(
     reg [63:0] fu_free [0:2];
     reg [63:0] carry [0:4];
 
-    localparam [31:0] BEATS = pl_beats(64 + 8 * PIXEL_BYTES, BEAT_W);
+    localparam [31:0] BEATS = pl_beats(64 + 8 * PIXEL_BYTES_W, BEAT_W);
     integer j;
     reg [31:0] occ;
     reg blocked;
@@ -130,40 +176,40 @@ module pl_unit_rs #(
         for (f = 0; f < 3; f = f + 1) fu_new[f] = fu_free[f];
         for (k = 0; k < 5; k = k + 1) carry_new[k] = carry[k];
         mem_o = mem_in;
-        d = SLOT;
-        ready = now + SLOT;
+        d = SLOT64;
+        ready = now + SLOT64;
         if (ray != 0) begin
             e_tot = 0;
             for (k = 0; k < 5; k = k + 1) e_tot = e_tot + {32'd0, fld(rw, k)};
-            fsum = {32'd0, fld(rw, 14)} * FU_LAT_0 + {32'd0, fld(rw, 15)} * FU_LAT_1
-                 + {32'd0, fld(rw, 16)} * FU_LAT_2;
+            fsum = {32'd0, fld(rw, 14)} * FU_LAT_0_W + {32'd0, fld(rw, 15)} * FU_LAT_1_W
+                 + {32'd0, fld(rw, 16)} * FU_LAT_2_W;
             phi = (e_tot == 0) ? 64'd0 : (fsum + e_tot - 1) / e_tot;
-            d = wait_for(LAT);
+            d = wait_for(LAT_W);
             for (k = 0; k < 5; k = k + 1) begin
                 e = {32'd0, fld(rw, k)};
                 q = {32'd0, fld(rw, 5 + k)};
                 if (q > e) q = e;
                 case (k)
-                    0: begin st = FLD_IV_0; lat = FLD_LAT_0; end
-                    1: begin st = FLD_IV_1; lat = FLD_LAT_1; end
-                    2: begin st = FLD_IV_2; lat = FLD_LAT_2; end
-                    3: begin st = FLD_IV_3; lat = FLD_LAT_3; end
-                    default: begin st = FLD_IV_4; lat = FLD_LAT_4; end
+                    0: begin st = FLD_IV_0_W; lat = FLD_LAT_0_W; end
+                    1: begin st = FLD_IV_1_W; lat = FLD_LAT_1_W; end
+                    2: begin st = FLD_IV_2_W; lat = FLD_LAT_2_W; end
+                    3: begin st = FLD_IV_3_W; lat = FLD_LAT_3_W; end
+                    default: begin st = FLD_IV_4_W; lat = FLD_LAT_4_W; end
                 endcase
                 iv = (st == 0) ? 64'd1 : st;
                 d = d + (e - q) * iv * SLOT + q * ((iv - 1) * SLOT + wait_for(lat + phi));
             end
-            piv = (POLY_IV == 0) ? 64'd1 : POLY_IV;
+            piv = (POLY_IV_W == 0) ? 64'd1 : POLY_IV_W;
             d = d + {32'd0, fld(rw, 10)} * piv * SLOT
                   + ({32'd0, fld(rw, 11)} + {32'd0, fld(rw, 12)})
-                    * ((piv - 1) * SLOT + wait_for(POLY_LAT));
+                    * ((piv - 1) * SLOT + wait_for(POLY_LAT_W));
             ready = now + d;
             for (f = 0; f < 3; f = f + 1) begin
                 if (fld(rw, 14 + f) != 0) begin
                     case (f)
-                        0: begin ln = FU_LANES_0; st = FU_IV_0; lat = FU_LAT_0; end
-                        1: begin ln = FU_LANES_1; st = FU_IV_1; lat = FU_LAT_1; end
-                        default: begin ln = FU_LANES_2; st = FU_IV_2; lat = FU_LAT_2; end
+                        0: begin ln = FU_LANES_0_W; st = FU_IV_0_W; lat = FU_LAT_0_W; end
+                        1: begin ln = FU_LANES_1_W; st = FU_IV_1_W; lat = FU_LAT_1_W; end
+                        default: begin ln = FU_LANES_2_W; st = FU_IV_2_W; lat = FU_LAT_2_W; end
                     endcase
                     if (ln == 0) ln = 1;
                     if (st == 0) st = 1;
@@ -177,22 +223,22 @@ module pl_unit_rs #(
             for (k = 0; k < 5; k = k + 1) begin
                 e = {32'd0, fld(rw, k)};
                 case (k)
-                    0: begin q = REC_MISS_0; ln = REC_CNT_0; st = REC_WORDS_0; end
-                    1: begin q = REC_MISS_1; ln = REC_CNT_1; st = REC_WORDS_1; end
-                    2: begin q = REC_MISS_2; ln = REC_CNT_2; st = REC_WORDS_2; end
-                    3: begin q = REC_MISS_3; ln = REC_CNT_3; st = REC_WORDS_3; end
-                    default: begin q = REC_MISS_4; ln = REC_CNT_4; st = REC_WORDS_4; end
+                    0: begin q = REC_MISS_0_W; ln = REC_CNT_0_W; st = REC_WORDS_0_W; end
+                    1: begin q = REC_MISS_1_W; ln = REC_CNT_1_W; st = REC_WORDS_1_W; end
+                    2: begin q = REC_MISS_2_W; ln = REC_CNT_2_W; st = REC_WORDS_2_W; end
+                    3: begin q = REC_MISS_3_W; ln = REC_CNT_3_W; st = REC_WORDS_3_W; end
+                    default: begin q = REC_MISS_4_W; ln = REC_CNT_4_W; st = REC_WORDS_4_W; end
                 endcase
                 if (q != 0 && e != 0) begin
-                    num = carry[k] + e * pl_bytes(st * FIELD_BITS) * q;
+                    num = carry[k] + e * pl_bytes(st * FIELD_BITS_W) * q;
                     bytes = bytes + num / ln;
                     carry_new[k] = num % ln;
                 end
             end
             if (bytes != 0) begin
-                start = (now * MEM_BW > mem_in) ? now * MEM_BW : mem_in;
+                start = (now * MEM_BW_W > mem_in) ? now * MEM_BW_W : mem_in;
                 mem_o = start + bytes * 64'd65536;
-                done = (mem_o + MEM_BW - 1) / MEM_BW + MEM_LAT;
+                done = (mem_o + MEM_BW_W - 1) / MEM_BW_W + MEM_LAT_W;
                 if (done > ready) ready = done;
             end
         end
