@@ -849,7 +849,11 @@ pub enum SimError {
 
 /// Which primitive records the primitive buffer holds: those of the scene's first
 /// primitives whose records fit; per kind, the records not held and all records.
-fn record_residency(tree: &WorkTree, pay: &Payload, buffer: u64) -> ([u64; 5], [u64; 5], u64) {
+pub(super) fn record_residency(
+    tree: &WorkTree,
+    pay: &Payload,
+    buffer: u64,
+) -> ([u64; 5], [u64; 5], u64) {
     let (mut missing, mut count, mut used) = ([0u64; 5], [0u64; 5], 0u64);
     let mut full = false;
     for &k in &tree.primitives {

@@ -270,7 +270,7 @@ fn pixels_inside(tree: &WorkTree, level: u32, x: u32, y: u32) -> u32 {
 /// `params.f`: one `-GNAME=value` line per parameter of the RTL pipeline top, from the
 /// configuration (raw values: the RTL applies the model's `max(1, ·)` itself) and the
 /// work's sizes; the primitive buffer's residency is the model's
-/// ([`super::sim`]'s `record_residency`).
+/// (`sim::record_residency`).
 fn rtl_params(
     tree: &WorkTree,
     cfg: &TimingConfig,
@@ -347,17 +347,8 @@ fn rtl_params(
     ]);
     // The primitive buffer holds the records of the scene's first primitives that fit.
     let pay = Payload::new(cfg);
-    let (mut missing, mut count, mut used, mut full) = ([0u64; 5], [0u64; 5], 0u64, false);
-    for &k in &tree.primitives {
-        let b = pay.record_bytes(k);
-        count[k as usize] += 1;
-        if !full && used + b <= cfg.memory.primitive_buffer {
-            used += b;
-        } else {
-            full = true;
-            missing[k as usize] += 1;
-        }
-    }
+    let (missing, count, used) =
+        super::sim::record_residency(tree, &pay, cfg.memory.primitive_buffer);
     for k in Kind::ALL {
         let i = k as usize;
         v.push((format!("REC_MISS_{i}"), missing[i]));
