@@ -234,19 +234,19 @@ pub fn correlate(
              checkout's hw_model/rtl",
         ));
     }
-    let top = std::fs::read_to_string(rtl.join("pipeline/pipeline_top.v")).unwrap_or_default();
-    for &u in &opts.rtl_units {
-        let p = format!("{}_RTL", slot_name(u));
-        if !top.contains(&p) {
-            return Err(Error::input(
-                Path::new("<command line>"),
-                "--rtl-units",
-                format!(
-                    "the pipeline top has no slot parameter {p}: {} runs only as a shell",
-                    u.name()
-                ),
-            ));
-        }
+    // The top's slots have a parameter each (`CT_RTL`, ...) for the unit's reference RTL,
+    // but only the shells are wired: a run that asked for real units would be a run of
+    // shells that said otherwise.
+    if let Some(u) = opts.rtl_units.first() {
+        return Err(Error::input(
+            Path::new("<command line>"),
+            "--rtl-units",
+            format!(
+                "{}: the pipeline top's slots hold shells only (no unit's reference RTL is \
+                 wired into its slot yet); use `none`",
+                u.name()
+            ),
+        ));
     }
     let stage = |k: usize| opts.progress.stage(STAGES[k], k + 1, STAGES.len());
     stage(0);
@@ -290,7 +290,7 @@ pub fn correlate(
         "scene": scene.source.display().to_string(),
         "config": cfg_source.display().to_string(),
     });
-    crate::timing::trace::write(&trace, work, &run, header)?;
+    crate::timing::trace::write(&trace, work, &run, &tcfg, has_pmu, header)?;
     stage(2);
     let params_path = trace.join("params.f");
     let mut params =

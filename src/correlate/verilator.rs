@@ -96,8 +96,21 @@ impl Verilator {
     fn command(&self) -> Command {
         let mut c = Command::new(&self.exe);
         match &self.root {
-            Some(r) => c.env("VERILATOR_ROOT", r),
-            None => c.env_remove("VERILATOR_ROOT"),
+            Some(r) => {
+                c.env("VERILATOR_ROOT", r);
+                // The PyPI build's verilated.mk leaves the precompiled-header flag empty
+                // (as hw_model/rtl/perf/measure.py and scripts/run_bench.py say too).
+                let flags = std::env::var("MAKEFLAGS").unwrap_or_default();
+                if !flags.contains("CFG_CXXFLAGS_PCH_I") {
+                    c.env(
+                        "MAKEFLAGS",
+                        format!("{flags} CFG_CXXFLAGS_PCH_I=-include").trim(),
+                    );
+                }
+            }
+            None => {
+                c.env_remove("VERILATOR_ROOT");
+            }
         };
         c
     }
