@@ -45,6 +45,7 @@ fn main() {
         let u = Atan2Unit {
             iterations: n,
             out: None,
+            ..Atan2Unit::default()
         };
         let e = atan2_error(&u, 200_000);
         println!(

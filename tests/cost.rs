@@ -152,6 +152,12 @@ fn simulate_reports_the_cost() {
         summary.contains("warning: timing.clock_mhz"),
         cfg.timing.clock_mhz > fmax
     );
+    // The default configuration's clock is one its units reach (docs/hardware.md).
+    assert!(
+        cfg.timing.clock_mhz <= fmax,
+        "{} > {fmax}",
+        cfg.timing.clock_mhz
+    );
     for clock in [fmax * 0.5, fmax * 2.0] {
         let mut c = cfg.clone();
         c.timing.clock_mhz = clock;

@@ -53,6 +53,7 @@ fn atan2_within_its_bound() {
         let u = Atan2Unit {
             iterations: n,
             out: None,
+            ..Atan2Unit::default()
         };
         let e = atan2_error(&u, 4000);
         assert!(
@@ -83,6 +84,7 @@ fn end_to_end_through_fx_within_bound_plus_one_lsb() {
         atan2: Atan2Unit {
             iterations: 20,
             out: Some(out),
+            ..Atan2Unit::default()
         },
     };
     let d = Datapath::new("fu_test_in", Format::signed(32, 16), &units).unwrap();

@@ -159,6 +159,7 @@ fn function_units_match_other_formats_and_settings() {
                 },
                 atan2: Atan2Unit {
                     iterations: 16,
+                    stage_iterations: 3,
                     out: Some(fmt(true, 16, 13, Round::RndConv, Overflow::Wrap)),
                 },
             },
@@ -179,6 +180,7 @@ fn function_units_match_other_formats_and_settings() {
                 },
                 atan2: Atan2Unit {
                     iterations: 60,
+                    stage_iterations: 0,
                     out: Some(fmt(true, 64, 61, Round::Rnd, Overflow::Sat)),
                 },
             },
@@ -199,6 +201,7 @@ fn function_units_match_other_formats_and_settings() {
                 },
                 atan2: Atan2Unit {
                     iterations: 1,
+                    stage_iterations: 1,
                     out: None,
                 },
             },

@@ -180,13 +180,16 @@ fn the_calibrated_model_predicts_yosys_at_points_the_fit_did_not_see() {
     let synth = Synthesizer::new(Yosys::find().unwrap(), default_cache_dir());
     let model = CostModel::bundled();
     // Two held-out points of each unit whose model meets 15 % (the same points as the
-    // first held-out points of `convpipe synth --fit`, so a refit has them cached). The
-    // perturbation max and binary-depth units' terms miss their squarer and the function
-    // units' fits are short of their design: docs/exploration.md, "Calibration".
+    // first held-out points of `convpipe synth --fit`, so a refit has them cached); the
+    // reciprocal and square-root units' fits are short of their design:
+    // docs/exploration.md, "Calibration".
     let mut shapes = Vec::new();
     for t in [
         Target::CoefficientTransformer,
+        Target::PerturbationMax,
         Target::EnvelopeTester,
+        Target::BinaryDepth,
+        Target::Atan2,
         Target::Add,
         Target::Mul,
     ] {

@@ -86,6 +86,10 @@ pub struct SqrtUnit {
 pub struct Atan2Unit {
     /// CORDIC iterations, 1..=60; each adds about one bit.
     pub iterations: u8,
+    /// Rotations per pipeline register stage of the RTL (0: a combinational datapath),
+    /// 0..=60: the unit has [`Atan2Unit::stages`] register stages. The results do not
+    /// depend on it; the clock and the latency do (docs/hardware.md, "Function units").
+    pub stage_iterations: u8,
     /// Output format (radians); the `y` operand's format when absent.
     pub out: Option<Format>,
 }
@@ -114,6 +118,7 @@ impl Default for Atan2Unit {
     fn default() -> Self {
         Self {
             iterations: 40,
+            stage_iterations: 8,
             out: None,
         }
     }
@@ -139,6 +144,13 @@ impl FunctionUnits {
         check("sqrt.table_bits", self.sqrt.table_bits, 2, 16, "2..=16")?;
         check("sqrt.iterations", self.sqrt.iterations, 0, 4, "0..=4")?;
         check("atan2.iterations", self.atan2.iterations, 1, 60, "1..=60")?;
+        check(
+            "atan2.stage_iterations",
+            self.atan2.stage_iterations,
+            0,
+            60,
+            "0..=60",
+        )?;
         for f in [self.recip.out, self.sqrt.out, self.atan2.out]
             .into_iter()
             .flatten()
@@ -208,6 +220,16 @@ impl SqrtUnit {
 }
 
 impl Atan2Unit {
+    /// Register stages of the RTL's datapath: one after the quadrant pre-rotation and one
+    /// after every `stage_iterations` rotations (0 for a combinational datapath). The
+    /// unit's latency is at least this plus its output register.
+    pub fn stages(&self) -> u32 {
+        match self.stage_iterations {
+            0 => 0,
+            k => 1 + u32::from(self.iterations).div_ceil(u32::from(k)),
+        }
+    }
+
     /// A documented bound on the kernel's absolute error in radians, before output
     /// rounding: the CORDIC residual `atan(2^-(n-1))` plus `n · 2^-57` for truncations.
     pub fn error_bound(&self) -> f64 {

@@ -229,6 +229,7 @@ fn run_fit(
                     "fit": f.stats,
                     "synthesized": f.synthesized,
                     "yosys_seconds": f.synth_seconds,
+                    "points": f.points,
                 })
             })
             .collect();

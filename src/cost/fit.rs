@@ -28,8 +28,8 @@ pub struct Form {
 /// saturation and rounding add logic per bit (`w*sat`, `w*rnd`, `w*conv`), products with
 /// the square of their width (`p*p`), the handshake's registers with latency × word
 /// (`lat*w`), a tree's node registers with nodes × word, the depth search's stack with
-/// levels × nodes × word, the function units' Newton–Raphson steps and tables with
-/// iterations and table words.
+/// levels × nodes × word, the function units' Newton–Raphson and CORDIC steps, register
+/// stages and tables with their counts (their datapaths are 64 bits at any operand).
 pub fn form(t: Target) -> Form {
     match t {
         Target::CoefficientTransformer => Form {
@@ -40,11 +40,29 @@ pub fn form(t: Target) -> Form {
             area: &["1", "w", "w*sat", "cw", "lat*w", "lat"],
             depth: &["1", "w", "sat", "cw", "w*sat"],
         },
+        // Node registers and their read multiplexers (`nodes*w`, `nodes*p`), the envelope
+        // bound's adders, the cast between the formats (its shift `sh`, the integer bits
+        // a saturation checks), the squarer (`p*p`) and its requantiser.
         Target::PerturbationMax => Form {
             area: &[
-                "1", "w", "w*sat", "p", "p*psat", "p*prnd", "p*pconv", "p*p", "nodes*w", "nodes*p",
+                "1",
+                "w",
+                "w*sat",
+                "w*rnd",
+                "int*sat",
+                "sh",
+                "p",
+                "p*p",
+                "p*psat",
+                "pint*psat",
+                "p*prnd",
+                "p*pconv",
+                "nodes*w",
+                "nodes*p",
             ],
-            depth: &["1", "w", "sat", "p", "psat", "prnd", "pconv", "w*sat"],
+            depth: &[
+                "1", "w", "sat", "w*sat", "p", "psat", "prnd", "pconv", "p*psat", "sh",
+            ],
         },
         Target::BinaryDepth => Form {
             area: &[
@@ -58,35 +76,37 @@ pub fn form(t: Target) -> Form {
                 "levels",
                 "nodes*w",
                 "nodes*w*sat",
+                "nodes*w*rnd",
                 "p",
                 "p*psat",
                 "pmu*p*p",
                 "pmu*p",
+                "pmu*nodes*p",
                 "renorm*nodes*w",
-                "renorm*w*w",
+                "renorm*nodes*w*sat",
             ],
-            depth: &["1", "w", "sat", "rnd", "conv", "w*sat", "levels", "pmu*p"],
+            depth: &[
+                "1", "w", "sat", "rnd", "conv", "w*sat", "levels", "pmu*p", "pmu*w", "renorm*w",
+            ],
         },
+        // Their Newton–Raphson datapath is 64 bits whatever the operand: a first step on a
+        // table word (narrow products, growing with the table), full-width steps after it.
         Target::Recip | Target::Sqrt => Form {
             area: &[
-                "1",
-                "w",
-                "w*w",
-                "iters*w*w",
-                "iters*w",
-                "p",
-                "p*psat",
-                "p*prnd",
-                "p*pconv",
-                "table",
+                "1", "w", "p", "p*psat", "p*prnd", "p*pconv", "table", "nr1", "nrf",
             ],
-            depth: &["1", "iters", "w", "iters*w", "p", "psat", "prnd", "pconv"],
+            depth: &["1", "nr1", "nrf", "w", "p", "psat", "prnd", "pconv"],
         },
+        // The CORDIC datapath is 66 bits whatever the operand: area per rotation and per
+        // register stage, depth per rotation between two registers (`siters`), the
+        // operand normalisation on the path only when nothing registers it (`comb`).
         Target::Atan2 => Form {
             area: &[
-                "1", "w", "iters*w", "w*w", "p", "p*psat", "p*prnd", "p*pconv", "iters",
+                "1", "w", "p", "p*psat", "p*prnd", "p*pconv", "iters", "stages",
             ],
-            depth: &["1", "iters", "w", "iters*w", "p", "psat", "prnd", "pconv"],
+            depth: &[
+                "1", "siters", "comb", "comb*w", "w", "p", "psat", "prnd", "pconv",
+            ],
         },
         Target::Add => Form {
             area: &["1", "w", "w*sat"],
@@ -196,11 +216,12 @@ fn draw(t: Target, n: usize, seed: u64, widths: &[u8], small: bool) -> Vec<Shape
                 cfg.formats.coefficient = format(&mut g, widths);
                 cfg.formats.perturbation = format(&mut g, widths);
                 nodes = g.of(&[1usize, 1, 1, 4]);
-                // A tree multiplies the stack: keep those instances small.
+                // A tree multiplies the stack: keep those instances small. The stack's
+                // cost per level is the same at every depth: shallow searches price it.
                 let levels: &[u32] = if small || nodes > 1 {
-                    &[3, 4, 5, 6]
+                    &[3, 4, 5]
                 } else {
-                    &[4, 6, 8, 10, 12, 14, 16]
+                    &[3, 4, 6, 8, 10]
                 };
                 cfg.depth.levels = g.of(levels);
                 cfg.algorithm.renormalize = g.of(&[false, false, true]);
@@ -231,12 +252,12 @@ fn draw(t: Target, n: usize, seed: u64, widths: &[u8], small: bool) -> Vec<Shape
                         fu.sqrt.out = out;
                     }
                     _ => {
-                        let it: &[u8] = if small {
-                            &[4, 6, 8]
-                        } else {
-                            &[6, 8, 10, 12, 16]
-                        };
+                        // A rotation costs the same at any count (the datapath is 66 bits
+                        // whatever the operand): short units price it.
+                        let it: &[u8] = if small { &[4, 6] } else { &[4, 6, 8, 10] };
                         fu.atan2.iterations = g.of(it);
+                        let k = g.of(&[0u8, 4, 6, 8]);
+                        fu.atan2.stage_iterations = k.min(fu.atan2.iterations);
                         fu.atan2.out = out;
                     }
                 }
@@ -271,15 +292,16 @@ pub fn design(t: Target) -> Vec<Shape> {
         _ => 20,
     };
     let widths: &[u8] = match t {
-        // The binary-depth unit's stack grows with levels × nodes × words: the design stops
-        // at 48 bits. A Yosys run of the perturbation max unit grows fast with the word
-        // (40 bits), one of a function unit fastest (a multiplier of the word squared per
-        // Newton–Raphson step, a CORDIC stage per iteration: minutes a point at 40 bits),
-        // so theirs stop at 28 bits and wider words are the model's extrapolation along
-        // its `w*w` and `iters*w` terms.
-        Target::BinaryDepth => &DESIGN_WIDTHS[..8],
-        Target::PerturbationMax => &DESIGN_WIDTHS[..7],
-        Target::Recip | Target::Sqrt | Target::Atan2 => &DESIGN_WIDTHS[..5],
+        // A Yosys run of the tree units and the function units grows fast with the word
+        // (minutes a point at 40 bits: node registers, the stack, the 64-bit
+        // multipliers), so their designs stop at 28 bits; wider words are the model's
+        // extrapolation along terms that follow the RTL's structure (per bit, per node,
+        // level, rotation and register stage).
+        Target::PerturbationMax
+        | Target::BinaryDepth
+        | Target::Recip
+        | Target::Sqrt
+        | Target::Atan2 => &DESIGN_WIDTHS[..5],
         _ => &DESIGN_WIDTHS,
     };
     draw(t, n, 1 + t as u64, widths, false)
@@ -484,6 +506,27 @@ pub struct UnitFit {
     pub synth_seconds: f64,
     /// Points synthesized now (the others came from the cache).
     pub synthesized: usize,
+    /// Every point: Yosys's figures beside the fitted model's (what `--json` lists).
+    pub points: Vec<PointFit>,
+}
+
+/// One design or held-out point: its variables, Yosys's area and depth and the model's.
+#[derive(Clone, Debug, Serialize)]
+pub struct PointFit {
+    /// A held-out point (the fit did not see it).
+    pub held_out: bool,
+    /// The RTL parameters of the instance.
+    pub params: BTreeMap<String, i64>,
+    /// The model's variables of the instance.
+    pub vars: BTreeMap<&'static str, f64>,
+    /// Area in NAND2 equivalents, by Yosys.
+    pub area: f64,
+    /// The calibrated model's area.
+    pub model_area: f64,
+    /// Logic depth, by Yosys.
+    pub depth: f64,
+    /// The calibrated model's depth.
+    pub model_depth: f64,
 }
 
 /// Synthesize the design and `held` held-out points of each of `targets` (`jobs` Yosys
@@ -529,6 +572,7 @@ pub fn fit(
         let mut held_depth = Vec::new();
         let mut seconds = 0.0;
         let mut fresh = 0;
+        let mut raw = Vec::new();
         for ((tt, held, s), r) in shapes.iter().zip(&results) {
             if *tt != t {
                 continue;
@@ -542,6 +586,7 @@ pub fn fit(
                 seconds += r.netlist.seconds;
                 fresh += 1;
             }
+            raw.push((*held, s, area, depth));
             if *held {
                 held_area.push((s, area));
                 held_depth.push((s, depth));
@@ -562,6 +607,18 @@ pub fn fit(
             held_out_area: quality(&calibrated.area, &held_area),
             held_out_depth: quality(&calibrated.depth, &held_depth),
         };
+        let points = raw
+            .into_iter()
+            .map(|(held_out, s, area, depth)| PointFit {
+                held_out,
+                params: s.params.clone(),
+                vars: s.vars.clone(),
+                area,
+                model_area: super::evaluate(&calibrated.area, s),
+                depth,
+                model_depth: super::evaluate(&calibrated.depth, s),
+            })
+            .collect();
         out.push(UnitFit {
             target: t,
             calibrated: Calibrated {
@@ -571,6 +628,7 @@ pub fn fit(
             stats,
             synth_seconds: seconds,
             synthesized: fresh,
+            points,
         });
     }
     Ok(out)

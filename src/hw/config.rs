@@ -341,6 +341,21 @@ impl HwConfig {
                 }
             }
         }
+        // The CORDIC unit's latency follows from its register stages and output register.
+        let cordic = self.function_units.atan2;
+        if rs.atan2.latency < cordic.stages() + 1 {
+            return err(
+                "units.root_solver.atan2.latency",
+                format!(
+                    "{} is below the unit's {} register stages ({} iterations, {} per stage) \
+                     and its output register",
+                    rs.atan2.latency,
+                    cordic.stages(),
+                    cordic.iterations,
+                    cordic.stage_iterations
+                ),
+            );
+        }
         if !(1..=65_536).contains(&self.fifos.width) {
             return err(
                 "fifos.width",
@@ -413,5 +428,26 @@ impl HwConfig {
     /// The configuration as TOML text (for reports and vector manifests).
     pub fn to_toml(&self) -> String {
         toml::to_string(self).unwrap_or_default()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_cordic_units_latency_covers_its_register_stages() {
+        let mut c = HwConfig::default_config();
+        let p = Path::new("t.toml");
+        // The default: 40 rotations, 8 per stage: 6 register stages and the output's.
+        assert_eq!(c.function_units.atan2.stages(), 6);
+        assert_eq!(c.units.root_solver.atan2.latency, 7);
+        c.units.root_solver.atan2.latency = 6;
+        let e = c.validate(p).unwrap_err().to_string();
+        assert!(e.contains("units.root_solver.atan2.latency"), "{e}");
+        // A combinational datapath needs only the output register.
+        c.function_units.atan2.stage_iterations = 0;
+        c.units.root_solver.atan2.latency = 1;
+        assert!(c.validate(p).is_ok());
     }
 }

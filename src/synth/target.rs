@@ -193,8 +193,13 @@ pub struct Shape {
     pub memories: BTreeMap<String, String>,
     /// Model variables: `w` (word bits), `sat`, `rnd`, `conv` (its overflow and rounding),
     /// `p`, `psat`, `prnd`, `pconv` (the second format: perturbation, compare operand or
-    /// output), `lat` (pipeline registers), `nodes`, `levels`, `pmu`, `renorm`, `iters`,
-    /// `table` (ROM words), `cw` (the envelope compare's width); see [`Shape::var`].
+    /// output), `int` and `pint` (the formats' integer bits), `sh` (the shift between the
+    /// coefficient and perturbation formats), `lat` (pipeline registers), `nodes`, `levels`, `pmu`, `renorm`, `iters`,
+    /// `table` (ROM words), `cw` (the envelope compare's width), `nr1` and `nrf` (the
+    /// first Newton–Raphson step, on a table word, and the full-width ones after it),
+    /// and for the CORDIC unit
+    /// `stages` (register stages), `siters` (rotations between two of them) and `comb`
+    /// (1: a combinational datapath); see [`Shape::var`].
     pub vars: BTreeMap<&'static str, f64>,
     /// Pipeline stages the datapath's depth is spread over (retiming the shell's
     /// registers); 1 for a sequential FSM and a combinational operator.
@@ -230,6 +235,11 @@ fn format_vars(v: &mut BTreeMap<&'static str, f64>, second: bool, f: Format) {
         ("w", "sat", "rnd", "conv")
     };
     v.insert(w, f.bits as f64);
+    // Integer bits (bits - frac): how many high bits a saturating requantiser checks.
+    v.insert(
+        if second { "pint" } else { "int" },
+        f.bits as f64 - f.frac as f64,
+    );
     v.insert(sat, (f.overflow == Overflow::Sat) as u8 as f64);
     v.insert(rnd, (f.round == Round::Rnd) as u8 as f64);
     v.insert(conv, (f.round == Round::RndConv) as u8 as f64);
@@ -288,6 +298,8 @@ impl Shape {
                 p.insert("PB".into(), PARENT_BITS);
                 v.insert("nodes", slots as f64);
                 v.insert("pmu", (slots > 1) as u8 as f64);
+                // The shift of the cast from the coefficient into the perturbation format.
+                v.insert("sh", (coef.frac as f64 - pert.frac as f64).abs());
                 if target == Target::BinaryDepth {
                     p.insert("LEVELS".into(), cfg.depth.levels as i64);
                     p.insert("LB".into(), LEVEL_BITS);
@@ -311,6 +323,19 @@ impl Shape {
                 format_vars(&mut v, true, out);
                 p.insert("ITERATIONS".into(), iters as i64);
                 v.insert("iters", iters as f64);
+                // The first Newton-Raphson step multiplies by a table word (a few
+                // significant bits: narrow products), every later one at the full 64 bits.
+                v.insert("nr1", iters.min(1) as f64);
+                v.insert("nrf", iters.saturating_sub(1) as f64);
+                if target == Target::Atan2 {
+                    // Register stages, and the rotations on the longest path between two.
+                    let k = fu.atan2.stage_iterations;
+                    p.insert("STAGE_ITERS".into(), k as i64);
+                    v.insert("stages", fu.atan2.stages() as f64);
+                    let seg = if k == 0 { iters } else { k.min(iters) };
+                    v.insert("siters", seg as f64);
+                    v.insert("comb", (k == 0) as u8 as f64);
+                }
                 let dp = Datapath::new("field", field, fu).expect("a validated configuration");
                 let name = target.name();
                 let vectors = match target {
@@ -413,6 +438,11 @@ mod tests {
         let atan2 = Shape::of(Target::Atan2, &cfg, 1);
         assert_eq!(atan2.params["ANGLES_WORDS"], 40);
         assert_eq!(atan2.params["CONSTS_WORDS"], 2);
+        // 40 rotations, 8 per register stage: a stage after the pre-rotation and 5 more.
+        assert_eq!(atan2.params["STAGE_ITERS"], 8);
+        assert_eq!(atan2.var("stages"), 6.0);
+        assert_eq!(atan2.var("siters"), 8.0);
+        assert_eq!((recip.var("nr1"), recip.var("nrf")), (1.0, 1.0));
         assert_eq!(Shape::of(Target::Add, &cfg, 1).params.len(), 3);
         for t in Target::ALL {
             assert_eq!(Target::from_name(t.name()), Some(t));

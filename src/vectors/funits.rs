@@ -226,7 +226,10 @@ pub fn atan2(unit: &str, dp: Datapath, operands: &[(u64, u64)]) -> FunitVectors 
         rows.push(&[y.to_bits(), x.to_bits()], &[y.atan2(x)]);
     }
     let u = dp.units().atan2;
-    let params = BTreeMap::from([("iterations", i64::from(u.iterations))]);
+    let params = BTreeMap::from([
+        ("iterations", i64::from(u.iterations)),
+        ("stage_iters", i64::from(u.stage_iterations)),
+    ]);
     let mems = funit_memories(FunctionUnit::Atan2, dp);
     rows.done(unit, Function::Atan2, dp, params, mems)
 }
@@ -342,6 +345,7 @@ mod tests {
             sqrt: SqrtUnit::default(),
             atan2: Atan2Unit {
                 iterations: 12,
+                stage_iterations: 4,
                 out: Some(Format::signed(16, 13)),
             },
         };

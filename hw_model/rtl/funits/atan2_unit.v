@@ -6,7 +6,14 @@
 // rounded into the output format; atan2(0, 0) = 0. The angles are the memory image
 // ANGLES_FILE (ITERATIONS words, 60 fractional bits, `<unit>.angles.mem.hex`), pi and
 // pi/2 the image CONSTS_FILE (2 words, `<unit>.consts.mem.hex`). Both operands are in the
-// operand format. Combinational, behind lib/pipe_shell.v's handshake.
+// operand format.
+//
+// Pipelining: with STAGE_ITERS = k > 0 a register stage follows the pre-rotation and
+// every k rotations (the last group may be shorter): STAGES = 1 + ceil(ITERATIONS / k)
+// stages, all advancing together while the last one is empty or lib/pipe_shell.v (its
+// LATENCY output registers, INTERVAL) takes its beat. A result appears STAGES + LATENCY
+// cycles after its operands were taken. STAGE_ITERS = 0: a combinational datapath
+// (STAGES = 0) behind the shell.
 `timescale 1ns / 1ps
 module atan2_unit #(
     parameter W            = 64,
@@ -20,6 +27,7 @@ module atan2_unit #(
     parameter OROUND       = 0,
     parameter OOVERFLOW    = 1,
     parameter ITERATIONS   = 40,
+    parameter STAGE_ITERS  = 8,   // rotations per register stage (0: combinational)
     parameter ANGLES_WORDS = 40,
     parameter ANGLES_FILE  = "atan2.angles.mem.hex",
     parameter CONSTS_WORDS = 2,
@@ -94,20 +102,51 @@ module atan2_unit #(
     wire signed [65:0] z0 = !xs[65] ? 66'sd0
                           : (!ys[65] ? {{2{half_pi[63]}}, half_pi} : -{{2{half_pi[63]}}, half_pi});
 
+    wire both_zero = (in_y == {W{1'b0}}) && (in_x == {W{1'b0}});
+
+    // The register stages (none with STAGE_ITERS = 0): each holds x, y, z, atan2(0, 0)'s
+    // flag and a valid bit; `adv` moves every stage on at once.
+    localparam PIPED = (STAGE_ITERS > 0) ? 1 : 0;
+    wire adv;
+    wire signed [65:0] xh, yh, zh;        // after the pre-rotation (and its register)
+    wire               zh_zero, vh;
+    generate
+        if (PIPED != 0) begin : head_reg
+            reg signed [65:0] x_r, y_r, z_r;
+            reg               zero_r, v_r;
+            always @(posedge clk) begin
+                if (rst)
+                    v_r <= 1'b0;
+                else if (adv)
+                    v_r <= in_valid;
+            end
+            always @(posedge clk) begin
+                if (adv) begin
+                    x_r <= x0;
+                    y_r <= y0;
+                    z_r <= z0;
+                    zero_r <= both_zero;
+                end
+            end
+            assign {xh, yh, zh, zh_zero, vh} = {x_r, y_r, z_r, zero_r, v_r};
+        end else begin : head_comb
+            assign {xh, yh, zh, zh_zero, vh} = {x0, y0, z0, both_zero, in_valid};
+        end
+    endgenerate
+
     wire signed [65:0] z_n;               // the angle after the last rotation
+    wire               z_zero, v_n;       // its flag and valid bit
     genvar g;
     /* verilator lint_off UNUSEDSIGNAL */
     generate
         for (g = 0; g < ITERATIONS; g = g + 1) begin : step
-            wire signed [65:0] xi, yi, zi, xo, yo, zo;
+            wire signed [65:0] xi, yi, zi, xo, yo, zo, xq, yq, zq;
+            wire               fi, vi, fq, vq;
             if (g == 0) begin : head
-                assign xi = x0;
-                assign yi = y0;
-                assign zi = z0;
+                assign {xi, yi, zi, fi, vi} = {xh, yh, zh, zh_zero, vh};
             end else begin : link
-                assign xi = step[g-1].xo;
-                assign yi = step[g-1].yo;
-                assign zi = step[g-1].zo;
+                assign {xi, yi, zi, fi, vi} = {step[g-1].xq, step[g-1].yq, step[g-1].zq,
+                                               step[g-1].fq, step[g-1].vq};
             end
             wire               neg = yi[65];
             wire signed [65:0] dx  = yi >>> g;
@@ -117,8 +156,31 @@ module atan2_unit #(
             assign xo = neg ? xi - dx : xi + dx;
             assign yo = neg ? yi + dy : yi - dy;
             assign zo = neg ? zi - a  : zi + a;
+            if ((PIPED != 0) && (((g + 1) % (PIPED != 0 ? STAGE_ITERS : 1) == 0)
+                                 || (g == ITERATIONS - 1))) begin : stage
+                reg signed [65:0] x_r, y_r, z_r;
+                reg               f_r, v_r;
+                always @(posedge clk) begin
+                    if (rst)
+                        v_r <= 1'b0;
+                    else if (adv)
+                        v_r <= vi;
+                end
+                always @(posedge clk) begin
+                    if (adv) begin
+                        x_r <= xo;
+                        y_r <= yo;
+                        z_r <= zo;
+                        f_r <= fi;
+                    end
+                end
+                assign {xq, yq, zq, fq, vq} = {x_r, y_r, z_r, f_r, v_r};
+            end else begin : comb
+                assign {xq, yq, zq, fq, vq} = {xo, yo, zo, fi, vi};
+            end
         end
-        assign z_n = step[ITERATIONS-1].zo;
+        assign {z_n, z_zero, v_n} = {step[ITERATIONS-1].zq, step[ITERATIONS-1].fq,
+                                     step[ITERATIONS-1].vq};
     endgenerate
     /* verilator lint_on UNUSEDSIGNAL */   // the last x and y
     wire signed [65:0] pi66 = {{2{pi[63]}}, pi};
@@ -128,12 +190,14 @@ module atan2_unit #(
     wire [OW-1:0] q;
     fx_requant #(.IW(66), .IFRAC(60), .W(OW), .FRAC(OFRAC), .SIGNED(OSIGNED),
                  .ROUND(OROUND), .OVERFLOW(OOVERFLOW)) fit (.x(zc), .q(q));
-    wire both_zero = (in_y == {W{1'b0}}) && (in_x == {W{1'b0}});
-    wire [OW-1:0] result = both_zero ? {OW{1'b0}} : q;
+    wire [OW-1:0] result = z_zero ? {OW{1'b0}} : q;
 
+    wire shell_ready;
+    assign adv      = !v_n || shell_ready;
+    assign in_ready = (PIPED != 0) ? adv : shell_ready;
     pipe_shell #(.DW(OW), .LATENCY(LATENCY), .INTERVAL(INTERVAL)) shell (
         .clk(clk), .rst(rst),
-        .in_valid(in_valid), .in_ready(in_ready), .in_data(result),
+        .in_valid(v_n), .in_ready(shell_ready), .in_data(result),
         .out_valid(out_valid), .out_ready(out_ready), .out_data(out_atan2)
     );
 endmodule

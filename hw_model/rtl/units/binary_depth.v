@@ -60,6 +60,9 @@ module binary_depth #(
     output reg  [LEVELS-1:0]    out_first,
     output reg  [LEVELS-1:0]    out_last
 );
+    // Yosys's chparam gives the format parameters as unsigned values; as integers the
+    // conversions' shifts (IFRAC - FRAC, negative when bits are appended) stay signed.
+    localparam integer FRAC_I = FRAC, PFRAC_I = PFRAC;
     localparam CW = LEVELS + 1;                 // cell index at any level, and a spare bit
     localparam VB = $clog2(LEVELS + 2);         // level bits
     localparam NW = NMAX * 10 * W;
@@ -105,7 +108,7 @@ module binary_depth #(
             /* verilator lint_off UNUSEDSIGNAL */
             wire shifted;
             /* verilator lint_on UNUSEDSIGNAL */
-            renormalize #(.W(W), .FRAC(FRAC), .SIGNED(SIGNED), .ROUND(ROUND),
+            renormalize #(.W(W), .FRAC(FRAC_I), .SIGNED(SIGNED), .ROUND(ROUND),
                           .OVERFLOW(OVERFLOW), .NMAX(NMAX), .PB(PB))
                 renorm (.nodes_in(stepped), .mask(mask_c), .parents(parents),
                         .nodes_out(child), .shifted(shifted));
@@ -124,8 +127,8 @@ module binary_depth #(
     wire [W-1:0]  upper;
     wire          outside;
     envelope_tester_dp #(
-        .W(W), .FRAC(FRAC), .SIGNED(SIGNED), .ROUND(ROUND), .OVERFLOW(OVERFLOW),
-        .RW(PW), .RFRAC(PFRAC), .RSIGNED(PSIGNED)
+        .W(W), .FRAC(FRAC_I), .SIGNED(SIGNED), .ROUND(ROUND), .OVERFLOW(OVERFLOW),
+        .RW(PW), .RFRAC(PFRAC_I), .RSIGNED(PSIGNED)
     ) test (.coefs(cell_coefs[10*W-1:0]), .r_in(r), .tight(tight), .upper(upper),
             .outside(outside));
     /* verilator lint_off UNUSEDSIGNAL */
@@ -138,8 +141,8 @@ module binary_depth #(
     generate
         if (NMAX > 1) begin : pmu
             perturbation_max #(
-                .W(W), .FRAC(FRAC), .SIGNED(SIGNED), .ROUND(ROUND), .OVERFLOW(OVERFLOW),
-                .PW(PW), .PFRAC(PFRAC), .PSIGNED(PSIGNED), .PROUND(PROUND),
+                .W(W), .FRAC(FRAC_I), .SIGNED(SIGNED), .ROUND(ROUND), .OVERFLOW(OVERFLOW),
+                .PW(PW), .PFRAC(PFRAC_I), .PSIGNED(PSIGNED), .PROUND(PROUND),
                 .POVERFLOW(POVERFLOW), .NMAX(NMAX), .NB(NB), .PB(PB)
             ) unit (
                 .clk(clk), .rst(rst),

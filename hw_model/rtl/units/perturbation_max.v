@@ -48,6 +48,9 @@ module perturbation_max #(
     output wire [PW-1:0]        out_r,
     output wire [NMAX-1:0]      out_mask
 );
+    // Yosys's chparam gives the format parameters as unsigned values; as integers the
+    // conversions' shifts (IFRAC - FRAC, negative when bits are appended) stay signed.
+    localparam integer FRAC_I = FRAC, PFRAC_I = PFRAC;
     localparam KB = (NMAX > 1) ? $clog2(NMAX) : 1;   // node-index bits
     localparam [1:0] IDLE = 2'd0, BOUND = 2'd1, PRUNE = 2'd2, DONE = 2'd3;
 
@@ -74,12 +77,12 @@ module perturbation_max #(
     wire [KB-1:0] p_k = parent_k[KB-1:0];
     envelope_bound #(.W(W), .SIGNED(SIGNED), .ROUND(ROUND), .OVERFLOW(OVERFLOW))
         bound (.coefs(coefs[k*10*W +: 10*W]), .tight(tight), .upper(upper));
-    fx_cast #(.SW(W), .SFRAC(FRAC), .SSIGNED(SIGNED), .W(PW), .FRAC(PFRAC),
+    fx_cast #(.SW(W), .SFRAC(FRAC_I), .SSIGNED(SIGNED), .W(PW), .FRAC(PFRAC_I),
               .SIGNED(PSIGNED), .ROUND(PROUND), .OVERFLOW(POVERFLOW))
         cast (.x(upper), .q(upper_p));
     fx_add #(.W(PW), .SIGNED(PSIGNED), .OVERFLOW(POVERFLOW))
         add_u (.x(acc[k]), .y(upper_p), .q(u));
-    fx_mul #(.W(PW), .FRAC(PFRAC), .SIGNED(PSIGNED), .ROUND(PROUND), .OVERFLOW(POVERFLOW))
+    fx_mul #(.W(PW), .FRAC(PFRAC_I), .SIGNED(PSIGNED), .ROUND(PROUND), .OVERFLOW(POVERFLOW))
         square (.x(u), .y(u), .q(uu));
     fx_add #(.W(PW), .SIGNED(PSIGNED), .OVERFLOW(POVERFLOW))
         add_p (.x(acc[p_k]), .y(uu), .q(acc_p));
