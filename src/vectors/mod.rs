@@ -393,6 +393,7 @@ fn entry_extras(t: Target, cfg: &HwConfig, dp: &Dps) -> (Option<String>, BTreeMa
                 }
                 FunctionUnit::Atan2 => {
                     params.insert("iterations".into(), i64::from(u.atan2.iterations));
+                    params.insert("stage_iters".into(), i64::from(u.atan2.stage_iterations));
                 }
             }
             Some(f.name().to_string())
