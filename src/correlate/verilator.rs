@@ -1,5 +1,5 @@
 //! Verilator found, the pipeline top built once per distinct RTL and parameter set
-//! (cached), and run on a trace (docs/correlate.md §Running the RTL).
+//! (cached), and run on a trace (docs/correlate.md §What runs).
 
 use crate::Error;
 use std::path::{Path, PathBuf};
@@ -172,23 +172,31 @@ pub struct Built {
     pub build_seconds: f64,
 }
 
-/// The files under `rtl` a build reads, sorted: the pipeline's and the units' sources.
+/// The files a build reads, sorted: those `pipeline/files.f` lists (named from the
+/// repository's root), the files of its `+incdir+` folders, and the harness.
 fn inputs(rtl: &Path) -> Result<Vec<PathBuf>, Error> {
-    let mut files = Vec::new();
-    for dir in ["pipeline", "units", "lib", "funits"] {
-        let d = rtl.join(dir);
-        let Ok(entries) = std::fs::read_dir(&d) else {
-            continue;
-        };
-        for e in entries {
-            let p = e.map_err(|e| Error::io(&d, e))?.path();
-            let ext = p.extension().and_then(|e| e.to_str()).unwrap_or("");
-            if matches!(ext, "v" | "vh" | "sv" | "svh" | "cpp" | "h" | "f") {
-                files.push(p);
+    let list = rtl.join("pipeline/files.f");
+    let text = std::fs::read_to_string(&list).map_err(|e| Error::io(&list, e))?;
+    let repo = rtl
+        .parent()
+        .and_then(Path::parent)
+        .unwrap_or(Path::new("."));
+    let mut files = vec![list.clone(), rtl.join("pipeline/harness.cpp")];
+    for line in text.lines().map(str::trim) {
+        if let Some(dir) = line.strip_prefix("+incdir+") {
+            let d = repo.join(dir);
+            for e in std::fs::read_dir(&d).map_err(|e| Error::io(&d, e))? {
+                let p = e.map_err(|e| Error::io(&d, e))?.path();
+                if p.is_file() {
+                    files.push(p);
+                }
             }
+        } else if !line.is_empty() && !line.starts_with(['-', '+', '/', '#']) {
+            files.push(repo.join(line));
         }
     }
     files.sort();
+    files.dedup();
     Ok(files)
 }
 
