@@ -2,6 +2,7 @@
 hw_model/rtl/pipeline/pl_rom.v
 hw_model/rtl/pipeline/pl_fifo.v
 hw_model/rtl/pipeline/pl_slot.v
+hw_model/rtl/pipeline/pl_unit_events.v
 hw_model/rtl/pipeline/pl_unit_pipe.v
 hw_model/rtl/pipeline/pl_unit_et.v
 hw_model/rtl/pipeline/pl_unit_bdu.v

@@ -265,22 +265,9 @@ module pl_unit_rs #(
         end
     end
 
-`ifdef VERILATOR
-    always @(posedge clk) begin
-        if (!rst) begin
-            for (j = 0; j < CAP; j = j + 1)
-                if (j < {24'd0, out_push_n}) begin
-                    pl_event(now, 3, LOUT, {16'd0, items[j*IW + 40 +: 48]},
-                             out_push_beats[j*32 +: 32], (RANK << 24) | (j << 12));
-                    pl_event(now, 2, PART, {16'd0, items[j*IW + 40 +: 48]}, 0,
-                             (RANK << 24) | (j << 12) | 1);
-                end
-            if (in_pop) begin
-                pl_event(now, 4, LIN, {16'd0, in_item[40 +: 48]}, 0, (RANK << 24) | (255 << 12));
-                pl_event(now, 1, PART, {16'd0, in_item[40 +: 48]}, n_ops,
-                         (RANK << 24) | (255 << 12) | 1);
-            end
-        end
-    end
-`endif
+    pl_unit_events #(.CAP(CAP), .INFL(INFL), .PART(PART), .LIN(LIN), .LOUT(LOUT),
+                     .RANK(RANK)) u_events (
+        .clk(clk), .rst(rst), .now(now), .out_push_n(out_push_n), .items(items),
+        .out_push_beats(out_push_beats), .in_pop(in_pop), .in_id(in_item[40 +: 48]),
+        .n_ops(n_ops));
 endmodule
