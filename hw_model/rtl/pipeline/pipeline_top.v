@@ -84,7 +84,7 @@ module pipeline_top #(
     /* verilator lint_on UNUSEDSIGNAL */
     // Every pixel of the image is written once, shaded or as background.
     wire done = (px_written + bg_written) == IMG_W * IMG_H;
-    localparam [63:0] MEM_BW_W = {32'd0, MEM_BW[31:0]};
+    localparam [63:0] MEM_BW_W = 64'(MEM_BW);
     assign finished = done && (cycle >= (mem_free + MEM_BW_W - 1) / MEM_BW_W);
     always @(posedge clk) begin
         if (rst) cycle <= 0;

@@ -52,10 +52,10 @@ module pl_contexts #(
 );
 `include "pl_defs.vh"
     // The parameters in 64-bit arithmetic.
-    localparam [63:0] COEF_BUF_W = {32'd0, COEF_BUF[31:0]};
-    localparam [63:0] MEM_BW_W = {32'd0, MEM_BW[31:0]};
-    localparam [63:0] MEM_LAT_W = {32'd0, MEM_LAT[31:0]};
-    localparam [63:0] SCENE_HELD_W = {32'd0, SCENE_HELD[31:0]};
+    localparam [63:0] COEF_BUF_W = 64'(COEF_BUF);
+    localparam [63:0] MEM_BW_W = 64'(MEM_BW);
+    localparam [63:0] MEM_LAT_W = 64'(MEM_LAT);
+    localparam [63:0] SCENE_HELD_W = 64'(SCENE_HELD);
     // The clocked blocks compute with blocking temporaries and commit state with <=
     // (pl_contexts: its stacks are working state of one block, as a software step).
     /* verilator lint_off BLKSEQ */

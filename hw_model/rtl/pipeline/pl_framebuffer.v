@@ -28,8 +28,8 @@ module pl_framebuffer #(
 );
 `include "pl_defs.vh"
     // The parameters in 64-bit arithmetic.
-    localparam [63:0] PIXEL_BYTES_W = {32'd0, PIXEL_BYTES[31:0]};
-    localparam [63:0] MEM_BW_W = {32'd0, MEM_BW[31:0]};
+    localparam [63:0] PIXEL_BYTES_W = 64'(PIXEL_BYTES);
+    localparam [63:0] MEM_BW_W = 64'(MEM_BW);
     // The clocked blocks compute with blocking temporaries and commit state with <=
     // (pl_contexts: its stacks are working state of one block, as a software step).
     /* verilator lint_off BLKSEQ */

@@ -57,7 +57,7 @@ module pl_unit_et #(
     localparam integer CAP = INFL < 1 ? 1 : INFL;
     localparam integer LN = LANES < 1 ? 1 : LANES;
     localparam integer IVL = IV < 1 ? 1 : IV;
-    localparam [63:0] LAT_W = {32'd0, LAT[31:0]};
+    localparam [63:0] LAT_W = 64'(LAT);
     localparam [31:0] LN32 = LN, IVL32 = IVL;
     localparam integer PART = 2;
     localparam integer LOUT = 3;

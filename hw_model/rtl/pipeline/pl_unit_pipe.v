@@ -40,7 +40,7 @@ module pl_unit_pipe #(
 );
 `include "pl_defs.vh"
     // The parameters in 64-bit arithmetic.
-    localparam [63:0] LAT_W = {32'd0, LAT[31:0]};
+    localparam [63:0] LAT_W = 64'(LAT);
     localparam integer CAP = INFL < 1 ? 1 : INFL;
     localparam integer LN = LANES < 1 ? 1 : LANES;
     localparam integer IVL = IV < 1 ? 1 : IV;
