@@ -243,8 +243,9 @@ pub fn correlate(
             "--rtl-units",
             format!(
                 "{}: the pipeline top's slots hold shells only (no unit's reference RTL is \
-                 wired into its slot yet); use `none`",
-                u.name()
+                 wired into its slot, `{}_RTL`, yet); use `none`",
+                u.name(),
+                slot_name(*u)
             ),
         ));
     }
@@ -293,11 +294,7 @@ pub fn correlate(
     crate::timing::trace::write(&trace, work, &run, &tcfg, has_pmu, header)?;
     stage(2);
     let params_path = trace.join("params.f");
-    let mut params =
-        std::fs::read_to_string(&params_path).map_err(|e| Error::io(&params_path, e))?;
-    for &u in &opts.rtl_units {
-        params.push_str(&format!("-G{}_RTL=1\n", slot_name(u)));
-    }
+    let params = std::fs::read_to_string(&params_path).map_err(|e| Error::io(&params_path, e))?;
     let build = Build {
         rtl,
         params,

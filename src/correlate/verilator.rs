@@ -236,7 +236,8 @@ impl Build {
                 "the pipeline top's source list is missing (hw_model/rtl/pipeline/)",
             ));
         }
-        let dir = root.join(format!("pipeline-{}", self.key(v)?));
+        let key = self.key(v)?;
+        let dir = root.join(format!("pipeline-{key}"));
         let exe = dir.join("Vpipeline_top");
         if exe.exists() {
             return Ok(Built {
@@ -248,7 +249,7 @@ impl Build {
         std::fs::create_dir_all(root).map_err(|e| Error::io(root, e))?;
         // Built aside and renamed, so that a killed build leaves no half a model that
         // a later run would take for a whole one.
-        let tmp = root.join(format!(".pipeline-{}-{}", self.key(v)?, std::process::id()));
+        let tmp = root.join(format!(".pipeline-{key}-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&tmp);
         std::fs::create_dir_all(&tmp).map_err(|e| Error::io(&tmp, e))?;
         let params = tmp.join("params.f");
