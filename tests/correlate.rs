@@ -147,6 +147,10 @@ fn bad_input_fails_in_one_line_before_any_work() {
             vec!["scenes/fig8.toml", "--vary", "timing.contextz=1,2"],
             "timing.contextz: no such key",
         ),
+        (
+            vec!["scenes/fig8.toml", "--keep", "Cargo.toml"],
+            "--keep: cannot create output directory",
+        ),
         (vec!["scenes/none.toml"], "scenes/none.toml"),
     ] {
         let out = correlate(&args);

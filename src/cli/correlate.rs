@@ -92,6 +92,9 @@ pub fn run(args: Args) -> Result<i32, Error> {
     if let Some(p) = &args.json {
         convpipe::io::check_output_file(p, "--json")?;
     }
+    if let Some(d) = &args.keep {
+        convpipe::io::check_output_dir(d, "--keep")?;
+    }
     let varies = args
         .vary
         .iter()
