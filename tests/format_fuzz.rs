@@ -14,6 +14,7 @@
 
 use convpipe::arith::fixed::{Format, Overflow, Round};
 use convpipe::arith::stats::{Counts, DatapathStats};
+use convpipe::camera::Camera;
 use convpipe::frame::Frame;
 use convpipe::hw::{self, HwConfig};
 use convpipe::report::compare;
@@ -240,16 +241,42 @@ fn margin(golden: &Frame) -> Vec<bool> {
         .collect()
 }
 
+/// The largest distance, across golden's surface, between golden's hit and `hw`'s, over
+/// the pixels both hit: the depth error times `|n · d|`, golden's unit normal against the
+/// ray's unit direction.
+fn surface_error(scene: &Scene, golden: &Frame, hw: &Frame) -> f64 {
+    let camera = Camera::new(&scene.camera, golden.width, golden.height);
+    let w = golden.width as usize;
+    golden
+        .pixels
+        .iter()
+        .zip(&hw.pixels)
+        .enumerate()
+        .filter(|(_, (g, h))| g.hit() && h.hit())
+        .map(|(k, (g, h))| {
+            let ray = camera.ray((k % w) as u32, (k / w) as u32);
+            (g.t - h.t).abs() * g.normal.dot(ray.dir).abs()
+        })
+        .fold(0.0, f64::max)
+}
+
 proptest! {
     #![proptest_config(cases(24))]
 
-    /// Up the ladder the hardware image converges to golden: coverage mismatches never
-    /// grow, the largest depth error never grows beyond the larger of the last rung's and
-    /// the root solver's own resolution (the suite's golden-vs-reference bar, 16 LSB16:
-    /// once the arithmetic is fine, what differs is which pieces the solver accepts, and
-    /// a different piece moves a root by up to that, at whatever width), and at the
-    /// widest rung no pixel where golden has margin differs and the depth p99 is within
-    /// the suite's hardware bar (1 LSB16).
+    /// Up the ladder the hardware image converges to golden: coverage mismatches where
+    /// golden has margin never grow (on a silhouette the ray's field peaks at the
+    /// threshold, and whether it clears it is the last bit's call at any width); the
+    /// largest distance of a hit from golden's surface never grows beyond the larger of
+    /// the last rung's and the root solver's own resolution (the suite's
+    /// golden-vs-reference bar, 16 LSB16: once the arithmetic is fine, what differs is
+    /// which pieces the solver accepts, and a different piece moves a root by up to that,
+    /// at whatever width); and at the widest rung no pixel where golden has margin differs
+    /// and the depth p99 is within the suite's hardware bar (1 LSB16).
+    ///
+    /// The distance is the depth error times the cosine between the ray and golden's
+    /// normal ([`surface_error`]): the solver's tolerances are in field units, so a
+    /// different decision moves a root by a bounded distance across the surface but by
+    /// that over the cosine along a grazing ray (about 9× more for a plane seen at 6°).
     #[test]
     fn hardware_converges_to_golden_as_formats_widen(scene in scene()) {
         let cfg = rung(0);
@@ -257,27 +284,28 @@ proptest! {
         let range = scene.camera.far - scene.camera.near;
         let floor = range / 65535.0 * stability::DEPTH_P99_LSB16_TOL;
         let margin = margin(&golden);
-        let mut last: Option<(u64, f64)> = None;
+        let mut last: Option<(usize, f64)> = None;
         let mut trail = Vec::new();
         for k in 0..LADDER.len() {
             let cfg = rung(k);
             let r = hw::render(&scene, &cfg, Path::new(CFG), false).unwrap();
             check_stats(&r.datapaths, &cfg)?;
             let c = compare(&golden, &r.frame, range);
-            trail.push((k, c.coverage_mismatch, c.depth_max_abs));
-            if let Some((mismatch, depth)) = last {
-                prop_assert!(c.coverage_mismatch <= mismatch, "{:?}", trail);
-                prop_assert!(c.depth_max_abs <= depth.max(floor), "{:?}", trail);
+            let off = golden
+                .pixels
+                .iter()
+                .zip(&r.frame.pixels)
+                .zip(&margin)
+                .filter(|((g, h), m)| **m && g.hit() != h.hit())
+                .count();
+            let across = surface_error(&scene, &golden, &r.frame);
+            trail.push((k, off, across));
+            if let Some((off_before, across_before)) = last {
+                prop_assert!(off <= off_before, "{:?}", trail);
+                prop_assert!(across <= across_before.max(floor), "{:?}", trail);
             }
-            last = Some((c.coverage_mismatch, c.depth_max_abs));
+            last = Some((off, across));
             if k == LADDER.len() - 1 {
-                let off = golden
-                    .pixels
-                    .iter()
-                    .zip(&r.frame.pixels)
-                    .zip(&margin)
-                    .filter(|((g, h), m)| **m && g.hit() != h.hit())
-                    .count();
                 prop_assert_eq!(off, 0, "{:?}", trail);
                 prop_assert!(c.depth_p99_lsb16 <= stability::HW_DEPTH_P99_LSB16_TOL, "{:?}", c);
             }
