@@ -1,8 +1,10 @@
 //! `convpipe correlate` for real: the RTL pipeline top (`hw_model/rtl/pipeline/`) under
 //! Verilator agrees with the timing model item for item on a bundled scene at 32×32
-//! under two configurations; a latency changed in the RTL alone is caught as a
-//! disagreement naming the unit and the item; bad input fails in one line before any
-//! work.
+//! under two configurations; with the coefficient transformer's reference RTL in its
+//! slot every result equals the bit-accurate model's and the frame still agrees item for
+//! item (at an interval of 1 and of 3), and one flipped expected bit fails the run; a
+//! latency changed in the RTL alone is caught as a disagreement naming the unit and the
+//! item; bad input fails in one line before any work.
 //!
 //! Each distinct parameter set is one Verilator build (cached under `CONVPIPE_RTL_BUILD`
 //! or ~/.cache/convpipe/rtl). Where Verilator is absent the tests that need it say so
@@ -100,6 +102,63 @@ fn the_rtl_agrees_item_for_item_under_two_configurations() {
 }
 
 #[test]
+fn the_real_coefficient_transformer_agrees_and_its_results_are_checked() {
+    if !verilator("the_real_coefficient_transformer_agrees_and_its_results_are_checked") {
+        return;
+    }
+    let j = tmp("real.json");
+    let out = correlate(&[
+        "scenes/fig5.toml",
+        "--width",
+        "32",
+        "--height",
+        "32",
+        "--rtl-units",
+        "coefficient_transformer",
+        "--vary",
+        "units.coefficient_transformer.interval=1,3",
+        "--json",
+        j.to_str().unwrap(),
+    ]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(0), "{text}");
+    let v = json(&j);
+    for r in v["runs"].as_array().unwrap() {
+        assert_eq!(r["rtl_units"][0], "coefficient_transformer", "{r}");
+        assert_eq!(r["units"]["coefficient_transformer"]["real"], true, "{r}");
+        let c = &r["checks"]["coefficient_transformer"];
+        let n = c["expected"].as_u64().unwrap();
+        assert!(n > 1000, "{c}");
+        assert_eq!(c["checked"].as_u64(), Some(n), "{c}");
+        assert_eq!(c["mismatched"], 0, "{c}");
+        // The unit's own handshake gives the timing model's cycles, item for item.
+        assert_eq!(r["items_equal"], true, "{r}");
+        assert_eq!(r["model_cycles"], r["rtl_cycles"], "{r}");
+    }
+    // One expected bit flipped: every result differs, and the run fails.
+    let j = tmp("flip.json");
+    let out = correlate(&[
+        "scenes/fig5.toml",
+        "--width",
+        "32",
+        "--height",
+        "32",
+        "--rtl-units",
+        "coefficient_transformer",
+        "--rtl-param",
+        "CT_FLIP=1",
+        "--json",
+        j.to_str().unwrap(),
+    ]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(1), "{text}");
+    assert!(text.contains("DISAGREE"), "{text}");
+    let c = &json(&j)["checks"]["coefficient_transformer"];
+    assert_eq!(c["mismatched"], c["checked"], "{c}");
+    assert_eq!(c["first_mismatch"], 0, "{c}");
+}
+
+#[test]
 fn a_latency_changed_in_the_rtl_alone_is_a_disagreement() {
     if !verilator("a_latency_changed_in_the_rtl_alone_is_a_disagreement") {
         return;
@@ -136,8 +195,18 @@ fn bad_input_fails_in_one_line_before_any_work() {
             "--rtl-units: unknown unit `cordic`",
         ),
         (
-            vec!["scenes/fig8.toml", "--rtl-units", "all"],
-            "--rtl-units: coefficient_transformer: the pipeline top's slots hold shells only",
+            vec!["scenes/fig8.toml", "--rtl-units", "perturbation_max"],
+            "--rtl-units: perturbation_max: no reference RTL is wired into its slot yet",
+        ),
+        (
+            vec![
+                "scenes/fig8.toml",
+                "--rtl-units",
+                "all",
+                "--vary",
+                "units.coefficient_transformer.latency=2,0",
+            ],
+            "units.coefficient_transformer.latency: 0 with the unit's reference RTL",
         ),
         (
             vec!["scenes/fig8.toml", "--rtl-param", "CT_LAT"],

@@ -25,7 +25,8 @@ pub struct Args {
     #[command(flatten)]
     pub size: super::args::SizeArgs,
     /// Units whose slot holds their reference RTL: a comma-separated list of unit names,
-    /// `all` or `none` (default: none, every slot a shell).
+    /// `all` (every unit whose RTL is wired into its slot) or `none` (default: every slot
+    /// a shell).
     #[arg(long = "rtl-units", value_name = "LIST", default_value = "none")]
     pub rtl_units: String,
     /// Write the comparison as JSON (an object for one run, `{"runs": [...]}` for
@@ -52,7 +53,7 @@ fn cl_err(field: &str, msg: impl Into<String>) -> Error {
 fn parse_units(s: &str) -> Result<Vec<UnitId>, Error> {
     match s.trim() {
         "none" | "" => Ok(Vec::new()),
-        "all" => Ok(UnitId::ALL.to_vec()),
+        "all" => Ok(correlate::real::WIRED.to_vec()),
         list => list
             .split(',')
             .map(|n| {
@@ -126,6 +127,9 @@ pub fn run(args: Args) -> Result<i32, Error> {
             configs.push((cfg, source));
         }
     }
+    for (cfg, source) in &configs {
+        correlate::real::check(cfg, source, &rtl_units)?;
+    }
     let runs = scenes.len() * configs.len();
     let mut results = Vec::new();
     for scene in &scenes {
@@ -171,8 +175,16 @@ pub fn run(args: Args) -> Result<i32, Error> {
     let bad = results.iter().filter(|c| !c.agrees()).count();
     if runs > 1 {
         outln!(
-            "{} of {runs} runs agree item for item{}",
+            "{} of {runs} runs agree {}{}",
             runs - bad,
+            if rtl_units.is_empty() {
+                "item for item".to_string()
+            } else {
+                format!(
+                    "(real results equal, frames within {} %, the same busiest unit)",
+                    100.0 * correlate::REAL_DELTA_TOL
+                )
+            },
             if bad > 0 { "; DISAGREE" } else { "" }
         );
     }

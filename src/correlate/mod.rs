@@ -11,6 +11,7 @@
 //! and retire cycle is one a chip team can believe.
 
 pub mod events;
+pub mod real;
 pub mod verilator;
 
 use crate::Error;
@@ -83,6 +84,30 @@ pub struct FifoCompare {
     pub rtl_mean: f64,
 }
 
+/// A real unit's results against the bit-accurate model's, as the frame went.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+pub struct UnitCheck {
+    /// The unit's transactions in the frame (each must be checked).
+    pub expected: u64,
+    /// Results the RTL compared.
+    pub checked: u64,
+    /// Results that differed from the bit-accurate model's.
+    pub mismatched: u64,
+    /// The stimulus line (`ct.stim.hex`) of the first that differed.
+    pub first_mismatch: Option<u64>,
+}
+
+impl UnitCheck {
+    /// Every transaction checked, none different.
+    pub fn passed(&self) -> bool {
+        self.checked == self.expected && self.mismatched == 0
+    }
+}
+
+/// The largest `|delta_frac|` with real units in their slots that still agrees: the
+/// correlation goal of a cycle model against RTL.
+pub const REAL_DELTA_TOL: f64 = 0.02;
+
 /// What [`correlate`] found (its JSON is `--json`'s file).
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct Correlation {
@@ -117,6 +142,8 @@ pub struct Correlation {
     pub rtl_busiest: String,
     /// Units that ran as their reference RTL.
     pub rtl_units: Vec<String>,
+    /// Per real unit, its results against the bit-accurate model's.
+    pub checks: BTreeMap<String, UnitCheck>,
     /// Extra parameters given to the top.
     pub overrides: Vec<String>,
     /// The timing model's simulated cycles per CPU second.
@@ -138,9 +165,18 @@ pub struct Correlation {
 }
 
 impl Correlation {
-    /// Whether the two agree item for item (and so the command succeeds).
+    /// Whether the two agree (and so the command succeeds): with shells only, item for
+    /// item; with real units, every real result equal to the bit-accurate model's, the
+    /// frame within [`REAL_DELTA_TOL`] and the same busiest unit.
     pub fn agrees(&self) -> bool {
-        self.items_equal && self.model_cycles == self.rtl_cycles
+        if self.rtl_units.is_empty() {
+            self.items_equal && self.model_cycles == self.rtl_cycles
+        } else {
+            self.checks.values().all(UnitCheck::passed)
+                && self.checks.len() == self.rtl_units.len()
+                && self.delta_frac.abs() <= REAL_DELTA_TOL
+                && self.model_busiest == self.rtl_busiest
+        }
     }
 }
 
@@ -176,7 +212,29 @@ struct RtlSummary {
     cycles: u64,
     units: BTreeMap<String, Cycles>,
     fifos: BTreeMap<String, (u64, f64)>,
+    checks: BTreeMap<String, UnitCheck>,
     sim_seconds: f64,
+}
+
+/// `params.f`'s lines with `extra`'s in place of those of the same parameter.
+fn merge_params(params: &str, extra: &str) -> String {
+    let name = |l: &str| l.split('=').next().unwrap_or("").to_string();
+    let over: BTreeMap<String, &str> = extra.lines().map(|l| (name(l), l)).collect();
+    let mut out = String::new();
+    let mut seen = std::collections::BTreeSet::new();
+    for l in params.lines() {
+        let n = name(l);
+        out += over.get(&n).copied().unwrap_or(l);
+        out.push('\n');
+        seen.insert(n);
+    }
+    for l in extra.lines() {
+        if !seen.contains(&name(l)) {
+            out += l;
+            out.push('\n');
+        }
+    }
+    out
 }
 
 fn read_summary(path: &Path) -> Result<RtlSummary, Error> {
@@ -207,7 +265,23 @@ fn read_summary(path: &Path) -> Result<RtlSummary, Error> {
             fifos.insert(name.clone(), (max, mean));
         }
     }
+    let mut checks = BTreeMap::new();
+    if let Some(m) = v.get("checks").and_then(|u| u.as_object()) {
+        for (name, c) in m {
+            let f = |k: &str| num(c, k).map_err(|_| bad(&format!("checks.{name}.{k}")));
+            checks.insert(
+                name.clone(),
+                UnitCheck {
+                    expected: 0,
+                    checked: f("checked")?,
+                    mismatched: f("mismatched")?,
+                    first_mismatch: c.get("first_mismatch").and_then(|x| x.as_u64()),
+                },
+            );
+        }
+    }
     Ok(RtlSummary {
+        checks,
         cycles: num(&v, "cycles")?,
         units,
         fifos,
@@ -234,21 +308,7 @@ pub fn correlate(
              checkout's hw_model/rtl",
         ));
     }
-    // The top's slots have a parameter each (`CT_RTL`, ...) for the unit's reference RTL,
-    // but only the shells are wired: a run that asked for real units would be a run of
-    // shells that said otherwise.
-    if let Some(u) = opts.rtl_units.first() {
-        return Err(Error::input(
-            Path::new("<command line>"),
-            "--rtl-units",
-            format!(
-                "{}: the pipeline top's slots hold shells only (no unit's reference RTL is \
-                 wired into its slot, `{}_RTL`, yet); use `none`",
-                u.name(),
-                slot_name(*u)
-            ),
-        ));
-    }
+    real::check(cfg, cfg_source, &opts.rtl_units)?;
     let stage = |k: usize| opts.progress.stage(STAGES[k], k + 1, STAGES.len());
     stage(0);
     let cpu0 = process_cpu();
@@ -295,6 +355,8 @@ pub fn correlate(
     stage(2);
     let params_path = trace.join("params.f");
     let params = std::fs::read_to_string(&params_path).map_err(|e| Error::io(&params_path, e))?;
+    let extra = real::write(&trace, scene, cfg, cfg_source, work, &opts.rtl_units)?;
+    let params = merge_params(&params, &extra);
     let build = Build {
         rtl,
         params,
@@ -312,6 +374,16 @@ pub fn correlate(
     let rtl_text = std::fs::read_to_string(&ev_path).map_err(|e| Error::io(&ev_path, e))?;
     let rtl_events = events::parse(&rtl_text, &ev_path)?;
     let summary = read_summary(&out.join("rtl_summary.json"))?;
+    let mut checks = BTreeMap::new();
+    for u in &opts.rtl_units {
+        let mut c = summary.checks.get(u.name()).cloned().unwrap_or_default();
+        c.expected = run
+            .units
+            .iter()
+            .find(|(id, _, _)| id == u)
+            .map_or(0, |(_, _, n)| n.ops);
+        checks.insert(u.name().to_string(), c);
+    }
     let model_events: Vec<Event> = run.events.iter().map(Event::from).collect();
     let levels = work.levels;
     let items = events::agree(&model_events, &rtl_events, &[1, 2], levels, has_pmu);
@@ -395,6 +467,7 @@ pub fn correlate(
             .iter()
             .map(|u| u.name().to_string())
             .collect(),
+        checks,
         overrides: opts.overrides.clone(),
         model_cycles_per_s: model_rate,
         model_and_hw_cycles_per_s: both_rate,
@@ -487,6 +560,18 @@ pub fn summary(c: &Correlation) -> String {
             name, f.model_max, f.rtl_max, f.model_mean, f.rtl_mean
         );
     }
+    for (name, k) in &c.checks {
+        let _ = writeln!(
+            s,
+            "{name} (RTL): {} of {} results checked against the bit-accurate model, {} differ{}",
+            k.checked,
+            k.expected,
+            k.mismatched,
+            k.first_mismatch.map_or(String::new(), |l| format!(
+                "; first: line {l} of ct.stim.hex"
+            ))
+        );
+    }
     let _ = writeln!(
         s,
         "busiest unit: model {}, RTL {}",
@@ -505,10 +590,13 @@ pub fn summary(c: &Correlation) -> String {
     let _ = writeln!(
         s,
         "{}",
-        if c.agrees() {
-            "agree: every item at the same cycles"
-        } else {
-            "DISAGREE"
+        match (c.agrees(), c.rtl_units.is_empty()) {
+            (true, true) => "agree: every item at the same cycles".to_string(),
+            (true, false) => format!(
+                "agree: every real result equal, the frame within {} %, the same busiest unit",
+                100.0 * REAL_DELTA_TOL
+            ),
+            (false, _) => "DISAGREE".to_string(),
         }
     );
     s
@@ -517,7 +605,7 @@ pub fn summary(c: &Correlation) -> String {
 /// The columns of [`row`].
 pub fn row_header() -> String {
     format!(
-        "{:<28} {:<40} {:>10} {:>10} {:>9} {:>6} {:>16} {:>16} {:>7}",
+        "{:<28} {:<40} {:>10} {:>10} {:>9} {:>6} {:>16} {:>16} {:>7} {:>7}",
         "scene",
         "config",
         "model",
@@ -526,12 +614,14 @@ pub fn row_header() -> String {
         "items",
         "busiest model",
         "busiest RTL",
-        "speed"
+        "speed",
+        "results"
     )
 }
 
 /// One line of a table of runs: scene, configuration, cycles, Δ, whether every item
-/// agrees, the busiest unit on each side, the timing model's speed against Verilator's.
+/// agrees, the busiest unit on each side, the timing model's speed against Verilator's,
+/// and whether the real units' results equal the bit-accurate model's (`-`: none ran).
 pub fn row(c: &Correlation) -> String {
     let short = |n: &str| {
         n.split('_')
@@ -539,7 +629,7 @@ pub fn row(c: &Correlation) -> String {
             .collect::<String>()
     };
     format!(
-        "{:<28} {:<40} {:>10} {:>10} {:>+9.3} {:>6} {:>16} {:>16} {:>6.0}x",
+        "{:<28} {:<40} {:>10} {:>10} {:>+9.3} {:>6} {:>16} {:>16} {:>6.0}x {:>7}",
         c.scene,
         c.config,
         c.model_cycles,
@@ -548,6 +638,13 @@ pub fn row(c: &Correlation) -> String {
         if c.items_equal { "equal" } else { "DIFF" },
         short(&c.model_busiest),
         short(&c.rtl_busiest),
-        c.speed_ratio
+        c.speed_ratio,
+        if c.checks.is_empty() {
+            "-"
+        } else if c.checks.values().all(UnitCheck::passed) {
+            "equal"
+        } else {
+            "DIFF"
+        }
     )
 }

@@ -138,10 +138,11 @@ impl Payload {
 
 /// The cycles one item holds an entry of a pipelined unit (coefficient transformer,
 /// perturbation max unit, envelope tester) at least: from its first operation's issue to
-/// its result, and a cycle at least.
+/// its result (its last operation issues an interval before the port frees), and a
+/// cycle at least.
 #[inline]
 pub fn pipelined_hold(t: &UnitTiming, ops: u32) -> u64 {
-    (t.occupancy(ops) - 1 + t.latency as u64).max(1)
+    (t.occupancy(ops) - t.interval.max(1) as u64 + t.latency as u64).max(1)
 }
 
 /// The cycles a binary-depth search chain of `steps` depth cells holds its context:

@@ -1391,7 +1391,9 @@ impl<'w> Machine<'w> {
                     }];
                     let occ = st.occupancy(n);
                     st.busy_until = c + occ;
-                    (n, c + occ - 1 + st.timing.latency as u64)
+                    // The last operation issues an interval before the port frees.
+                    let iv = st.timing.interval.max(1) as u64;
+                    (n, c + occ - iv + st.timing.latency as u64)
                 }
                 BDU => {
                     st.busy_until = c + 1;

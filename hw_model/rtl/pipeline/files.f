@@ -1,8 +1,13 @@
 +incdir+hw_model/rtl/pipeline
++incdir+hw_model/rtl/lib
+hw_model/rtl/lib/pipe_shell.v
+hw_model/rtl/units/coefficient_transformer_dp.v
+hw_model/rtl/units/coefficient_transformer.v
 hw_model/rtl/pipeline/pl_rom.v
 hw_model/rtl/pipeline/pl_fifo.v
 hw_model/rtl/pipeline/pl_slot.v
 hw_model/rtl/pipeline/pl_unit_events.v
+hw_model/rtl/pipeline/pl_real_ct.v
 hw_model/rtl/pipeline/pl_unit_pipe.v
 hw_model/rtl/pipeline/pl_unit_et.v
 hw_model/rtl/pipeline/pl_unit_bdu.v

@@ -7,7 +7,8 @@
 // OUT_DIR/rtl_events.hex (events.hex's format: cycle kind part item arg, each cycle's
 // events in the model's part order) and OUT_DIR/rtl_summary.json (cycles, per unit
 // busy / stalled / starved, per link the largest and mean occupancy, as report.json
-// defines them, and the CPU seconds of the simulation loop). A frame that does not end
+// defines them, per real unit its results checked against the bit-accurate model's and
+// those that differed, and the CPU seconds of the simulation loop). A frame that does not end
 // within MAX_CYCLES (default 2^32) is a deadlock: a message and exit status 1.
 #include <algorithm>
 #include <cstdint>
@@ -35,6 +36,13 @@ struct Event {
 
 std::vector<Event> events;
 
+// A real unit's results against the bit-accurate model's (pl_check), per unit.
+struct Check {
+    uint64_t checked = 0, mismatched = 0;
+    long long first = -1;
+};
+Check checks[5];
+
 double cpu_seconds() {
     timespec ts;
     clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
@@ -56,6 +64,16 @@ extern "C" void pl_event(long long cycle, int kind, int part, long long item, in
                          int key) {
     events.push_back({(uint64_t)cycle, (uint32_t)kind, (uint32_t)part, (uint64_t)item,
                       (uint32_t)arg, (uint32_t)key, events.size()});
+}
+
+extern "C" void pl_check(int unit, long long op, int ok) {
+    if (unit < 0 || unit >= 5) return;
+    Check& c = checks[unit];
+    ++c.checked;
+    if (!ok) {
+        if (c.mismatched == 0) c.first = op;
+        ++c.mismatched;
+    }
 }
 
 int main(int argc, char** argv) {
@@ -149,6 +167,15 @@ int main(int argc, char** argv) {
     }
     char secs[64];
     std::snprintf(secs, sizeof secs, "%.6f", sim_s);
+    js << "\n  },\n  \"checks\": {";
+    first = true;
+    for (int u = 0; u < 5; ++u) {
+        const Check& c = checks[u];
+        if (c.checked == 0) continue;
+        js << (first ? "\n" : ",\n") << "    \"" << units[u] << "\": {\"checked\": " << c.checked
+           << ", \"mismatched\": " << c.mismatched << ", \"first_mismatch\": " << c.first << "}";
+        first = false;
+    }
     js << "\n  },\n  \"sim_seconds\": " << secs << "\n}\n";
     std::ofstream(out + "/rtl_summary.json") << js.str();
     if (deadlock) {

@@ -1,3 +1,4 @@
+`timescale 1ns / 1ps
 // The pipeline top (docs/hardware.md §Timing model): the traversal contexts with their
 // stacks and dispatch, the coefficient transformer → perturbation max unit → envelope
 // tester loop, the binary-depth unit, the root solver, the framebuffer writer, the
@@ -54,7 +55,10 @@ module pipeline_top #(
     parameter integer REC_MISS_4 = 0, REC_CNT_4 = 1, REC_WORDS_4 = 8,
     parameter integer SCENE_HELD = 0,
     parameter integer SPILL_MAX = 1,
-    parameter integer FILLQ = 1
+    parameter integer FILLQ = 1,
+    // A real unit's formats and work (pl_real_ct; correlate writes them with its files).
+    parameter integer COEF_FRAC = 40, COEF_SIGNED = 1, COEF_ROUND = 0, COEF_OVF = 1,
+    parameter integer CT_N_OPS = 1, CT_STIM_W = 522, CT_RESP_W = 480, CT_FLIP = 0
 ) (
     input  wire         clk,
     input  wire         rst,
@@ -242,7 +246,10 @@ module pipeline_top #(
         .KIND(0), .RTL(CT_RTL), .LAT(CT_LAT), .IV(CT_IV), .LANES(CT_LANES), .INFL(CT_N),
         .STALL(STALL), .D_OUT(HAS_PMU != 0 ? D_CT_PMU : D_CT_PMU), .BEAT_W(BEAT_W),
         .COEF_BITS(COEF_BITS), .PERT_BITS(PERT_BITS), .N_TILES(N_TILES),
-        .PART(0), .LIN(0), .LOUT(1), .RANK(5)
+        .PART(0), .LIN(0), .LOUT(1), .RANK(5),
+        .COEF_FRAC(COEF_FRAC), .COEF_SIGNED(COEF_SIGNED), .COEF_ROUND(COEF_ROUND),
+        .COEF_OVF(COEF_OVF), .N_OPS(CT_N_OPS), .STIM_W(CT_STIM_W), .RESP_W(CT_RESP_W),
+        .FLIP(CT_FLIP)
     ) u_ct (
         .clk(clk), .rst(rst), .now(cycle), .count_en(count_en),
         .in_ok(c2c_ok), .in_item(c2c_item), .in_pop(c2c_pop),

@@ -1,3 +1,4 @@
+`timescale 1ns / 1ps
 // The traversal contexts, their depth-first stacks, dispatch into ctx_to_ct, and the
 // memory channel (docs/hardware.md §Contexts, stacks and stealing, §Memory). They act
 // last in the cycle: first the envelope tester's finished tiles push their children

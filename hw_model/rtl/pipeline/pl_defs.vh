@@ -31,4 +31,7 @@ endfunction
 import "DPI-C" function void pl_event(input longint cycle, input int kind,
                                       input int part, input longint item,
                                       input int arg, input int key);
+// A real unit's result against the bit-accurate model's: the unit (0 the coefficient
+// transformer, ...), the operation's line in its stimulus, whether they are equal.
+import "DPI-C" function void pl_check(input int unit, input longint op, input int ok);
 `endif

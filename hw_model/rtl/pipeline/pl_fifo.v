@@ -1,3 +1,4 @@
+`timescale 1ns / 1ps
 // A bounded link FIFO counted in beats (docs/hardware.md §Payloads and FIFOs,
 // src/timing/fifo.rs): an item of k beats takes k entries of DEPTH; the link moves a
 // beat a cycle, so an item pushed at cycle c is at the consumer's head from

@@ -1,3 +1,4 @@
+`timescale 1ns / 1ps
 // The framebuffer writer (docs/hardware.md §Memory): each cycle, once the memory
 // channel is free, it writes one shaded pixel from rs_to_fb, or else a burst of at
 // most 64 background pixels of the oldest culled tile (culls arrive from the envelope

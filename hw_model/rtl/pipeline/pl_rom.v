@@ -1,3 +1,4 @@
+`timescale 1ns / 1ps
 // A work image (a `$readmemh` file of the trace directory given by the `+trace=DIR`
 // plusarg) with NR combinational read ports: the work the timing model replays, which
 // the pipeline reads by line (docs/simulate.md §Trace).

@@ -1,3 +1,4 @@
+`timescale 1ns / 1ps
 // The shell of one unit's slot (docs/hardware.md §Timing model): the items in flight,
 // oldest result first, each ready a number of cycles after its issue that the unit's
 // wrapper computes from the item's work (pipelined units: ceil(ops / lanes) * interval
@@ -13,10 +14,19 @@
 // issues the input's head (issue) when it may, and classifies the cycle as busy
 // (issuing: an item's operations still issuing, a unit of chains: some context
 // working), stalled (blocked, or full) or starved.
+//
+// EXT = 1 (a unit's reference RTL in the slot): the wrapper, not a formula, says when
+// things happen. An issued item is ready when the wrapper names it on ext_done (its
+// last result left the unit, up to NL of them a cycle, by item id; from registers, so
+// never in the cycle of its issue), and the issue port is busy from the issue to the
+// cycle the wrapper raises ext_free (its last operation went into the unit); in_occ and
+// in_roff are unused.
 module pl_slot #(
     parameter integer CAP = 4,
     parameter integer STALL = 1,
-    parameter integer CHAINED = 0
+    parameter integer CHAINED = 0,
+    parameter integer EXT = 0,
+    parameter integer NL = 1
 ) (
     input  wire              clk,
     input  wire              rst,
@@ -33,6 +43,10 @@ module pl_slot #(
     input  wire [63:0]       in_occ,
     input  wire [63:0]       in_roff,
     output wire              issue,
+    // EXT = 1: the wrapper's timing.
+    input  wire              ext_free,
+    input  wire [NL-1:0]     ext_done_v,
+    input  wire [NL*48-1:0]  ext_done_id,
     // Cycle counters.
     output reg  [63:0]       n_busy,
     output reg  [63:0]       n_stalled,
@@ -48,10 +62,19 @@ module pl_slot #(
     reg [63:0]   lt;
     reg [63:0]   busy_until;
 
-    genvar g;
+    // Each entry's ready cycle as of this cycle: under EXT, an entry the wrapper names
+    // now is ready now.
+    wire [63:0] eff [0:CAP-1];
+    genvar g, h;
     generate
         for (g = 0; g < CAP; g = g + 1) begin : g_out
-            assign rdy[g] = ({24'd0, len} > g) && (e_ready[g] <= lt);
+            wire [NL-1:0] hit;
+            for (h = 0; h < NL; h = h + 1) begin : g_hit
+                assign hit[h] = (EXT != 0) && ext_done_v[h]
+                                && ext_done_id[h*48 +: 48] == e_item[g][40 +: 48];
+            end
+            assign eff[g] = (|hit) ? lt : e_ready[g];
+            assign rdy[g] = ({24'd0, len} > g) && (eff[g] <= lt);
             assign items[g*IW +: IW] = e_item[g];
         end
     endgenerate
@@ -76,10 +99,10 @@ module pl_slot #(
         end else begin
             // Remove the delivered prefix, insert the issued item after every item
             // ready no later than it.
-            r = lt + in_roff;
+            r = (EXT != 0) ? {64{1'b1}} : lt + in_roff;
             pos = 0;
             for (j = 0; j < CAP; j = j + 1)
-                if (j < {24'd0, left} && e_ready[j + nr] <= r) pos = pos + 1'b1;
+                if (j < {24'd0, left} && eff[j + nr] <= r) pos = pos + 1'b1;
             for (j = 0; j < CAP; j = j + 1) begin
                 if (issue && j == {24'd0, pos}) begin
                     e_item[j] <= in_item;
@@ -87,15 +110,16 @@ module pl_slot #(
                 end else if (issue && j > {24'd0, pos}) begin
                     if (j - 1 + nr < CAP) begin
                         e_item[j] <= e_item[j - 1 + nr];
-                        e_ready[j] <= e_ready[j - 1 + nr];
+                        e_ready[j] <= eff[j - 1 + nr];
                     end
                 end else if (j + nr < CAP) begin
                     e_item[j] <= e_item[j + nr];
-                    e_ready[j] <= e_ready[j + nr];
+                    e_ready[j] <= eff[j + nr];
                 end
             end
             nl = left + {7'd0, issue};
-            bu = issue ? lt + in_occ : busy_until;
+            if (EXT != 0) bu = ext_free ? lt + 1 : (issue ? {64{1'b1}} : busy_until);
+            else bu = issue ? lt + in_occ : busy_until;
             len <= nl;
             busy_until <= bu;
             // The cycle's class, after delivery and issue.
@@ -105,10 +129,10 @@ module pl_slot #(
                     if (issue && j == {24'd0, pos}) begin
                         if (r > last) last = r;
                     end else if (issue && j > {24'd0, pos}) begin
-                        if (j - 1 + nr < CAP && j < {24'd0, nl} && e_ready[j - 1 + nr] > last)
-                            last = e_ready[j - 1 + nr];
-                    end else if (j + nr < CAP && j < {24'd0, nl} && e_ready[j + nr] > last) begin
-                        last = e_ready[j + nr];
+                        if (j - 1 + nr < CAP && j < {24'd0, nl} && eff[j - 1 + nr] > last)
+                            last = eff[j - 1 + nr];
+                    end else if (j + nr < CAP && j < {24'd0, nl} && eff[j + nr] > last) begin
+                        last = eff[j + nr];
                     end
                 end
             end else begin

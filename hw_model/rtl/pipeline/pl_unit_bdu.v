@@ -1,3 +1,4 @@
+`timescale 1ns / 1ps
 // The binary-depth unit's slot with a shell in it (docs/hardware.md §Dependent steps):
 // each pixel is a chain of n depth cells (bdu_ops of pixels.hex) in one of INFL
 // contexts bound to the lanes, which serve their contexts round robin, so a context
@@ -93,6 +94,7 @@ module pl_unit_bdu #(
         .clk(clk), .rst(rst), .count_en(count_en),
         .rdy(rdy), .items(items), .n_ret(out_push_n), .stall_now(blocked),
         .in_ok(in_ok), .in_item(in_item), .in_occ(64'd1), .in_roff(roff), .issue(in_pop),
+        .ext_free(1'b0), .ext_done_v(1'b0), .ext_done_id(48'd0),
         .n_busy(n_busy), .n_stalled(n_stalled), .n_starved(n_starved));
 
     pl_unit_events #(.CAP(CAP), .INFL(INFL), .PART(PART), .LIN(LIN), .LOUT(LOUT),

@@ -1,3 +1,4 @@
+`timescale 1ns / 1ps
 // The envelope tester's slot with a shell in it (docs/hardware.md §Timing model,
 // §Contexts, stacks and stealing): a pipelined unit like pl_unit_pipe (et_ops of
 // tiles.hex) whose finished tile delivers its children (tree.hex): at the quadtree's
@@ -197,12 +198,14 @@ module pl_unit_et #(
     /* verilator lint_on UNUSEDSIGNAL */
     wire [31:0] n_ops = w_in[79:48];
     wire [63:0] occ_in = {32'd0, ((pl_max1(n_ops) + LN32 - 32'd1) / LN32) * IVL32};
-    wire [63:0] roff = occ_in - 64'd1 + LAT_W;
+    // The last operation issues an interval before the port frees.
+    wire [63:0] roff = occ_in - 64'(IVL) + LAT_W;
 
     pl_slot #(.CAP(CAP), .STALL(STALL), .CHAINED(0)) u_slot (
         .clk(clk), .rst(rst), .count_en(count_en),
         .rdy(rdy), .items(items), .n_ret(n_ret), .stall_now(blocked),
         .in_ok(in_ok), .in_item(in_item), .in_occ(occ_in), .in_roff(roff), .issue(in_pop),
+        .ext_free(1'b0), .ext_done_v(1'b0), .ext_done_id(48'd0),
         .n_busy(n_busy), .n_stalled(n_stalled), .n_starved(n_starved));
 
     always @(posedge clk) begin

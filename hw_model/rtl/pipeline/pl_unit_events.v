@@ -1,3 +1,4 @@
+`timescale 1ns / 1ps
 // The trace of one unit slot's items, for the Verilator harness (harness.cpp,
 // docs/correlate.md): in each cycle, for every item it delivers, a push into the
 // output link and its retire event, and for the item it takes, the pop from the input

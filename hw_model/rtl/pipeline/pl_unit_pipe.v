@@ -1,3 +1,4 @@
+`timescale 1ns / 1ps
 // The slot of a pipelined unit with a shell in it: the coefficient transformer
 // (KIND 0) or the perturbation max unit (KIND 1) (docs/hardware.md §Timing model). An
 // item (a tile, standing for its four children) of n operations (ct_ops, pmu_ops of
@@ -5,6 +6,11 @@
 // ready latency cycles after its last operation issues; finished items leave in order
 // into the output link while it has room for their beats (the children's coefficient
 // sets; out of the perturbation max unit their bounds too).
+//
+// RTL = 1 puts the coefficient transformer's reference RTL in the slot (pl_real_ct):
+// the item's operations go through the real unit, which decides when it is done; the
+// unit's formats and the frame's operation count come with it (COEF_*, N_OPS, STIM_W,
+// RESP_W; FLIP inverts one expected bit, to see the check fail).
 module pl_unit_pipe #(
     parameter integer KIND = 0,
     parameter integer RTL = 0,
@@ -21,7 +27,15 @@ module pl_unit_pipe #(
     parameter integer PART = 0,
     parameter integer LIN = 0,
     parameter integer LOUT = 1,
-    parameter integer RANK = 5
+    parameter integer RANK = 5,
+    parameter integer COEF_FRAC = 40,
+    parameter integer COEF_SIGNED = 1,
+    parameter integer COEF_ROUND = 0,
+    parameter integer COEF_OVF = 1,
+    parameter integer N_OPS = 1,
+    parameter integer STIM_W = 522,
+    parameter integer RESP_W = 480,
+    parameter integer FLIP = 0
 ) (
     input  wire                clk,
     input  wire                rst,
@@ -46,8 +60,9 @@ module pl_unit_pipe #(
     localparam integer IVL = IV < 1 ? 1 : IV;
     localparam [31:0] LN32 = LN, IVL32 = IVL;
 
+    localparam integer REAL = (RTL != 0 && KIND == 0) ? 1 : 0;
     generate
-        if (RTL != 0) begin : g_rtl
+        if (RTL != 0 && KIND != 0) begin : g_rtl
             initial $display("pl_unit_pipe: KIND %0d: the real unit's RTL is not wired yet", KIND);
         end
     endgenerate
@@ -111,12 +126,35 @@ module pl_unit_pipe #(
 
     wire [31:0] n_ops = (KIND == 1) ? w_in[111:80] : w_in[143:112];
     wire [63:0] occ_in = {32'd0, ((pl_max1(n_ops) + LN32 - 32'd1) / LN32) * IVL32};
-    wire [63:0] roff = occ_in - 64'd1 + LAT_W;
+    // The last operation issues an interval before the port frees.
+    wire [63:0] roff = occ_in - 64'(IVL) + LAT_W;
 
-    pl_slot #(.CAP(CAP), .STALL(STALL), .CHAINED(0)) u_slot (
+    wire ext_free;
+    wire [LN-1:0] ext_done_v;
+    wire [LN*48-1:0] ext_done_id;
+    generate
+        if (REAL != 0) begin : g_real
+            pl_real_ct #(
+                .LAT(LAT), .IV(IVL), .LANES(LN), .W(COEF_BITS), .FRAC(COEF_FRAC),
+                .SIGNED(COEF_SIGNED), .ROUND(COEF_ROUND), .OVERFLOW(COEF_OVF),
+                .N_TILES(N_TILES), .N_OPS(N_OPS), .STIM_W(STIM_W), .RESP_W(RESP_W),
+                .FLIP(FLIP)
+            ) u_real (
+                .clk(clk), .rst(rst), .frozen((STALL != 0) && blocked), .issue(in_pop),
+                .in_item(in_item), .n_ops(n_ops), .free(ext_free), .done_v(ext_done_v),
+                .done_id(ext_done_id));
+        end else begin : g_shell
+            assign ext_free = 1'b0;
+            assign ext_done_v = {LN{1'b0}};
+            assign ext_done_id = {LN*48{1'b0}};
+        end
+    endgenerate
+
+    pl_slot #(.CAP(CAP), .STALL(STALL), .CHAINED(0), .EXT(REAL), .NL(LN)) u_slot (
         .clk(clk), .rst(rst), .count_en(count_en),
         .rdy(rdy), .items(items), .n_ret(out_push_n), .stall_now(blocked),
         .in_ok(in_ok), .in_item(in_item), .in_occ(occ_in), .in_roff(roff), .issue(in_pop),
+        .ext_free(ext_free), .ext_done_v(ext_done_v), .ext_done_id(ext_done_id),
         .n_busy(n_busy), .n_stalled(n_stalled), .n_starved(n_starved));
 
     pl_unit_events #(.CAP(CAP), .INFL(INFL), .PART(PART), .LIN(LIN), .LOUT(LOUT),

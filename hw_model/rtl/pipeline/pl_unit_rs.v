@@ -1,3 +1,4 @@
+`timescale 1ns / 1ps
 // The root solver's slot with a shell in it (docs/hardware.md §Dependent steps,
 // §Function units, §Memory): each ray (rays.hex) holds one of INFL contexts for its
 // chain of steps at the context's issue slots (charge::ray_duration: the setup, each
@@ -252,7 +253,7 @@ module pl_unit_rs #(
         .clk(clk), .rst(rst), .count_en(count_en),
         .rdy(rdy), .items(items), .n_ret(out_push_n), .stall_now(blocked),
         .in_ok(in_ok), .in_item(in_item), .in_occ(64'd1), .in_roff(ready - now),
-        .issue(in_pop),
+        .issue(in_pop), .ext_free(1'b0), .ext_done_v(1'b0), .ext_done_id(48'd0),
         .n_busy(n_busy), .n_stalled(n_stalled), .n_starved(n_starved));
 
     always @(posedge clk) begin
