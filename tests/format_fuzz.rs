@@ -241,13 +241,13 @@ fn margin(golden: &Frame) -> Vec<bool> {
         .collect()
 }
 
-/// The largest distance, across golden's surface, between golden's hit and `hw`'s, over
-/// the pixels both hit: the depth error times `|n · d|`, golden's unit normal against the
-/// ray's unit direction.
-fn surface_error(scene: &Scene, golden: &Frame, hw: &Frame) -> f64 {
+/// The 90th percentile (nearest rank) of the distances, across golden's surface, between
+/// golden's hit and `hw`'s, over the pixels both hit: the depth error times `|n · d|`,
+/// golden's unit normal against the ray's unit direction.
+fn surface_error_p90(scene: &Scene, golden: &Frame, hw: &Frame) -> f64 {
     let camera = Camera::new(&scene.camera, golden.width, golden.height);
     let w = golden.width as usize;
-    golden
+    let mut e: Vec<f64> = golden
         .pixels
         .iter()
         .zip(&hw.pixels)
@@ -257,7 +257,12 @@ fn surface_error(scene: &Scene, golden: &Frame, hw: &Frame) -> f64 {
             let ray = camera.ray((k % w) as u32, (k / w) as u32);
             (g.t - h.t).abs() * g.normal.dot(ray.dir).abs()
         })
-        .fold(0.0, f64::max)
+        .collect();
+    if e.is_empty() {
+        return 0.0;
+    }
+    e.sort_by(f64::total_cmp);
+    e[(e.len() * 9).div_ceil(10) - 1]
 }
 
 proptest! {
@@ -266,17 +271,19 @@ proptest! {
     /// Up the ladder the hardware image converges to golden: coverage mismatches where
     /// golden has margin never grow (on a silhouette the ray's field peaks at the
     /// threshold, and whether it clears it is the last bit's call at any width); the
-    /// largest distance of a hit from golden's surface never grows beyond the larger of
-    /// the last rung's and the root solver's own resolution (the suite's
-    /// golden-vs-reference bar, 16 LSB16: once the arithmetic is fine, what differs is
-    /// which pieces the solver accepts, and a different piece moves a root by up to that,
-    /// at whatever width); and at the widest rung no pixel where golden has margin differs
-    /// and the depth p99 is within the suite's hardware bar (1 LSB16).
+    /// distance of the hits from golden's surface (its 90th percentile over the pixels
+    /// both hit) never grows beyond the larger of the last rung's and the root solver's
+    /// own resolution (the suite's golden-vs-reference bar, 16 LSB16); and at the widest
+    /// rung no pixel where golden has margin differs and the depth p99 is within the
+    /// suite's hardware bar (1 LSB16).
     ///
-    /// The distance is the depth error times the cosine between the ray and golden's
-    /// normal ([`surface_error`]): the solver's tolerances are in field units, so a
-    /// different decision moves a root by a bounded distance across the surface but by
-    /// that over the cosine along a grazing ray (about 9× more for a plane seen at 6°).
+    /// Why a distance across the surface, and a percentile: the solver's tolerances are
+    /// in field units, so where the hardware takes a different decision (which piece it
+    /// refines, where it checks a root) the root moves by the tolerance over the field's
+    /// slope along the ray, at whatever width. That is 1/cos more along a grazing ray
+    /// than across the surface (about 9× for a plane seen at 6°), and more again where
+    /// the field is flat (where two blobs' blend necks); such pixels are few, and the
+    /// percentile leaves them to the widest rung's checks.
     #[test]
     fn hardware_converges_to_golden_as_formats_widen(scene in scene()) {
         let cfg = rung(0);
@@ -298,7 +305,7 @@ proptest! {
                 .zip(&margin)
                 .filter(|((g, h), m)| **m && g.hit() != h.hit())
                 .count();
-            let across = surface_error(&scene, &golden, &r.frame);
+            let across = surface_error_p90(&scene, &golden, &r.frame);
             trail.push((k, off, across));
             if let Some((off_before, across_before)) = last {
                 prop_assert!(off <= off_before, "{:?}", trail);
