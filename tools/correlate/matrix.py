@@ -2,13 +2,17 @@
 """The correlation table: `convpipe correlate` over named configurations and scenes.
 
     tools/correlate/matrix.py [--convpipe BIN] [--scenes a.toml,b.toml] [--size N]
-                              [--configs NAME,...] [--json FILE]
+                              [--configs NAME,...] [--rtl-units LIST] [--json FILE]
 
 Each configuration is hw_model/default.toml with some keys changed (CONFIGS below,
 given to `convpipe correlate` as `--vary KEY=VALUE`); each is run on every scene at
 N x N (default: fig8 at 32). Prints a Markdown table, one row per run: the frame's cycles
 on both sides, their difference, whether every item agrees, the busiest unit on each
-side, the timing model's speed against Verilator's. Exit 1 if any run disagrees.
+side, the timing model's speed against Verilator's, and with --rtl-units (given to
+`convpipe correlate`) whether the real units' results equal the bit-accurate model's. A
+configuration the real units cannot take (a latency of 0) is skipped, and says so. Exit
+1 if any run disagrees: item for item with shells; with real units, a result that
+differs, a frame more than 2 % off or another busiest unit.
 Every distinct configuration and scene is one Verilator build (cached,
 docs/correlate.md).
 """
@@ -82,12 +86,24 @@ def initials(name):
     return "".join(w[0].upper() for w in name.split("_"))
 
 
+def checks(c):
+    """The real units' results: `N/N equal` per unit, or how many differ."""
+    out = []
+    for unit, k in sorted(c.get("checks", {}).items()):
+        if k["checked"] == k["expected"] and k["mismatched"] == 0:
+            out.append(f"{initials(unit)} {k['checked']}/{k['expected']} equal")
+        else:
+            out.append(f"{initials(unit)} {k['mismatched']} of {k['checked']}/{k['expected']} DIFFER")
+    return " " + ", ".join(out) + " |"
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--convpipe", default=os.path.join(REPO, "target", "release", "convpipe"))
     ap.add_argument("--scenes", default="scenes/fig8.toml")
     ap.add_argument("--size", type=int, default=32)
     ap.add_argument("--configs", default=",".join(CONFIGS))
+    ap.add_argument("--rtl-units", default="none")
     ap.add_argument("--json", help="write every run's comparison here")
     a = ap.parse_args()
     names = a.configs.split(",")
@@ -97,18 +113,23 @@ def main():
                   file=sys.stderr)
             return 2
     scenes = a.scenes.split(",")
+    real = a.rtl_units != "none"
     print("| configuration | scene | model cycles | RTL cycles | delta | items | busiest "
-          "(model / RTL) | timing model ÷ Verilator |")
-    print("| --- | --- | --- | --- | --- | --- | --- | --- |")
-    bad, every = 0, []
+          "(model / RTL) | timing model ÷ Verilator |" + (" real results |" if real else ""))
+    print("| --- | --- | --- | --- | --- | --- | --- | --- |" + (" --- |" if real else ""))
+    bad, exact, every = 0, 0, []
     with tempfile.TemporaryDirectory() as tmp:
         for name in names:
             out = os.path.join(tmp, f"{name}.json")
             cmd = [a.convpipe, "correlate", *scenes, "--width", str(a.size), "--height",
-                   str(a.size), "--json", out, "--progress", "none"]
+                   str(a.size), "--json", out, "--progress", "none", "--rtl-units", a.rtl_units]
             for k, v in CONFIGS[name].items():
                 cmd += ["--vary", f"{k}={v}"]
             r = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True)
+            if real and r.returncode == 2 and "latency: 0 with the unit's reference RTL" in r.stderr:
+                print(f"| {name} | | | | | skipped: a real unit at latency 0 | | |" + " |",
+                      flush=True)
+                continue
             if r.returncode not in (0, 1) or not os.path.exists(out):
                 print(f"| {name} | | | | | FAILED: {r.stderr.strip().splitlines()[-1:]} | | |",
                       flush=True)
@@ -120,16 +141,27 @@ def main():
                 c["name"] = name
                 every.append(c)
                 ok = c["items_equal"] and c["model_cycles"] == c["rtl_cycles"]
-                bad += not ok
+                passed = all(k["checked"] == k["expected"] and k["mismatched"] == 0
+                             for k in c.get("checks", {}).values())
+                # With real units the goal is correlation (docs/correlate.md): every result
+                # equal, the frame within 2 %, the same busiest unit.
+                agree = passed and abs(c["delta_frac"]) <= 0.02 and \
+                    c["model_busiest"] == c["rtl_busiest"] if real else ok
+                bad += not agree
+                exact += ok
                 print(f"| {name} | {os.path.basename(c['scene'])[:-5]} | {c['model_cycles']} | "
                       f"{c['rtl_cycles']} | {100 * c['delta_frac']:+.2f} % | "
                       f"{'equal' if ok else 'DIFFER: ' + (c['items'].get('first') or '')} | "
                       f"{initials(c['model_busiest'])} / {initials(c['rtl_busiest'])} | "
-                      f"{c['speed_ratio']:.0f}× |", flush=True)
+                      f"{c['speed_ratio']:.0f}× |" + (checks(c) if real else ""), flush=True)
     if a.json:
         with open(a.json, "w") as f:
             json.dump({"runs": every}, f, indent=1)
-    print(f"\n{len(every) - bad} of {len(every)} runs agree item for item", flush=True)
+    if real:
+        print(f"\n{len(every) - bad} of {len(every)} runs agree (real results equal, the frame "
+              f"within 2 %, the same busiest unit); {exact} item for item", flush=True)
+    else:
+        print(f"\n{len(every) - bad} of {len(every)} runs agree item for item", flush=True)
     return 1 if bad else 0
 
 
