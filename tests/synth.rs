@@ -181,8 +181,8 @@ fn the_calibrated_model_predicts_yosys_at_points_the_fit_did_not_see() {
     let model = CostModel::bundled();
     // Two held-out points of each unit whose model meets 15 % (the same points as the
     // first held-out points of `convpipe synth --fit`, so a refit has them cached); the
-    // reciprocal and square-root units' fits are short of their design:
-    // docs/exploration.md, "Calibration".
+    // reciprocal and square-root units' held-out points (within 10.2 %, `synth --fit`)
+    // take minutes of Yosys each, too long for CI: docs/exploration.md, "Calibration".
     let mut shapes = Vec::new();
     for t in [
         Target::CoefficientTransformer,
