@@ -126,6 +126,16 @@ fn tree_fields(l: &mut Layout, nodes: usize, coef: Format) {
     }
 }
 
+/// The parent tile and the child of a tile unit's transaction (the tile units' first
+/// fields): `level`, `tx`, `ty`, `i`, `j`.
+fn child_at(l: &mut Layout) {
+    l.uint("level", LEVEL_BITS)
+        .uint("tx", XY_BITS)
+        .uint("ty", XY_BITS)
+        .flag("i")
+        .flag("j");
+}
+
 fn point(l: &mut Layout, prefix: &str, f: Format) {
     for c in ["x", "y", "z"] {
         l.fixed(format!("{prefix}{c}"), f);
@@ -138,20 +148,18 @@ pub fn words(t: Target, sh: &Shape) -> Words {
     let mut stream = None;
     match t {
         Target::Unit(UnitId::CoefficientTransformer) => {
-            s.uint("level", LEVEL_BITS)
-                .uint("tx", XY_BITS)
-                .uint("ty", XY_BITS)
-                .flag("i")
-                .flag("j");
+            child_at(&mut s);
             coefs(&mut s, "", sh.coef);
             coefs(&mut r, "", sh.coef);
         }
         Target::Unit(UnitId::PerturbationMax) => {
+            child_at(&mut s);
             s.flag("tight");
             tree_fields(&mut s, sh.nodes, sh.coef);
             r.fixed("r", sh.pert).uint("mask", sh.nodes as u32);
         }
         Target::Unit(UnitId::EnvelopeTester) => {
+            child_at(&mut s);
             coefs(&mut s, "", sh.coef);
             s.fixed("r", sh.pert).flag("tight");
             r.flag("outside").fixed("upper", sh.coef);

@@ -647,13 +647,7 @@ impl Probe<Tap> for Recorder<'_> {
             return;
         }
         let f = sh.shape.coef;
-        let mut stim = vec![
-            u64::from(at.level),
-            u64::from(at.tx),
-            u64::from(at.ty),
-            plus(at.i),
-            plus(at.j),
-        ];
+        let mut stim = child_at(at);
         stim.extend(input.iter().map(|x| word(x.fx(), f)));
         let resp: Vec<u64> = output.iter().map(|x| word(x.fx(), f)).collect();
         let line = sh.line(i, sh.cases[i].events(&ev), &stim, &resp, &[]);
@@ -693,7 +687,8 @@ impl Probe<Tap> for Recorder<'_> {
             | c.when("node_kept", mask_out & live != 0)
             | c.when("dead_node_in", !mask_in & live != 0)
             | c.when("dropped_with_parent", with_parent);
-        let mut stim = vec![tight(test)];
+        let mut stim = child_at(at);
+        stim.push(tight(test));
         let coefs: Vec<[Fx; 10]> = nodes.iter().map(|q| q.map(Tap::fx)).collect();
         tree_values(
             &mut stim,
@@ -733,7 +728,8 @@ impl Probe<Tap> for Recorder<'_> {
             | c.when("upper_negative", negative)
             | c.when("kept_by_r", negative && !outside);
         let f = sh.shape.coef;
-        let mut stim: Vec<u64> = base.iter().map(|x| word(x.fx(), f)).collect();
+        let mut stim = child_at(at);
+        stim.extend(base.iter().map(|x| word(x.fx(), f)));
         stim.extend([word(r.fx(), sh.shape.pert), tight(test)]);
         let resp = [u64::from(outside), word(upper.fx(), f)];
         let line = sh.line(i, cov, &stim, &resp, &[]);
@@ -808,4 +804,16 @@ impl Probe<Tap> for Recorder<'_> {
     fn tile_work(&mut self, _level: u32, _tx: u32, _ty: u32, work: &TileWork) {
         self.max_live = self.max_live.max(work.live);
     }
+}
+
+/// The values that place a tile unit's transaction: the parent tile (`level`, `tx`,
+/// `ty`) and the child (`i`, `j`), so a pipeline test bench can give each tile its own.
+fn child_at(at: &ChildAt) -> Vec<u64> {
+    vec![
+        u64::from(at.level),
+        u64::from(at.tx),
+        u64::from(at.ty),
+        plus(at.i),
+        plus(at.j),
+    ]
 }
