@@ -1,8 +1,10 @@
 //! `convpipe correlate` for real: the RTL pipeline top (`hw_model/rtl/pipeline/`) under
 //! Verilator agrees with the timing model item for item on a bundled scene at 32×32
-//! under two configurations; with the coefficient transformer's reference RTL in its
-//! slot every result equals the bit-accurate model's and the frame still agrees item for
-//! item (at an interval of 1 and of 3), and one flipped expected bit fails the run; a
+//! under two configurations; with the coefficient transformer's, perturbation max unit's
+//! and envelope tester's reference RTL in their slots every result equals the
+//! bit-accurate model's, the perturbation max unit's measured timing differs from the
+//! configuration's and, learned, makes the frame agree item for item, and one flipped
+//! expected bit per unit fails the run; a
 //! latency changed in the RTL alone is caught as a disagreement naming the unit and the
 //! item; bad input fails in one line before any work.
 //!
@@ -102,60 +104,117 @@ fn the_rtl_agrees_item_for_item_under_two_configurations() {
 }
 
 #[test]
-fn the_real_coefficient_transformer_agrees_and_its_results_are_checked() {
-    if !verilator("the_real_coefficient_transformer_agrees_and_its_results_are_checked") {
+fn the_real_units_agree_and_the_timing_model_learns_their_timing() {
+    if !verilator("the_real_units_agree_and_the_timing_model_learns_their_timing") {
         return;
     }
-    let j = tmp("real.json");
-    let out = correlate(&[
-        "scenes/fig5.toml",
-        "--width",
-        "32",
-        "--height",
-        "32",
-        "--rtl-units",
-        "coefficient_transformer",
-        "--vary",
-        "units.coefficient_transformer.interval=1,3",
-        "--json",
-        j.to_str().unwrap(),
-    ]);
+    let args = ["scenes/fig5.toml", "--width", "32", "--height", "32"];
+    let (j, learned) = (tmp("real.json"), tmp("learned.toml"));
+    let out = correlate(
+        &[
+            &args[..],
+            &["--rtl-units", "all", "--json", j.to_str().unwrap()],
+            &["--learn", learned.to_str().unwrap()],
+        ]
+        .concat(),
+    );
     let text = String::from_utf8_lossy(&out.stdout);
     assert_eq!(out.status.code(), Some(0), "{text}");
     let v = json(&j);
-    for r in v["runs"].as_array().unwrap() {
-        assert_eq!(r["rtl_units"][0], "coefficient_transformer", "{r}");
-        assert_eq!(r["units"]["coefficient_transformer"]["real"], true, "{r}");
-        let c = &r["checks"]["coefficient_transformer"];
-        let n = c["expected"].as_u64().unwrap();
-        assert!(n > 1000, "{c}");
-        assert_eq!(c["checked"].as_u64(), Some(n), "{c}");
-        assert_eq!(c["mismatched"], 0, "{c}");
-        // The unit's own handshake gives the timing model's cycles, item for item.
-        assert_eq!(r["items_equal"], true, "{r}");
-        assert_eq!(r["model_cycles"], r["rtl_cycles"], "{r}");
-    }
-    // One expected bit flipped: every result differs, and the run fails.
-    let j = tmp("flip.json");
-    let out = correlate(&[
-        "scenes/fig5.toml",
-        "--width",
-        "32",
-        "--height",
-        "32",
-        "--rtl-units",
+    let names = [
         "coefficient_transformer",
-        "--rtl-param",
-        "CT_FLIP=1",
-        "--json",
-        j.to_str().unwrap(),
-    ]);
+        "perturbation_max",
+        "envelope_tester",
+    ];
+    for n in names {
+        assert_eq!(v["units"][n]["real"], true, "{n}");
+        let c = &v["checks"][n];
+        let k = c["expected"].as_u64().unwrap();
+        assert!(k > 500, "{n}: {c}");
+        assert_eq!(c["checked"].as_u64(), Some(k), "{n}: {c}");
+        assert_eq!(c["mismatched"], 0, "{n}: {c}");
+    }
+    // The pipelined units measure what the configuration says; the perturbation max
+    // unit, one tree of 3 nodes at a time, 2·3 − 1 cycles and a new tree a cycle later.
+    assert_eq!(v["checks"]["coefficient_transformer"]["latency_max"], 2);
+    assert_eq!(v["checks"]["envelope_tester"]["interval_min"], 1);
+    let pmu = &v["checks"]["perturbation_max"];
+    assert_eq!(
+        (pmu["latency_min"].as_u64(), pmu["latency_max"].as_u64()),
+        (Some(5), Some(5))
+    );
+    assert_eq!(pmu["interval_min"], 6, "{pmu}");
+    // So the frame is longer than the model says, within the correlation goal.
+    let delta = v["delta_frac"].as_f64().unwrap();
+    assert!(delta > 0.0 && delta <= 0.02, "{delta}");
+    assert_eq!(v["items_equal"], false);
+    // Learned, the timing model agrees with the real units item for item.
+    let t = std::fs::read_to_string(&learned).unwrap();
+    assert!(
+        t.contains("units.perturbation_max: latency 5, interval 6"),
+        "{t}"
+    );
+    let j = tmp("learned.json");
+    let out = correlate(
+        &[
+            &args[..],
+            &["--rtl-units", "all", "--hw", learned.to_str().unwrap()],
+            &["--json", j.to_str().unwrap()],
+        ]
+        .concat(),
+    );
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    let v = json(&j);
+    assert_eq!(v["items_equal"], true, "{v}");
+    assert_eq!(v["model_cycles"], v["rtl_cycles"]);
+    // At an interval above 1 the real transformer issues its last operation an interval
+    // before its port frees, as the timing model charges it.
+    let j = tmp("interval.json");
+    let out = correlate(
+        &[
+            &args[..],
+            &[
+                "--rtl-units",
+                "coefficient_transformer",
+                "--json",
+                j.to_str().unwrap(),
+            ],
+            &["--vary", "units.coefficient_transformer.interval=3"],
+        ]
+        .concat(),
+    );
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stdout)
+    );
+    assert_eq!(json(&j)["items_equal"], true);
+    // One expected bit flipped per unit: every result differs, and the run fails.
+    let j = tmp("flip.json");
+    let out = correlate(
+        &[
+            &args[..],
+            &["--rtl-units", "all", "--json", j.to_str().unwrap()],
+            &["--rtl-param", "CT_FLIP=1", "--rtl-param", "ET_FLIP=1"],
+            &["--rtl-param", "PMU_FLIP=1"],
+        ]
+        .concat(),
+    );
     let text = String::from_utf8_lossy(&out.stdout);
     assert_eq!(out.status.code(), Some(1), "{text}");
     assert!(text.contains("DISAGREE"), "{text}");
-    let c = &json(&j)["checks"]["coefficient_transformer"];
-    assert_eq!(c["mismatched"], c["checked"], "{c}");
-    assert_eq!(c["first_mismatch"], 0, "{c}");
+    let v = json(&j);
+    for n in names {
+        let c = &v["checks"][n];
+        assert_eq!(c["mismatched"], c["checked"], "{n}: {c}");
+        assert_eq!(c["first_mismatch"], 0, "{n}: {c}");
+    }
 }
 
 #[test]
@@ -195,8 +254,27 @@ fn bad_input_fails_in_one_line_before_any_work() {
             "--rtl-units: unknown unit `cordic`",
         ),
         (
+            vec!["scenes/fig8.toml", "--rtl-units", "binary_depth"],
+            "--rtl-units: binary_depth: no reference RTL is wired into its slot yet",
+        ),
+        (
             vec!["scenes/fig8.toml", "--rtl-units", "perturbation_max"],
-            "--rtl-units: perturbation_max: no reference RTL is wired into its slot yet",
+            "--rtl-units: perturbation_max: scenes/fig8.toml has no such unit",
+        ),
+        (
+            vec!["scenes/fig8.toml", "--learn", "l.toml"],
+            "--learn: needs real units to measure",
+        ),
+        (
+            vec![
+                "scenes/fig8.toml",
+                "scenes/fig5.toml",
+                "--rtl-units",
+                "all",
+                "--learn",
+                "l.toml",
+            ],
+            "--learn: measures one run; this command makes 2",
         ),
         (
             vec![

@@ -37,6 +37,10 @@ pub struct Args {
     /// when there are several).
     #[arg(long, value_name = "DIR")]
     pub keep: Option<PathBuf>,
+    /// Write the run's configuration with every real unit's latency and interval as its
+    /// RTL measured them (one run only): the timing model learning the RTL's timing.
+    #[arg(long, value_name = "CONFIG")]
+    pub learn: Option<PathBuf>,
     /// Override a parameter of the RTL top, `NAME=VALUE` (repeatable): a unit's latency
     /// changed in the RTL alone, to see the comparison catch it.
     #[arg(long = "rtl-param", value_name = "NAME=VALUE")]
@@ -96,6 +100,15 @@ pub fn run(args: Args) -> Result<i32, Error> {
     if let Some(d) = &args.keep {
         convpipe::io::check_output_dir(d, "--keep")?;
     }
+    if let Some(p) = &args.learn {
+        convpipe::io::check_output_file(p, "--learn")?;
+        if rtl_units.is_empty() {
+            return Err(cl_err(
+                "--learn",
+                "needs real units to measure: give --rtl-units".to_string(),
+            ));
+        }
+    }
     let varies = args
         .vary
         .iter()
@@ -130,9 +143,46 @@ pub fn run(args: Args) -> Result<i32, Error> {
     for (cfg, source) in &configs {
         correlate::real::check(cfg, source, &rtl_units)?;
     }
+    // The real units of each scene: `all` takes the wired units the scene instantiates
+    // (a scene without perturbations has no perturbation max unit); a list must name
+    // units the scene has.
+    let all = args.rtl_units.trim() == "all";
+    let mut scene_units = Vec::new();
+    for (scene, path) in scenes.iter().zip(&args.scenes) {
+        let has: Vec<UnitId> = convpipe::hw::instantiated_units(scene, &scene.shells())
+            .into_iter()
+            .filter_map(|i| match i {
+                convpipe::pipeline::Instance::Unit(u) => Some(u),
+                _ => None,
+            })
+            .collect();
+        let mut units = Vec::new();
+        for &u in &rtl_units {
+            if has.contains(&u) {
+                units.push(u);
+            } else if !all {
+                return Err(cl_err(
+                    "--rtl-units",
+                    format!(
+                        "{}: {} has no such unit (no shell with perturbations); leave it out \
+                         or use `all`",
+                        u.name(),
+                        path.display()
+                    ),
+                ));
+            }
+        }
+        scene_units.push(units);
+    }
     let runs = scenes.len() * configs.len();
+    if args.learn.is_some() && runs != 1 {
+        return Err(cl_err(
+            "--learn",
+            format!("measures one run; this command makes {runs} (one scene, one configuration)"),
+        ));
+    }
     let mut results = Vec::new();
-    for scene in &scenes {
+    for (scene, rtl_units) in scenes.iter().zip(&scene_units) {
         for (cfg, source) in &configs {
             let keep = args.keep.as_ref().map(|d| {
                 if runs == 1 {
@@ -171,6 +221,15 @@ pub fn run(args: Args) -> Result<i32, Error> {
         .expect("serializable");
         let text = serde_json::to_string_pretty(&v).expect("serializable");
         convpipe::io::write_bytes(p, format!("{text}\n").as_bytes())?;
+    }
+    if let (Some(p), Some(c), Some((cfg, source))) = (&args.learn, results.first(), configs.first())
+    {
+        let text = correlate::learned(cfg, source, c)?;
+        convpipe::io::write_bytes(p, text.as_bytes())?;
+        outln!(
+            "learned: {} (the RTL's latencies and intervals)",
+            p.display()
+        );
     }
     let bad = results.iter().filter(|c| !c.agrees()).count();
     if runs > 1 {

@@ -93,8 +93,19 @@ pub struct UnitCheck {
     pub checked: u64,
     /// Results that differed from the bit-accurate model's.
     pub mismatched: u64,
-    /// The stimulus line (`ct.stim.hex`) of the first that differed.
+    /// The line of its stimulus (`ct.stim.hex`, `et.stim.hex`) of the first that differed.
     pub first_mismatch: Option<u64>,
+    /// The unit's measured latency: cycles from a lane's take of an operation to its
+    /// result, the least, the most and the mean over the frame.
+    pub latency_min: u64,
+    /// See `latency_min`.
+    pub latency_max: u64,
+    /// See `latency_min`.
+    pub latency_mean: f64,
+    /// The unit's measured interval: the fewest cycles between two takes of one lane.
+    pub interval_min: u64,
+    /// The configuration's latency and interval for the unit, beside the measured ones.
+    pub configured: (u32, u32),
 }
 
 impl UnitCheck {
@@ -276,6 +287,14 @@ fn read_summary(path: &Path) -> Result<RtlSummary, Error> {
                     checked: f("checked")?,
                     mismatched: f("mismatched")?,
                     first_mismatch: c.get("first_mismatch").and_then(|x| x.as_u64()),
+                    latency_min: f("latency_min")?,
+                    latency_max: f("latency_max")?,
+                    latency_mean: c
+                        .get("latency_mean")
+                        .and_then(|x| x.as_f64())
+                        .unwrap_or(0.0),
+                    interval_min: f("interval_min")?,
+                    configured: (0, 0),
                 },
             );
         }
@@ -355,8 +374,8 @@ pub fn correlate(
     stage(2);
     let params_path = trace.join("params.f");
     let params = std::fs::read_to_string(&params_path).map_err(|e| Error::io(&params_path, e))?;
-    let extra = real::write(&trace, scene, cfg, cfg_source, work, &opts.rtl_units)?;
-    let params = merge_params(&params, &extra);
+    let real = real::write(&trace, scene, cfg, cfg_source, work, &opts.rtl_units)?;
+    let params = merge_params(&params, &real.params);
     let build = Build {
         rtl,
         params,
@@ -377,11 +396,13 @@ pub fn correlate(
     let mut checks = BTreeMap::new();
     for u in &opts.rtl_units {
         let mut c = summary.checks.get(u.name()).cloned().unwrap_or_default();
-        c.expected = run
-            .units
+        c.expected = real
+            .expected
             .iter()
-            .find(|(id, _, _)| id == u)
-            .map_or(0, |(_, _, n)| n.ops);
+            .find(|(id, _)| id == u)
+            .map_or(0, |&(_, n)| n);
+        let t = tcfg.units.get(*u);
+        c.configured = (t.latency, t.interval);
         checks.insert(u.name().to_string(), c);
     }
     let model_events: Vec<Event> = run.events.iter().map(Event::from).collect();
@@ -480,6 +501,47 @@ pub fn correlate(
     })
 }
 
+/// The configuration `cfg` with each real unit's `latency` and `interval` as its RTL
+/// measured them in `c` (TOML text, with a header saying so): the latency the mean
+/// (rounded) over the frame's operations, the interval the least between two takes of a
+/// lane, or the latency plus one for a unit that takes nothing until its result leaves
+/// (a sequential one: the perturbation max unit). A frame whose operations differ in
+/// latency (trees of different sizes) is matched on average, not item for item.
+pub fn learned(cfg: &HwConfig, source: &Path, c: &Correlation) -> Result<String, Error> {
+    let mut t = crate::explore::vary::base_table(cfg);
+    let mut head = format!(
+        "# {} with the latencies and intervals its units' RTL measured on {} at {}x{}\n\
+         # (convpipe correlate --learn):\n",
+        source.display(),
+        c.scene,
+        c.width,
+        c.height
+    );
+    for (name, k) in &c.checks {
+        let latency = k.latency_mean.round() as i64;
+        let sequential = k.interval_min == k.latency_min + 1;
+        let interval = if sequential {
+            latency + 1
+        } else {
+            k.interval_min.max(1) as i64
+        };
+        for (key, v) in [("latency", latency), ("interval", interval)] {
+            crate::explore::vary::set(
+                &mut t,
+                &format!("units.{name}.{key}"),
+                &toml::Value::Integer(v),
+                source,
+            )?;
+        }
+        head += &format!(
+            "#   units.{name}: latency {latency}, interval {interval} (the configuration's: {}, {})\n",
+            k.configured.0, k.configured.1
+        );
+    }
+    let body = toml::to_string(&t).map_err(|e| Error::input(source, "", e.to_string()))?;
+    Ok(head + &body)
+}
+
 /// A scratch directory removed when dropped.
 struct TempDir(PathBuf);
 
@@ -568,8 +630,21 @@ pub fn summary(c: &Correlation) -> String {
             k.expected,
             k.mismatched,
             k.first_mismatch.map_or(String::new(), |l| format!(
-                "; first: line {l} of ct.stim.hex"
+                "; first: line {l} of its stimulus"
             ))
+        );
+        let lat = if k.latency_min == k.latency_max {
+            k.latency_min.to_string()
+        } else {
+            format!(
+                "{}..{} (mean {:.2})",
+                k.latency_min, k.latency_max, k.latency_mean
+            )
+        };
+        let _ = writeln!(
+            s,
+            "  measured: latency {lat}, interval {}; the configuration: latency {}, interval {}",
+            k.interval_min, k.configured.0, k.configured.1
         );
     }
     let _ = writeln!(

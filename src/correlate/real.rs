@@ -3,28 +3,117 @@
 //! that each item of the trace finds its own at a known line, beside the responses the
 //! RTL must give. The shells need only counts; a real unit needs the data.
 //!
-//! The coefficient transformer's vectors carry the parent tile (`level`, `tx`, `ty`), so
-//! each transaction goes to the trace's tile of that position; per tile, in walk order.
+//! A tile unit's vectors carry the parent tile (`level`, `tx`, `ty`), so each
+//! transaction goes to the trace's tile of that position, per tile in walk order. The
+//! envelope tester's screen-extent culls take an operation of the unit and have no
+//! vector: they come last in their tile, unflagged. The perturbation max unit's words
+//! are repacked into its ports' order (node `k` at bus slot `k`), for an instance of
+//! `NMAX` nodes: the largest tree rounded up to 4 or the next power of two (as the
+//! unit's bench builds it).
 
 use crate::Error;
-use crate::arith::fixed::{Overflow, Round};
+use crate::arith::fixed::{Format, Overflow, Round};
 use crate::hw::HwConfig;
-use crate::pipeline::{UnitId, WorkTree};
+use crate::pipeline::{TileWork, UnitId, WorkTree};
 use crate::progress::Progress;
 use crate::scene::Scene;
 use crate::timing::bounds::visited;
-use crate::vectors::{self, Options, Target};
+use crate::vectors::{self, Options, Target, UnitEntry};
 use std::collections::HashMap;
 use std::fmt::Write as _;
 use std::path::Path;
 
 /// The units that can sit in their slot as reference RTL.
-pub const WIRED: [UnitId; 1] = [UnitId::CoefficientTransformer];
+pub const WIRED: [UnitId; 3] = [
+    UnitId::CoefficientTransformer,
+    UnitId::PerturbationMax,
+    UnitId::EnvelopeTester,
+];
 
-/// Writes the real units' work into the trace directory `trace` and returns the top's
-/// extra `-G` lines (one per line, as `params.f`): the unit's formats, its operation
-/// count and word widths. Fails on a unit not wired, on a configuration the wiring
-/// cannot take, and when the vectors and the work tree disagree.
+/// How a wired unit's vectors become its slot's work.
+struct Wiring {
+    unit: UnitId,
+    /// The trace files' prefix (`ct` → `ct_first.hex`, `ct.stim.hex`, `ct.resp.hex`)
+    /// and the top's parameters' (`CT_N_OPS`, ...).
+    file: &'static str,
+    param: &'static str,
+    /// The tile's operations in the timing model.
+    ops: fn(&TileWork) -> u32,
+    /// Whether a tile may have operations without a vector (they are padded).
+    padded: bool,
+    /// The low bits of the vector words as the RTL slices them (a flagged word), or
+    /// `None`: a tree unit, whose words are repacked into its ports' order.
+    layout: Option<fn(&UnitEntry, &HwConfig) -> bool>,
+}
+
+fn offset(e: &UnitEntry, name: &str) -> Option<(u32, u32)> {
+    e.stimulus
+        .fields
+        .iter()
+        .find(|x| x.name == name)
+        .map(|x| (x.offset, x.width))
+}
+
+const WIRINGS: [Wiring; 3] = [
+    Wiring {
+        unit: UnitId::CoefficientTransformer,
+        file: "ct",
+        param: "CT",
+        ops: |w| w.ct_ops,
+        padded: false,
+        // {i, j, a11 .. a44}; the response a11 .. a44.
+        layout: Some(|e, cfg| {
+            let w = cfg.formats.coefficient.bits as u32;
+            offset(e, "i") == Some((10 * w + 1, 1))
+                && offset(e, "j") == Some((10 * w, 1))
+                && offset(e, "a44") == Some((0, w))
+                && e.response.word_bits == 10 * w
+        }),
+    },
+    Wiring {
+        unit: UnitId::EnvelopeTester,
+        file: "et",
+        param: "ET",
+        ops: |w| w.et_ops,
+        padded: true,
+        // {a11 .. a44, r, tight}; the response {outside, upper}.
+        layout: Some(|e, cfg| {
+            let w = cfg.formats.coefficient.bits as u32;
+            let pw = cfg.formats.perturbation.bits as u32;
+            offset(e, "tight") == Some((0, 1))
+                && offset(e, "r") == Some((1, pw))
+                && offset(e, "a44") == Some((pw + 1, w))
+                && offset(e, "a11") == Some((pw + 1 + 9 * w, w))
+                && e.response.word_bits == w + 1
+        }),
+    },
+    Wiring {
+        unit: UnitId::PerturbationMax,
+        file: "pmu",
+        param: "PMU",
+        ops: |w| w.pmu_ops,
+        padded: false,
+        layout: None,
+    },
+];
+
+fn wiring(u: UnitId) -> Option<&'static Wiring> {
+    WIRINGS.iter().find(|w| w.unit == u)
+}
+
+/// What [`write()`] gives the run.
+#[derive(Clone, Debug, Default)]
+pub struct RealWork {
+    /// The top's extra `-G` lines (one per line, as `params.f`): the units' formats,
+    /// operation counts and word widths.
+    pub params: String,
+    /// Per real unit, the results its RTL must check (its transactions with a vector).
+    pub expected: Vec<(UnitId, u64)>,
+}
+
+/// Writes the real units' work into the trace directory `trace`. Fails on a unit not
+/// wired, on a configuration the wiring cannot take, and when the vectors and the work
+/// tree disagree.
 pub fn write(
     trace: &Path,
     scene: &Scene,
@@ -32,33 +121,49 @@ pub fn write(
     cfg_source: &Path,
     tree: &WorkTree,
     units: &[UnitId],
-) -> Result<String, Error> {
-    let mut params = String::new();
-    for &u in units {
-        match u {
-            UnitId::CoefficientTransformer => {
-                params += &coefficient_transformer(trace, scene, cfg, cfg_source, tree)?
-            }
-            _ => {
-                return Err(Error::input(
-                    Path::new("<command line>"),
-                    "--rtl-units",
-                    format!(
-                        "{}: no reference RTL is wired into its slot yet (wired: {})",
-                        u.name(),
-                        WIRED.map(|w| w.name()).join(", ")
-                    ),
-                ));
-            }
-        }
+) -> Result<RealWork, Error> {
+    check(cfg, cfg_source, units)?;
+    if units.is_empty() {
+        return Ok(RealWork::default());
     }
-    Ok(params)
+    let dir = trace.join("vectors");
+    let opts = Options {
+        units: Some(units.iter().map(|&u| Target::Unit(u)).collect()),
+        ..Options::default()
+    };
+    let m = vectors::run_with(
+        scene,
+        &cfg.to_toml(),
+        cfg_source,
+        &opts,
+        &dir,
+        Progress::NONE,
+    )?;
+    let mut params = format_params("COEF", cfg.formats.coefficient);
+    let mut expected = Vec::new();
+    params += &format_params("PERT", cfg.formats.perturbation);
+    for &u in units {
+        let w = wiring(u).expect("checked");
+        let Some(entry) = m.units.get(u.name()) else {
+            return Err(Error::input(
+                &dir.join("manifest.json"),
+                "units",
+                format!(
+                    "no vectors of {}: the scene does not instantiate it",
+                    u.name()
+                ),
+            ));
+        };
+        params += &tile_unit(trace, &dir, entry, cfg, tree, w)?;
+        expected.push((u, entry.count));
+    }
+    Ok(RealWork { params, expected })
 }
 
 /// Refuses, before any work, what the wiring of `units` cannot take under `cfg`.
 pub fn check(cfg: &HwConfig, cfg_source: &Path, units: &[UnitId]) -> Result<(), Error> {
     for &u in units {
-        if !WIRED.contains(&u) {
+        if wiring(u).is_none() {
             return Err(Error::input(
                 Path::new("<command line>"),
                 "--rtl-units",
@@ -82,6 +187,24 @@ pub fn check(cfg: &HwConfig, cfg_source: &Path, units: &[UnitId]) -> Result<(), 
     Ok(())
 }
 
+/// A format's `-G` lines beside its width: `NAME_FRAC`, `NAME_SIGNED`, `NAME_ROUND`
+/// (0 trn, 1 rnd, 2 rnd_conv), `NAME_OVF` (0 wrap, 1 sat).
+fn format_params(name: &str, f: Format) -> String {
+    let round = match f.round {
+        Round::Trn => 0,
+        Round::Rnd => 1,
+        Round::RndConv => 2,
+    };
+    let ovf = match f.overflow {
+        Overflow::Wrap => 0,
+        Overflow::Sat => 1,
+    };
+    format!(
+        "-G{name}_FRAC={}\n-G{name}_SIGNED={}\n-G{name}_ROUND={round}\n-G{name}_OVF={ovf}\n",
+        f.frac, f.signed as u8
+    )
+}
+
 /// One field of a hex word: `width` (at most 64) bits from bit `offset`.
 fn field(hex: &str, offset: u32, width: u32) -> u64 {
     let digits = hex.as_bytes();
@@ -99,47 +222,25 @@ fn field(hex: &str, offset: u32, width: u32) -> u64 {
     v
 }
 
-fn coefficient_transformer(
+fn tile_unit(
     trace: &Path,
-    scene: &Scene,
+    dir: &Path,
+    entry: &UnitEntry,
     cfg: &HwConfig,
-    cfg_source: &Path,
     tree: &WorkTree,
+    w: &Wiring,
 ) -> Result<String, Error> {
-    let unit = UnitId::CoefficientTransformer;
-    let dir = trace.join("vectors");
-    let opts = Options {
-        units: Some(vec![Target::Unit(unit)]),
-        ..Options::default()
-    };
-    let m = vectors::run_with(
-        scene,
-        &cfg.to_toml(),
-        cfg_source,
-        &opts,
-        &dir,
-        Progress::NONE,
-    )?;
-    let entry = m
-        .units
-        .get(unit.name())
-        .expect("the coefficient transformer is always instantiated");
     let stim_path = dir.join(&entry.stimulus.file);
     let resp_path = dir.join(&entry.response.file);
-    let f = cfg.formats.coefficient;
-    let w = f.bits as u32;
-    let by_name = |n: &str| entry.stimulus.fields.iter().find(|x| x.name == n);
-    let offset = |n: &str| by_name(n).map(|x| (x.offset, x.width));
-    // The RTL takes {i, j, a11 .. a44} as the stimulus word's low bits.
-    let layout_ok = offset("i") == Some((10 * w + 1, 1))
-        && offset("j") == Some((10 * w, 1))
-        && offset("a44") == Some((0, w))
-        && entry.response.word_bits == 10 * w;
-    let (Some(level), Some(tx), Some(ty)) = (offset("level"), offset("tx"), offset("ty")) else {
-        return Err(layout_error(&dir));
+    let (Some(level), Some(tx), Some(ty)) = (
+        offset(entry, "level"),
+        offset(entry, "tx"),
+        offset(entry, "ty"),
+    ) else {
+        return Err(layout_error(dir, w.unit));
     };
-    if !layout_ok {
-        return Err(layout_error(&dir));
+    if w.layout.is_some_and(|f| !f(entry, cfg)) {
+        return Err(layout_error(dir, w.unit));
     }
     let read = |p: &Path| std::fs::read_to_string(p).map_err(|e| Error::io(p, e));
     let (stim, resp) = (read(&stim_path)?, read(&resp_path)?);
@@ -154,29 +255,48 @@ fn coefficient_transformer(
         );
         by_tile.entry(key).or_default().push(k);
     }
+    // A flagged word: each stimulus line under a leading digit whose top bit is the
+    // word's MSB, 8 (a vector) or 0 (a pad); a tree unit's: its ports' order.
+    let digits = entry.stimulus.hex_digits as usize;
+    let pad = "0".repeat(digits + 1);
+    let tree_shape = if w.layout.is_none() {
+        Some(TreeShape::of(entry, &stim).ok_or_else(|| layout_error(dir, w.unit))?)
+    } else {
+        None
+    };
+    let line = |k: usize| -> (String, String) {
+        let r = resp.get(k).copied().unwrap_or("0");
+        match &tree_shape {
+            Some(t) => t.repack(entry, stim[k], r),
+            None => (format!("8{}", stim[k]), r.to_string()),
+        }
+    };
     let (tiles, _) = visited(tree);
     let (mut first, mut s_out, mut r_out) = (String::new(), String::new(), String::new());
     let mut n = 0usize;
     for &(l, x, y) in &tiles {
         let ops = by_tile.remove(&(l, x, y)).unwrap_or_default();
-        let want = tree.tile(l, x, y).ct_ops as usize;
-        if ops.len() != want || want == 0 {
+        let want = (w.ops)(tree.tile(l, x, y)) as usize;
+        if ops.len() > want || (!w.padded && ops.len() != want) || want == 0 {
             return Err(Error::input(
                 &stim_path,
                 "",
                 format!(
                     "tile (level {l}, {x}, {y}): {} transactions, the work tree says {want} \
-                     (the vectors and the timing model's work disagree)",
+                     operations (the vectors and the timing model's work disagree)",
                     ops.len()
                 ),
             ));
         }
         let _ = writeln!(first, "{n:08x}");
-        for k in ops {
-            s_out += stim[k];
-            s_out.push('\n');
-            r_out += resp.get(k).copied().unwrap_or("0");
-            r_out.push('\n');
+        for &k in &ops {
+            let (a, b) = line(k);
+            let _ = writeln!(s_out, "{a}");
+            let _ = writeln!(r_out, "{b}");
+        }
+        for _ in ops.len()..want {
+            let _ = writeln!(s_out, "{pad}");
+            r_out += "0\n";
         }
         n += want;
     }
@@ -191,40 +311,153 @@ fn coefficient_transformer(
             ),
         ));
     }
+    let f = w.file;
     for (name, text) in [
-        ("ct_first.hex", first),
-        ("ct.stim.hex", s_out),
-        ("ct.resp.hex", r_out),
+        (format!("{f}_first.hex"), first),
+        (format!("{f}.stim.hex"), s_out),
+        (format!("{f}.resp.hex"), r_out),
     ] {
         let p = trace.join(name);
         std::fs::write(&p, text).map_err(|e| Error::io(&p, e))?;
     }
-    let round = match f.round {
-        Round::Trn => 0,
-        Round::Rnd => 1,
-        Round::RndConv => 2,
-    };
-    let ovf = match f.overflow {
-        Overflow::Wrap => 0,
-        Overflow::Sat => 1,
-    };
-    Ok(format!(
-        "-GCOEF_FRAC={}\n-GCOEF_SIGNED={}\n-GCOEF_ROUND={round}\n-GCOEF_OVF={ovf}\n\
-         -GCT_N_OPS={}\n-GCT_STIM_W={}\n-GCT_RESP_W={}\n-GCT_RTL=1\n",
-        f.frac,
-        f.signed as u8,
-        n.max(1),
-        entry.stimulus.word_bits,
-        entry.response.word_bits,
-    ))
+    let p = w.param;
+    Ok(match &tree_shape {
+        Some(t) => format!(
+            "-G{p}_N_OPS={}\n-G{p}_NMAX={}\n-G{p}_NB={}\n-G{p}_PB={}\n-G{p}_RTL=1\n",
+            n.max(1),
+            t.nmax,
+            t.nb,
+            t.pb
+        ),
+        None => format!(
+            "-G{p}_N_OPS={}\n-G{p}_STIM_W={}\n-G{p}_RESP_W={}\n-G{p}_RTL=1\n",
+            n.max(1),
+            4 * (digits + 1),
+            entry.response.word_bits,
+        ),
+    })
 }
 
-fn layout_error(dir: &Path) -> Error {
+/// A tree unit's instance: `nmax` node slots, `nb` bits of node count, `pb` of parent
+/// index, `w` of coefficient, `pw` of the bound R.
+struct TreeShape {
+    nmax: u32,
+    nb: u32,
+    pb: u32,
+    w: u32,
+    pw: u32,
+}
+
+impl TreeShape {
+    /// The instance the vectors need: their largest tree, rounded up to 4 nodes or the
+    /// next power of two (never more than the mask holds).
+    fn of(e: &UnitEntry, stim: &[&str]) -> Option<TreeShape> {
+        let nodes = offset(e, "nodes")?;
+        let mask = offset(e, "mask")?;
+        let w = offset(e, "node0_a11")?.1;
+        let pw = e.response.fields.iter().find(|f| f.name == "r")?.width;
+        let most = stim
+            .iter()
+            .map(|l| field(l, nodes.0, nodes.1))
+            .max()
+            .unwrap_or(1)
+            .min(mask.1 as u64) as u32;
+        let nmax = if most <= 1 {
+            1
+        } else {
+            most.next_power_of_two().max(4)
+        };
+        let pb = offset(e, "parent1").map_or(1, |p| p.1);
+        Some(TreeShape {
+            nmax,
+            nb: 32 - nmax.leading_zeros(),
+            pb,
+            w,
+            pw,
+        })
+    }
+
+    /// The stimulus `{tight, nodes, mask, parents, coefficients}` and the response
+    /// `{mask, R}` in the unit's ports' order, as hex.
+    fn repack(&self, e: &UnitEntry, stim: &str, resp: &str) -> (String, String) {
+        let get = |name: &str| offset(e, name).map_or(0, |(o, w)| field(stim, o, w));
+        let nodes = get("nodes").min(u64::from(self.nmax)) as u32;
+        let coef = 10 * self.w;
+        let mut b = Bits::default();
+        for k in 0..nodes {
+            for (c, n) in crate::vectors::pack::COEF_NAMES.iter().enumerate() {
+                // a11 highest within the node's ten words.
+                let at = k * coef + (9 - c as u32) * self.w;
+                b.put(at, self.w, get(&format!("node{k}_{n}")));
+            }
+        }
+        let pbase = self.nmax * coef;
+        for k in 1..nodes {
+            b.put(pbase + k * self.pb, self.pb, get(&format!("parent{k}")));
+        }
+        let mbase = pbase + self.nmax * self.pb;
+        let mask = get("mask") & ((1u64 << self.nmax.min(63)) - 1);
+        b.put(mbase, self.nmax, mask);
+        b.put(mbase + self.nmax, self.nb, u64::from(nodes));
+        b.put(mbase + self.nmax + self.nb, 1, get("tight"));
+        let sw = mbase + self.nmax + self.nb + 1;
+        let rget = |name: &str| {
+            e.response
+                .fields
+                .iter()
+                .find(|f| f.name == name)
+                .map_or(0, |f| field(resp, f.offset, f.width))
+        };
+        let mut r = Bits::default();
+        r.put(0, self.pw, rget("r"));
+        r.put(
+            self.pw,
+            self.nmax,
+            rget("mask") & ((1u64 << self.nmax.min(63)) - 1),
+        );
+        (b.hex(sw), r.hex(self.pw + self.nmax))
+    }
+}
+
+/// A wide word built field by field.
+#[derive(Default)]
+struct Bits(Vec<u64>);
+
+impl Bits {
+    /// Sets `width` (at most 64) bits from bit `at` to `v`.
+    fn put(&mut self, at: u32, width: u32, v: u64) {
+        for b in 0..width {
+            let bit = (at + b) as usize;
+            if self.0.len() <= bit / 64 {
+                self.0.resize(bit / 64 + 1, 0);
+            }
+            if v >> b & 1 == 1 {
+                self.0[bit / 64] |= 1 << (bit % 64);
+            }
+        }
+    }
+
+    /// The low `bits` bits as hex, most significant digit first.
+    fn hex(&self, bits: u32) -> String {
+        let digits = bits.div_ceil(4) as usize;
+        (0..digits)
+            .rev()
+            .map(|d| {
+                let bit = d * 4;
+                let word = self.0.get(bit / 64).copied().unwrap_or(0);
+                let nib = (word >> (bit % 64)) & 0xf;
+                char::from_digit(nib as u32, 16).unwrap_or('0')
+            })
+            .collect()
+    }
+}
+
+fn layout_error(dir: &Path, u: UnitId) -> Error {
     Error::input(
         &dir.join("manifest.json"),
-        "units.coefficient_transformer.stimulus",
-        "not the word layout the pipeline top's real unit reads ({level, tx, ty, i, j, a11 .. \
-         a44}, the response a11 .. a44)",
+        format!("units.{}.stimulus", u.name()),
+        "not the word layout the pipeline top's real unit reads (docs/correlate.md §Real \
+         units)",
     )
 }
 

@@ -18,6 +18,7 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <unordered_map>
 #include <vector>
 
 #include "Vpipeline_top.h"
@@ -36,12 +37,20 @@ struct Event {
 
 std::vector<Event> events;
 
-// A real unit's results against the bit-accurate model's (pl_check), per unit.
+// A real unit's results against the bit-accurate model's (pl_check), per unit, and its
+// timing: cycles from an operation's take to its result (latency) and between two takes
+// of one lane (interval), the least and the most.
 struct Check {
     uint64_t checked = 0, mismatched = 0;
     long long first = -1;
+    uint64_t lat_min = UINT64_MAX, lat_max = 0, lat_sum = 0, timed = 0;
+    uint64_t iv_min = UINT64_MAX;
+    std::unordered_map<long long, uint64_t> taken;   // operation -> cycle
+    std::unordered_map<int, uint64_t> last_take;     // lane -> cycle
 };
 Check checks[5];
+// The cycle being simulated (the DPI calls come from its rising edge).
+uint64_t now_cycle = 0;
 
 double cpu_seconds() {
     timespec ts;
@@ -74,6 +83,24 @@ extern "C" void pl_check(int unit, long long op, int ok) {
         if (c.mismatched == 0) c.first = op;
         ++c.mismatched;
     }
+    auto t = c.taken.find(op);
+    if (t != c.taken.end()) {
+        uint64_t lat = now_cycle - t->second;
+        c.lat_min = std::min(c.lat_min, lat);
+        c.lat_max = std::max(c.lat_max, lat);
+        c.lat_sum += lat;
+        ++c.timed;
+        c.taken.erase(t);
+    }
+}
+
+extern "C" void pl_take(int unit, int lane, long long op) {
+    if (unit < 0 || unit >= 5) return;
+    Check& c = checks[unit];
+    c.taken[op] = now_cycle;
+    auto l = c.last_take.find(lane);
+    if (l != c.last_take.end()) c.iv_min = std::min(c.iv_min, now_cycle - l->second);
+    c.last_take[lane] = now_cycle;
 }
 
 int main(int argc, char** argv) {
@@ -105,6 +132,7 @@ int main(int argc, char** argv) {
             deadlock = true;
             break;
         }
+        now_cycle = top->cycle;
         top->clk = 1;
         top->eval();
         top->clk = 0;
@@ -173,7 +201,11 @@ int main(int argc, char** argv) {
         const Check& c = checks[u];
         if (c.checked == 0) continue;
         js << (first ? "\n" : ",\n") << "    \"" << units[u] << "\": {\"checked\": " << c.checked
-           << ", \"mismatched\": " << c.mismatched << ", \"first_mismatch\": " << c.first << "}";
+           << ", \"mismatched\": " << c.mismatched << ", \"first_mismatch\": " << c.first
+           << ", \"latency_min\": " << (c.timed ? c.lat_min : 0)
+           << ", \"latency_max\": " << c.lat_max
+           << ", \"latency_mean\": " << (c.timed ? (double)c.lat_sum / c.timed : 0.0)
+           << ", \"interval_min\": " << (c.iv_min == UINT64_MAX ? 0 : c.iv_min) << "}";
         first = false;
     }
     js << "\n  },\n  \"sim_seconds\": " << secs << "\n}\n";

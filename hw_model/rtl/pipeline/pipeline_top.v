@@ -56,9 +56,13 @@ module pipeline_top #(
     parameter integer SCENE_HELD = 0,
     parameter integer SPILL_MAX = 1,
     parameter integer FILLQ = 1,
-    // A real unit's formats and work (pl_real_ct; correlate writes them with its files).
+    // A real unit's formats and work (pl_real_pipe; correlate writes them with its files).
     parameter integer COEF_FRAC = 40, COEF_SIGNED = 1, COEF_ROUND = 0, COEF_OVF = 1,
-    parameter integer CT_N_OPS = 1, CT_STIM_W = 522, CT_RESP_W = 480, CT_FLIP = 0
+    parameter integer PERT_FRAC = 24, PERT_SIGNED = 1,
+    parameter integer CT_N_OPS = 1, CT_STIM_W = 523, CT_RESP_W = 480, CT_FLIP = 0,
+    parameter integer ET_N_OPS = 1, ET_STIM_W = 564, ET_RESP_W = 49, ET_FLIP = 0,
+    parameter integer PERT_ROUND = 0, PERT_OVF = 1,
+    parameter integer PMU_N_OPS = 1, PMU_NMAX = 4, PMU_NB = 3, PMU_PB = 6, PMU_FLIP = 0
 ) (
     input  wire         clk,
     input  wire         rst,
@@ -206,7 +210,11 @@ module pipeline_top #(
     pl_unit_et #(
         .RTL(ET_RTL), .LAT(ET_LAT), .IV(ET_IV), .LANES(ET_LANES), .INFL(ET_N), .STALL(STALL),
         .D_OUT(D_ET_BDU), .BEAT_W(BEAT_W), .COEF_BITS(COEF_BITS), .LEVELS(LEVELS),
-        .N_TILES(N_TILES), .N_PIXELS(N_PIXELS), .LIN(HAS_PMU != 0 ? 2 : 1)
+        .N_TILES(N_TILES), .N_PIXELS(N_PIXELS), .LIN(HAS_PMU != 0 ? 2 : 1),
+        .PERT_BITS(PERT_BITS), .COEF_FRAC(COEF_FRAC), .COEF_SIGNED(COEF_SIGNED),
+        .COEF_ROUND(COEF_ROUND), .COEF_OVF(COEF_OVF), .PERT_FRAC(PERT_FRAC),
+        .PERT_SIGNED(PERT_SIGNED), .N_OPS(ET_N_OPS), .STIM_W(ET_STIM_W),
+        .RESP_W(ET_RESP_W), .FLIP(ET_FLIP)
     ) u_et (
         .clk(clk), .rst(rst), .now(cycle), .count_en(count_en),
         .in_ok(et_in_ok), .in_item(et_in_item), .in_pop(et_pop),
@@ -224,7 +232,11 @@ module pipeline_top #(
                 .KIND(1), .RTL(PMU_RTL), .LAT(PMU_LAT), .IV(PMU_IV), .LANES(PMU_LANES),
                 .INFL(PMU_N), .STALL(STALL), .D_OUT(D_PMU_ET), .BEAT_W(BEAT_W),
                 .COEF_BITS(COEF_BITS), .PERT_BITS(PERT_BITS), .N_TILES(N_TILES),
-                .PART(1), .LIN(1), .LOUT(2), .RANK(4)
+                .PART(1), .LIN(1), .LOUT(2), .RANK(4),
+                .COEF_FRAC(COEF_FRAC), .COEF_SIGNED(COEF_SIGNED), .COEF_ROUND(COEF_ROUND),
+                .COEF_OVF(COEF_OVF), .PERT_FRAC(PERT_FRAC), .PERT_SIGNED(PERT_SIGNED),
+                .PERT_ROUND(PERT_ROUND), .PERT_OVF(PERT_OVF), .N_OPS(PMU_N_OPS),
+                .NMAX(PMU_NMAX), .NB(PMU_NB), .PB(PMU_PB), .FLIP(PMU_FLIP)
             ) u_pmu (
                 .clk(clk), .rst(rst), .now(cycle), .count_en(count_en),
                 .in_ok(c2p_ok), .in_item(c2p_item), .in_pop(pmu_pop),

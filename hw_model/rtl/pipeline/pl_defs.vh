@@ -34,4 +34,8 @@ import "DPI-C" function void pl_event(input longint cycle, input int kind,
 // A real unit's result against the bit-accurate model's: the unit (0 the coefficient
 // transformer, ...), the operation's line in its stimulus, whether they are equal.
 import "DPI-C" function void pl_check(input int unit, input longint op, input int ok);
+// A real unit's lane took an operation (the line of its stimulus): the harness times
+// each operation from this to its pl_check (the unit's latency) and the takes of a lane
+// apart (its interval).
+import "DPI-C" function void pl_take(input int unit, input int lane, input longint op);
 `endif

@@ -7,6 +7,9 @@
 // tile's context's stack (pl_contexts, bottom-right first so the top-left comes off
 // first); then the culled children go to the framebuffer as background and the
 // context is free.
+//
+// RTL = 1 puts the envelope tester's reference RTL in the slot (pl_real_pipe): the
+// tile's tests go through the real unit, which decides when it is done.
 module pl_unit_et #(
     parameter integer RTL = 0,
     parameter integer LAT = 2,
@@ -21,7 +24,20 @@ module pl_unit_et #(
     parameter integer N_TILES = 1,
     parameter integer N_PIXELS = 1,
     parameter integer LIN = 1,
-    parameter integer RANK = 3
+    parameter integer RANK = 3,
+    // RTL = 1: the envelope tester's reference RTL in the slot (pl_real_pipe), its
+    // formats and the frame's operations (FLIP inverts one expected bit).
+    parameter integer PERT_BITS = 48,
+    parameter integer COEF_FRAC = 40,
+    parameter integer COEF_SIGNED = 1,
+    parameter integer COEF_ROUND = 0,
+    parameter integer COEF_OVF = 1,
+    parameter integer PERT_FRAC = 24,
+    parameter integer PERT_SIGNED = 1,
+    parameter integer N_OPS = 1,
+    parameter integer STIM_W = 564,
+    parameter integer RESP_W = 49,
+    parameter integer FLIP = 0
 ) (
     input  wire                  clk,
     input  wire                  rst,
@@ -63,11 +79,6 @@ module pl_unit_et #(
     localparam integer PART = 2;
     localparam integer LOUT = 3;
 
-    generate
-        if (RTL != 0) begin : g_rtl
-            initial $display("pl_unit_et: the real unit's RTL is not wired yet");
-        end
-    endgenerate
 
     wire [CAP-1:0] rdy;
     wire [CAP*IW-1:0] items;
@@ -201,11 +212,35 @@ module pl_unit_et #(
     // The last operation issues an interval before the port frees.
     wire [63:0] roff = occ_in - 64'(IVL) + LAT_W;
 
-    pl_slot #(.CAP(CAP), .STALL(STALL), .CHAINED(0)) u_slot (
+    localparam integer REAL = RTL != 0 ? 1 : 0;
+    wire ext_free;
+    wire [LN-1:0] ext_done_v;
+    wire [LN*48-1:0] ext_done_id;
+    generate
+        if (REAL != 0) begin : g_real
+            pl_real_pipe #(
+                .KIND(2), .LAT(LAT), .IV(IVL), .LANES(LN), .W(COEF_BITS), .FRAC(COEF_FRAC),
+                .SIGNED(COEF_SIGNED), .ROUND(COEF_ROUND), .OVERFLOW(COEF_OVF),
+                .PW(PERT_BITS), .PFRAC(PERT_FRAC), .PSIGNED(PERT_SIGNED),
+                .FIRST_HEX("et_first.hex"), .STIM_HEX("et.stim.hex"),
+                .RESP_HEX("et.resp.hex"), .N_TILES(N_TILES), .N_OPS(N_OPS), .STIM_W(STIM_W),
+                .RESP_W(RESP_W), .FLIP(FLIP)
+            ) u_real (
+                .clk(clk), .rst(rst), .frozen((STALL != 0) && blocked), .issue(in_pop),
+                .in_item(in_item), .n_ops(n_ops), .free(ext_free), .done_v(ext_done_v),
+                .done_id(ext_done_id));
+        end else begin : g_shell
+            assign ext_free = 1'b0;
+            assign ext_done_v = {LN{1'b0}};
+            assign ext_done_id = {LN*48{1'b0}};
+        end
+    endgenerate
+
+    pl_slot #(.CAP(CAP), .STALL(STALL), .CHAINED(0), .EXT(REAL), .NL(LN)) u_slot (
         .clk(clk), .rst(rst), .count_en(count_en),
         .rdy(rdy), .items(items), .n_ret(n_ret), .stall_now(blocked),
         .in_ok(in_ok), .in_item(in_item), .in_occ(occ_in), .in_roff(roff), .issue(in_pop),
-        .ext_free(1'b0), .ext_done_v(1'b0), .ext_done_id(48'd0),
+        .ext_free(ext_free), .ext_done_v(ext_done_v), .ext_done_id(ext_done_id),
         .n_busy(n_busy), .n_stalled(n_stalled), .n_starved(n_starved));
 
     always @(posedge clk) begin

@@ -7,10 +7,11 @@
 // into the output link while it has room for their beats (the children's coefficient
 // sets; out of the perturbation max unit their bounds too).
 //
-// RTL = 1 puts the coefficient transformer's reference RTL in the slot (pl_real_ct):
-// the item's operations go through the real unit, which decides when it is done; the
-// unit's formats and the frame's operation count come with it (COEF_*, N_OPS, STIM_W,
-// RESP_W; FLIP inverts one expected bit, to see the check fail).
+// RTL = 1 puts the unit's reference RTL in the slot (pl_real_pipe for the coefficient
+// transformer, pl_real_seq for the perturbation max unit): the item's operations go
+// through the real unit, which decides when it is done; the unit's formats and the
+// frame's operation count come with it (COEF_*, PERT_*, N_OPS, STIM_W, RESP_W, the
+// tree's NMAX, NB and PB; FLIP inverts one expected bit, to see the check fail).
 module pl_unit_pipe #(
     parameter integer KIND = 0,
     parameter integer RTL = 0,
@@ -35,7 +36,14 @@ module pl_unit_pipe #(
     parameter integer N_OPS = 1,
     parameter integer STIM_W = 522,
     parameter integer RESP_W = 480,
-    parameter integer FLIP = 0
+    parameter integer FLIP = 0,
+    parameter integer PERT_FRAC = 24,
+    parameter integer PERT_SIGNED = 1,
+    parameter integer PERT_ROUND = 0,
+    parameter integer PERT_OVF = 1,
+    parameter integer NMAX = 4,
+    parameter integer NB = 3,
+    parameter integer PB = 6
 ) (
     input  wire                clk,
     input  wire                rst,
@@ -60,12 +68,7 @@ module pl_unit_pipe #(
     localparam integer IVL = IV < 1 ? 1 : IV;
     localparam [31:0] LN32 = LN, IVL32 = IVL;
 
-    localparam integer REAL = (RTL != 0 && KIND == 0) ? 1 : 0;
-    generate
-        if (RTL != 0 && KIND != 0) begin : g_rtl
-            initial $display("pl_unit_pipe: KIND %0d: the real unit's RTL is not wired yet", KIND);
-        end
-    endgenerate
+    localparam integer REAL = RTL != 0 ? 1 : 0;
 
     wire [CAP-1:0] rdy;
     wire [CAP*IW-1:0] items;
@@ -133,12 +136,23 @@ module pl_unit_pipe #(
     wire [LN-1:0] ext_done_v;
     wire [LN*48-1:0] ext_done_id;
     generate
-        if (REAL != 0) begin : g_real
-            pl_real_ct #(
-                .LAT(LAT), .IV(IVL), .LANES(LN), .W(COEF_BITS), .FRAC(COEF_FRAC),
+        if (REAL != 0 && KIND == 1) begin : g_real_seq
+            pl_real_seq #(
+                .LANES(LN), .W(COEF_BITS), .FRAC(COEF_FRAC), .SIGNED(COEF_SIGNED),
+                .ROUND(COEF_ROUND), .OVERFLOW(COEF_OVF), .PW(PERT_BITS), .PFRAC(PERT_FRAC),
+                .PSIGNED(PERT_SIGNED), .PROUND(PERT_ROUND), .POVERFLOW(PERT_OVF),
+                .NMAX(NMAX), .NB(NB), .PB(PB), .N_TILES(N_TILES), .N_OPS(N_OPS), .FLIP(FLIP)
+            ) u_real (
+                .clk(clk), .rst(rst), .frozen((STALL != 0) && blocked), .issue(in_pop),
+                .in_item(in_item), .n_ops(n_ops), .free(ext_free), .done_v(ext_done_v),
+                .done_id(ext_done_id));
+        end else if (REAL != 0) begin : g_real
+            pl_real_pipe #(
+                .KIND(0), .LAT(LAT), .IV(IVL), .LANES(LN), .W(COEF_BITS), .FRAC(COEF_FRAC),
                 .SIGNED(COEF_SIGNED), .ROUND(COEF_ROUND), .OVERFLOW(COEF_OVF),
-                .N_TILES(N_TILES), .N_OPS(N_OPS), .STIM_W(STIM_W), .RESP_W(RESP_W),
-                .FLIP(FLIP)
+                .FIRST_HEX("ct_first.hex"), .STIM_HEX("ct.stim.hex"),
+                .RESP_HEX("ct.resp.hex"), .N_TILES(N_TILES), .N_OPS(N_OPS), .STIM_W(STIM_W),
+                .RESP_W(RESP_W), .FLIP(FLIP)
             ) u_real (
                 .clk(clk), .rst(rst), .frozen((STALL != 0) && blocked), .issue(in_pop),
                 .in_item(in_item), .n_ops(n_ops), .free(ext_free), .done_v(ext_done_v),

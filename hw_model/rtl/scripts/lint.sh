@@ -63,9 +63,10 @@ for v in "${verilators[@]}"; do
         fi
     done
     # And the top with each unit's reference RTL that can sit in its slot.
-    for g in -GCT_RTL=1; do
+    for g in "-GCT_RTL=1 -GPMU_RTL=1 -GET_RTL=1" "-GPMU_RTL=1 -GPMU_LANES=2 -GPMU_NMAX=8 -GPMU_NB=4"; do
+        # shellcheck disable=SC2086
         if ! out="$( (if [ -n "$root" ]; then export VERILATOR_ROOT="$root"; else unset VERILATOR_ROOT; fi
-                      "$v" --lint-only -Wall "${PLINC[@]}" --top-module pipeline_top "$g" "${PL[@]}") 2>&1)"; then
+                      "$v" --lint-only -Wall "${PLINC[@]}" --top-module pipeline_top $g "${PL[@]}") 2>&1)"; then
             echo "$v: pipeline_top $g:"; echo "$out" | head -20; fail=1
         fi
     done
