@@ -2,7 +2,8 @@
 """The correlation table: `convpipe correlate` over named configurations and scenes.
 
     tools/correlate/matrix.py [--convpipe BIN] [--scenes a.toml,b.toml] [--size N]
-                              [--configs NAME,...] [--rtl-units LIST] [--json FILE]
+                              [--configs NAME,...] [--rtl-units LIST] [--set KEY=VALUE]...
+                              [--json FILE]
 
 Each configuration is hw_model/default.toml with some keys changed (CONFIGS below,
 given to `convpipe correlate` as `--vary KEY=VALUE`); each is run on every scene at
@@ -12,7 +13,9 @@ side, the timing model's speed against Verilator's, and with --rtl-units (given 
 `convpipe correlate`) whether the real units' results equal the bit-accurate model's. A
 configuration the real units cannot take (a latency of 0) is skipped, and says so. Exit
 1 if any run disagrees: item for item with shells; with real units, a result that
-differs, a frame more than 2 % off or another busiest unit.
+differs, a frame more than 2 % off or another busiest unit. --set KEY=VALUE (repeatable)
+sets a key in every configuration, over the configuration's own (the latency and
+interval `correlate --learn` measured for a real unit).
 Every distinct configuration and scene is one Verilator build (cached,
 docs/correlate.md).
 """
@@ -104,6 +107,7 @@ def main():
     ap.add_argument("--size", type=int, default=32)
     ap.add_argument("--configs", default=",".join(CONFIGS))
     ap.add_argument("--rtl-units", default="none")
+    ap.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     ap.add_argument("--json", help="write every run's comparison here")
     a = ap.parse_args()
     names = a.configs.split(",")
@@ -123,7 +127,11 @@ def main():
             out = os.path.join(tmp, f"{name}.json")
             cmd = [a.convpipe, "correlate", *scenes, "--width", str(a.size), "--height",
                    str(a.size), "--json", out, "--progress", "none", "--rtl-units", a.rtl_units]
-            for k, v in CONFIGS[name].items():
+            keys = dict(CONFIGS[name])
+            for kv in a.set:
+                k, _, v = kv.partition("=")
+                keys[k] = v
+            for k, v in keys.items():
                 cmd += ["--vary", f"{k}={v}"]
             r = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True)
             if real and r.returncode == 2 and "latency: 0 with the unit's reference RTL" in r.stderr:
