@@ -4,7 +4,9 @@
 //! and envelope tester's reference RTL in their slots every result equals the
 //! bit-accurate model's, the perturbation max unit's measured timing differs from the
 //! configuration's and, learned, makes the frame agree item for item, and one flipped
-//! expected bit per unit fails the run; a
+//! expected bit per unit fails the run; the real binary-depth unit's results equal the
+//! model's, its frame is several times the configuration's and, learned, within a few
+//! per cent with the same bottleneck; a
 //! latency changed in the RTL alone is caught as a disagreement naming the unit and the
 //! item; bad input fails in one line before any work.
 //!
@@ -109,11 +111,12 @@ fn the_real_units_agree_and_the_timing_model_learns_their_timing() {
         return;
     }
     let args = ["scenes/fig5.toml", "--width", "32", "--height", "32"];
+    let tile_units = "coefficient_transformer,perturbation_max,envelope_tester";
     let (j, learned) = (tmp("real.json"), tmp("learned.toml"));
     let out = correlate(
         &[
             &args[..],
-            &["--rtl-units", "all", "--json", j.to_str().unwrap()],
+            &["--rtl-units", tile_units, "--json", j.to_str().unwrap()],
             &["--learn", learned.to_str().unwrap()],
         ]
         .concat(),
@@ -158,7 +161,7 @@ fn the_real_units_agree_and_the_timing_model_learns_their_timing() {
     let out = correlate(
         &[
             &args[..],
-            &["--rtl-units", "all", "--hw", learned.to_str().unwrap()],
+            &["--rtl-units", tile_units, "--hw", learned.to_str().unwrap()],
             &["--json", j.to_str().unwrap()],
         ]
         .concat(),
@@ -202,7 +205,7 @@ fn the_real_units_agree_and_the_timing_model_learns_their_timing() {
             &args[..],
             &["--rtl-units", "all", "--json", j.to_str().unwrap()],
             &["--rtl-param", "CT_FLIP=1", "--rtl-param", "ET_FLIP=1"],
-            &["--rtl-param", "PMU_FLIP=1"],
+            &["--rtl-param", "PMU_FLIP=1", "--rtl-param", "BDU_FLIP=1"],
         ]
         .concat(),
     );
@@ -210,11 +213,70 @@ fn the_real_units_agree_and_the_timing_model_learns_their_timing() {
     assert_eq!(out.status.code(), Some(1), "{text}");
     assert!(text.contains("DISAGREE"), "{text}");
     let v = json(&j);
-    for n in names {
+    for n in names.iter().chain(&["binary_depth"]) {
         let c = &v["checks"][n];
         assert_eq!(c["mismatched"], c["checked"], "{n}: {c}");
-        assert_eq!(c["first_mismatch"], 0, "{n}: {c}");
+        // The first result to leave: line 0 of a tile unit's stimulus (one tile at a
+        // time); any line of the binary-depth unit's (its lanes run pixels side by side).
+        assert!(
+            c["first_mismatch"].as_u64() < c["expected"].as_u64(),
+            "{n}: {c}"
+        );
     }
+}
+
+#[test]
+fn the_real_binary_depth_unit_is_slower_than_configured_and_learned_close() {
+    if !verilator("the_real_binary_depth_unit_is_slower_than_configured_and_learned_close") {
+        return;
+    }
+    let args = ["scenes/fig5.toml", "--width", "32", "--height", "32"];
+    let (j, learned) = (tmp("bdu.json"), tmp("bdu.toml"));
+    let out = correlate(
+        &[
+            &args[..],
+            &["--rtl-units", "binary_depth", "--json", j.to_str().unwrap()],
+            &["--learn", learned.to_str().unwrap()],
+        ]
+        .concat(),
+    );
+    // A lane per pixel running 25 to 400-cycle searches one after another is far slower
+    // than the configuration's 8 contexts of 3-cycle steps: the RTL's frame is several
+    // times the model's, and the binary-depth unit becomes the bottleneck.
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(1), "{text}");
+    let v = json(&j);
+    let c = &v["checks"]["binary_depth"];
+    let n = c["expected"].as_u64().unwrap();
+    assert!(n > 100, "{c}");
+    assert_eq!(c["checked"].as_u64(), Some(n), "{c}");
+    assert_eq!(c["mismatched"], 0, "{c}");
+    assert!(c["latency_max"].as_u64().unwrap() > 100, "{c}");
+    assert!(v["delta_frac"].as_f64().unwrap() > 1.0, "{v}");
+    assert_eq!(v["rtl_busiest"], "binary_depth");
+    assert_ne!(v["model_busiest"], "binary_depth");
+    // Learned, the model finds the same bottleneck and the frame within a few per cent
+    // (it charges a depth cell whole cycles of a lane; the RTL averages a fraction).
+    let j = tmp("bdu-learned.json");
+    let out = correlate(
+        &[
+            &args[..],
+            &[
+                "--rtl-units",
+                "binary_depth",
+                "--hw",
+                learned.to_str().unwrap(),
+            ],
+            &["--json", j.to_str().unwrap()],
+        ]
+        .concat(),
+    );
+    assert!(out.status.code().is_some_and(|c| c <= 1));
+    let v = json(&j);
+    assert_eq!(v["model_busiest"], "binary_depth", "{v}");
+    assert_eq!(v["rtl_busiest"], "binary_depth", "{v}");
+    let d = v["delta_frac"].as_f64().unwrap();
+    assert!(d.abs() < 0.05, "{d}");
 }
 
 #[test]
@@ -254,8 +316,8 @@ fn bad_input_fails_in_one_line_before_any_work() {
             "--rtl-units: unknown unit `cordic`",
         ),
         (
-            vec!["scenes/fig8.toml", "--rtl-units", "binary_depth"],
-            "--rtl-units: binary_depth: no reference RTL is wired into its slot yet",
+            vec!["scenes/fig8.toml", "--rtl-units", "root_solver"],
+            "--rtl-units: root_solver: no reference RTL is wired into its slot yet",
         ),
         (
             vec!["scenes/fig8.toml", "--rtl-units", "perturbation_max"],

@@ -106,6 +106,9 @@ pub struct UnitCheck {
     pub interval_min: u64,
     /// The configuration's latency and interval for the unit, beside the measured ones.
     pub configured: (u32, u32),
+    /// The timing model's operations of the unit in the frame (the binary-depth unit's
+    /// depth cells, against which its searches' cycles are spread when learned).
+    pub model_ops: u64,
 }
 
 impl UnitCheck {
@@ -295,6 +298,7 @@ fn read_summary(path: &Path) -> Result<RtlSummary, Error> {
                         .unwrap_or(0.0),
                     interval_min: f("interval_min")?,
                     configured: (0, 0),
+                    model_ops: 0,
                 },
             );
         }
@@ -403,6 +407,11 @@ pub fn correlate(
             .map_or(0, |&(_, n)| n);
         let t = tcfg.units.get(*u);
         c.configured = (t.latency, t.interval);
+        c.model_ops = run
+            .units
+            .iter()
+            .find(|(id, _, _)| id == u)
+            .map_or(0, |(_, _, n)| n.ops);
         checks.insert(u.name().to_string(), c);
     }
     let model_events: Vec<Event> = run.events.iter().map(Event::from).collect();
@@ -505,8 +514,12 @@ pub fn correlate(
 /// measured them in `c` (TOML text, with a header saying so): the latency the mean
 /// (rounded) over the frame's operations, the interval the least between two takes of a
 /// lane, or the latency plus one for a unit that takes nothing until its result leaves
-/// (a sequential one: the perturbation max unit). A frame whose operations differ in
-/// latency (trees of different sizes) is matched on average, not item for item.
+/// (a sequential one: the perturbation max unit). The binary-depth unit, a lane per pixel
+/// running its searches in sequence, gets a latency per depth cell of its searches'
+/// cycles over the frame's cells, times the contexts a lane serves (so a lane's
+/// throughput is the RTL's). A frame whose operations
+/// differ in latency (trees of different sizes, searches of different lengths) is
+/// matched on average, not item for item.
 pub fn learned(cfg: &HwConfig, source: &Path, c: &Correlation) -> Result<String, Error> {
     let mut t = crate::explore::vary::base_table(cfg);
     let mut head = format!(
@@ -518,14 +531,31 @@ pub fn learned(cfg: &HwConfig, source: &Path, c: &Correlation) -> Result<String,
         c.height
     );
     for (name, k) in &c.checks {
-        let latency = k.latency_mean.round() as i64;
-        let sequential = k.interval_min == k.latency_min + 1;
-        let interval = if sequential {
-            latency + 1
+        let mut keys = Vec::new();
+        if name == UnitId::BinaryDepth.name() {
+            // A lane per pixel, its searches in sequence, a depth cell costing the
+            // searches' cycles spread over the frame's cells; the model's lane serves
+            // its `slot` contexts round robin, so a cell's latency of that many slots
+            // gives the lane the RTL's throughput.
+            let t = cfg.timing().units.get(UnitId::BinaryDepth);
+            let cells = k.model_ops.max(1) as f64;
+            let per_cell = k.latency_mean * k.checked as f64 / cells;
+            let slot = t.in_flight().div_ceil(t.lanes.max(1)) * t.interval.max(1);
+            // The model charges a lane whole cycles a cell: the nearest number.
+            let latency = (per_cell.round().max(1.0) as u32 * slot) as i64;
+            keys.extend([("latency", latency), ("interval", t.interval.max(1) as i64)]);
         } else {
-            k.interval_min.max(1) as i64
-        };
-        for (key, v) in [("latency", latency), ("interval", interval)] {
+            let latency = k.latency_mean.round() as i64;
+            let sequential = k.interval_min == k.latency_min + 1;
+            let interval = if sequential {
+                latency + 1
+            } else {
+                k.interval_min.max(1) as i64
+            };
+            keys.extend([("latency", latency), ("interval", interval)]);
+        }
+        let (latency, interval) = (keys[0].1, keys[1].1);
+        for (key, v) in keys {
             crate::explore::vary::set(
                 &mut t,
                 &format!("units.{name}.{key}"),

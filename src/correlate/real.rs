@@ -24,10 +24,11 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 /// The units that can sit in their slot as reference RTL.
-pub const WIRED: [UnitId; 3] = [
+pub const WIRED: [UnitId; 4] = [
     UnitId::CoefficientTransformer,
     UnitId::PerturbationMax,
     UnitId::EnvelopeTester,
+    UnitId::BinaryDepth,
 ];
 
 /// How a wired unit's vectors become its slot's work.
@@ -143,7 +144,6 @@ pub fn write(
     let mut expected = Vec::new();
     params += &format_params("PERT", cfg.formats.perturbation);
     for &u in units {
-        let w = wiring(u).expect("checked");
         let Some(entry) = m.units.get(u.name()) else {
             return Err(Error::input(
                 &dir.join("manifest.json"),
@@ -154,7 +154,10 @@ pub fn write(
                 ),
             ));
         };
-        params += &tile_unit(trace, &dir, entry, cfg, tree, w)?;
+        params += &match wiring(u) {
+            Some(w) => tile_unit(trace, &dir, entry, cfg, tree, w)?,
+            None => pixel_unit(trace, &dir, entry, cfg, tree)?,
+        };
         expected.push((u, entry.count));
     }
     Ok(RealWork { params, expected })
@@ -163,7 +166,7 @@ pub fn write(
 /// Refuses, before any work, what the wiring of `units` cannot take under `cfg`.
 pub fn check(cfg: &HwConfig, cfg_source: &Path, units: &[UnitId]) -> Result<(), Error> {
     for &u in units {
-        if wiring(u).is_none() {
+        if wiring(u).is_none() && u != UnitId::BinaryDepth {
             return Err(Error::input(
                 Path::new("<command line>"),
                 "--rtl-units",
@@ -450,6 +453,164 @@ impl Bits {
             })
             .collect()
     }
+}
+
+/// The binary-depth unit's work: its searches grouped by the pixel the timing model
+/// charges them to (a depth-coherence tile's own searches, which come first in the
+/// stream, to the pixel whose searches follow them), in the trace's pixel order:
+/// `bdu_first.hex` holds each pixel's `{count, first}`, `bdu.stim.hex` the searches in
+/// the unit's ports' order `{within, tight, levels, leaf_lo, leaf_hi, nodes, mask,
+/// parents, coefficients}`, `bdu.resp.hex` `{found, first, last}`.
+fn pixel_unit(
+    trace: &Path,
+    dir: &Path,
+    entry: &UnitEntry,
+    cfg: &HwConfig,
+    tree: &WorkTree,
+) -> Result<String, Error> {
+    let u = UnitId::BinaryDepth;
+    let stim_path = dir.join(&entry.stimulus.file);
+    let resp_path = dir.join(&entry.response.file);
+    let read = |p: &Path| std::fs::read_to_string(p).map_err(|e| Error::io(p, e));
+    let (stim, resp) = (read(&stim_path)?, read(&resp_path)?);
+    let stim: Vec<&str> = stim.lines().collect();
+    let resp: Vec<&str> = resp.lines().collect();
+    let (Some(px), Some(py), Some(lo), Some(nodes), Some(mask), Some(lv)) = (
+        offset(entry, "px"),
+        offset(entry, "py"),
+        offset(entry, "leaf_lo"),
+        offset(entry, "nodes"),
+        offset(entry, "mask"),
+        offset(entry, "levels"),
+    ) else {
+        return Err(layout_error(dir, u));
+    };
+    let w = offset(entry, "node0_a11")
+        .ok_or_else(|| layout_error(dir, u))?
+        .1;
+    let levels = lo.1;
+    let most = stim
+        .iter()
+        .map(|l| field(l, nodes.0, nodes.1))
+        .max()
+        .unwrap_or(1)
+        .min(mask.1 as u64) as u32;
+    let nmax = if most <= 1 {
+        1
+    } else {
+        most.next_power_of_two().max(4)
+    };
+    let nb = 32 - nmax.leading_zeros();
+    let pb = offset(entry, "parent1").map_or(1, |p| p.1);
+    let tile = offset(entry, "tile");
+    let (_, pixels) = visited(tree);
+    let reached: std::collections::HashSet<(u32, u32)> = pixels.iter().copied().collect();
+    // A depth-coherence tile's own searches (at its top-left pixel) belong to the first
+    // pixel of it the walk reaches: depth first, so the first in Z order.
+    let side = crate::pipeline::coherence_level(tree.levels, cfg.depth.tile_levels)
+        .map_or(1, |l| 1u32 << (tree.levels - l));
+    let first_reached = |(ox, oy): (u32, u32)| {
+        (0..side * side)
+            .map(|z| {
+                let (mut x, mut y) = (0, 0);
+                for b in 0..16 {
+                    x |= (z >> (2 * b) & 1) << b;
+                    y |= (z >> (2 * b + 1) & 1) << b;
+                }
+                (ox + x, oy + y)
+            })
+            .find(|p| reached.contains(p))
+    };
+    let mut by_pixel: HashMap<(u32, u32), (Vec<usize>, Vec<usize>)> = HashMap::new();
+    for (k, line) in stim.iter().enumerate() {
+        let at = (
+            field(line, px.0, px.1) as u32,
+            field(line, py.0, py.1) as u32,
+        );
+        if tile.is_some_and(|(o, w)| field(line, o, w) == 1) {
+            let Some(p) = first_reached(at) else {
+                return Err(Error::input(
+                    &stim_path,
+                    "",
+                    format!("a depth-coherence tile search at {at:?} whose tile reaches no pixel"),
+                ));
+            };
+            by_pixel.entry(p).or_default().0.push(k);
+        } else {
+            by_pixel.entry(at).or_default().1.push(k);
+        }
+    }
+    let get = |line: &str, name: &str| offset(entry, name).map_or(0, |(o, w)| field(line, o, w));
+    let word = |line: &str| -> String {
+        let n = get(line, "nodes").min(u64::from(nmax)) as u32;
+        let coef = 10 * w;
+        let mut b = Bits::default();
+        for k in 0..n {
+            for (c, name) in crate::vectors::pack::COEF_NAMES.iter().enumerate() {
+                b.put(
+                    k * coef + (9 - c as u32) * w,
+                    w,
+                    get(line, &format!("node{k}_{name}")),
+                );
+            }
+        }
+        let pbase = nmax * coef;
+        for k in 1..n {
+            b.put(pbase + k * pb, pb, get(line, &format!("parent{k}")));
+        }
+        let mut at = pbase + nmax * pb;
+        b.put(at, nmax, get(line, "mask") & ((1u64 << nmax.min(63)) - 1));
+        at += nmax;
+        b.put(at, nb, u64::from(n));
+        at += nb;
+        b.put(at, levels, get(line, "leaf_hi"));
+        at += levels;
+        b.put(at, levels, get(line, "leaf_lo"));
+        at += levels;
+        b.put(at, lv.1, get(line, "levels"));
+        at += lv.1;
+        b.put(at, 1, get(line, "tight"));
+        at += 1;
+        b.put(at, 1, get(line, "within"));
+        b.hex(at + 1)
+    };
+    let (mut first, mut s_out, mut r_out) = (String::new(), String::new(), String::new());
+    let mut n = 0usize;
+    for &(x, y) in &pixels {
+        let (mut ops, own) = by_pixel.remove(&(x, y)).unwrap_or_default();
+        ops.extend(own);
+        let _ = writeln!(first, "{:08x}{n:08x}", ops.len());
+        for &k in &ops {
+            let _ = writeln!(s_out, "{}", word(stim[k]));
+            let _ = writeln!(r_out, "{}", resp.get(k).copied().unwrap_or("0"));
+        }
+        n += ops.len();
+    }
+    if let Some(((x, y), (t, o))) = by_pixel.into_iter().next() {
+        return Err(Error::input(
+            &stim_path,
+            "",
+            format!(
+                "{} searches of pixel ({x}, {y}), which the timing model never replays",
+                t.len() + o.len()
+            ),
+        ));
+    }
+    for (name, text) in [
+        ("bdu_first.hex", first),
+        ("bdu.stim.hex", s_out),
+        ("bdu.resp.hex", r_out),
+    ] {
+        let p = trace.join(name);
+        std::fs::write(&p, text).map_err(|e| Error::io(&p, e))?;
+    }
+    Ok(format!(
+        "-GBDU_N_OPS={}\n-GBDU_NMAX={nmax}\n-GBDU_NB={nb}\n-GBDU_PB={pb}\n-GBDU_LEVELS={levels}\n\
+         -GBDU_LB={}\n-GBDU_RENORM={}\n-GBDU_RTL=1\n",
+        n.max(1),
+        lv.1,
+        cfg.algorithm.renormalize as u8,
+    ))
 }
 
 fn layout_error(dir: &Path, u: UnitId) -> Error {

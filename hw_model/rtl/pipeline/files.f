@@ -11,12 +11,16 @@ hw_model/rtl/units/envelope_bound.v
 hw_model/rtl/units/envelope_tester_dp.v
 hw_model/rtl/units/envelope_tester.v
 hw_model/rtl/units/perturbation_max.v
+hw_model/rtl/units/depth_step.v
+hw_model/rtl/units/renormalize.v
+hw_model/rtl/units/binary_depth.v
 hw_model/rtl/pipeline/pl_rom.v
 hw_model/rtl/pipeline/pl_fifo.v
 hw_model/rtl/pipeline/pl_slot.v
 hw_model/rtl/pipeline/pl_unit_events.v
 hw_model/rtl/pipeline/pl_real_pipe.v
 hw_model/rtl/pipeline/pl_real_seq.v
+hw_model/rtl/pipeline/pl_real_bdu.v
 hw_model/rtl/pipeline/pl_unit_pipe.v
 hw_model/rtl/pipeline/pl_unit_et.v
 hw_model/rtl/pipeline/pl_unit_bdu.v

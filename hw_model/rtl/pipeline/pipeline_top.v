@@ -62,7 +62,9 @@ module pipeline_top #(
     parameter integer CT_N_OPS = 1, CT_STIM_W = 523, CT_RESP_W = 480, CT_FLIP = 0,
     parameter integer ET_N_OPS = 1, ET_STIM_W = 564, ET_RESP_W = 49, ET_FLIP = 0,
     parameter integer PERT_ROUND = 0, PERT_OVF = 1,
-    parameter integer PMU_N_OPS = 1, PMU_NMAX = 4, PMU_NB = 3, PMU_PB = 6, PMU_FLIP = 0
+    parameter integer PMU_N_OPS = 1, PMU_NMAX = 4, PMU_NB = 3, PMU_PB = 6, PMU_FLIP = 0,
+    parameter integer BDU_N_OPS = 1, BDU_NMAX = 1, BDU_NB = 1, BDU_PB = 6,
+    parameter integer BDU_LEVELS = 12, BDU_LB = 8, BDU_RENORM = 0, BDU_FLIP = 0
 ) (
     input  wire         clk,
     input  wire         rst,
@@ -193,7 +195,13 @@ module pipeline_top #(
     pl_unit_bdu #(
         .RTL(BDU_RTL), .LAT(BDU_LAT), .IV(BDU_IV), .LANES(BDU_LANES), .INFL(BDU_N),
         .STALL(STALL), .D_OUT(D_BDU_RS), .BEAT_W(BEAT_W), .FIELD_BITS(FIELD_BITS),
-        .N_PIXELS(N_PIXELS)
+        .N_PIXELS(N_PIXELS),
+        .COEF_BITS(COEF_BITS), .COEF_FRAC(COEF_FRAC), .COEF_SIGNED(COEF_SIGNED),
+        .COEF_ROUND(COEF_ROUND), .COEF_OVF(COEF_OVF), .PERT_BITS(PERT_BITS),
+        .PERT_FRAC(PERT_FRAC), .PERT_SIGNED(PERT_SIGNED), .PERT_ROUND(PERT_ROUND),
+        .PERT_OVF(PERT_OVF), .NMAX(BDU_NMAX), .NB(BDU_NB), .PB(BDU_PB),
+        .DEPTH_LEVELS(BDU_LEVELS), .LB(BDU_LB), .RENORM(BDU_RENORM), .N_OPS(BDU_N_OPS),
+        .FLIP(BDU_FLIP)
     ) u_bdu (
         .clk(clk), .rst(rst), .now(cycle), .count_en(count_en),
         .in_ok(e2b_ok), .in_item(e2b_item), .in_pop(e2b_pop),

@@ -66,15 +66,21 @@ module pl_real_seq #(
     reg  [31:0] nxt, endp, k, outs, pend;
     reg  [47:0] id;
     reg         act, beat, fin;
-    integer l;
+    integer l, m;
+    // The results leaving now and whether the item's last one does (no path from the
+    // slot's issue: fin reaches the slot's ready).
+    always @* begin
+        outs = 0;
+        for (m = 0; m < LN; m = m + 1)
+            if (lane_out[m]) outs = outs + 1;
+        pend = f_pend - outs;
+        fin = f_busy && f_last && f_pend != 0 && pend == 0;
+        free = fin;
+    end
     always @* begin
         nxt = f_busy ? f_next : first;
         endp = f_busy ? f_end : first + n_ops;
         id = f_busy ? f_id : in_item[40 +: 48];
-        outs = 0;
-        for (l = 0; l < LN; l = l + 1)
-            if (lane_out[l]) outs = outs + 1;
-        pend = f_pend - outs;
         act = (f_busy || issue) && !frozen;
         beat = act && (pend == 0) && (nxt < endp) && (&lane_rdy);
         k = 0;
@@ -87,9 +93,6 @@ module pl_real_seq #(
                 k = k + 1;
             end
         end
-        // The item's last result leaves now.
-        fin = f_busy && f_last && f_pend != 0 && pend == 0;
-        free = fin;
     end
     always @(posedge clk) begin
         if (rst) begin

@@ -6,6 +6,9 @@
 // the last one's latency at the next slot: the pixel holds its context
 // max(n, 1) * ceil(max(latency, 1) / slot) * slot cycles (charge::depth_duration). The
 // unit takes an item a cycle; results leave oldest first into bdu_to_rs (the spans).
+//
+// RTL = 1 puts the unit's reference RTL in the slot (pl_real_bdu): a lane per pixel,
+// its searches in sequence, the real unit deciding when the pixel is done.
 module pl_unit_bdu #(
     parameter integer RTL = 0,
     parameter integer LAT = 3,
@@ -17,7 +20,27 @@ module pl_unit_bdu #(
     parameter integer BEAT_W = 512,
     parameter integer FIELD_BITS = 64,
     parameter integer N_PIXELS = 1,
-    parameter integer RANK = 2
+    parameter integer RANK = 2,
+    // RTL = 1: the unit's reference RTL in the slot (pl_real_bdu), its formats, tree and
+    // depth parameters and the frame's searches (FLIP inverts one expected bit).
+    parameter integer COEF_BITS = 48,
+    parameter integer COEF_FRAC = 40,
+    parameter integer COEF_SIGNED = 1,
+    parameter integer COEF_ROUND = 0,
+    parameter integer COEF_OVF = 1,
+    parameter integer PERT_BITS = 48,
+    parameter integer PERT_FRAC = 24,
+    parameter integer PERT_SIGNED = 1,
+    parameter integer PERT_ROUND = 0,
+    parameter integer PERT_OVF = 1,
+    parameter integer NMAX = 1,
+    parameter integer NB = 1,
+    parameter integer PB = 6,
+    parameter integer DEPTH_LEVELS = 12,
+    parameter integer LB = 8,
+    parameter integer RENORM = 0,
+    parameter integer N_OPS = 1,
+    parameter integer FLIP = 0
 ) (
     input  wire                clk,
     input  wire                rst,
@@ -43,11 +66,6 @@ module pl_unit_bdu #(
     localparam integer WAIT = ((LAT1 + SLOT - 1) / SLOT) * SLOT;
     localparam integer PART = 3, LIN = 3, LOUT = 4;
 
-    generate
-        if (RTL != 0) begin : g_rtl
-            initial $display("pl_unit_bdu: the real unit's RTL is not wired yet");
-        end
-    endgenerate
 
     wire [CAP-1:0] rdy;
     wire [CAP*IW-1:0] items;
@@ -90,11 +108,34 @@ module pl_unit_bdu #(
     wire [31:0] n_ops = rd[CAP*176 + 96 +: 32];
     wire [63:0] roff = {32'd0, pl_max1(n_ops)} * WAIT;
 
-    pl_slot #(.CAP(CAP), .STALL(STALL), .CHAINED(1)) u_slot (
+    localparam integer REAL = RTL != 0 ? 1 : 0;
+    wire ext_free;
+    wire [LN-1:0] ext_done_v;
+    wire [LN*48-1:0] ext_done_id;
+    generate
+        if (REAL != 0) begin : g_real
+            pl_real_bdu #(
+                .LANES(LN), .W(COEF_BITS), .FRAC(COEF_FRAC), .SIGNED(COEF_SIGNED),
+                .ROUND(COEF_ROUND), .OVERFLOW(COEF_OVF), .PW(PERT_BITS), .PFRAC(PERT_FRAC),
+                .PSIGNED(PERT_SIGNED), .PROUND(PERT_ROUND), .POVERFLOW(PERT_OVF),
+                .NMAX(NMAX), .NB(NB), .PB(PB), .LEVELS(DEPTH_LEVELS), .LB(LB),
+                .RENORM(RENORM), .N_PIXELS(N_PIXELS), .N_OPS(N_OPS), .FLIP(FLIP)
+            ) u_real (
+                .clk(clk), .rst(rst), .frozen((STALL != 0) && blocked), .issue(in_pop),
+                .in_item(in_item), .free(ext_free), .done_v(ext_done_v),
+                .done_id(ext_done_id));
+        end else begin : g_shell
+            assign ext_free = 1'b0;
+            assign ext_done_v = {LN{1'b0}};
+            assign ext_done_id = {LN*48{1'b0}};
+        end
+    endgenerate
+
+    pl_slot #(.CAP(CAP), .STALL(STALL), .CHAINED(1), .EXT(REAL), .NL(LN)) u_slot (
         .clk(clk), .rst(rst), .count_en(count_en),
         .rdy(rdy), .items(items), .n_ret(out_push_n), .stall_now(blocked),
         .in_ok(in_ok), .in_item(in_item), .in_occ(64'd1), .in_roff(roff), .issue(in_pop),
-        .ext_free(1'b0), .ext_done_v(1'b0), .ext_done_id(48'd0),
+        .ext_free(ext_free), .ext_done_v(ext_done_v), .ext_done_id(ext_done_id),
         .n_busy(n_busy), .n_stalled(n_stalled), .n_starved(n_starved));
 
     pl_unit_events #(.CAP(CAP), .INFL(INFL), .PART(PART), .LIN(LIN), .LOUT(LOUT),

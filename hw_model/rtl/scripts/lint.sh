@@ -63,7 +63,7 @@ for v in "${verilators[@]}"; do
         fi
     done
     # And the top with each unit's reference RTL that can sit in its slot.
-    for g in "-GCT_RTL=1 -GPMU_RTL=1 -GET_RTL=1" "-GPMU_RTL=1 -GPMU_LANES=2 -GPMU_NMAX=8 -GPMU_NB=4"; do
+    for g in "-GCT_RTL=1 -GPMU_RTL=1 -GET_RTL=1 -GBDU_RTL=1" "-GPMU_RTL=1 -GPMU_LANES=2 -GPMU_NMAX=8 -GPMU_NB=4 -GBDU_RTL=1 -GBDU_NMAX=4 -GBDU_NB=3"; do
         # shellcheck disable=SC2086
         if ! out="$( (if [ -n "$root" ]; then export VERILATOR_ROOT="$root"; else unset VERILATOR_ROOT; fi
                       "$v" --lint-only -Wall "${PLINC[@]}" --top-module pipeline_top $g "${PL[@]}") 2>&1)"; then
