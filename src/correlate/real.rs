@@ -341,24 +341,22 @@ fn tile_unit(
     })
 }
 
-/// A tree unit's instance: `nmax` node slots, `nb` bits of node count, `pb` of parent
-/// index, `w` of coefficient, `pw` of the bound R.
+/// A tree unit's instance (the perturbation max and binary-depth units): `nmax` node
+/// slots, `nb` bits of node count, `pb` of parent index, `w` of coefficient.
 struct TreeShape {
     nmax: u32,
     nb: u32,
     pb: u32,
     w: u32,
-    pw: u32,
 }
 
 impl TreeShape {
     /// The instance the vectors need: their largest tree, rounded up to 4 nodes or the
-    /// next power of two (never more than the mask holds).
+    /// next power of two (never more than the mask holds), as the units' benches build it.
     fn of(e: &UnitEntry, stim: &[&str]) -> Option<TreeShape> {
         let nodes = offset(e, "nodes")?;
         let mask = offset(e, "mask")?;
         let w = offset(e, "node0_a11")?.1;
-        let pw = e.response.fields.iter().find(|f| f.name == "r")?.width;
         let most = stim
             .iter()
             .map(|l| field(l, nodes.0, nodes.1))
@@ -376,20 +374,23 @@ impl TreeShape {
             nb: 32 - nmax.leading_zeros(),
             pb,
             w,
-            pw,
         })
     }
 
-    /// The stimulus `{tight, nodes, mask, parents, coefficients}` and the response
-    /// `{mask, R}` in the unit's ports' order, as hex.
-    fn repack(&self, e: &UnitEntry, stim: &str, resp: &str) -> (String, String) {
-        let get = |name: &str| offset(e, name).map_or(0, |(o, w)| field(stim, o, w));
+    /// `mask` cut to the instance's slots.
+    fn slots(&self, mask: u64) -> u64 {
+        mask & ((1u64 << self.nmax.min(63)) - 1)
+    }
+
+    /// Writes a stimulus's tree into `b` in the units' ports' order from bit 0
+    /// (coefficients, node `k` at `k · 10 · w` with a11 highest; parents, node `k` at
+    /// `k · pb`; mask; node count) and returns the bit after it. `get` reads a field of
+    /// the stimulus by name.
+    fn put_tree(&self, b: &mut Bits, get: &dyn Fn(&str) -> u64) -> u32 {
         let nodes = get("nodes").min(u64::from(self.nmax)) as u32;
         let coef = 10 * self.w;
-        let mut b = Bits::default();
         for k in 0..nodes {
             for (c, n) in crate::vectors::pack::COEF_NAMES.iter().enumerate() {
-                // a11 highest within the node's ten words.
                 let at = k * coef + (9 - c as u32) * self.w;
                 b.put(at, self.w, get(&format!("node{k}_{n}")));
             }
@@ -399,26 +400,25 @@ impl TreeShape {
             b.put(pbase + k * self.pb, self.pb, get(&format!("parent{k}")));
         }
         let mbase = pbase + self.nmax * self.pb;
-        let mask = get("mask") & ((1u64 << self.nmax.min(63)) - 1);
-        b.put(mbase, self.nmax, mask);
+        b.put(mbase, self.nmax, self.slots(get("mask")));
         b.put(mbase + self.nmax, self.nb, u64::from(nodes));
-        b.put(mbase + self.nmax + self.nb, 1, get("tight"));
-        let sw = mbase + self.nmax + self.nb + 1;
-        let rget = |name: &str| {
-            e.response
-                .fields
-                .iter()
-                .find(|f| f.name == name)
-                .map_or(0, |f| field(resp, f.offset, f.width))
-        };
+        mbase + self.nmax + self.nb
+    }
+
+    /// The perturbation max unit's stimulus `{tight, tree}` and response `{mask, R}` in
+    /// its ports' order, as hex.
+    fn repack(&self, e: &UnitEntry, stim: &str, resp: &str) -> (String, String) {
+        let get = |name: &str| offset(e, name).map_or(0, |(o, w)| field(stim, o, w));
+        let mut b = Bits::default();
+        let at = self.put_tree(&mut b, &get);
+        b.put(at, 1, get("tight"));
+        let rfield = |name: &str| e.response.fields.iter().find(|f| f.name == name);
+        let rget = |name: &str| rfield(name).map_or(0, |f| field(resp, f.offset, f.width));
+        let pw = rfield("r").map_or(0, |f| f.width);
         let mut r = Bits::default();
-        r.put(0, self.pw, rget("r"));
-        r.put(
-            self.pw,
-            self.nmax,
-            rget("mask") & ((1u64 << self.nmax.min(63)) - 1),
-        );
-        (b.hex(sw), r.hex(self.pw + self.nmax))
+        r.put(0, pw, rget("r"));
+        r.put(pw, self.nmax, self.slots(rget("mask")));
+        (b.hex(at + 1), r.hex(pw + self.nmax))
     }
 }
 
@@ -475,33 +475,16 @@ fn pixel_unit(
     let (stim, resp) = (read(&stim_path)?, read(&resp_path)?);
     let stim: Vec<&str> = stim.lines().collect();
     let resp: Vec<&str> = resp.lines().collect();
-    let (Some(px), Some(py), Some(lo), Some(nodes), Some(mask), Some(lv)) = (
+    let (Some(px), Some(py), Some(lo), Some(lv)) = (
         offset(entry, "px"),
         offset(entry, "py"),
         offset(entry, "leaf_lo"),
-        offset(entry, "nodes"),
-        offset(entry, "mask"),
         offset(entry, "levels"),
     ) else {
         return Err(layout_error(dir, u));
     };
-    let w = offset(entry, "node0_a11")
-        .ok_or_else(|| layout_error(dir, u))?
-        .1;
     let levels = lo.1;
-    let most = stim
-        .iter()
-        .map(|l| field(l, nodes.0, nodes.1))
-        .max()
-        .unwrap_or(1)
-        .min(mask.1 as u64) as u32;
-    let nmax = if most <= 1 {
-        1
-    } else {
-        most.next_power_of_two().max(4)
-    };
-    let nb = 32 - nmax.leading_zeros();
-    let pb = offset(entry, "parent1").map_or(1, |p| p.1);
+    let t = TreeShape::of(entry, &stim).ok_or_else(|| layout_error(dir, u))?;
     let tile = offset(entry, "tile");
     let (_, pixels) = visited(tree);
     let reached: std::collections::HashSet<(u32, u32)> = pixels.iter().copied().collect();
@@ -542,37 +525,20 @@ fn pixel_unit(
     }
     let get = |line: &str, name: &str| offset(entry, name).map_or(0, |(o, w)| field(line, o, w));
     let word = |line: &str| -> String {
-        let n = get(line, "nodes").min(u64::from(nmax)) as u32;
-        let coef = 10 * w;
+        let get = |name: &str| get(line, name);
         let mut b = Bits::default();
-        for k in 0..n {
-            for (c, name) in crate::vectors::pack::COEF_NAMES.iter().enumerate() {
-                b.put(
-                    k * coef + (9 - c as u32) * w,
-                    w,
-                    get(line, &format!("node{k}_{name}")),
-                );
-            }
+        let mut at = t.put_tree(&mut b, &get);
+        for (name, bits) in [
+            ("leaf_hi", levels),
+            ("leaf_lo", levels),
+            ("levels", lv.1),
+            ("tight", 1),
+            ("within", 1),
+        ] {
+            b.put(at, bits, get(name));
+            at += bits;
         }
-        let pbase = nmax * coef;
-        for k in 1..n {
-            b.put(pbase + k * pb, pb, get(line, &format!("parent{k}")));
-        }
-        let mut at = pbase + nmax * pb;
-        b.put(at, nmax, get(line, "mask") & ((1u64 << nmax.min(63)) - 1));
-        at += nmax;
-        b.put(at, nb, u64::from(n));
-        at += nb;
-        b.put(at, levels, get(line, "leaf_hi"));
-        at += levels;
-        b.put(at, levels, get(line, "leaf_lo"));
-        at += levels;
-        b.put(at, lv.1, get(line, "levels"));
-        at += lv.1;
-        b.put(at, 1, get(line, "tight"));
-        at += 1;
-        b.put(at, 1, get(line, "within"));
-        b.hex(at + 1)
+        b.hex(at)
     };
     let (mut first, mut s_out, mut r_out) = (String::new(), String::new(), String::new());
     let mut n = 0usize;
@@ -605,9 +571,12 @@ fn pixel_unit(
         std::fs::write(&p, text).map_err(|e| Error::io(&p, e))?;
     }
     Ok(format!(
-        "-GBDU_N_OPS={}\n-GBDU_NMAX={nmax}\n-GBDU_NB={nb}\n-GBDU_PB={pb}\n-GBDU_LEVELS={levels}\n\
+        "-GBDU_N_OPS={}\n-GBDU_NMAX={}\n-GBDU_NB={}\n-GBDU_PB={}\n-GBDU_LEVELS={levels}\n\
          -GBDU_LB={}\n-GBDU_RENORM={}\n-GBDU_RTL=1\n",
         n.max(1),
+        t.nmax,
+        t.nb,
+        t.pb,
         lv.1,
         cfg.algorithm.renormalize as u8,
     ))
