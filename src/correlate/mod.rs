@@ -380,6 +380,10 @@ pub fn correlate(
     let params = std::fs::read_to_string(&params_path).map_err(|e| Error::io(&params_path, e))?;
     let real = real::write(&trace, scene, cfg, cfg_source, work, &opts.rtl_units)?;
     let params = merge_params(&params, &real.params);
+    // The kept trace's params.f is the one the RTL ran with, real units included.
+    if !real.params.is_empty() {
+        std::fs::write(&params_path, &params).map_err(|e| Error::io(&params_path, e))?;
+    }
     let build = Build {
         rtl,
         params,
